@@ -1,0 +1,2 @@
+//! The `model!` macro.
+#![warn(missing_docs)]

@@ -1,0 +1,2 @@
+//! Built-in models.
+#![warn(missing_docs)]

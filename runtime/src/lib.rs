@@ -1,0 +1,13 @@
+//! onsager's adaptive-mesh runtime.
+#![warn(missing_docs)]
+
+pub mod model;
+
+pub use model::{ForcingForm, Model, ModelInfo, Point};
+
+/// Paths that generated code names; not a stable API.
+#[doc(hidden)]
+pub mod __private {
+    pub use crate::model::*;
+    pub use serde;
+}

@@ -1,0 +1,199 @@
+//! The contract between a generated model and the runtime: static metadata
+//! (fields, constraints, parameters, laws) and allocation-free point kernels
+//! evaluated at cell centres or faces from gathered values and gradients.
+//!
+//! With `f(ψ, ∇ψ)` the free-energy density, the runtime computes for every
+//! independent field
+//!
+//! ```text
+//! μ_ψ = δF/δψ = ∂f/∂ψ − ∇·(∂f/∂∇ψ)
+//! ```
+//!
+//! from [`Model::local_potential`] at cell centres and the divergence of
+//! [`Model::gradient_flux`] on faces (the divergence is the geometry's), then
+//! advances `∂ψ/∂t = −M_ψ μ_ψ` for Allen–Cahn fields and
+//! `∂ψ/∂t = −∇·J_ψ` with the face flux [`Model::conserved_flux`] for conserved
+//! ones.
+
+/// What kind of unknown a field is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FieldKind {
+    /// Non-conserved order parameter, evolved by Allen–Cahn.
+    Phase,
+    /// Conserved quantity, evolved by the divergence of a flux.
+    Species,
+}
+
+/// An independent field.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldInfo {
+    /// Name as declared.
+    pub name: &'static str,
+    /// Kind.
+    pub kind: FieldKind,
+    /// Whether its energy has a gradient term (so μ needs a divergence).
+    pub has_gradient_energy: bool,
+}
+
+/// A dependent field `ψ = constant + Σ coeff_k ψ_k` over independent field indices.
+#[derive(Clone, Copy, Debug)]
+pub struct DependentInfo {
+    /// Name as declared.
+    pub name: &'static str,
+    /// Kind of the fields it is built from.
+    pub kind: FieldKind,
+    /// Constant term.
+    pub constant: f64,
+    /// `(coefficient, independent field index)` pairs.
+    pub terms: &'static [(f64, usize)],
+}
+
+impl DependentInfo {
+    /// The dependent value from the independent values.
+    pub fn value(&self, independent: &[f64]) -> f64 {
+        self.terms
+            .iter()
+            .fold(self.constant, |acc, &(c, k)| acc + c * independent[k])
+    }
+}
+
+/// A model parameter.
+#[derive(Clone, Copy, Debug)]
+pub struct ParamInfo {
+    /// Name as declared.
+    pub name: &'static str,
+    /// Declared default.
+    pub default: f64,
+    /// Doc comment (meaning and units).
+    pub doc: &'static str,
+}
+
+/// One derived equation in readable form.
+#[derive(Clone, Copy, Debug)]
+pub struct DerivedEquation {
+    /// What it is (e.g. `δG/δphi_L`).
+    pub name: &'static str,
+    /// Plain-text form.
+    pub text: &'static str,
+    /// LaTeX form.
+    pub latex: &'static str,
+}
+
+/// Operation counts of one generated kernel.
+#[derive(Clone, Copy, Debug)]
+pub struct KernelStats {
+    /// Kernel name.
+    pub name: &'static str,
+    /// Weighted operation count of the derived expressions before simplification.
+    pub ops_derived: usize,
+    /// After e-graph simplification.
+    pub ops_simplified: usize,
+    /// After common-subexpression elimination (the emitted straight-line code).
+    pub ops_emitted: usize,
+}
+
+/// Which equivalent form of the capillary (Korteweg) forcing to evaluate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ForcingForm {
+    /// `F = −Σ ψ ∇μ_ψ`.
+    PhiGradMu,
+    /// `F = Σ μ_ψ ∇ψ` (differs by a gradient absorbed into the pressure).
+    #[default]
+    MuGradPhi,
+}
+
+/// Static description of a model.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelInfo {
+    /// Model name.
+    pub name: &'static str,
+    /// One-line description.
+    pub description: &'static str,
+    /// Independent fields, in kernel order.
+    pub fields: &'static [FieldInfo],
+    /// Dependent fields.
+    pub dependent: &'static [DependentInfo],
+    /// Parameters, in declaration order.
+    pub params: &'static [ParamInfo],
+    /// Whether the model declares density and viscosity.
+    pub has_flow: bool,
+    /// Every derived equation.
+    pub equations: &'static [DerivedEquation],
+    /// Operation counts per kernel.
+    pub stats: &'static [KernelStats],
+    /// Wall time of derivation + simplification + CSE + emission in the macro, seconds.
+    pub derive_seconds: f64,
+}
+
+/// The state gathered at one evaluation point (a cell centre or a face).
+///
+/// `value` and `grad` are indexed by independent field; `potential` and
+/// `grad_potential` hold μ_ψ and ∇μ_ψ where the caller has them (zero otherwise).
+#[derive(Clone, Copy, Debug)]
+pub struct Point<'a, const D: usize> {
+    /// Field values ψ_k.
+    pub value: &'a [f64],
+    /// Field gradients ∇ψ_k.
+    pub grad: &'a [[f64; D]],
+    /// Potentials μ_k = δF/δψ_k.
+    pub potential: &'a [f64],
+    /// Potential gradients ∇μ_k.
+    pub grad_potential: &'a [[f64; D]],
+    /// Coordinates (r, z) in axisymmetric geometry.
+    pub coord: [f64; D],
+}
+
+/// Error from setting a parameter by name.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamError {
+    /// No parameter has this name.
+    Unknown(String),
+    /// The value is NaN or infinite.
+    NotFinite(String),
+}
+
+impl std::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParamError::Unknown(n) => write!(f, "unknown parameter `{n}`"),
+            ParamError::NotFinite(n) => write!(f, "parameter `{n}` must be finite"),
+        }
+    }
+}
+impl std::error::Error for ParamError {}
+
+/// A phase-field model in `D` dimensions, as the runtime drives it.
+///
+/// Every kernel is pointwise, allocation-free and writes into caller-provided
+/// slices whose length is the number of independent fields `n = info().fields.len()`.
+pub trait Model<const D: usize>: Send + Sync {
+    /// Static metadata.
+    fn info(&self) -> &'static ModelInfo;
+    /// The current value of a parameter.
+    fn param(&self, name: &str) -> Option<f64>;
+    /// Set a parameter by name.
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
+    /// Bulk free-energy density f_bulk(ψ) (J/m³ for the reference model).
+    fn bulk_energy(&self, p: &Point<D>) -> f64;
+    /// Total free-energy density f = f_bulk + f_grad.
+    fn energy_density(&self, p: &Point<D>) -> f64;
+    /// `out[k] = ∂f/∂ψ_k` (constraints substituted).
+    fn local_potential(&self, p: &Point<D>, out: &mut [f64]);
+    /// `out[k] = ∂f/∂∇ψ_k`, the gradient-energy flux evaluated on faces.
+    fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]);
+    /// `out[k] = M_k` for Allen–Cahn fields, 0 for conserved ones.
+    fn allen_cahn_mobility(&self, p: &Point<D>, out: &mut [f64]);
+    /// `out[k]`: the rate flux `s J_k` of conserved fields (0 for Allen–Cahn ones),
+    /// `J_k = −Σ_j L_kj ∇μ_j`, so that `∂ψ_k/∂t = −∇·out[k]`.
+    fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]);
+    /// `out[k * n + j] = L_kj`, the Onsager matrix without the rate factor `s`
+    /// (zero outside conserved groups), `n` fields.
+    fn onsager_matrix(&self, p: &Point<D>, out: &mut [f64]);
+    /// Density ρ(ψ); 0 if the model has no flow.
+    fn density(&self, p: &Point<D>) -> f64;
+    /// Viscosity μ(ψ); 0 if the model has no flow.
+    fn viscosity(&self, p: &Point<D>) -> f64;
+    /// Capillary forcing per unit volume from the potentials, in the chosen form.
+    fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D];
+}

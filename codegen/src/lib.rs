@@ -6,5 +6,27 @@
 pub mod expr;
 pub mod model;
 
+// Symbolic passes.
+pub mod bundle;
+pub mod constraint;
+pub mod diff;
+pub mod forcing;
+pub mod interp;
+pub mod onsager;
+pub mod print;
+pub mod variational;
+
+// Simplification and code generation.
+pub mod cost;
+pub mod cse;
+pub mod emit;
+pub mod pipeline;
+pub mod simplify;
+
+// The model! language.
+pub mod dsl;
+
 pub use expr::{Axis, BinaryOp, Cmp, Expr, Name, Node, UnaryOp, Var};
-pub use model::{Evolution, FieldDecl, FieldKind, Flow, LinearConstraint, Mobility, ModelSpec, ParamDecl};
+pub use model::{
+    Evolution, FieldDecl, FieldKind, Flow, LinearConstraint, Mobility, ModelSpec, ParamDecl,
+};

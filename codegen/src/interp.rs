@@ -1,0 +1,1 @@
+//! (pass under construction: owned by the symbolic-passes work)

@@ -1,6 +1,7 @@
 //! onsager's adaptive-mesh runtime.
 #![warn(missing_docs)]
 
+pub mod mesh;
 pub mod model;
 
 pub use model::{ForcingForm, Model, ModelInfo, Point};

@@ -10,6 +10,23 @@ use std::collections::HashMap;
 
 use crate::cost::{binary_cost, powi_cost, unary_cost, SELECT};
 use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp, Var};
+use crate::interp::{Env, EvalError};
+
+/// The value `env` binds to a leaf.
+pub fn leaf_value(env: &Env, l: &Leaf) -> Result<f64, EvalError> {
+    match l {
+        Var::Param(n) => env
+            .param(n)
+            .ok_or_else(|| EvalError::UnboundParam(n.clone())),
+        Var::Field(n) => env
+            .field(n)
+            .ok_or_else(|| EvalError::UnboundField(n.clone())),
+        Var::Grad(n, a) => env
+            .grad(n, *a)
+            .ok_or_else(|| EvalError::UnboundGrad(n.clone(), *a)),
+        Var::Coord(a) => env.coord(*a).ok_or(EvalError::UnboundCoord(*a)),
+    }
+}
 
 /// A leaf a kernel reads: a parameter, field value, gradient component or coordinate.
 pub type Leaf = Var;
@@ -176,6 +193,14 @@ impl Program {
             vals.push(v);
         }
         self.outputs.iter().map(|o| read(&vals, leaf, o)).collect()
+    }
+    /// Run the program with the leaves bound in `env` (the interpreter's lookup).
+    pub fn eval(&self, env: &Env) -> Result<Vec<f64>, EvalError> {
+        // Check every leaf first so the run itself cannot fail.
+        for l in self.leaves() {
+            leaf_value(env, &l)?;
+        }
+        Ok(self.eval_with(&|l| leaf_value(env, l).expect("checked above")))
     }
     /// The expression tree of output `i` (statements inlined back): the inverse of
     /// [`straight_line`] up to `Rc` sharing.

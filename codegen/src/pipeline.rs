@@ -5,6 +5,7 @@
 use std::fmt;
 use std::time::{Duration, Instant};
 
+use crate::bundle::Bundle;
 use crate::cost::{dag_cost, op_count, tree_cost};
 use crate::cse::{straight_line, Program};
 use crate::expr::Expr;
@@ -116,4 +117,14 @@ pub fn compile(
         timings: vec![("simplify".into(), t_simplify), ("cse".into(), t_cse)],
         simplify_report: simplified.report,
     })
+}
+
+/// [`compile`] over a derived bundle's kernels, in bundle order.
+pub fn compile_bundle(bundle: &Bundle, limits: &Limits) -> Result<Compiled, PipelineError> {
+    let kernels: Vec<(String, Vec<Expr>)> = bundle
+        .kernels
+        .iter()
+        .map(|k| (k.name.to_string(), k.outputs.clone()))
+        .collect();
+    compile(&kernels, limits)
 }

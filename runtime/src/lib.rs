@@ -2,7 +2,9 @@
 #![warn(missing_docs)]
 
 pub mod mesh;
+pub mod interface;
 pub mod model;
+pub mod solver;
 
 pub use model::{ForcingForm, Model, ModelInfo, Point};
 

@@ -2,7 +2,6 @@
 #![warn(missing_docs)]
 
 pub mod mesh;
-pub mod interface;
 pub mod model;
 pub mod solver;
 

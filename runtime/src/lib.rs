@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 
 pub mod mesh;
+pub mod interface;
 pub mod model;
 pub mod solver;
 

@@ -587,7 +587,8 @@ impl<const D: usize> Forest<D> {
 
     /// The forest after applying `marks` (one per leaf): refinements first, then
     /// whatever further refinement 2:1 balance (faces, edges and corners) requires,
-    /// then the coarsenings that keep the balance, greedily in Morton order. A leaf
+    /// then the coarsenings that keep the balance, greedily, deepest families first
+    /// and in Morton order within a level. A leaf
     /// changes by at most one level, so the old and new forests nest cell by cell
     /// within one level.
     ///
@@ -629,6 +630,9 @@ impl<const D: usize> Forest<D> {
             }
             i += 1;
         }
+        // Deepest families first, so a coarsening is never refused because of a finer
+        // neighbour that is itself about to be coarsened.
+        candidates.sort_by(|a, b| b.level.cmp(&a.level).then(a.cmp(b)));
         for parent in candidates {
             let range = f.descendants(&parent);
             if range.len() != 1 << D

@@ -1,0 +1,93 @@
+//! Binary Cahn–Hilliard by hand: `f = W c²(1 − c)² + κ/2 |∇c|²`, `J = −M ∇μ`,
+//! `∂c/∂t = −∇·J`.
+
+use onsager_runtime::model::{
+    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+};
+
+use super::{double_well, double_well_prime, hand_params, param_infos};
+
+hand_params! {
+    /// Nondimensional defaults of the `model!` declaration.
+    pub struct Params {
+        W = 1.0;
+        kappa = 1.0;
+        M = 1.0;
+    }
+}
+
+/// `∂f/∂c = 2 W c (1 − c)(1 − 2c)`.
+pub fn bulk_derivative(p: &Params, c: f64) -> f64 {
+    p.W * double_well_prime(c)
+}
+
+/// The hand-written model.
+#[derive(Clone, Debug, Default)]
+pub struct HandCahnHilliard {
+    /// Its parameters.
+    pub params: Params,
+}
+
+static FIELDS: [FieldInfo; 1] = [FieldInfo {
+    name: "c",
+    kind: FieldKind::Species,
+    has_gradient_energy: true,
+}];
+
+impl<const D: usize> Model<D> for HandCahnHilliard {
+    fn info(&self) -> &'static ModelInfo {
+        static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
+        INFO.get_or_init(|| ModelInfo {
+            name: "HandCahnHilliard",
+            description: "hand-written binary Cahn–Hilliard",
+            fields: &FIELDS,
+            dependent: &[],
+            params: param_infos!(Params),
+            has_flow: false,
+            equations: &[],
+            stats: &[],
+            derive_seconds: 0.0,
+        })
+    }
+    fn param(&self, name: &str) -> Option<f64> {
+        self.params.get(name)
+    }
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        self.params.set(name, value)
+    }
+    fn bulk_energy(&self, p: &Point<D>) -> f64 {
+        self.params.W * double_well(p.value[0])
+    }
+    fn energy_density(&self, p: &Point<D>) -> f64 {
+        let g2: f64 = p.grad[0].iter().map(|g| g * g).sum();
+        self.params.W * double_well(p.value[0]) + 0.5 * self.params.kappa * g2
+    }
+    fn local_potential(&self, p: &Point<D>, out: &mut [f64]) {
+        out[0] = bulk_derivative(&self.params, p.value[0]);
+    }
+    fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
+        for a in 0..D {
+            out[0][a] = self.params.kappa * p.grad[0][a];
+        }
+    }
+    fn allen_cahn_mobility(&self, _p: &Point<D>, out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+    fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
+        for a in 0..D {
+            out[0][a] = -self.params.M * p.grad_potential[0][a];
+        }
+    }
+    fn onsager_matrix(&self, _p: &Point<D>, out: &mut [f64]) {
+        out[0] = self.params.M;
+    }
+    fn density(&self, _p: &Point<D>) -> f64 {
+        0.0
+    }
+    fn viscosity(&self, _p: &Point<D>) -> f64 {
+        0.0
+    }
+    fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D] {
+        super::capillary_forcing(p, 1, form)
+    }
+}

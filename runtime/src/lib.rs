@@ -2,6 +2,8 @@
 #![warn(missing_docs)]
 
 pub mod mesh;
+pub mod config;
+pub mod io;
 pub mod interface;
 pub mod model;
 pub mod solver;

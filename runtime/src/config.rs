@@ -1,0 +1,605 @@
+//! The run configuration (`onsager run --config FILE.toml`): domain, mesh refinement,
+//! time stepping, output, model parameters and initial conditions. Unknown keys are
+//! rejected; [`RunConfig::validate`] reports every bad value at once.
+//!
+//! Initial conditions are a list of shapes, each assigning values to named model
+//! fields; later shapes override earlier ones through a smoothed indicator
+//! `χ = ½ (1 − tanh(2 d / W))` of the signed distance `d` to the shape (negative
+//! inside) and interface width `W` (χ goes from 0.88 to 0.12 over `W`):
+//! `ψ ← (1 − χ) ψ + χ v`. A `background` shape has `χ = 1` everywhere.
+//!
+//! ```toml
+//! [domain]
+//! geometry = "axisymmetric"
+//! hi = [60e-9, 80e-9]
+//! base_cells = [6, 8]
+//!
+//! [initial]
+//! width = 1e-9
+//! [[initial.shapes]]
+//! kind = "background"
+//! values = { phi = 0.0 }
+//! [[initial.shapes]]
+//! kind = "sphere"
+//! centre = [0.0, 20e-9]
+//! radius = 10e-9
+//! values = { phi = 1.0 }
+//! ```
+
+use crate::model::ModelInfo;
+use crate::solver::adapt::RegridPolicy;
+use crate::solver::{BoundaryKind, Domain, Geometry, Integrator, StepOptions};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Every problem found in a configuration, one per line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConfigError(pub Vec<String>);
+
+impl std::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "invalid configuration:")?;
+        for e in &self.0 {
+            write!(f, "\n  - {e}")?;
+        }
+        Ok(())
+    }
+}
+impl std::error::Error for ConfigError {}
+
+/// A whole run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// The computational box and its boundaries.
+    pub domain: DomainConfig,
+    /// Adaptive refinement.
+    #[serde(default)]
+    pub mesh: MeshConfig,
+    /// Time stepping.
+    #[serde(default)]
+    pub time: TimeConfig,
+    /// Output files.
+    #[serde(default)]
+    pub output: OutputConfig,
+    /// Model parameters overriding the declared defaults, by name (the model's units).
+    #[serde(default)]
+    pub params: BTreeMap<String, f64>,
+    /// Initial fields.
+    pub initial: InitialConfig,
+}
+
+/// The box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainConfig {
+    /// `cartesian` or `axisymmetric` (then axis 0 is r ≥ 0, axis 1 is z). Default
+    /// `cartesian`.
+    #[serde(default = "default_geometry")]
+    pub geometry: Geometry,
+    /// Lower corner, m, one entry per dimension. Default: the origin.
+    #[serde(default)]
+    pub lo: Option<Vec<f64>>,
+    /// Upper corner, m, one entry per dimension. Required.
+    pub hi: Vec<f64>,
+    /// Level-0 cells per axis (each positive). Required.
+    pub base_cells: Vec<usize>,
+    /// Per axis `[low side, high side]`, each `wall`, `symmetry` or `periodic`.
+    /// Default: walls, except `symmetry` at r = 0 in axisymmetric geometry.
+    #[serde(default)]
+    pub boundary: Option<Vec<[BoundaryKind; 2]>>,
+}
+
+fn default_geometry() -> Geometry {
+    Geometry::Cartesian
+}
+
+/// Refinement.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshConfig {
+    /// Deepest refinement level above the base grid. Default 0 (uniform).
+    #[serde(default)]
+    pub max_level: u8,
+    /// Regrid every this many steps; 0 never. Default 5.
+    #[serde(default = "default_regrid_every")]
+    pub regrid_every: u64,
+    /// Refine where a phase field lies strictly inside `[low, high]`. Default
+    /// `[0.01, 0.99]`.
+    #[serde(default = "default_band")]
+    pub band: [f64; 2],
+    /// Refine where `h |∇ψ|` of any field exceeds this (dimensionless). Default: off.
+    #[serde(default)]
+    pub gradient_threshold: Option<f64>,
+    /// Buffer of cells added around flagged cells. Default 2.
+    #[serde(default = "default_buffer")]
+    pub buffer: usize,
+}
+
+fn default_regrid_every() -> u64 {
+    5
+}
+fn default_band() -> [f64; 2] {
+    [0.01, 0.99]
+}
+fn default_buffer() -> usize {
+    2
+}
+
+impl Default for MeshConfig {
+    fn default() -> Self {
+        MeshConfig {
+            max_level: 0,
+            regrid_every: default_regrid_every(),
+            band: default_band(),
+            gradient_threshold: None,
+            buffer: default_buffer(),
+        }
+    }
+}
+
+/// Time stepping.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeConfig {
+    /// End time, s. Default 1e-9.
+    #[serde(default = "default_t_end")]
+    pub t_end: f64,
+    /// Stop after this many steps even before `t_end`. Default: no limit.
+    #[serde(default)]
+    pub max_steps: Option<u64>,
+    /// `forward_euler`, `ssp_rk2` or `ssp_rk3`. Default `ssp_rk3`.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Fraction of the stable explicit step, in (0, 1]. Default 0.9.
+    #[serde(default = "default_cfl")]
+    pub cfl: f64,
+    /// Upper bound on Δt, s. Default: none.
+    #[serde(default)]
+    pub dt_max: Option<f64>,
+    /// Fixed Δt instead of the automatic one, s. Default: automatic.
+    #[serde(default)]
+    pub dt_fixed: Option<f64>,
+    /// Recompute the automatic Δt every this many steps. Default 1.
+    #[serde(default = "one")]
+    pub dt_every: u64,
+}
+
+fn default_t_end() -> f64 {
+    1e-9
+}
+fn default_cfl() -> f64 {
+    0.9
+}
+fn one() -> u64 {
+    1
+}
+
+impl Default for TimeConfig {
+    fn default() -> Self {
+        TimeConfig {
+            t_end: default_t_end(),
+            max_steps: None,
+            integrator: Integrator::default(),
+            cfl: default_cfl(),
+            dt_max: None,
+            dt_fixed: None,
+            dt_every: 1,
+        }
+    }
+}
+
+/// Output.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Number of VTK files written at equal time intervals over `[0, t_end]` (plus
+    /// the initial state); 0 none. Default 10.
+    #[serde(default = "default_vtk_frames")]
+    pub vtk_frames: u64,
+    /// Append a CSV row every this many steps (and at every VTK time); 0 only at
+    /// VTK times. Default 10.
+    #[serde(default = "default_csv_every")]
+    pub csv_every: u64,
+    /// Write a checkpoint every this many steps and at the end; 0 only at the end.
+    /// Default 0.
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+fn default_vtk_frames() -> u64 {
+    10
+}
+fn default_csv_every() -> u64 {
+    10
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        OutputConfig {
+            vtk_frames: default_vtk_frames(),
+            csv_every: default_csv_every(),
+            checkpoint_every: 0,
+        }
+    }
+}
+
+/// Initial conditions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialConfig {
+    /// Interface width `W`, m (> 0): the 88 %–12 % distance of the tanh profile.
+    pub width: f64,
+    /// Shapes in order, later ones overriding earlier ones.
+    pub shapes: Vec<Shape>,
+}
+
+/// One shape of the initial condition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    /// The whole domain.
+    Background {
+        /// Field name → value.
+        values: BTreeMap<String, f64>,
+    },
+    /// The half-space `x_axis < below` (or `x_axis > above`).
+    HalfSpace {
+        /// Axis index; default the last one (z).
+        #[serde(default)]
+        axis: Option<usize>,
+        /// Inside where the coordinate is below this, m.
+        #[serde(default)]
+        below: Option<f64>,
+        /// Inside where the coordinate is above this, m.
+        #[serde(default)]
+        above: Option<f64>,
+        /// Override of the interface width, m.
+        #[serde(default)]
+        width: Option<f64>,
+        /// Field name → value.
+        values: BTreeMap<String, f64>,
+    },
+    /// A sphere (disc in 2D Cartesian, sphere in axisymmetric) of centre and radius.
+    Sphere {
+        /// Centre, m, one entry per dimension.
+        centre: Vec<f64>,
+        /// Radius, m (> 0).
+        radius: f64,
+        /// Override of the interface width, m.
+        #[serde(default)]
+        width: Option<f64>,
+        /// Field name → value.
+        values: BTreeMap<String, f64>,
+    },
+}
+
+impl Shape {
+    fn values(&self) -> &BTreeMap<String, f64> {
+        match self {
+            Shape::Background { values }
+            | Shape::HalfSpace { values, .. }
+            | Shape::Sphere { values, .. } => values,
+        }
+    }
+
+    /// The smoothed indicator χ at `x` with default width `w`.
+    pub fn indicator(&self, x: &[f64], w: f64) -> f64 {
+        let (d, w) = match self {
+            Shape::Background { .. } => return 1.0,
+            Shape::HalfSpace {
+                axis,
+                below,
+                above,
+                width,
+                ..
+            } => {
+                let a = axis.unwrap_or(x.len() - 1);
+                let d = match (below, above) {
+                    (Some(h), _) => x[a] - h,
+                    (None, Some(h)) => h - x[a],
+                    (None, None) => f64::INFINITY,
+                };
+                (d, width.unwrap_or(w))
+            }
+            Shape::Sphere {
+                centre,
+                radius,
+                width,
+                ..
+            } => {
+                let r2: f64 = x.iter().zip(centre).map(|(x, c)| (x - c) * (x - c)).sum();
+                (r2.sqrt() - radius, width.unwrap_or(w))
+            }
+        };
+        0.5 * (1.0 - (2.0 * d / w).tanh())
+    }
+}
+
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+impl RunConfig {
+    /// Parse TOML (unknown keys and wrong types are errors with line numbers).
+    pub fn from_toml_str(s: &str) -> Result<Self, ConfigError> {
+        toml::from_str(s).map_err(|e| ConfigError(vec![e.to_string()]))
+    }
+
+    /// Every problem with this configuration for a `dim`-dimensional run of the
+    /// model described by `info`.
+    pub fn validate(&self, info: &ModelInfo, dim: usize) -> Result<(), ConfigError> {
+        let mut e = Vec::new();
+        let d = &self.domain;
+        let lo = d.lo.clone().unwrap_or(vec![0.0; dim]);
+        if lo.len() != dim {
+            e.push(format!(
+                "domain.lo has {} entries, the run is {dim}-dimensional",
+                lo.len()
+            ));
+        }
+        if d.hi.len() != dim {
+            e.push(format!(
+                "domain.hi has {} entries, the run is {dim}-dimensional",
+                d.hi.len()
+            ));
+        }
+        if d.base_cells.len() != dim {
+            e.push(format!(
+                "domain.base_cells has {} entries, the run is {dim}-dimensional",
+                d.base_cells.len()
+            ));
+        }
+        for (a, (l, h)) in lo.iter().zip(&d.hi).enumerate() {
+            if !(l.is_finite() && h.is_finite() && h > l) {
+                e.push(format!(
+                    "domain: axis {a} has size {} m (hi {h} − lo {l}); it must be positive",
+                    h - l
+                ));
+            }
+        }
+        for (a, &n) in d.base_cells.iter().enumerate() {
+            if n == 0 {
+                e.push(format!("domain.base_cells[{a}] is 0; it must be positive"));
+            }
+        }
+        if let Some(b) = &d.boundary {
+            if b.len() != dim {
+                e.push(format!(
+                    "domain.boundary has {} entries, the run is {dim}-dimensional",
+                    b.len()
+                ));
+            }
+        }
+        if let Some(b) = &d.boundary {
+            for (a, sides) in b.iter().enumerate() {
+                let p = sides.map(|s| s == BoundaryKind::Periodic);
+                if p[0] != p[1] {
+                    e.push(format!(
+                        "domain.boundary[{a}]: periodic must be set on both sides"
+                    ));
+                }
+            }
+        }
+        if d.geometry == Geometry::Axisymmetric {
+            if dim != 2 {
+                e.push(format!(
+                    "domain: axisymmetric geometry needs 2 dimensions (r, z), not {dim}"
+                ));
+            }
+            if lo.first().is_some_and(|&r| r < 0.0) {
+                e.push(format!(
+                    "domain.lo[0] = {} m: r must be non-negative",
+                    lo[0]
+                ));
+            }
+            if d.boundary
+                .as_ref()
+                .is_some_and(|b| b.first().is_some_and(|s| s[0] == BoundaryKind::Periodic))
+            {
+                e.push("domain.boundary[0]: the r axis cannot be periodic".into());
+            }
+        }
+        let m = &self.mesh;
+        if !(m.band[0] < m.band[1]) {
+            e.push(format!(
+                "mesh.band [{}, {}] must have low < high",
+                m.band[0], m.band[1]
+            ));
+        }
+        if let Some(t) = m.gradient_threshold {
+            if !positive(t) {
+                e.push(format!("mesh.gradient_threshold {t} must be positive"));
+            }
+        }
+        if m.max_level > crate::solver::cells::MAX_LEVEL {
+            e.push(format!(
+                "mesh.max_level {} above the supported {}",
+                m.max_level,
+                crate::solver::cells::MAX_LEVEL
+            ));
+        }
+        let t = &self.time;
+        if !positive(t.t_end) {
+            e.push(format!("time.t_end {} s must be positive", t.t_end));
+        }
+        if !(t.cfl > 0.0 && t.cfl <= 1.0) {
+            e.push(format!("time.cfl {} must lie in (0, 1]", t.cfl));
+        }
+        for (k, v) in [("time.dt_max", t.dt_max), ("time.dt_fixed", t.dt_fixed)] {
+            if let Some(v) = v {
+                if !positive(v) {
+                    e.push(format!("{k} {v} s must be positive"));
+                }
+            }
+        }
+        if t.dt_every == 0 {
+            e.push("time.dt_every must be at least 1".into());
+        }
+        for (name, v) in &self.params {
+            if !info.params.iter().any(|p| p.name == name) {
+                let known: Vec<_> = info.params.iter().map(|p| p.name).collect();
+                e.push(format!(
+                    "params.{name}: model `{}` has no such parameter (known: {})",
+                    info.name,
+                    known.join(", ")
+                ));
+            } else if !v.is_finite() {
+                e.push(format!("params.{name} = {v} must be finite"));
+            }
+        }
+        let ic = &self.initial;
+        if !positive(ic.width) {
+            e.push(format!("initial.width {} m must be positive", ic.width));
+        }
+        let known: Vec<&str> = info.fields.iter().map(|f| f.name).collect();
+        for (i, s) in ic.shapes.iter().enumerate() {
+            for (name, v) in s.values() {
+                if !known.contains(&name.as_str()) {
+                    let dep = info.dependent.iter().any(|d| d.name == name);
+                    e.push(if dep {
+                        format!(
+                            "initial.shapes[{i}]: `{name}` is a dependent field of `{}`; set the independent ones ({})",
+                            info.name,
+                            known.join(", ")
+                        )
+                    } else {
+                        format!(
+                            "initial.shapes[{i}]: model `{}` has no field `{name}` (fields: {})",
+                            info.name,
+                            known.join(", ")
+                        )
+                    });
+                }
+                if !v.is_finite() {
+                    e.push(format!(
+                        "initial.shapes[{i}].values.{name} = {v} must be finite"
+                    ));
+                }
+            }
+            match s {
+                Shape::Background { .. } => {}
+                Shape::HalfSpace {
+                    axis,
+                    below,
+                    above,
+                    width,
+                    ..
+                } => {
+                    if axis.is_some_and(|a| a >= dim) {
+                        e.push(format!(
+                            "initial.shapes[{i}]: axis {} out of range for {dim} dimensions",
+                            axis.unwrap()
+                        ));
+                    }
+                    if below.is_some() == above.is_some() {
+                        e.push(format!("initial.shapes[{i}]: a half_space needs exactly one of `below`, `above`"));
+                    }
+                    if width.is_some_and(|w| !positive(w)) {
+                        e.push(format!("initial.shapes[{i}]: width must be positive"));
+                    }
+                }
+                Shape::Sphere {
+                    centre,
+                    radius,
+                    width,
+                    ..
+                } => {
+                    if centre.len() != dim {
+                        e.push(format!("initial.shapes[{i}]: centre has {} entries, the run is {dim}-dimensional", centre.len()));
+                    }
+                    if !positive(*radius) {
+                        e.push(format!(
+                            "initial.shapes[{i}]: radius {radius} m must be positive"
+                        ));
+                    }
+                    if width.is_some_and(|w| !positive(w)) {
+                        e.push(format!("initial.shapes[{i}]: width must be positive"));
+                    }
+                }
+            }
+        }
+        for f in &known {
+            let covered = ic
+                .shapes
+                .iter()
+                .any(|s| matches!(s, Shape::Background { values } if values.contains_key(*f)));
+            if !covered {
+                e.push(format!(
+                    "initial: field `{f}` has no value in a `background` shape"
+                ));
+            }
+        }
+        if e.is_empty() {
+            Ok(())
+        } else {
+            Err(ConfigError(e))
+        }
+    }
+
+    /// The domain of a `D`-dimensional run (call [`RunConfig::validate`] first).
+    pub fn domain<const D: usize>(&self) -> Result<Domain<D>, ConfigError> {
+        let d = &self.domain;
+        if d.hi.len() != D || d.base_cells.len() != D {
+            return Err(ConfigError(vec![format!(
+                "domain needs {D} entries per axis"
+            )]));
+        }
+        let lo = d.lo.clone().unwrap_or(vec![0.0; D]);
+        let out = Domain {
+            lo: std::array::from_fn(|a| lo[a]),
+            hi: std::array::from_fn(|a| d.hi[a]),
+            base_cells: std::array::from_fn(|a| d.base_cells[a]),
+            geometry: d.geometry,
+            boundary: std::array::from_fn(|a| match &d.boundary {
+                Some(b) => b[a],
+                None if a == 0 && d.geometry == Geometry::Axisymmetric && lo[0] == 0.0 => {
+                    [BoundaryKind::Symmetry, BoundaryKind::Wall]
+                }
+                None => [BoundaryKind::Wall; 2],
+            }),
+        };
+        out.validate()
+            .map_err(|e| ConfigError(vec![format!("domain: {}", e.0)]))?;
+        Ok(out)
+    }
+
+    /// Stepping options.
+    pub fn step_options(&self) -> StepOptions {
+        StepOptions {
+            integrator: self.time.integrator,
+            cfl: self.time.cfl,
+            dt_max: self.time.dt_max.unwrap_or(f64::INFINITY),
+            dt_fixed: self.time.dt_fixed,
+            dt_every: self.time.dt_every,
+            regrid_every: if self.mesh.max_level > 0 {
+                self.mesh.regrid_every
+            } else {
+                0
+            },
+        }
+    }
+
+    /// Refinement policy (none for a uniform mesh).
+    pub fn regrid_policy(&self) -> Option<RegridPolicy> {
+        (self.mesh.max_level > 0).then_some(RegridPolicy {
+            max_level: self.mesh.max_level,
+            band: self.mesh.band,
+            gradient_threshold: self.mesh.gradient_threshold,
+            buffer: self.mesh.buffer,
+        })
+    }
+
+    /// The initial fields at `x` into `out` (independent fields of `info`, in order).
+    pub fn initial_value(&self, info: &ModelInfo, x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for s in &self.initial.shapes {
+            let chi = s.indicator(x, self.initial.width);
+            for (name, v) in s.values() {
+                if let Some(k) = info.fields.iter().position(|f| f.name == name) {
+                    out[k] = (1.0 - chi) * out[k] + chi * v;
+                }
+            }
+        }
+    }
+}

@@ -130,6 +130,14 @@ pub fn eval_binary(op: BinaryOp, a: f64, b: f64) -> f64 {
     }
 }
 
+fn read(vals: &[f64], leaf: &dyn Fn(&Leaf) -> f64, o: &Operand) -> f64 {
+    match o {
+        Operand::Stmt(i) => vals[*i],
+        Operand::Leaf(l) => leaf(l),
+        Operand::Num(v) => *v,
+    }
+}
+
 impl Program {
     /// Total weight of the statements in the cost model.
     pub fn cost(&self) -> f64 {
@@ -159,16 +167,9 @@ impl Program {
         }
         seen
     }
-    /// Run the program with `leaf` giving each leaf's value; returns the outputs.
-    pub fn eval_with(&self, leaf: &dyn Fn(&Leaf) -> f64) -> Vec<f64> {
+    /// The value of every statement, in order, with `leaf` giving each leaf's value.
+    pub fn stmt_values(&self, leaf: &dyn Fn(&Leaf) -> f64) -> Vec<f64> {
         let mut vals: Vec<f64> = Vec::with_capacity(self.stmts.len());
-        fn read(vals: &[f64], leaf: &dyn Fn(&Leaf) -> f64, o: &Operand) -> f64 {
-            match o {
-                Operand::Stmt(i) => vals[*i],
-                Operand::Leaf(l) => leaf(l),
-                Operand::Num(v) => *v,
-            }
-        }
         for s in &self.stmts {
             let v = match s {
                 Stmt::Unary(op, a) => eval_unary(*op, read(&vals, leaf, a)),
@@ -192,6 +193,11 @@ impl Program {
             };
             vals.push(v);
         }
+        vals
+    }
+    /// Run the program with `leaf` giving each leaf's value; returns the outputs.
+    pub fn eval_with(&self, leaf: &dyn Fn(&Leaf) -> f64) -> Vec<f64> {
+        let vals = self.stmt_values(leaf);
         self.outputs.iter().map(|o| read(&vals, leaf, o)).collect()
     }
     /// Run the program with the leaves bound in `env` (the interpreter's lookup).

@@ -1,0 +1,123 @@
+//! Restart and determinism: a run checkpointed halfway and restored continues bit for
+//! bit (identical checkpoint bytes at the end, regridding included), and the same run
+//! on 1 and 2 threads gives identical bytes.
+
+mod solver_models;
+
+use onsager_runtime::io::checkpoint;
+use onsager_runtime::solver::adapt::RegridPolicy;
+use onsager_runtime::solver::{
+    BoundaryKind, Domain, Geometry, Integrator, Simulation, StepOptions,
+};
+use solver_models::Diffusion;
+
+const MODEL: Diffusion = Diffusion { d: 1.0 };
+
+fn simulation() -> Simulation<2, Diffusion> {
+    let domain = Domain {
+        lo: [0.0, 0.0],
+        hi: [1.0, 1.0],
+        base_cells: [16, 16],
+        geometry: Geometry::Axisymmetric,
+        boundary: [
+            [BoundaryKind::Symmetry, BoundaryKind::Wall],
+            [BoundaryKind::Wall; 2],
+        ],
+    };
+    let policy = RegridPolicy {
+        max_level: 2,
+        band: [0.01, 0.99],
+        gradient_threshold: Some(0.02),
+        buffer: 1,
+    };
+    let mut sim = Simulation::with_initial(MODEL, domain, Some(policy), |x, out| {
+        let r = (x[0] * x[0] + (x[1] - 0.4).powi(2)).sqrt();
+        out[0] = 1.0 + 0.5 * (1.0 - ((r - 0.3) / 0.02).tanh());
+    })
+    .unwrap();
+    sim.options = StepOptions {
+        integrator: Integrator::SspRk3,
+        cfl: 0.9,
+        regrid_every: 3,
+        ..StepOptions::default()
+    };
+    assert!(
+        sim.mesh().len() > 512,
+        "several parallel chunks: {} cells",
+        sim.mesh().len()
+    );
+    sim
+}
+
+fn advance(sim: &mut Simulation<2, Diffusion>, steps: usize) {
+    for _ in 0..steps {
+        sim.advance(f64::INFINITY).unwrap();
+    }
+}
+
+#[test]
+fn restart_continues_bit_for_bit() {
+    let mut straight = simulation();
+    let initial = straight.mesh().leaves.clone();
+    advance(&mut straight, 60);
+    assert_ne!(initial, straight.mesh().leaves, "the run must regrid");
+
+    let mut first = simulation();
+    advance(&mut first, 30);
+    let dir = std::env::temp_dir().join(format!("onsager-restart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("half.ckpt");
+    checkpoint::write(&path, &first).unwrap();
+    drop(first);
+    let mut resumed = checkpoint::read::<2, _>(MODEL, &path).unwrap();
+    assert_eq!(resumed.step_count(), 30);
+    advance(&mut resumed, 30);
+    std::fs::remove_dir_all(&dir).unwrap();
+
+    assert_eq!(straight.mesh().leaves, resumed.mesh().leaves);
+    assert_eq!(straight.time().to_bits(), resumed.time().to_bits());
+    assert!(straight
+        .state()
+        .iter()
+        .zip(resumed.state())
+        .all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert_eq!(
+        checkpoint::to_bytes(&straight),
+        checkpoint::to_bytes(&resumed)
+    );
+}
+
+#[test]
+fn corrupt_checkpoint_is_rejected() {
+    let sim = simulation();
+    let mut bytes = checkpoint::to_bytes(&sim);
+    let i = bytes.len() / 2;
+    bytes[i] ^= 1;
+    let err = checkpoint::from_bytes::<2, _>(MODEL, &bytes).err().unwrap();
+    assert!(err.to_string().contains("checksum"), "{err}");
+    let short = &checkpoint::to_bytes(&sim)[..100];
+    assert!(checkpoint::from_bytes::<2, _>(MODEL, short).is_err());
+}
+
+#[test]
+fn identical_bytes_on_one_and_two_threads() {
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut sim = simulation();
+                advance(&mut sim, 40);
+                let t = sim.totals();
+                (checkpoint::to_bytes(&sim), t.free_energy.to_bits())
+            })
+    };
+    let (one, e1) = run(1);
+    let (two, e2) = run(2);
+    assert_eq!(e1, e2);
+    assert!(
+        one == two,
+        "checkpoint bytes differ between 1 and 2 threads"
+    );
+}

@@ -144,7 +144,10 @@ fn profile_matches_the_tanh_kink_at_second_order() {
     // h = ℓ/4, ℓ/8, ℓ/16: the max error falls by 4 per halving (order 2 ± 0.2).
     for k in 0..2 {
         let order = (errors[k] / errors[k + 1]).log2();
-        assert!((order - 2.0).abs() < 0.2, "errors {errors:?}, order {order}");
+        assert!(
+            (order - 2.0).abs() < 0.2,
+            "errors {errors:?}, order {order}"
+        );
     }
     assert!(errors[2] < 2e-3, "errors {errors:?}");
 }
@@ -164,5 +167,9 @@ fn sigma_converges_to_sqrt_2_kappa_w_over_6() {
     let err_fine = ((finest - exact) / exact).abs();
     let err_ext = ((study.sigma - exact) / exact).abs();
     assert!(err_fine < 1e-3, "finest σ {finest} vs {exact}");
-    assert!(err_ext < 1e-5 && err_ext < 0.05 * err_fine, "extrapolated {} vs {exact}", study.sigma);
+    assert!(
+        err_ext < 1e-5 && err_ext < 0.05 * err_fine,
+        "extrapolated {} vs {exact}",
+        study.sigma
+    );
 }

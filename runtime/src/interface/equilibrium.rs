@@ -255,9 +255,7 @@ pub fn solve_equilibrium(
         }
         EquilibriumStart::Centroid => (vec![ev.centroid_composition(); p], mu_fixed.clone()),
         EquilibriumStart::Given { compositions, mu } => {
-            if compositions.len() != p
-                || compositions.iter().any(|c| c.len() != n)
-                || mu.len() != n
+            if compositions.len() != p || compositions.iter().any(|c| c.len() != n) || mu.len() != n
             {
                 return Err(InterfaceError::BadOption(format!(
                     "the given start needs {p} compositions of {n} species and {n} potentials"
@@ -388,7 +386,7 @@ fn phase_only_equilibrium(
         .iter()
         .map(|w| (w - omegas[0]).abs() / scale)
         .fold(0.0, f64::max);
-    if !(residual <= tolerance) {
+    if residual.is_nan() || residual > tolerance {
         return Err(InterfaceError::EquilibriumFailed(format!(
             "without species the phases coexist only at equal energies, got {omegas:?}"
         )));

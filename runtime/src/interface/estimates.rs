@@ -207,12 +207,18 @@ fn param(model: &dyn Model<1>, role: &str, name: &str) -> Result<f64, InterfaceE
         })
 }
 
-fn lookup<'a>(table: &'a [(String, String)], key: &str, what: &str) -> Result<&'a str, InterfaceError> {
+fn lookup<'a>(
+    table: &'a [(String, String)],
+    key: &str,
+    what: &str,
+) -> Result<&'a str, InterfaceError> {
     table
         .iter()
         .find(|(k, _)| k == key)
         .map(|(_, v)| v.as_str())
-        .ok_or_else(|| InterfaceError::BadOption(format!("the parameter map has no {what} for `{key}`")))
+        .ok_or_else(|| {
+            InterfaceError::BadOption(format!("the parameter map has no {what} for `{key}`"))
+        })
 }
 
 fn pair_name(a: &str, b: &str) -> String {
@@ -245,9 +251,15 @@ pub fn interfaces_report(
     let mut mob = BTreeMap::new();
     for phase in &eq.phases {
         let n = lookup(&pm.gradient_coefficients, phase, "gradient coefficient")?;
-        eps2.insert(phase.clone(), param(model, &format!("eps² of phase {phase}"), n)?);
+        eps2.insert(
+            phase.clone(),
+            param(model, &format!("eps² of phase {phase}"), n)?,
+        );
         let n = lookup(&pm.species_mobilities, phase, "species mobility")?;
-        mob.insert(phase.clone(), param(model, &format!("species mobility of phase {phase}"), n)?);
+        mob.insert(
+            phase.clone(),
+            param(model, &format!("species mobility of phase {phase}"), n)?,
+        );
     }
     let mut pairs = Vec::new();
     for i in 0..eq.phases.len() {
@@ -262,7 +274,11 @@ pub fn interfaces_report(
     let mut k_coeff = BTreeMap::new();
     for [a, b] in &pairs {
         let name = pair_name(a, b);
-        let w = param(model, &format!("barrier W of pair {name}"), lookup(&pm.barriers, &name, "barrier")?)?;
+        let w = param(
+            model,
+            &format!("barrier W of pair {name}"),
+            lookup(&pm.barriers, &name, "barrier")?,
+        )?;
         let e = eps2[a] + eps2[b];
         let sigma = 0.25 * (w * e / v_m).sqrt();
         let delta = 2.0 * (v_m * e / w).sqrt();

@@ -23,9 +23,7 @@ pub use estimates::{
     interfaces_report, Angle, Angles, InterfaceOptions, InterfaceReport, ParameterMap,
     PecletNumbers,
 };
-pub use profile::{
-    pair_profile, sigma_study, PairProfile, ProfileOptions, SigmaLevel, SigmaStudy,
-};
+pub use profile::{pair_profile, sigma_study, PairProfile, ProfileOptions, SigmaLevel, SigmaStudy};
 
 use crate::model::{DependentInfo, FieldKind, Model, Point};
 

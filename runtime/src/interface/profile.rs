@@ -48,8 +48,19 @@ pub struct ProfileOptions {
     pub tolerance: f64,
     /// Maximum pseudo-time steps per level.
     pub max_steps: usize,
-    /// Cap of the pseudo-time step times the bulk curvature `κ/ℓ²`.
+    /// Cap of the pseudo-time step times the bulk curvature `κ/ℓ²` on the
+    /// coarsest level, which starts from the perturbed tanh: below 1 so that
+    /// unstable modes grow and the flow leaves a saddle.
     pub dt_cap: f64,
+    /// The same cap on the finer levels, which start from the interpolated
+    /// relaxed coarser profile (already off any saddle): large, so the steps
+    /// approach Newton's, but finite so that the nearly free translation of the
+    /// interface is not amplified.
+    pub dt_cap_refined: f64,
+    /// Constrain the path to the pair's binary edge (the other phases held at
+    /// 0): the residual and Jacobian are projected on the edge direction. Off by
+    /// default; for checks against quadrature along the edge.
+    pub binary_edge: bool,
 }
 
 impl Default for ProfileOptions {
@@ -63,6 +74,8 @@ impl Default for ProfileOptions {
             tolerance: 1e-10,
             max_steps: 3000,
             dt_cap: 0.5,
+            dt_cap_refined: 1e3,
+            binary_edge: false,
         }
     }
 }
@@ -88,7 +101,7 @@ pub struct PairProfile {
     pub steps: usize,
     /// Final max |δΩ/δφ| relative to the bulk curvature.
     pub residual: f64,
-    /// Max over the path of the phases other than the pair.
+    /// Max over the path of |φ| of the phases other than the pair.
     pub third_phase_max: f64,
     /// The explicit scheme's stable pseudo-time step `h²/(2κ)` (unit mobility).
     pub explicit_dt: f64,
@@ -109,7 +122,7 @@ pub struct SigmaLevel {
     pub sigma: f64,
     /// Pseudo-time steps to converge.
     pub steps: usize,
-    /// Max of the phases other than the pair along the path.
+    /// Max of |φ| of the phases other than the pair along the path.
     pub third_phase_max: f64,
 }
 
@@ -132,7 +145,7 @@ pub struct SigmaStudy {
     pub extrapolated: f64,
     /// The returned σ: the extrapolated value (the finest level if only one).
     pub sigma: f64,
-    /// Max of the phases other than the pair on the finest level.
+    /// Max of |φ| of the phases other than the pair on the finest level.
     pub third_phase_max: f64,
     /// Pseudo-time steps the explicit scheme's stable step would need for the
     /// pseudo-time the finest level took.
@@ -186,7 +199,12 @@ fn path_scale(
         ev.solve_composition(&phi, &eq.mu, &mut x, eq.energy_scale, composition_tol())?;
         omega_max = omega_max.max(ev.grand_potential(&phi, &x, &eq.mu) - eq.omega);
         if i == 10 {
-            kappa = 2.0 * ev.gradient_energy(&phi, &x, &dir);
+            // κ = d·∂f/∂φ'(d) for the unit-speed path d: this is 2 g(d) for a
+            // gradient energy quadratic in φ', without the cancellation of
+            // `energy_density − bulk_energy` at an O(1) gradient.
+            let mut flux = vec![0.0; m];
+            ev.phase_flux(&phi, &x, &dir, &mut flux);
+            kappa = flux.iter().zip(&dir).map(|(f, d)| f * d).sum();
         }
     }
     if omega_max <= 0.0 || kappa <= 0.0 || !omega_max.is_finite() || !kappa.is_finite() {
@@ -228,11 +246,23 @@ fn block_thomas(lo: &[f64], di: &[f64], up: &[f64], b: &mut [f64], m: usize) -> 
         dprime.copy_from_slice(&di[i * mm..(i + 1) * mm]);
         let mut rhs: Vec<f64> = b[i * m..(i + 1) * m].to_vec();
         if i > 0 {
-            mat_mul(&lo[i * mm..(i + 1) * mm], &c[(i - 1) * mm..i * mm], m, m, &mut tmp);
+            mat_mul(
+                &lo[i * mm..(i + 1) * mm],
+                &c[(i - 1) * mm..i * mm],
+                m,
+                m,
+                &mut tmp,
+            );
             for k in 0..mm {
                 dprime[k] -= tmp[k];
             }
-            mat_mul(&lo[i * mm..(i + 1) * mm], &g[(i - 1) * m..i * m], m, 1, &mut tmpv);
+            mat_mul(
+                &lo[i * mm..(i + 1) * mm],
+                &g[(i - 1) * m..i * m],
+                m,
+                1,
+                &mut tmpv,
+            );
             for k in 0..m {
                 rhs[k] -= tmpv[k];
             }
@@ -296,8 +326,14 @@ impl Relaxer<'_, '_> {
     fn face_flux(&mut self, phi: &[Vec<f64>], x: &[Vec<f64>], i: usize, out: &mut [f64]) {
         let m = self.m;
         let avg: Vec<f64> = (0..m).map(|k| 0.5 * (phi[i][k] + phi[i + 1][k])).collect();
-        let xa: Vec<f64> = x[i].iter().zip(&x[i + 1]).map(|(a, b)| 0.5 * (a + b)).collect();
-        let d: Vec<f64> = (0..m).map(|k| (phi[i + 1][k] - phi[i][k]) / self.h).collect();
+        let xa: Vec<f64> = x[i]
+            .iter()
+            .zip(&x[i + 1])
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        let d: Vec<f64> = (0..m)
+            .map(|k| (phi[i + 1][k] - phi[i][k]) / self.h)
+            .collect();
         self.ev.phase_flux(&avg, &xa, &d, out);
     }
 
@@ -432,11 +468,48 @@ impl Relaxer<'_, '_> {
         }
         for i in 0..n - 1 {
             let avg: Vec<f64> = (0..m).map(|k| 0.5 * (phi[i][k] + phi[i + 1][k])).collect();
-            let xa: Vec<f64> = x[i].iter().zip(&x[i + 1]).map(|(a, b)| 0.5 * (a + b)).collect();
-            let d: Vec<f64> = (0..m).map(|k| (phi[i + 1][k] - phi[i][k]) / self.h).collect();
+            let xa: Vec<f64> = x[i]
+                .iter()
+                .zip(&x[i + 1])
+                .map(|(a, b)| 0.5 * (a + b))
+                .collect();
+            let d: Vec<f64> = (0..m)
+                .map(|k| (phi[i + 1][k] - phi[i][k]) / self.h)
+                .collect();
             s += self.h * self.ev.gradient_energy(&avg, &xa, &d);
         }
         s
+    }
+}
+
+/// Project every node's m-vector of `v` on the direction `d`.
+fn project_nodes(v: &mut [f64], d: &[f64]) {
+    let m = d.len();
+    let dd: f64 = d.iter().map(|x| x * x).sum();
+    for chunk in v.chunks_mut(m) {
+        let c: f64 = chunk.iter().zip(d).map(|(a, b)| a * b).sum::<f64>() / dd;
+        for (x, dk) in chunk.iter_mut().zip(d) {
+            *x = c * dk;
+        }
+    }
+}
+
+/// Replace every m × m block B by `P B P`, `P = d dᵀ/|d|²`.
+fn project_blocks(blocks: &mut [f64], d: &[f64]) {
+    let m = d.len();
+    let dd: f64 = d.iter().map(|x| x * x).sum();
+    for b in blocks.chunks_mut(m * m) {
+        let mut dbd = 0.0;
+        for i in 0..m {
+            for j in 0..m {
+                dbd += d[i] * b[i * m + j] * d[j];
+            }
+        }
+        for i in 0..m {
+            for j in 0..m {
+                b[i * m + j] = d[i] * d[j] * dbd / (dd * dd);
+            }
+        }
     }
 }
 
@@ -482,7 +555,10 @@ fn relax(
                 let j = (t.floor() as usize).min(coarse.z.len() - 2);
                 let w = t - j as f64;
                 let lerp = |u: &[f64], v: &[f64]| -> Vec<f64> {
-                    u.iter().zip(v).map(|(p, q)| (1.0 - w) * p + w * q).collect()
+                    u.iter()
+                        .zip(v)
+                        .map(|(p, q)| (1.0 - w) * p + w * q)
+                        .collect()
                 };
                 phi.push(lerp(&coarse.phi[j], &coarse.phi[j + 1]));
                 x.push(lerp(&coarse.x[j], &coarse.x[j + 1]));
@@ -509,7 +585,12 @@ fn relax(
                 let mut others = 0.0;
                 for (g, v) in vals.iter_mut().enumerate() {
                     if g != pa && g != pb {
-                        *v = opts.perturbation * 4.0 * s * (1.0 - s) * (1.0 + 0.5 * rng.next_unit());
+                        let amplitude = if opts.binary_edge {
+                            0.0
+                        } else {
+                            opts.perturbation
+                        };
+                        *v = amplitude * 4.0 * s * (1.0 - s) * (1.0 + 0.5 * rng.next_unit());
                         others += *v;
                     }
                 }
@@ -531,7 +612,11 @@ fn relax(
     x[n - 1] = eq.compositions[b].clone();
 
     let curvature = scale.kappa / (scale.length * scale.length);
-    let dt_cap = opts.dt_cap / curvature;
+    let dt_cap = if start.is_some() {
+        opts.dt_cap_refined
+    } else {
+        opts.dt_cap
+    } / curvature;
     let explicit_dt = h * h / (2.0 * scale.kappa);
     let mut rel = Relaxer {
         ev,
@@ -547,7 +632,11 @@ fn relax(
     let mut lo = vec![0.0; nint * m * m];
     let mut di = vec![0.0; nint * m * m];
     let mut up = vec![0.0; nint * m * m];
+    let edge: Vec<f64> = (0..m).map(|k| vb[k] - va[k]).collect();
     rel.residual(&phi, &x, &mut r);
+    if opts.binary_edge {
+        project_nodes(&mut r, &edge);
+    }
     let mut norm = max_abs(&r) / curvature;
     let mut dt = dt_cap;
     let mut steps = 0;
@@ -561,6 +650,11 @@ fn relax(
         }
         steps += 1;
         rel.jacobian(&phi, &x, &mut lo, &mut di, &mut up)?;
+        if opts.binary_edge {
+            project_blocks(&mut lo, &edge);
+            project_blocks(&mut di, &edge);
+            project_blocks(&mut up, &edge);
+        }
         let mut accepted = false;
         for _ in 0..30 {
             let mut dmat = di.clone();
@@ -587,6 +681,9 @@ fn relax(
             }
             let mut r_new = vec![0.0; nint * m];
             rel.residual(&phi_new, &x_new, &mut r_new);
+            if opts.binary_edge {
+                project_nodes(&mut r_new, &edge);
+            }
             let norm_new = max_abs(&r_new) / curvature;
             if !norm_new.is_finite() {
                 dt *= 0.5;
@@ -621,7 +718,7 @@ fn relax(
             v.iter()
                 .enumerate()
                 .filter(|(g, _)| *g != pa && *g != pb)
-                .map(|(_, &val)| val)
+                .map(|(_, &val)| val.abs())
                 .collect::<Vec<f64>>()
         })
         .fold(0.0_f64, f64::max);

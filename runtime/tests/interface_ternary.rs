@@ -1,0 +1,652 @@
+//! The interface tool on a hand-written `Model<1>` of the reference model's bulk
+//! and gradient energy (spec §2, Table 1), against independent derivations:
+//!
+//! - the common tangent of ideal solutions in closed form: at a vertex
+//!   `f^α = Σ_k x_k G_k^α + RT Σ_k x_k ln x_k` (per mole), and equal
+//!   potentials and grand potentials give `x_k^α = a_k exp(−G_k^α/RT)` with
+//!   `a_k = exp(M_k/RT)` (`M_k` the chemical potentials) and `Σ_k x_k^α = 1`: a
+//!   linear system for the `a_k`;
+//! - σ of a pair whose path stays on its binary edge by quadrature of
+//!   `σ = ∫₀¹ sqrt(2κ ω(φ)) dφ`, where at fixed μ the composition minimum of an
+//!   ideal mixture is closed-form: `min_x Σ x_k c_k + RT Σ x_k ln x_k =
+//!   −RT ln Σ_k exp(−c_k/RT)`;
+//! - the §7 estimates from the Table 1 numbers, and the Neumann angles' sum 360°.
+
+#![allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+
+use onsager_runtime::interface::{
+    interfaces_report, sigma_study, solve_equilibrium, Equilibrium, EquilibriumOptions,
+    EquilibriumStart, InterfaceError, InterfaceOptions, ProfileOptions,
+};
+use onsager_runtime::model::{
+    DependentInfo, FieldInfo, FieldKind, Model, ModelInfo, ParamError, ParamInfo, Point,
+};
+
+const NAMES: [&str; 24] = [
+    "G_A_L", "G_B_L", "G_C_L", "G_A_S", "G_B_S", "G_C_S", "G_A_V", "G_B_V", "G_C_V", "T", "R",
+    "V_m", "W_LS", "W_LV", "W_SV", "W_LSV", "eps_L2", "eps_S2", "eps_V2", "M_A_L", "M_A_S",
+    "M_A_V", "M_phiL", "eta_L",
+];
+
+fn table1() -> [f64; 24] {
+    let ga = -5.0e3;
+    [
+        ga,
+        -0.5 * ga,
+        -0.5 * ga,
+        -0.5 * ga,
+        0.25 * ga,
+        -0.5 * ga,
+        -ga,
+        -2.0 * ga,
+        0.5 * ga,
+        450.0,
+        8.31,
+        1.0e-5,
+        1.24e5,
+        1.54e5,
+        3.22e5,
+        0.0,
+        7.38e-11,
+        4.32e-9,
+        4.54e-9,
+        2.67e-13,
+        2.67e-16,
+        2.67e-13,
+        5.0,
+        4.0e-3,
+    ]
+}
+
+static FIELDS: [FieldInfo; 4] = [
+    FieldInfo {
+        name: "phi_L",
+        kind: FieldKind::Phase,
+        has_gradient_energy: true,
+    },
+    FieldInfo {
+        name: "phi_S",
+        kind: FieldKind::Phase,
+        has_gradient_energy: true,
+    },
+    FieldInfo {
+        name: "x_A",
+        kind: FieldKind::Species,
+        has_gradient_energy: false,
+    },
+    FieldInfo {
+        name: "x_B",
+        kind: FieldKind::Species,
+        has_gradient_energy: false,
+    },
+];
+static DEPENDENT: [DependentInfo; 2] = [
+    DependentInfo {
+        name: "phi_V",
+        kind: FieldKind::Phase,
+        constant: 1.0,
+        terms: &[(-1.0, 0), (-1.0, 1)],
+    },
+    DependentInfo {
+        name: "x_C",
+        kind: FieldKind::Species,
+        constant: 1.0,
+        terms: &[(-1.0, 2), (-1.0, 3)],
+    },
+];
+static INFO: ModelInfo = ModelInfo {
+    name: "hand_dissolutive_wetting",
+    description: "hand-written bulk + gradient energy of spec §2",
+    fields: &FIELDS,
+    dependent: &DEPENDENT,
+    params: &[] as &[ParamInfo],
+    has_flow: false,
+    equations: &[],
+    stats: &[],
+    derive_seconds: 0.0,
+};
+
+struct Reference {
+    p: [f64; 24],
+}
+
+fn interp(p: f64) -> f64 {
+    p * p * p * (10.0 - 15.0 * p + 6.0 * p * p)
+}
+fn interp_d(p: f64) -> f64 {
+    30.0 * p * p * (1.0 - p) * (1.0 - p)
+}
+
+impl Reference {
+    fn get(&self, name: &str) -> f64 {
+        self.p[NAMES.iter().position(|n| *n == name).unwrap()]
+    }
+    /// °G_k^i for phase i ∈ {L, S, V}, species k ∈ {A, B, C}.
+    fn g0(&self, phase: usize, species: usize) -> f64 {
+        self.p[3 * phase + species]
+    }
+    fn rt(&self) -> f64 {
+        self.get("R") * self.get("T")
+    }
+    /// Phase weights (w_L, w_S, w_V) of the ideal solutions.
+    fn weights(phl: f64, phs: f64) -> [f64; 3] {
+        let (pl, ps) = (interp(phl), interp(phs));
+        [pl, ps, 1.0 - pl - ps]
+    }
+    fn barrier(&self, phl: f64, phs: f64) -> f64 {
+        let phv = 1.0 - phl - phs;
+        self.get("W_LS") * phl * phl * phs * phs
+            + self.get("W_LV") * phl * phl * phv * phv
+            + self.get("W_SV") * phs * phs * phv * phv
+            + self.get("W_LSV") * phl * phl * phs * phs * phv * phv
+    }
+    /// Molar Gibbs energy G_m.
+    fn g_m(&self, v: &[f64]) -> f64 {
+        let (phl, phs, xa, xb) = (v[0], v[1], v[2], v[3]);
+        let x = [xa, xb, 1.0 - xa - xb];
+        let w = Self::weights(phl, phs);
+        let mut g = 0.0;
+        for (i, wi) in w.iter().enumerate() {
+            for (k, xk) in x.iter().enumerate() {
+                g += wi * xk * self.g0(i, k);
+            }
+        }
+        g + self.rt() * x.iter().map(|xk| xk * xk.ln()).sum::<f64>() + self.barrier(phl, phs)
+    }
+}
+
+impl Model<1> for Reference {
+    fn info(&self) -> &'static ModelInfo {
+        &INFO
+    }
+    fn param(&self, name: &str) -> Option<f64> {
+        NAMES.iter().position(|n| *n == name).map(|i| self.p[i])
+    }
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        let i = NAMES
+            .iter()
+            .position(|n| *n == name)
+            .ok_or_else(|| ParamError::Unknown(name.into()))?;
+        self.p[i] = value;
+        Ok(())
+    }
+    fn bulk_energy(&self, p: &Point<1>) -> f64 {
+        self.g_m(p.value) / self.get("V_m")
+    }
+    fn energy_density(&self, p: &Point<1>) -> f64 {
+        let (gl, gs) = (p.grad[0][0], p.grad[1][0]);
+        self.bulk_energy(p)
+            + 0.5 * self.get("eps_L2") * gl * gl
+            + 0.5 * self.get("eps_S2") * gs * gs
+            + 0.5 * self.get("eps_V2") * (gl + gs) * (gl + gs)
+    }
+    fn local_potential(&self, p: &Point<1>, out: &mut [f64]) {
+        let v = p.value;
+        let (phl, phs, xa, xb) = (v[0], v[1], v[2], v[3]);
+        let phv = 1.0 - phl - phs;
+        let x = [xa, xb, 1.0 - xa - xb];
+        let gi = |i: usize| -> f64 {
+            (0..3).map(|k| x[k] * self.g0(i, k)).sum::<f64>()
+                + self.rt() * x.iter().map(|xk| xk * xk.ln()).sum::<f64>()
+        };
+        let (w_ls, w_lv, w_sv, w_lsv) = (
+            self.get("W_LS"),
+            self.get("W_LV"),
+            self.get("W_SV"),
+            self.get("W_LSV"),
+        );
+        // ∂/∂phi_L with phi_V = 1 − phi_L − phi_S.
+        let d_l = interp_d(phl) * (gi(0) - gi(2))
+            + w_ls * 2.0 * phl * phs * phs
+            + w_lv * (2.0 * phl * phv * phv - 2.0 * phl * phl * phv)
+            - w_sv * 2.0 * phs * phs * phv
+            + w_lsv * (2.0 * phl * phs * phs * phv * phv - 2.0 * phl * phl * phs * phs * phv);
+        let d_s = interp_d(phs) * (gi(1) - gi(2))
+            + w_ls * 2.0 * phs * phl * phl
+            + w_sv * (2.0 * phs * phv * phv - 2.0 * phs * phs * phv)
+            - w_lv * 2.0 * phl * phl * phv
+            + w_lsv * (2.0 * phs * phl * phl * phv * phv - 2.0 * phl * phl * phs * phs * phv);
+        let w = Self::weights(phl, phs);
+        let mut d_x = [0.0; 2];
+        for (j, d) in d_x.iter_mut().enumerate() {
+            *d = (0..3)
+                .map(|i| w[i] * (self.g0(i, j) - self.g0(i, 2)))
+                .sum::<f64>()
+                + self.rt() * (x[j].ln() - x[2].ln());
+        }
+        let vm = self.get("V_m");
+        out[0] = d_l / vm;
+        out[1] = d_s / vm;
+        out[2] = d_x[0] / vm;
+        out[3] = d_x[1] / vm;
+    }
+    fn gradient_flux(&self, p: &Point<1>, out: &mut [[f64; 1]]) {
+        let (gl, gs) = (p.grad[0][0], p.grad[1][0]);
+        let ev = self.get("eps_V2") * (gl + gs);
+        out[0] = [self.get("eps_L2") * gl + ev];
+        out[1] = [self.get("eps_S2") * gs + ev];
+        out[2] = [0.0];
+        out[3] = [0.0];
+    }
+    fn allen_cahn_mobility(&self, _p: &Point<1>, out: &mut [f64]) {
+        let m = self.get("M_phiL");
+        out.copy_from_slice(&[m, m, 0.0, 0.0]);
+    }
+    // The interface tool uses none of the kernels below.
+    fn conserved_flux(&self, _p: &Point<1>, out: &mut [[f64; 1]]) {
+        out.iter_mut().for_each(|o| *o = [0.0]);
+    }
+    fn onsager_matrix(&self, _p: &Point<1>, out: &mut [f64]) {
+        out.iter_mut().for_each(|o| *o = 0.0);
+    }
+    fn density(&self, _p: &Point<1>) -> f64 {
+        0.0
+    }
+    fn viscosity(&self, _p: &Point<1>) -> f64 {
+        0.0
+    }
+    fn capillary_forcing(&self, _p: &Point<1>, _form: onsager_runtime::ForcingForm) -> [f64; 1] {
+        [0.0]
+    }
+}
+
+fn reference() -> Reference {
+    Reference { p: table1() }
+}
+
+fn point<'a>(v: &'a [f64], g: &'a [[f64; 1]], z: &'a [f64], zg: &'a [[f64; 1]]) -> Point<'a, 1> {
+    Point {
+        value: v,
+        grad: g,
+        potential: z,
+        grad_potential: zg,
+        coord: [0.0],
+    }
+}
+
+/// The hand model's potentials are the derivatives of its energy (central FD).
+#[test]
+fn hand_model_potentials_are_energy_derivatives() {
+    let m = reference();
+    let v = [0.3, 0.25, 0.2, 0.45];
+    let g = [[1.5e8], [-0.7e8], [0.0], [0.0]];
+    let (z, zg) = ([0.0; 4], [[0.0]; 4]);
+    let mut out = [0.0; 4];
+    m.local_potential(&point(&v, &g, &z, &zg), &mut out);
+    let mut flux = [[0.0]; 4];
+    m.gradient_flux(&point(&v, &g, &z, &zg), &mut flux);
+    for k in 0..4 {
+        let h = 1e-6;
+        let (mut vp, mut vm) = (v, v);
+        vp[k] += h;
+        vm[k] -= h;
+        let fd = (m.bulk_energy(&point(&vp, &g, &z, &zg))
+            - m.bulk_energy(&point(&vm, &g, &z, &zg)))
+            / (2.0 * h);
+        assert!(
+            (fd - out[k]).abs() <= 1e-6 * out[k].abs().max(1e8),
+            "field {k}: {fd} vs {}",
+            out[k]
+        );
+        let hg = 1.0;
+        let (mut gp, mut gm) = (g, g);
+        gp[k][0] += hg;
+        gm[k][0] -= hg;
+        let fdg = (m.energy_density(&point(&v, &gp, &z, &zg))
+            - m.energy_density(&point(&v, &gm, &z, &zg)))
+            / (2.0 * hg);
+        assert!(
+            (fdg - flux[k][0]).abs() <= 1e-6 * flux[k][0].abs().max(1e-2),
+            "flux {k}"
+        );
+    }
+}
+
+/// Solve the 3 × 3 (or smaller) dense system by Gaussian elimination.
+fn gauss(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+    let n = b.len();
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&i, &j| a[i][c].abs().partial_cmp(&a[j][c].abs()).unwrap())
+            .unwrap();
+        a.swap(c, p);
+        b.swap(c, p);
+        for r in c + 1..n {
+            let f = a[r][c] / a[c][c];
+            for k in c..n {
+                a[r][k] -= f * a[c][k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for c in (0..n).rev() {
+        x[c] = (b[c] - (c + 1..n).map(|k| a[c][k] * x[k]).sum::<f64>()) / a[c][c];
+    }
+    x
+}
+
+/// The closed-form three-phase common tangent: per phase index (L, S, V) the
+/// mole fractions (A, B, C), μ_A, μ_B per volume, and ω per volume.
+fn analytic_three_phase(m: &Reference) -> ([[f64; 3]; 3], [f64; 2], f64) {
+    let rt = m.rt();
+    let b = |i: usize, k: usize| (-m.g0(i, k) / rt).exp();
+    let a = gauss(
+        (0..3).map(|i| (0..3).map(|k| b(i, k)).collect()).collect(),
+        vec![1.0; 3],
+    );
+    assert!(
+        a.iter().all(|&v| v > 0.0),
+        "no three-phase equilibrium: {a:?}"
+    );
+    let mut x = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for k in 0..3 {
+            x[i][k] = a[k] * b(i, k);
+        }
+    }
+    let vm = m.get("V_m");
+    let mu = [rt * (a[0] / a[2]).ln() / vm, rt * (a[1] / a[2]).ln() / vm];
+    (x, mu, rt * a[2].ln() / vm)
+}
+
+fn composition(eq: &Equilibrium, phase: &str) -> [f64; 3] {
+    let sp = &eq.species[eq.index(phase).unwrap()];
+    let get = |n: &str| sp.iter().find(|(k, _)| k == n).unwrap().1;
+    [get("x_A"), get("x_B"), get("x_C")]
+}
+
+#[test]
+fn three_phase_equilibrium_matches_the_closed_form_from_every_start() {
+    let m = reference();
+    let (x, mu, omega) = analytic_three_phase(&m);
+    for start in [EquilibriumStart::PhaseMinima, EquilibriumStart::Centroid] {
+        let opts = EquilibriumOptions {
+            start: start.clone(),
+            ..Default::default()
+        };
+        let eq = solve_equilibrium(&m, &opts).unwrap();
+        assert_eq!(eq.phases, vec!["V", "L", "S"]);
+        for (i, name) in ["L", "S", "V"].iter().enumerate() {
+            let got = composition(&eq, name);
+            for k in 0..3 {
+                assert!(
+                    (got[k] - x[i][k]).abs() <= 1e-10 * x[i][k].max(1e-3),
+                    "{start:?} phase {name} species {k}: {} vs {}",
+                    got[k],
+                    x[i][k]
+                );
+            }
+        }
+        for j in 0..2 {
+            assert!((eq.mu[j] - mu[j]).abs() <= 1e-9 * mu[j].abs().max(1e6));
+        }
+        assert!((eq.omega - omega).abs() <= 1e-9 * omega.abs());
+    }
+}
+
+/// Two phases of a ternary leave one degree of freedom: with μ_A fixed, the
+/// tangent is `a_A = a_C e^{V_m μ_A/RT}` and `Σ_k a_k b_k^α = 1` for α = L, S.
+#[test]
+fn two_phase_tie_line_at_fixed_potential_matches_the_closed_form() {
+    let m = reference();
+    let rt = m.rt();
+    let vm = m.get("V_m");
+    for mu_a in [-2.0e8, 0.0, 3.0e8] {
+        let e_a = (vm * mu_a / rt).exp();
+        let b = |i: usize, k: usize| (-m.g0(i, k) / rt).exp();
+        // Unknowns (a_B, a_C).
+        let sol = gauss(
+            (0..2)
+                .map(|i| vec![b(i, 1), e_a * b(i, 0) + b(i, 2)])
+                .collect(),
+            vec![1.0; 2],
+        );
+        let a = [sol[1] * e_a, sol[0], sol[1]];
+        let opts = EquilibriumOptions {
+            phases: vec!["L".into(), "S".into()],
+            fixed_potentials: vec![("x_A".into(), mu_a)],
+            ..Default::default()
+        };
+        let eq = solve_equilibrium(&m, &opts).unwrap();
+        assert_eq!(eq.mu[0], mu_a);
+        for (i, name) in ["L", "S"].iter().enumerate() {
+            let got = composition(&eq, name);
+            for k in 0..3 {
+                let want = a[k] * b(i, k);
+                assert!(
+                    (got[k] - want).abs() <= 1e-10 * want.max(1e-3),
+                    "μ_A = {mu_a:e}, phase {name}, species {k}: {} vs {want}",
+                    got[k]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn phase_rule_violations_are_named() {
+    let m = reference();
+    let too_few = EquilibriumOptions {
+        phases: vec!["L".into(), "S".into()],
+        ..Default::default()
+    };
+    match solve_equilibrium(&m, &too_few) {
+        Err(InterfaceError::BadOption(msg)) => assert!(msg.contains("degree"), "{msg}"),
+        other => panic!("expected a phase-rule error, got {other:?}"),
+    }
+}
+
+/// ω(s) − ω_eq per volume on the edge between phases `i` and `j` at fraction
+/// `s` of phase `j`, with the closed-form composition minimum.
+fn edge_omega(m: &Reference, i: usize, j: usize, s: f64, mu: [f64; 2], omega: f64) -> f64 {
+    let mut ph = [0.0; 3];
+    ph[i] = 1.0 - s;
+    ph[j] = s;
+    let (phl, phs) = (ph[0], ph[1]);
+    let w = Reference::weights(phl, phs);
+    let vm = m.get("V_m");
+    let rt = m.rt();
+    let mu_mol = [vm * mu[0], vm * mu[1], 0.0];
+    let sum: f64 = (0..3)
+        .map(|k| {
+            let c = (0..3).map(|p| w[p] * m.g0(p, k)).sum::<f64>() - mu_mol[k];
+            (-c / rt).exp()
+        })
+        .sum();
+    (-rt * sum.ln() + m.barrier(phl, phs)) / vm - omega
+}
+
+fn simpson(
+    f: &dyn Fn(f64) -> f64,
+    a: f64,
+    b: f64,
+    fa: f64,
+    fm: f64,
+    fb: f64,
+    tol: f64,
+    depth: u32,
+) -> f64 {
+    let m = 0.5 * (a + b);
+    let (lm, rm) = (f(0.5 * (a + m)), f(0.5 * (m + b)));
+    let whole = (b - a) / 6.0 * (fa + 4.0 * fm + fb);
+    let left = (m - a) / 6.0 * (fa + 4.0 * lm + fm);
+    let right = (b - m) / 6.0 * (fm + 4.0 * rm + fb);
+    if depth == 0 || (left + right - whole).abs() <= 15.0 * tol {
+        left + right + (left + right - whole) / 15.0
+    } else {
+        simpson(f, a, m, fa, lm, fm, 0.5 * tol, depth - 1)
+            + simpson(f, m, b, fm, rm, fb, 0.5 * tol, depth - 1)
+    }
+}
+
+fn edge_sigma(
+    m: &Reference,
+    i: usize,
+    j: usize,
+    kappa: f64,
+    eq: &([[f64; 3]; 3], [f64; 2], f64),
+) -> f64 {
+    let f = |s: f64| (2.0 * kappa * edge_omega(m, i, j, s, eq.1, eq.2).max(0.0)).sqrt();
+    simpson(&f, 0.0, 1.0, f(0.0), f(0.5), f(1.0), 1e-12 * f(0.5), 40)
+}
+
+/// With Table 1 (W_LSV = 0) the third phase adsorbs at every interface: moving
+/// off the LS edge by φ_V = δ lowers `W_LS φ_L² φ_S²` linearly in δ (by
+/// `W_LS δ/4` at the centre), so no pair's free path stays on its edge (see
+/// the next test). Constrained to the edge, the relaxed σ must equal the
+/// quadrature along it.
+#[test]
+fn binary_edge_sigma_matches_direct_quadrature() {
+    let m = reference();
+    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let analytic = analytic_three_phase(&m);
+    let e = |n: &str| m.get(n);
+    // (pair, phase indices in (L, S, V), κ of the edge).
+    let cases = [
+        ("L", "S", 0, 1, e("eps_L2") + e("eps_S2")),
+        ("L", "V", 0, 2, e("eps_L2") + e("eps_V2")),
+        ("S", "V", 1, 2, e("eps_S2") + e("eps_V2")),
+    ];
+    let opts = ProfileOptions {
+        binary_edge: true,
+        ..Default::default()
+    };
+    for (a, b, i, j, kappa) in cases {
+        let (study, prof) = sigma_study(&m, &eq, a, b, &opts).unwrap();
+        let quad = edge_sigma(&m, i, j, kappa, &analytic);
+        eprintln!(
+            "{a}{b} on the edge: σ levels {:?}, order {:?}, extrapolated {:.9e}, quadrature {quad:.9e}, steps {}, explicit-equivalent steps {:.0}",
+            study.levels.iter().map(|l| l.sigma).collect::<Vec<_>>(),
+            study.observed_order,
+            study.sigma,
+            study.implicit_steps,
+            study.explicit_steps_equivalent
+        );
+        assert!(
+            prof.third_phase_max < 1e-12,
+            "{a}{b} leaves its edge: {}",
+            prof.third_phase_max
+        );
+        assert!(
+            ((study.sigma - quad) / quad).abs() < 1e-4,
+            "{a}{b}: {} vs {quad}",
+            study.sigma
+        );
+    }
+}
+
+/// Off the edge the relaxed path is a minimiser over a larger set than the
+/// edge's, so its σ is below the edge quadrature; and it does not depend on the
+/// seed or the amplitude of the perturbation that let it leave the edge.
+#[test]
+fn off_edge_path_lowers_sigma_and_is_seed_independent() {
+    let m = reference();
+    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let analytic = analytic_three_phase(&m);
+    let kappa = m.get("eps_L2") + m.get("eps_S2");
+    let quad = edge_sigma(&m, 0, 1, kappa, &analytic);
+    let mut results = Vec::new();
+    for (seed, amplitude) in [(7, 1e-3), (11, 1e-2)] {
+        let opts = ProfileOptions {
+            seed,
+            perturbation: amplitude,
+            levels: 2,
+            ..Default::default()
+        };
+        let (study, _) = sigma_study(&m, &eq, "L", "S", &opts).unwrap();
+        eprintln!(
+            "LS seed {seed}: σ {:.9e} (edge {quad:.9e}), V max {:.4e}",
+            study.sigma, study.third_phase_max
+        );
+        assert!(study.third_phase_max > 1e-2);
+        assert!(
+            study.sigma < quad * (1.0 - 1e-3),
+            "{} vs edge {quad}",
+            study.sigma
+        );
+        results.push((study.sigma, study.third_phase_max));
+    }
+    assert!(
+        ((results[0].0 - results[1].0) / results[0].0).abs() < 1e-8,
+        "{results:?}"
+    );
+    assert!((results[0].1 - results[1].1).abs() < 1e-6, "{results:?}");
+}
+
+#[test]
+fn report_has_the_estimates_angles_and_time_scales() {
+    let m = reference();
+    let opts = InterfaceOptions::default();
+    let rep = interfaces_report(&m, &opts).unwrap();
+    let json = serde_json::to_value(&rep).unwrap();
+    eprintln!("{}", serde_json::to_string_pretty(&json).unwrap());
+    for key in [
+        "equilibrium",
+        "sigma",
+        "sigma_estimate",
+        "delta_estimate",
+        "diffusivity",
+        "k_coeff",
+        "angles",
+        "t_c",
+        "t_d",
+    ] {
+        assert!(json.get(key).is_some(), "missing key {key}");
+    }
+    let e = |n: &str| m.get(n);
+    let vm = e("V_m");
+    for (pair, w, a, b) in [
+        ("LS", "W_LS", "eps_L2", "eps_S2"),
+        ("LV", "W_LV", "eps_L2", "eps_V2"),
+        ("SV", "W_SV", "eps_S2", "eps_V2"),
+    ] {
+        let s = 0.25 * (e(w) * (e(a) + e(b)) / vm).sqrt();
+        let d = 2.0 * (vm * (e(a) + e(b)) / e(w)).sqrt();
+        assert!((rep.sigma_estimate[pair] - s).abs() <= 1e-14 * s);
+        assert!((rep.delta_estimate[pair] - d).abs() <= 1e-14 * d);
+        let k = vm / (3.0 * e("R") * e("M_phiL") * d);
+        assert!((rep.k_coeff[pair] - k).abs() <= 1e-12 * k);
+    }
+    // D_L = 2.67e-13 · 8.31 · 450 = 9.98e-10 m²/s (the paper's base D_L ≈ 1e-9).
+    assert!((rep.diffusivity["L"] - 2.67e-13 * 8.31 * 450.0).abs() < 1e-22);
+    assert!((rep.diffusivity["S"] - 1e-3 * rep.diffusivity["L"]).abs() < 1e-24);
+    let r0 = opts.drop_radius;
+    assert!((rep.t_d - r0 * r0 / rep.diffusivity["L"]).abs() <= 1e-14 * rep.t_d);
+    if let Some(lv) = rep.sigma.get("LV") {
+        let tc = rep.t_c.unwrap();
+        assert!((tc - e("eta_L") * r0 / lv).abs() <= 1e-14 * tc);
+    }
+    // Angles: either finite, or absent with a reason; never clamped.
+    let a = &rep.angles;
+    for (key, v) in [
+        ("young", a.young),
+        ("neumann_L", a.neumann_L),
+        ("neumann_S", a.neumann_S),
+        ("neumann_V", a.neumann_V),
+    ] {
+        match v {
+            Some(d) => {
+                let c = a.cosine[key];
+                assert!((-1.0..=1.0).contains(&c));
+                assert!((d.to_radians().cos() - c).abs() < 1e-12);
+            }
+            None => assert!(a.reason.contains_key(key), "{key} absent without a reason"),
+        }
+    }
+    // A Neumann triangle's three angles close the full turn.
+    if let (Some(l), Some(s), Some(v)) = (a.neumann_L, a.neumann_S, a.neumann_V) {
+        assert!((l + s + v - 360.0).abs() < 1e-9, "{l} + {s} + {v}");
+    }
+}
+
+#[test]
+fn missing_parameter_is_named() {
+    let m = reference();
+    let mut opts = InterfaceOptions::default();
+    opts.params.molar_volume = "Vm".into();
+    match interfaces_report(&m, &opts) {
+        Err(InterfaceError::MissingParameter { name, .. }) => assert_eq!(name, "Vm"),
+        other => panic!("expected a missing-parameter error, got {other:?}"),
+    }
+}

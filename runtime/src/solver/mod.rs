@@ -5,8 +5,10 @@ pub mod adapt;
 pub mod cells;
 pub mod integrate;
 pub mod operators;
+pub mod run;
 pub mod simulation;
 
 pub use cells::{BoundaryKind, CellKey, CellMesh, Domain, Geometry, MeshError};
 pub use integrate::Integrator;
+pub use run::{run, Progress, RunError, RunSummary};
 pub use simulation::{Simulation, SolverError, StepOptions, Totals};

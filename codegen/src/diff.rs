@@ -43,33 +43,47 @@ pub mod smart {
     }
     /// a + b
     pub fn add(a: Expr, b: Expr) -> Expr {
-        match (lit(&a), lit(&b)) {
-            (Some(x), Some(y)) => Expr::num(x + y),
-            (Some(x), None) if x == 0.0 => b,
-            (None, Some(y)) if y == 0.0 => a,
-            _ => Expr::new(Node::Binary(BinaryOp::Add, a, b)),
+        if let (Some(x), Some(y)) = (lit(&a), lit(&b)) {
+            Expr::num(x + y)
+        } else if is_zero(&a) {
+            b
+        } else if is_zero(&b) {
+            a
+        } else {
+            Expr::new(Node::Binary(BinaryOp::Add, a, b))
         }
     }
     /// a − b
     pub fn sub(a: Expr, b: Expr) -> Expr {
-        match (lit(&a), lit(&b)) {
-            (Some(x), Some(y)) => Expr::num(x - y),
-            (Some(x), None) if x == 0.0 => neg(b),
-            (None, Some(y)) if y == 0.0 => a,
-            _ => Expr::new(Node::Binary(BinaryOp::Sub, a, b)),
+        if let (Some(x), Some(y)) = (lit(&a), lit(&b)) {
+            Expr::num(x - y)
+        } else if is_zero(&a) {
+            neg(b)
+        } else if is_zero(&b) {
+            a
+        } else {
+            Expr::new(Node::Binary(BinaryOp::Sub, a, b))
         }
     }
     /// a · b
     pub fn mul(a: Expr, b: Expr) -> Expr {
-        match (lit(&a), lit(&b)) {
-            (Some(x), Some(y)) => return Expr::num(x * y),
-            (Some(x), None) if x == 0.0 => return Expr::num(0.0),
-            (None, Some(y)) if y == 0.0 => return Expr::num(0.0),
-            (Some(x), None) if x == 1.0 => return b,
-            (None, Some(y)) if y == 1.0 => return a,
-            (Some(x), None) if x == -1.0 => return neg(b),
-            (None, Some(y)) if y == -1.0 => return neg(a),
-            _ => {}
+        if let (Some(x), Some(y)) = (lit(&a), lit(&b)) {
+            return Expr::num(x * y);
+        }
+        if is_zero(&a) || is_zero(&b) {
+            return Expr::num(0.0);
+        }
+        if is_one(&a) {
+            return b;
+        }
+        if is_one(&b) {
+            return a;
+        }
+        if is(&a, -1.0) {
+            return neg(b);
+        }
+        if is(&b, -1.0) {
+            return neg(a);
         }
         if let (Node::Unary(UnaryOp::Neg, x), Node::Unary(UnaryOp::Neg, y)) = (a.node(), b.node()) {
             return mul(x.clone(), y.clone());
@@ -78,10 +92,12 @@ pub mod smart {
     }
     /// a / b
     pub fn div(a: Expr, b: Expr) -> Expr {
-        match (lit(&a), lit(&b)) {
-            (Some(x), Some(y)) => Expr::num(x / y),
-            (None, Some(y)) if y == 1.0 => a,
-            _ => Expr::new(Node::Binary(BinaryOp::Div, a, b)),
+        if let (Some(x), Some(y)) = (lit(&a), lit(&b)) {
+            Expr::num(x / y)
+        } else if is_one(&b) {
+            a
+        } else {
+            Expr::new(Node::Binary(BinaryOp::Div, a, b))
         }
     }
     /// −a
@@ -109,10 +125,12 @@ pub mod smart {
     }
     /// aᵇ with a real exponent.
     pub fn pow(a: Expr, b: Expr) -> Expr {
-        match (lit(&a), lit(&b)) {
-            (Some(x), Some(y)) => Expr::num(x.powf(y)),
-            (None, Some(y)) if y == 1.0 => a,
-            _ => Expr::new(Node::Binary(BinaryOp::Pow, a, b)),
+        if let (Some(x), Some(y)) = (lit(&a), lit(&b)) {
+            Expr::num(x.powf(y))
+        } else if is_one(&b) {
+            a
+        } else {
+            Expr::new(Node::Binary(BinaryOp::Pow, a, b))
         }
     }
     /// A one-argument node, folding a literal operand.

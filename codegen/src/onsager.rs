@@ -74,23 +74,31 @@ pub fn substitutional_matrix(
     let weights: Vec<Expr> = (0..n)
         .map(|k| smart::mul(fractions[k].clone(), mobilities[k].clone()))
         .collect();
-    let mut l: Vec<Vec<Option<Expr>>> = vec![vec![None; m]; m];
-    for i in 0..m {
-        for j in i..m {
-            let lij = smart::sum((0..n).map(|k| {
-                smart::mul(
-                    smart::mul(projector(i, k, fractions), projector(j, k, fractions)),
-                    weights[k].clone(),
-                )
-            }));
-            l[j][i] = Some(lij.clone());
-            l[i][j] = Some(lij);
-        }
-    }
-    Ok(l.into_iter()
-        .map(|row| {
-            row.into_iter()
-                .map(|e| e.expect("every entry filled"))
+    // The upper triangle j ≥ i; the lower one reuses the same expressions.
+    let upper: Vec<Vec<Expr>> = (0..m)
+        .map(|i| {
+            (i..m)
+                .map(|j| {
+                    smart::sum((0..n).map(|k| {
+                        smart::mul(
+                            smart::mul(projector(i, k, fractions), projector(j, k, fractions)),
+                            weights[k].clone(),
+                        )
+                    }))
+                })
+                .collect()
+        })
+        .collect();
+    Ok((0..m)
+        .map(|i| {
+            (0..m)
+                .map(|j| {
+                    if j >= i {
+                        upper[i][j - i].clone()
+                    } else {
+                        upper[j][i - j].clone()
+                    }
+                })
                 .collect()
         })
         .collect())

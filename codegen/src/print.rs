@@ -48,7 +48,7 @@ fn number_text(v: f64) -> String {
     let a = v.abs();
     if v.fract() == 0.0 && a < 1e15 {
         format!("{v}")
-    } else if a != 0.0 && (a < 1e-4 || a >= 1e15) {
+    } else if a != 0.0 && !(1e-4..1e15).contains(&a) {
         format!("{v:e}")
     } else {
         format!("{v}")
@@ -58,8 +58,8 @@ fn number_text(v: f64) -> String {
 fn number_latex(v: f64) -> String {
     let t = number_text(v);
     match t.split_once('e') {
-        Some((mantissa, exp)) if mantissa == "1" => format!("10^{{{exp}}}"),
-        Some((mantissa, exp)) if mantissa == "-1" => format!("-10^{{{exp}}}"),
+        Some(("1", exp)) => format!("10^{{{exp}}}"),
+        Some(("-1", exp)) => format!("-10^{{{exp}}}"),
         Some((mantissa, exp)) => format!("{mantissa} \\times 10^{{{exp}}}"),
         None => t,
     }

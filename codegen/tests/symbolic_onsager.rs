@@ -3,6 +3,9 @@
 //! `vᵀLv = Σ_k x_k M_k (v_k − Σ_i x_i v_i)²`, v_{N−1} = 0, and by Cholesky), the
 //! spec's three N = 3 formulas, and the fluxes `J_i = −Σ_j L_ij ∇μ_j`.
 
+// Matrix and component indices read as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{rng, uniform};

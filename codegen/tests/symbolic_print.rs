@@ -97,7 +97,9 @@ fn env(a: f64, b: f64) -> Env {
 #[test]
 fn interpreter_is_the_documented_f64_operation() {
     let (a, b) = (f("a"), f("b"));
-    let unary: [(UnaryOp, fn(f64) -> f64); 8] = [
+    type Unary = fn(f64) -> f64;
+    type Binary = fn(f64, f64) -> f64;
+    let unary: [(UnaryOp, Unary); 8] = [
         (UnaryOp::Neg, |x| -x),
         (UnaryOp::Sqrt, f64::sqrt),
         (UnaryOp::Ln, f64::ln),
@@ -107,7 +109,7 @@ fn interpreter_is_the_documented_f64_operation() {
         (UnaryOp::Sin, f64::sin),
         (UnaryOp::Cos, f64::cos),
     ];
-    let binary: [(BinaryOp, fn(f64, f64) -> f64); 8] = [
+    let binary: [(BinaryOp, Binary); 8] = [
         (BinaryOp::Add, |x, y| x + y),
         (BinaryOp::Sub, |x, y| x - y),
         (BinaryOp::Mul, |x, y| x * y),

@@ -9,6 +9,9 @@
 //! 1e-12·scale, keeps two orders of margin and is still ten orders below the size
 //! of any missing or wrong term.
 
+// Matrix and component indices read as the formulas do.
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 
 use common::{rng, uniform};
@@ -489,7 +492,7 @@ fn with<F: FnOnce(&mut ModelSpec)>(f: F) -> Result<Bundle, DeriveError> {
 
 #[test]
 fn invalid_specs_are_named_errors() {
-    let err = |r: Result<Bundle, DeriveError>| r.err().expect("must be rejected");
+    let err = |r: Result<Bundle, DeriveError>| r.expect_err("must be rejected");
     assert_eq!(err(with(|s| s.dim = 0)), DeriveError::DimOutOfRange(0));
     assert_eq!(err(with(|s| s.dim = 4)), DeriveError::DimOutOfRange(4));
     assert_eq!(

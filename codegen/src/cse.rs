@@ -141,7 +141,7 @@ fn read(vals: &[f64], leaf: &dyn Fn(&Leaf) -> f64, o: &Operand) -> f64 {
 impl Program {
     /// Total weight of the statements in the cost model.
     pub fn cost(&self) -> f64 {
-        self.stmts.iter().map(Stmt::cost).sum()
+        self.stmts.iter().map(Stmt::cost).fold(0.0, |a, b| a + b)
     }
     /// Number of operations (statements).
     pub fn op_count(&self) -> usize {

@@ -81,6 +81,9 @@ impl Equation {
         match &self.rhs {
             EquationRhs::Scalar(e) => print::text(e),
             EquationRhs::Vector(v) => vector_text(v),
+            EquationRhs::FluxForm { local, flux } if flux.iter().all(smart::is_zero) => {
+                print::text(local)
+            }
             EquationRhs::FluxForm { local, flux } => {
                 format!("{} - ∇·{}", print::text(local), vector_text(flux))
             }
@@ -95,6 +98,9 @@ impl Equation {
         match &self.rhs {
             EquationRhs::Scalar(e) => print::latex(e),
             EquationRhs::Vector(v) => vector_latex(v),
+            EquationRhs::FluxForm { local, flux } if flux.iter().all(smart::is_zero) => {
+                print::latex(local)
+            }
             EquationRhs::FluxForm { local, flux } => format!(
                 "{} - \\nabla \\cdot {}",
                 print::latex(local),
@@ -129,6 +135,14 @@ pub struct Bundle {
 }
 
 impl Bundle {
+    /// For every independent field, whether its energy has a gradient term (some
+    /// component of ∂f/∂∇ψ is not the literal zero), so that μ needs a divergence.
+    pub fn has_gradient_energy(&self) -> Vec<bool> {
+        self.flux_forms
+            .iter()
+            .map(|ff| !ff.flux.iter().all(smart::is_zero))
+            .collect()
+    }
     /// The kernel of a name.
     pub fn kernel(&self, name: &str) -> Option<&Kernel> {
         self.kernels.iter().find(|k| k.name == name)

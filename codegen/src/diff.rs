@@ -21,9 +21,13 @@ use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp, Var};
 ///
 /// With finite operands (the states a phase-field model evaluates are finite):
 /// `0 + x → x`, `x + 0 → x`, `x − 0 → x`, `0 − x → −x`, `1·x → x`, `x·1 → x`,
-/// `0·x → 0` (exact for finite x up to the sign of zero), `−1·x → −x`,
-/// `(−a)(−b) → ab`, `−(−x) → x`, `x/1 → x`, `x¹ → x`, `x⁰ → 1`, and the folding of an
-/// operation on literals into the literal f64 result.
+/// `0·x → 0` (exact for finite x up to the sign of zero), `−1·x → −x`, `−(−x) → x`,
+/// `x/1 → x`, `x¹ → x`, `x⁰ → 1`, and the folding of an operation on literals into
+/// the literal f64 result. Signs move without rounding (IEEE negation is exact and
+/// round-to-nearest is symmetric): `a + (−b) → a − b`, `(−a) + b → b − a`,
+/// `a − (−b) → a + b`, `(−a)·b`, `a·(−b) → −(a·b)`, `(−a)(−b) → ab`,
+/// `(−a)/b`, `a/(−b) → −(a/b)`, and the same with a negative literal for `−a`
+/// or `−b` (so signs collect at sums, where they become subtractions).
 pub mod smart {
     use crate::expr::{BinaryOp, Expr, Node, UnaryOp};
 
@@ -32,6 +36,13 @@ pub mod smart {
     }
     fn is(e: &Expr, v: f64) -> bool {
         lit(e) == Some(v)
+    }
+    /// `x` where `e` is `−x` (a negation node; literals are folded instead).
+    fn negated(e: &Expr) -> Option<Expr> {
+        match e.node() {
+            Node::Unary(UnaryOp::Neg, x) => Some(x.clone()),
+            _ => None,
+        }
     }
     /// Whether `e` is the literal zero (either sign).
     pub fn is_zero(e: &Expr) -> bool {
@@ -49,6 +60,10 @@ pub mod smart {
             b
         } else if is_zero(&b) {
             a
+        } else if let Some(nb) = negated(&b) {
+            sub(a, nb)
+        } else if let Some(na) = negated(&a) {
+            sub(b, na)
         } else {
             Expr::new(Node::Binary(BinaryOp::Add, a, b))
         }
@@ -61,6 +76,8 @@ pub mod smart {
             neg(b)
         } else if is_zero(&b) {
             a
+        } else if let Some(nb) = negated(&b) {
+            add(a, nb)
         } else {
             Expr::new(Node::Binary(BinaryOp::Sub, a, b))
         }
@@ -85,10 +102,18 @@ pub mod smart {
         if is(&b, -1.0) {
             return neg(a);
         }
-        if let (Node::Unary(UnaryOp::Neg, x), Node::Unary(UnaryOp::Neg, y)) = (a.node(), b.node()) {
-            return mul(x.clone(), y.clone());
+        if let Some(x) = lit(&a).filter(|x| *x < 0.0) {
+            return neg(mul(Expr::num(-x), b));
         }
-        Expr::new(Node::Binary(BinaryOp::Mul, a, b))
+        if let Some(y) = lit(&b).filter(|y| *y < 0.0) {
+            return neg(mul(a, Expr::num(-y)));
+        }
+        match (negated(&a), negated(&b)) {
+            (Some(x), Some(y)) => mul(x, y),
+            (Some(x), None) => neg(mul(x, b)),
+            (None, Some(y)) => neg(mul(a, y)),
+            (None, None) => Expr::new(Node::Binary(BinaryOp::Mul, a, b)),
+        }
     }
     /// a / b
     pub fn div(a: Expr, b: Expr) -> Expr {
@@ -96,8 +121,17 @@ pub mod smart {
             Expr::num(x / y)
         } else if is_one(&b) {
             a
+        } else if let Some(x) = lit(&a).filter(|x| *x < 0.0) {
+            neg(div(Expr::num(-x), b))
+        } else if let Some(y) = lit(&b).filter(|y| *y < 0.0) {
+            neg(div(a, Expr::num(-y)))
         } else {
-            Expr::new(Node::Binary(BinaryOp::Div, a, b))
+            match (negated(&a), negated(&b)) {
+                (Some(x), Some(y)) => div(x, y),
+                (Some(x), None) => neg(div(x, b)),
+                (None, Some(y)) => neg(div(a, y)),
+                (None, None) => Expr::new(Node::Binary(BinaryOp::Div, a, b)),
+            }
         }
     }
     /// −a
@@ -289,7 +323,9 @@ fn binary_derivative(op: BinaryOp, e: &Expr, a: &Expr, b: &Expr, da: Expr, db: E
         BinaryOp::Mul => add(mul(da, b.clone()), mul(a.clone(), db)),
         // (a/b)' = a'/b − a b'/b²
         BinaryOp::Div => {
-            if zb {
+            if za && zb {
+                Expr::num(0.0)
+            } else if zb {
                 div(da, b.clone())
             } else if za {
                 neg(div(mul(a.clone(), db), powi(b.clone(), 2)))

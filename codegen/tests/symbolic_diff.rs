@@ -386,3 +386,114 @@ fn random_trees_match_finite_difference() {
     // Most random points are away from every kink.
     assert!(checked.get() >= 300, "only {} cases checked", checked.get());
 }
+
+/// `e` rebuilt bottom-up through the smart constructors.
+fn rebuild_smart(e: &Expr) -> Expr {
+    use onsager_codegen::diff::smart;
+    match e.node() {
+        Node::Num(_) | Node::Param(_) | Node::Field(_) | Node::Grad(..) | Node::Coord(_) => {
+            e.clone()
+        }
+        Node::Unary(op, a) => smart::unary(*op, rebuild_smart(a)),
+        Node::Binary(op, a, b) => {
+            let (a, b) = (rebuild_smart(a), rebuild_smart(b));
+            match op {
+                BinaryOp::Add => smart::add(a, b),
+                BinaryOp::Sub => smart::sub(a, b),
+                BinaryOp::Mul => smart::mul(a, b),
+                BinaryOp::Div => smart::div(a, b),
+                BinaryOp::Pow => smart::pow(a, b),
+                BinaryOp::Min | BinaryOp::Max | BinaryOp::Atan2 => {
+                    Expr::new(Node::Binary(*op, a, b))
+                }
+            }
+        }
+        Node::Powi(a, n) => smart::powi(rebuild_smart(a), *n),
+        Node::Select {
+            cmp,
+            lhs,
+            rhs,
+            then,
+            otherwise,
+        } => Expr::select(
+            *cmp,
+            rebuild_smart(lhs),
+            rebuild_smart(rhs),
+            rebuild_smart(then),
+            rebuild_smart(otherwise),
+        ),
+    }
+}
+
+#[test]
+fn smart_constructors_are_exact() {
+    // Random trees with many literals 0, ±1 and negations, so every identity fires.
+    let leaf = prop_oneof![
+        prop_oneof![Just(0.0), Just(1.0), Just(-1.0), Just(-2.5), -3.0..3.0f64].prop_map(Expr::num),
+        Just(u()),
+        Just(g()),
+        Just(p()),
+    ];
+    let trees = leaf.prop_recursive(5, 64, 4, |inner| {
+        prop_oneof![
+            inner.clone().prop_map(|a| -a),
+            (inner.clone(), inner.clone(), 0..5usize).prop_map(|(a, b, k)| match k {
+                0 => a + b,
+                1 => a - b,
+                2 => a * b,
+                3 => a / b,
+                _ => a.abs().pow(b),
+            }),
+            (inner, 0..3i32).prop_map(|(a, n)| a.powi(n)),
+        ]
+    });
+    let config = Config {
+        cases: 1000,
+        failure_persistence: None,
+        ..Config::default()
+    };
+    let mut runner =
+        TestRunner::new_with_rng(config, TestRng::deterministic_rng(RngAlgorithm::ChaCha));
+    let fired = std::cell::Cell::new(0usize);
+    let compared = std::cell::Cell::new(0usize);
+    runner
+        .run(
+            &(trees, proptest::array::uniform3(-2.0..2.0f64)),
+            |(e, vals)| {
+                let mut env = Env::new();
+                env.set_field("u", vals[0])
+                    .set_grad("u", 1, vals[1])
+                    .set_param("p", vals[2]);
+                let raw = eval(&e, &env).unwrap();
+                let s = rebuild_smart(&e);
+                if s.tree_size() < e.tree_size() {
+                    fired.set(fired.get() + 1);
+                }
+                // 0·x → 0 is exact for finite x only: the states a model evaluates
+                // are finite, so only trees finite in every subterm are compared.
+                let mut finite = true;
+                onsager_codegen::diff::visit_nodes(&e, &mut |x| {
+                    finite &= eval(x, &env).unwrap().is_finite();
+                });
+                if !finite {
+                    return Ok(());
+                }
+                compared.set(compared.get() + 1);
+                let smart = eval(&s, &env).unwrap();
+                // Equal as numbers (only the sign of a zero may differ, from 0·x → 0).
+                prop_assert!(smart == raw, "{:?}: raw {:e}, smart {:e}", e, raw, smart);
+                Ok(())
+            },
+        )
+        .unwrap();
+    assert!(
+        fired.get() > 300,
+        "identities fired in only {} trees",
+        fired.get()
+    );
+    assert!(
+        compared.get() > 500,
+        "only {} trees compared",
+        compared.get()
+    );
+}

@@ -237,6 +237,7 @@ fn kernel_layout_and_leaf_vocabulary() {
         let lens: Vec<usize> = b.kernels.iter().map(|k| k.outputs.len()).collect();
         assert_eq!(lens, [1, 1, n, n * dim, n, n * dim, n * n, 1, 1, dim, dim]);
         assert_eq!(b.flux_forms.len(), n);
+        assert_eq!(b.has_gradient_energy(), [true, true, false, false]);
         let independent = ["phi_L", "phi_S", "x_A", "x_B"];
         let allowed = |node: &Node| match node {
             Node::Param(p) => spec.param_default(p).is_some(),
@@ -442,7 +443,7 @@ fn equations_are_readable_and_deterministic() {
     assert!(matches!(mu.rhs, EquationRhs::FluxForm { .. }));
     assert_eq!(
         mu.text(),
-        "δF/δphi = W * (2 * phi) * (1 - phi)^2 + W * phi^2 * -(2 * (1 - phi)) - ∇·(kappa / 2 * (2 * ∂_x(phi)), kappa / 2 * (2 * ∂_y(phi)))"
+        "δF/δphi = W * (2 * phi) * (1 - phi)^2 - W * phi^2 * (2 * (1 - phi)) - ∇·(kappa / 2 * (2 * ∂_x(phi)), kappa / 2 * (2 * ∂_y(phi)))"
     );
     let spec = dissolutive_wetting(2);
     let one: Vec<String> = derive(&spec)

@@ -26,6 +26,7 @@ pub mod simplify;
 
 // The model! language.
 pub mod dsl;
+pub use dsl::expand;
 
 pub use expr::{Axis, BinaryOp, Cmp, Expr, Name, Node, UnaryOp, Var};
 pub use model::{

@@ -163,6 +163,32 @@ impl std::fmt::Display for ParamError {
 }
 impl std::error::Error for ParamError {}
 
+/// A state outside the domain of a model's expressions: an operation whose
+/// argument violates what it needs (`ln` and real-power bases > 0, `sqrt` ≥ 0,
+/// divisors ≠ 0), named in terms of the model's own expression.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DomainError {
+    /// The operation as written in the model, e.g. `ln(x_C)`.
+    pub operation: &'static str,
+    /// What it needs, e.g. `x_C > 0`.
+    pub requirement: &'static str,
+    /// The argument, e.g. `x_C`.
+    pub argument: &'static str,
+    /// The argument's value at the rejected state.
+    pub value: f64,
+}
+
+impl std::fmt::Display for DomainError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} needs {}, got {} = {}",
+            self.operation, self.requirement, self.argument, self.value
+        )
+    }
+}
+impl std::error::Error for DomainError {}
+
 /// A phase-field model in `D` dimensions, as the runtime drives it.
 ///
 /// Every kernel is pointwise, allocation-free and writes into caller-provided
@@ -196,4 +222,11 @@ pub trait Model<const D: usize>: Send + Sync {
     fn viscosity(&self, p: &Point<D>) -> f64;
     /// Capillary forcing per unit volume from the potentials, in the chosen form.
     fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D];
+    /// Whether the state is inside the domain of every partial operation of the
+    /// model's expressions (generated models check each `ln`, real power, `sqrt`
+    /// and division); the first violated condition otherwise.
+    fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
+        let _ = p;
+        Ok(())
+    }
 }

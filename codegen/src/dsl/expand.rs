@@ -1,0 +1,735 @@
+//! The expansion of `model!`: the model type, its parameter set and, for every
+//! dimension the model lowers in, an implementation of the runtime's
+//! `Model<D>` whose point kernels are the compiled programs of the derived
+//! bundle (δF/δψ split as ∂f/∂ψ − ∇·∂f/∂∇ψ, Onsager fluxes, forcing), plus a
+//! domain check requiring ln, real-power bases > 0, √ arguments ≥ 0 and divisors ≠ 0
+//! in the user's expressions.
+
+use std::collections::HashMap;
+use std::time::Instant;
+
+use proc_macro2::{Span, TokenStream};
+use quote::{format_ident, quote};
+
+use super::lower::{lower, Lowered, Sites};
+use super::syntax::ModelAst;
+use crate::bundle::{derive, Bundle, DeriveError, Site};
+use crate::cse::{Leaf, Operand, Program};
+use crate::emit::{emit_program, f64_literal};
+use crate::expr::{BinaryOp, Cmp, Expr, Name, Node, UnaryOp};
+use crate::model::{potential_name, Evolution, FieldKind, LinearConstraint, Mobility, ModelSpec};
+use crate::pipeline::{compile_bundle, Compiled};
+use crate::print;
+use crate::simplify::Limits;
+
+/// Expand the body of a `model!` invocation into the generated items.
+pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
+    let start = Instant::now();
+    let ast: ModelAst = syn::parse2(ts)?;
+    // Errors are those of the 2D lowering; 1D and 3D are generated where they lower.
+    let main = lower(&ast, 2)?;
+    let limits = Limits::from_env()
+        .map_err(|e| syn::Error::new(main.ident.span(), format!("simplifier limits: {e}")))?;
+    let mut dims: Vec<(Lowered, Bundle, Compiled)> = Vec::new();
+    for dim in 1..=3 {
+        let l = if dim == 2 {
+            main.clone()
+        } else {
+            match lower(&ast, dim) {
+                Ok(l) => l,
+                Err(_) => continue,
+            }
+        };
+        let bundle = match derive(&l.spec) {
+            Ok(b) => b,
+            Err(e) if dim == 2 => return Err(derive_error(&e, &l)),
+            Err(_) => continue,
+        };
+        let compiled = compile_bundle(&bundle, &limits)
+            .map_err(|e| syn::Error::new(l.ident.span(), format!("compiling the kernels: {e}")))?;
+        dims.push((l, bundle, compiled));
+    }
+
+    let ty = &main.ident;
+    let vis = &main.vis;
+    let params_ty = format_ident!("{}Params", ty);
+    let spec = &main.spec;
+    let doc = &main.description;
+    let name = ty.to_string();
+    let params_doc = format!("The parameters of [`{name}`], defaults as declared.");
+
+    let param_fields = spec.params.iter().map(|p| {
+        let id = format_ident!("{}", &*p.name);
+        let d = &p.doc;
+        quote!(#[doc = #d] pub #id: f64,)
+    });
+    let param_defaults = spec.params.iter().map(|p| {
+        let id = format_ident!("{}", &*p.name);
+        let v = f64_literal(p.default);
+        quote!(#id: #v,)
+    });
+    let param_get = spec.params.iter().map(|p| {
+        let id = format_ident!("{}", &*p.name);
+        let n = &*p.name;
+        quote!(#n => ::core::option::Option::Some(self.params.#id),)
+    });
+    let param_set = spec.params.iter().map(|p| {
+        let id = format_ident!("{}", &*p.name);
+        let n = &*p.name;
+        quote!(#n => &mut self.params.#id,)
+    });
+    let param_get: Vec<TokenStream> = param_get.collect();
+    let param_set: Vec<TokenStream> = param_set.collect();
+
+    let check_domain = domain_check(spec);
+    let seconds = start.elapsed().as_secs_f64();
+    let mut impls = TokenStream::new();
+    for (l, bundle, compiled) in &dims {
+        impls.extend(model_impl(
+            l,
+            bundle,
+            compiled,
+            &param_get,
+            &param_set,
+            &check_domain,
+            seconds,
+        )?);
+    }
+
+    Ok(quote! {
+        #[doc = #doc]
+        #[derive(::core::clone::Clone, ::core::fmt::Debug, ::core::default::Default, ::core::cmp::PartialEq)]
+        #vis struct #ty {
+            /// The parameter values the kernels read.
+            pub params: #params_ty,
+        }
+
+        #[doc = #params_doc]
+        #[allow(non_snake_case)]
+        #[derive(
+            ::core::clone::Clone,
+            ::core::marker::Copy,
+            ::core::fmt::Debug,
+            ::core::cmp::PartialEq,
+            ::onsager::__private::serde::Serialize,
+            ::onsager::__private::serde::Deserialize,
+        )]
+        #[serde(crate = "::onsager::__private::serde", deny_unknown_fields, default)]
+        #vis struct #params_ty {
+            #(#param_fields)*
+        }
+
+        #[automatically_derived]
+        impl ::core::default::Default for #params_ty {
+            fn default() -> Self {
+                Self { #(#param_defaults)* }
+            }
+        }
+
+        #[automatically_derived]
+        impl #ty {
+            /// The model's name as declared.
+            pub const NAME: &'static str = #name;
+            /// The one-line description (the `struct` item's doc comment).
+            pub const DESCRIPTION: &'static str = #doc;
+            /// The model with the given parameters.
+            pub fn new(params: #params_ty) -> Self {
+                Self { params }
+            }
+        }
+
+        #impls
+    })
+}
+
+/// A derivation error on the part of the model it is about.
+fn derive_error(e: &DeriveError, l: &Lowered) -> syn::Error {
+    let s: &Sites = &l.sites;
+    let on_field = |n: &Name| {
+        s.evolve
+            .iter()
+            .chain(&s.decls)
+            .find(|(f, _)| **f == **n)
+            .map(|(_, sp)| *sp)
+    };
+    let on_site = |site: &Site| match site {
+        Site::Bulk => Some(s.bulk),
+        Site::Gradient => s.gradient,
+        Site::AllenCahnMobility(n) | Site::ConservedMobility(n) | Site::ConservedScale(n) => {
+            on_field(n)
+        }
+        Site::Density => s.density,
+        Site::Viscosity => s.viscosity,
+    };
+    let span = match e {
+        DeriveError::UnknownField { site, .. }
+        | DeriveError::UnknownParam { site, .. }
+        | DeriveError::AxisOutOfRange { site, .. }
+        | DeriveError::GradientInLocalQuantity { site, .. } => on_site(site),
+        DeriveError::DuplicateName(n)
+        | DeriveError::LawOnUnknownField(n)
+        | DeriveError::LawOnDependent(n)
+        | DeriveError::MissingLaw(n)
+        | DeriveError::DuplicateLaw(n)
+        | DeriveError::AllenCahnOnSpecies(n)
+        | DeriveError::ConservedPhaseField(n) => on_field(n),
+        DeriveError::ScalarMobilityOnGroup { first, .. }
+        | DeriveError::MatrixShape { first, .. }
+        | DeriveError::SubstitutionalLength { first, .. } => on_field(first),
+        DeriveError::SubstitutionalFraction { expected, .. } => on_field(expected),
+        DeriveError::DimOutOfRange(_)
+        | DeriveError::NoFields
+        | DeriveError::EmptyConservedGroup
+        | DeriveError::Constraint(_)
+        | DeriveError::Variational(_)
+        | DeriveError::Onsager(_) => None,
+    };
+    syn::Error::new(span.unwrap_or(l.ident.span()), e.to_string())
+}
+
+/// How the generated code reads each leaf.
+struct Leaves {
+    /// Independent field → index.
+    field: HashMap<Name, usize>,
+    /// Potential name μ_ψ → index of ψ.
+    potential: HashMap<Name, usize>,
+    /// Dependent field → its constraint.
+    dependent: HashMap<Name, LinearConstraint>,
+}
+
+impl Leaves {
+    fn new(spec: &ModelSpec) -> Self {
+        let mut field = HashMap::new();
+        let mut potential = HashMap::new();
+        for (k, f) in spec.independent().enumerate() {
+            field.insert(f.name.clone(), k);
+            potential.insert(potential_name(&f.name), k);
+        }
+        let dependent = spec
+            .fields
+            .iter()
+            .filter_map(|f| match &f.kind {
+                FieldKind::Dependent(c) => Some((f.name.clone(), c.clone())),
+                FieldKind::Phase | FieldKind::Species => None,
+            })
+            .collect();
+        Leaves {
+            field,
+            potential,
+            dependent,
+        }
+    }
+
+    fn value(&self, n: &Name) -> TokenStream {
+        if let Some(k) = self.field.get(n) {
+            quote!(p.value[#k])
+        } else if let Some(k) = self.potential.get(n) {
+            quote!(p.potential[#k])
+        } else if let Some(c) = self.dependent.get(n) {
+            let c0 = f64_literal(c.constant);
+            let terms = c.terms.iter().map(|(coef, f)| {
+                let k = self.field[f];
+                let coef = f64_literal(*coef);
+                quote!(+ #coef * p.value[#k])
+            });
+            quote!((#c0 #(#terms)*))
+        } else {
+            unreachable!("lowering resolves every field name")
+        }
+    }
+
+    fn grad(&self, n: &Name, a: usize) -> TokenStream {
+        if let Some(k) = self.field.get(n) {
+            quote!(p.grad[#k][#a])
+        } else if let Some(k) = self.potential.get(n) {
+            quote!(p.grad_potential[#k][#a])
+        } else {
+            unreachable!("gradients of dependent fields are lowered through their constraint")
+        }
+    }
+
+    fn leaf(&self, l: &Leaf) -> TokenStream {
+        match l {
+            Leaf::Param(n) => {
+                let id = format_ident!("{}", &**n);
+                quote!(self.params.#id)
+            }
+            Leaf::Field(n) => self.value(n),
+            Leaf::Grad(n, a) => self.grad(n, *a),
+            Leaf::Coord(a) => quote!(p.coord[#a]),
+        }
+    }
+}
+
+/// An expression tree as one Rust expression (the domain check's arguments).
+fn tree_tokens(e: &Expr, leaves: &Leaves) -> TokenStream {
+    match e.node() {
+        Node::Num(v) => f64_literal(*v),
+        Node::Param(n) => leaves.leaf(&Leaf::Param(n.clone())),
+        Node::Field(n) => leaves.value(n),
+        Node::Grad(n, a) => leaves.grad(n, *a),
+        Node::Coord(a) => quote!(p.coord[#a]),
+        Node::Unary(op, a) => {
+            let a = tree_tokens(a, leaves);
+            match op {
+                UnaryOp::Neg => quote!((-#a)),
+                UnaryOp::Sqrt => quote!(::core::primitive::f64::sqrt(#a)),
+                UnaryOp::Ln => quote!(::core::primitive::f64::ln(#a)),
+                UnaryOp::Exp => quote!(::core::primitive::f64::exp(#a)),
+                UnaryOp::Tanh => quote!(::core::primitive::f64::tanh(#a)),
+                UnaryOp::Abs => quote!(::core::primitive::f64::abs(#a)),
+                UnaryOp::Sin => quote!(::core::primitive::f64::sin(#a)),
+                UnaryOp::Cos => quote!(::core::primitive::f64::cos(#a)),
+            }
+        }
+        Node::Binary(op, a, b) => {
+            let a = tree_tokens(a, leaves);
+            let b = tree_tokens(b, leaves);
+            match op {
+                BinaryOp::Add => quote!((#a + #b)),
+                BinaryOp::Sub => quote!((#a - #b)),
+                BinaryOp::Mul => quote!((#a * #b)),
+                BinaryOp::Div => quote!((#a / #b)),
+                BinaryOp::Pow => quote!(::core::primitive::f64::powf(#a, #b)),
+                BinaryOp::Min => quote!(::core::primitive::f64::min(#a, #b)),
+                BinaryOp::Max => quote!(::core::primitive::f64::max(#a, #b)),
+                BinaryOp::Atan2 => quote!(::core::primitive::f64::atan2(#a, #b)),
+            }
+        }
+        Node::Powi(a, n) => {
+            let a = tree_tokens(a, leaves);
+            quote!(::core::primitive::f64::powi(#a, #n))
+        }
+        Node::Select {
+            cmp,
+            lhs,
+            rhs,
+            then,
+            otherwise,
+        } => {
+            let c = cmp_tokens(*cmp, tree_tokens(lhs, leaves), tree_tokens(rhs, leaves));
+            let t = tree_tokens(then, leaves);
+            let o = tree_tokens(otherwise, leaves);
+            quote!((if #c { #t } else { #o }))
+        }
+    }
+}
+
+fn cmp_tokens(cmp: Cmp, a: TokenStream, b: TokenStream) -> TokenStream {
+    match cmp {
+        Cmp::Lt => quote!(#a < #b),
+        Cmp::Le => quote!(#a <= #b),
+        Cmp::Gt => quote!(#a > #b),
+        Cmp::Ge => quote!(#a >= #b),
+    }
+}
+
+/// What an operation needs of its argument.
+#[derive(Clone, Copy, PartialEq)]
+enum Need {
+    Positive,
+    NonNegative,
+    NonZero,
+}
+
+/// One condition of the domain: under `guards` (branches of `if`s taken, with
+/// their polarity), `arg` must satisfy `need` for the operation `op` to be defined.
+struct Condition {
+    guards: Vec<(Cmp, Expr, Expr, bool)>,
+    operation: String,
+    need: Need,
+    arg: Expr,
+}
+
+/// Conditions of every partial operation in `e`, inner ones first.
+fn conditions(e: &Expr, guards: &[(Cmp, Expr, Expr, bool)], out: &mut Vec<Condition>) {
+    let mut push = |operation: String, need: Need, arg: &Expr| {
+        out.push(Condition {
+            guards: guards.to_vec(),
+            operation,
+            need,
+            arg: arg.clone(),
+        })
+    };
+    match e.node() {
+        Node::Num(_) | Node::Param(_) | Node::Field(_) | Node::Grad(..) | Node::Coord(_) => {}
+        Node::Unary(op, a) => {
+            conditions(a, guards, out);
+            match op {
+                UnaryOp::Ln => out.push(Condition {
+                    guards: guards.to_vec(),
+                    operation: print::text(e),
+                    need: Need::Positive,
+                    arg: a.clone(),
+                }),
+                UnaryOp::Sqrt => out.push(Condition {
+                    guards: guards.to_vec(),
+                    operation: print::text(e),
+                    need: Need::NonNegative,
+                    arg: a.clone(),
+                }),
+                UnaryOp::Neg
+                | UnaryOp::Exp
+                | UnaryOp::Tanh
+                | UnaryOp::Abs
+                | UnaryOp::Sin
+                | UnaryOp::Cos => {}
+            }
+        }
+        Node::Binary(op, a, b) => {
+            match op {
+                BinaryOp::Div => push(format!("division by {}", print::text(b)), Need::NonZero, b),
+                BinaryOp::Pow => push(
+                    format!("the real power of {}", print::text(a)),
+                    Need::Positive,
+                    a,
+                ),
+                BinaryOp::Add
+                | BinaryOp::Sub
+                | BinaryOp::Mul
+                | BinaryOp::Min
+                | BinaryOp::Max
+                | BinaryOp::Atan2 => {}
+            }
+            // Inner conditions first: move the one just pushed after them.
+            let mine = if matches!(op, BinaryOp::Div | BinaryOp::Pow) {
+                out.pop()
+            } else {
+                None
+            };
+            conditions(a, guards, out);
+            conditions(b, guards, out);
+            out.extend(mine);
+        }
+        Node::Powi(a, n) => {
+            conditions(a, guards, out);
+            if *n < 0 {
+                out.push(Condition {
+                    guards: guards.to_vec(),
+                    operation: format!("{}^{n}", print::text(a)),
+                    need: Need::NonZero,
+                    arg: a.clone(),
+                });
+            }
+        }
+        Node::Select {
+            cmp,
+            lhs,
+            rhs,
+            then,
+            otherwise,
+        } => {
+            conditions(lhs, guards, out);
+            conditions(rhs, guards, out);
+            for (branch, holds) in [(then, true), (otherwise, false)] {
+                let mut g = guards.to_vec();
+                g.push((*cmp, lhs.clone(), rhs.clone(), holds));
+                conditions(branch, &g, out);
+            }
+        }
+    }
+}
+
+/// The user's expressions whose partial operations the domain check covers.
+fn checked_expressions(spec: &ModelSpec) -> Vec<Expr> {
+    let mut es = vec![spec.bulk.clone(), spec.gradient.clone()];
+    for law in &spec.evolution {
+        match law {
+            Evolution::AllenCahn { mobility, .. } => es.push(mobility.clone()),
+            Evolution::Conserved {
+                mobility, scale, ..
+            } => {
+                es.push(scale.clone());
+                match mobility {
+                    Mobility::Scalar(m) => es.push(m.clone()),
+                    Mobility::Matrix(rows) => es.extend(rows.iter().flatten().cloned()),
+                    Mobility::Substitutional {
+                        fractions,
+                        mobilities,
+                    } => {
+                        es.extend(fractions.iter().cloned());
+                        es.extend(mobilities.iter().cloned());
+                    }
+                }
+            }
+        }
+    }
+    if let Some(flow) = &spec.flow {
+        es.push(flow.density.clone());
+        es.push(flow.viscosity.clone());
+    }
+    es
+}
+
+/// The body of `check_domain`: every condition, each once, in order.
+fn domain_check(spec: &ModelSpec) -> TokenStream {
+    let leaves = Leaves::new(spec);
+    let mut all = Vec::new();
+    for e in checked_expressions(spec) {
+        conditions(&e, &[], &mut all);
+    }
+    let mut seen: Vec<String> = Vec::new();
+    let mut body = TokenStream::new();
+    for c in all {
+        let arg_text = print::text(&c.arg);
+        let guard_text: Vec<String> = c
+            .guards
+            .iter()
+            .map(|(cmp, l, r, h)| format!("{h}:{cmp:?}:{}:{}", print::text(l), print::text(r)))
+            .collect();
+        let key = format!("{:?}|{}|{arg_text}", guard_text, c.operation);
+        if seen.contains(&key) {
+            continue;
+        }
+        seen.push(key);
+        let (requirement, ok) = match c.need {
+            Need::Positive => (format!("{arg_text} > 0"), quote!(v > 0.0)),
+            Need::NonNegative => (format!("{arg_text} ≥ 0"), quote!(v >= 0.0)),
+            Need::NonZero => (format!("{arg_text} ≠ 0"), quote!(v != 0.0)),
+        };
+        let operation = &c.operation;
+        let arg = tree_tokens(&c.arg, &leaves);
+        let mut check = quote! {
+            let v: f64 = #arg;
+            if !(#ok) {
+                return ::core::result::Result::Err(::onsager::__private::DomainError {
+                    operation: #operation,
+                    requirement: #requirement,
+                    argument: #arg_text,
+                    value: v,
+                });
+            }
+        };
+        for (cmp, l, r, holds) in c.guards.iter().rev() {
+            let cond = cmp_tokens(*cmp, tree_tokens(l, &leaves), tree_tokens(r, &leaves));
+            check = if *holds {
+                quote!(if #cond { #check })
+            } else {
+                quote!(if !(#cond) { #check })
+            };
+        }
+        body.extend(quote!({ #check }));
+    }
+    body
+}
+
+/// The kernel method bodies of one dimension.
+fn kernel_body(
+    compiled: &Compiled,
+    leaves: &Leaves,
+    name: &str,
+    output: &dyn Fn(usize, TokenStream) -> TokenStream,
+) -> syn::Result<TokenStream> {
+    let program: &Program = compiled
+        .programs
+        .iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, p)| p)
+        .ok_or_else(|| {
+            syn::Error::new(Span::call_site(), format!("no compiled kernel `{name}`"))
+        })?;
+    Ok(emit_program(program, &|l| leaves.leaf(l), output))
+}
+
+fn model_impl(
+    l: &Lowered,
+    bundle: &Bundle,
+    compiled: &Compiled,
+    param_get: &[TokenStream],
+    param_set: &[TokenStream],
+    check_domain: &TokenStream,
+    derive_seconds: f64,
+) -> syn::Result<TokenStream> {
+    let spec = &l.spec;
+    let d = spec.dim;
+    let ty = &l.ident;
+    let leaves = Leaves::new(spec);
+    let independent: Vec<_> = spec.independent().collect();
+
+    let scalar = |_: usize, v: TokenStream| quote!(return #v;);
+    let slice = |i: usize, v: TokenStream| quote!(out[#i] = #v;);
+    let vecs = move |i: usize, v: TokenStream| {
+        let (k, a) = (i / d, i % d);
+        quote!(out[#k][#a] = #v;)
+    };
+    let array = |i: usize, v: TokenStream| quote!(r[#i] = #v;);
+    let k = |name: &str, out: &dyn Fn(usize, TokenStream) -> TokenStream| {
+        kernel_body(compiled, &leaves, name, out)
+    };
+    let bulk = k("bulk_energy", &scalar)?;
+    let energy = k("energy_density", &scalar)?;
+    let local = k("local_potential", &slice)?;
+    let gflux = k("gradient_flux", &vecs)?;
+    let acm = k("allen_cahn_mobility", &slice)?;
+    let cflux = k("conserved_flux", &vecs)?;
+    let onsager = k("onsager_matrix", &slice)?;
+    let density = k("density", &scalar)?;
+    let viscosity = k("viscosity", &scalar)?;
+    let f_phi = k("capillary_forcing_phi_grad_mu", &array)?;
+    let f_mu = k("capillary_forcing_mu_grad_phi", &array)?;
+
+    // A field has gradient energy when its simplified ∂f/∂∇ψ is not identically 0.
+    let gprog = &compiled
+        .programs
+        .iter()
+        .find(|(n, _)| n == "gradient_flux")
+        .expect("compiled above")
+        .1;
+    let field_infos = independent.iter().enumerate().map(|(k, f)| {
+        let name = &*f.name;
+        let kind = match f.kind {
+            FieldKind::Phase => quote!(::onsager::__private::FieldKind::Phase),
+            FieldKind::Species => quote!(::onsager::__private::FieldKind::Species),
+            FieldKind::Dependent(_) => unreachable!("independent fields only"),
+        };
+        let has_grad = gprog.outputs[k * d..(k + 1) * d]
+            .iter()
+            .any(|o| !matches!(o, Operand::Num(v) if *v == 0.0));
+        quote!(::onsager::__private::FieldInfo {
+            name: #name,
+            kind: #kind,
+            has_gradient_energy: #has_grad,
+        })
+    });
+    let dependent_infos = spec.fields.iter().filter_map(|f| {
+        let FieldKind::Dependent(c) = &f.kind else {
+            return None;
+        };
+        let name = &*f.name;
+        let first = &c.terms[0].1;
+        let kind = match spec.field(first).map(|g| &g.kind) {
+            Some(FieldKind::Species) => quote!(::onsager::__private::FieldKind::Species),
+            _ => quote!(::onsager::__private::FieldKind::Phase),
+        };
+        let c0 = f64_literal(c.constant);
+        let terms = c.terms.iter().map(|(coef, g)| {
+            let k = leaves.field[g];
+            let coef = f64_literal(*coef);
+            quote!((#coef, #k))
+        });
+        Some(quote!(::onsager::__private::DependentInfo {
+            name: #name,
+            kind: #kind,
+            constant: #c0,
+            terms: &[#(#terms),*],
+        }))
+    });
+    let param_infos = spec.params.iter().map(|p| {
+        let name = &*p.name;
+        let v = f64_literal(p.default);
+        let doc = &p.doc;
+        quote!(::onsager::__private::ParamInfo { name: #name, default: #v, doc: #doc })
+    });
+    let equations = bundle.equations.iter().map(|e| {
+        let (name, text, latex) = (&e.name, e.text(), e.latex());
+        quote!(::onsager::__private::DerivedEquation { name: #name, text: #text, latex: #latex })
+    });
+    let stats = compiled.stats.iter().map(|s| {
+        let name = &s.name;
+        let (a, b, c) = (
+            s.ops_derived.round() as usize,
+            s.ops_simplified.round() as usize,
+            s.ops_emitted.round() as usize,
+        );
+        quote!(::onsager::__private::KernelStats {
+            name: #name,
+            ops_derived: #a,
+            ops_simplified: #b,
+            ops_emitted: #c,
+        })
+    });
+    let has_flow = spec.flow.is_some();
+    let name = ty.to_string();
+    let description = &l.description;
+    let seconds = f64_literal(derive_seconds);
+
+    Ok(quote! {
+        #[automatically_derived]
+        #[allow(unused_variables, unreachable_code, clippy::all)]
+        impl ::onsager::__private::Model<#d> for #ty {
+            fn info(&self) -> &'static ::onsager::__private::ModelInfo {
+                static INFO: ::onsager::__private::ModelInfo = ::onsager::__private::ModelInfo {
+                    name: #name,
+                    description: #description,
+                    fields: &[#(#field_infos),*],
+                    dependent: &[#(#dependent_infos),*],
+                    params: &[#(#param_infos),*],
+                    has_flow: #has_flow,
+                    equations: &[#(#equations),*],
+                    stats: &[#(#stats),*],
+                    derive_seconds: #seconds,
+                };
+                &INFO
+            }
+            fn param(&self, name: &str) -> ::core::option::Option<f64> {
+                match name {
+                    #(#param_get)*
+                    _ => ::core::option::Option::None,
+                }
+            }
+            fn set_param(
+                &mut self,
+                name: &str,
+                value: f64,
+            ) -> ::core::result::Result<(), ::onsager::__private::ParamError> {
+                let slot: &mut f64 = match name {
+                    #(#param_set)*
+                    _ => {
+                        return ::core::result::Result::Err(
+                            ::onsager::__private::ParamError::Unknown(
+                                ::std::string::ToString::to_string(name),
+                            ),
+                        )
+                    }
+                };
+                if !value.is_finite() {
+                    return ::core::result::Result::Err(
+                        ::onsager::__private::ParamError::NotFinite(
+                            ::std::string::ToString::to_string(name),
+                        ),
+                    );
+                }
+                *slot = value;
+                ::core::result::Result::Ok(())
+            }
+            #[inline]
+            fn bulk_energy(&self, p: &::onsager::__private::Point<#d>) -> f64 { #bulk }
+            #[inline]
+            fn energy_density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #energy }
+            #[inline]
+            fn local_potential(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #local }
+            #[inline]
+            fn gradient_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #gflux }
+            #[inline]
+            fn allen_cahn_mobility(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #acm }
+            #[inline]
+            fn conserved_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #cflux }
+            #[inline]
+            fn onsager_matrix(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #onsager }
+            #[inline]
+            fn density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #density }
+            #[inline]
+            fn viscosity(&self, p: &::onsager::__private::Point<#d>) -> f64 { #viscosity }
+            #[inline]
+            fn capillary_forcing(
+                &self,
+                p: &::onsager::__private::Point<#d>,
+                form: ::onsager::__private::ForcingForm,
+            ) -> [f64; #d] {
+                let mut r = [0.0f64; #d];
+                match form {
+                    ::onsager::__private::ForcingForm::PhiGradMu => { #f_phi }
+                    ::onsager::__private::ForcingForm::MuGradPhi => { #f_mu }
+                }
+                r
+            }
+            fn check_domain(
+                &self,
+                p: &::onsager::__private::Point<#d>,
+            ) -> ::core::result::Result<(), ::onsager::__private::DomainError> {
+                #check_domain
+                ::core::result::Result::Ok(())
+            }
+        }
+    })
+}

@@ -341,3 +341,85 @@ fn variational_errors_are_named() {
         Err(VariationalError::DimOutOfRange(4))
     );
 }
+
+/// Composite Simpson rule of `g` over [a, b] with `n` (even) intervals.
+fn simpson(a: f64, b: f64, n: usize, g: impl Fn(f64) -> f64) -> f64 {
+    let h = (b - a) / n as f64;
+    let inner: f64 = (1..n)
+        .map(|i| {
+            let w = if i % 2 == 1 { 4.0 } else { 2.0 };
+            w * g(a + i as f64 * h)
+        })
+        .sum();
+    (g(a) + g(b) + inner) * h / 3.0
+}
+
+#[test]
+fn strong_form_is_the_first_variation_of_the_functional() {
+    // f(φ, ∇φ, x) = Wφ²(1−φ)² + κ/2|∇φ|² + c φ|∇φ|² sin x₀ + |∇φ|⁴/4: the flux depends
+    // on φ, x₀ and nonlinearly on ∇φ. For η vanishing at the ends,
+    // d/dε F[φ + εη] at ε = 0 equals ∫ (δF/δφ) η dV, with dV = dx (Cartesian) or
+    // r dr (axisymmetric, φ = φ(r)): an independent check of the local part, the
+    // flux and the geometry's divergence.
+    let (w, kappa, c) = (1.3, 0.7, 0.4);
+    let density = |phi: f64, dphi: f64, x: f64| {
+        let g2 = dphi * dphi;
+        w * phi * phi * (1.0 - phi).powi(2)
+            + kappa / 2.0 * g2
+            + c * phi * g2 * x.sin()
+            + g2 * g2 / 4.0
+    };
+    let phi_sym = Expr::field("phi");
+    let g2 = vector::grad_norm_sq("phi", 2);
+    let f = Expr::param("W") * phi_sym.clone().powi(2) * (1.0 - phi_sym.clone()).powi(2)
+        + Expr::param("kappa") / 2.0 * g2.clone()
+        + Expr::param("c") * phi_sym * g2.clone() * Expr::coord(0).sin()
+        + g2.powi(2) / 4.0;
+    let ff = variational_derivative(&f, "phi", 2).unwrap();
+    let mut env = Env::new();
+    env.set_param("W", w)
+        .set_param("kappa", kappa)
+        .set_param("c", c)
+        .set_coord(1, 0.0);
+
+    // φ(x) = 0.5 + 0.3 sin 2x + 0.2 x², η(x) = sin²(π (x − a)/(b − a)) on [a, b].
+    let (a, b) = (0.5, 1.5);
+    let phi = |x: f64| 0.5 + 0.3 * (2.0 * x).sin() + 0.2 * x * x;
+    let dphi = |x: f64| 0.6 * (2.0 * x).cos() + 0.4 * x;
+    let k = std::f64::consts::PI / (b - a);
+    let eta = |x: f64| (k * (x - a)).sin().powi(2);
+    let deta = |x: f64| 2.0 * k * (k * (x - a)).sin() * (k * (x - a)).cos();
+    let x0 = Expr::coord(0);
+    let g = 0.5 + 0.3 * (2.0 * x0.clone()).sin() + 0.2 * x0.clone() * x0;
+
+    for (geom, weight) in [
+        (
+            Geometry::Cartesian { dim: 2 },
+            (|_x: f64| 1.0) as fn(f64) -> f64,
+        ),
+        (Geometry::Axisymmetric, (|r: f64| r) as fn(f64) -> f64),
+    ] {
+        let strong = strong_form(&ff, geom, &[(name("phi"), g.clone())]).unwrap();
+        let n = 2000;
+        let functional = |eps: f64| {
+            simpson(a, b, n, |x| {
+                density(phi(x) + eps * eta(x), dphi(x) + eps * deta(x), x) * weight(x)
+            })
+        };
+        // Richardson-extrapolated central difference in ε.
+        let d = |h: f64| (functional(h) - functional(-h)) / (2.0 * h);
+        let first_variation = (4.0 * d(5e-4) - d(1e-3)) / 3.0;
+        let projected = simpson(a, b, n, |x| {
+            let mut e = env.clone();
+            e.set_coord(0, x);
+            eval(&strong, &e).unwrap() * eta(x) * weight(x)
+        });
+        close(
+            first_variation,
+            projected,
+            1e-9,
+            1.0 + projected.abs(),
+            &format!("{geom:?}"),
+        );
+    }
+}

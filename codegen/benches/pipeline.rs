@@ -11,11 +11,13 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use onsager_codegen::bundle::derive;
+use onsager_codegen::constraint::eliminate_dependents;
 use onsager_codegen::cost::dag_cost;
 use onsager_codegen::emit::emit_program;
 use onsager_codegen::examples::dissolutive_wetting;
-use onsager_codegen::pipeline::{compile_bundle, Compiled};
-use onsager_codegen::simplify::Limits;
+use onsager_codegen::expr::Expr;
+use onsager_codegen::pipeline::{compile_bundle_assuming, Compiled};
+use onsager_codegen::simplify::{Assumptions, Limits};
 use proc_macro2::TokenStream;
 use quote::quote;
 
@@ -33,20 +35,33 @@ fn emit_all(c: &Compiled) -> Vec<TokenStream> {
         .collect()
 }
 
-fn report(dim: usize) {
+/// The mole fractions are positive inside the open simplex, where the
+/// ideal-solution energy is finite: what a hand-written kernel assumes when it
+/// writes d(x ln x)/dx = ln x + 1.
+fn fractions_positive(dim: usize) -> Assumptions {
+    let spec = dissolutive_wetting(dim);
+    Assumptions {
+        positive: ["x_A", "x_B", "x_C"]
+            .iter()
+            .map(|x| eliminate_dependents(&Expr::field(x), &spec).unwrap())
+            .collect(),
+    }
+}
+
+fn report(dim: usize, assumptions: &Assumptions, what: &str) {
     let limits = Limits::from_env().expect("limits");
     let t = Instant::now();
     let bundle = derive(&dissolutive_wetting(dim)).unwrap();
     let t_derive = t.elapsed();
     let t = Instant::now();
-    let compiled = compile_bundle(&bundle, &limits).unwrap();
+    let compiled = compile_bundle_assuming(&bundle, &limits, assumptions).unwrap();
     let t_compile = t.elapsed();
     let t = Instant::now();
     let tokens = emit_all(&compiled);
     let t_emit = t.elapsed();
     let hand = hand_wetting::kernels(dim);
 
-    println!("\ndissolutive wetting, {dim}D: weighted operation counts (cost model)");
+    println!("\ndissolutive wetting, {dim}D, {what}: weighted operation counts (cost model)");
     println!(
         "{:<32} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7}",
         "kernel", "derived", "der+CSE", "emitted", "hand", "ratio", "stmts"
@@ -91,15 +106,18 @@ fn report(dim: usize) {
 }
 
 fn bench(c: &mut Criterion) {
-    report(2);
-    report(3);
+    let none = Assumptions::default();
+    report(2, &none, "no assumptions");
+    report(3, &none, "no assumptions");
+    report(2, &fractions_positive(2), "mole fractions > 0");
+    report(3, &fractions_positive(3), "mole fractions > 0");
     let limits = Limits::from_env().expect("limits");
     let mut group = c.benchmark_group("pipeline");
     group.sample_size(10);
     group.bench_function("derive+simplify+cse+emit wetting 2D", |b| {
         b.iter(|| {
             let bundle = derive(&dissolutive_wetting(2)).unwrap();
-            let compiled = compile_bundle(&bundle, &limits).unwrap();
+            let compiled = compile_bundle_assuming(&bundle, &limits, &none).unwrap();
             emit_all(&compiled)
         })
     });

@@ -9,7 +9,7 @@ use crate::bundle::Bundle;
 use crate::cost::{dag_cost, op_count, tree_cost};
 use crate::cse::{straight_line, Program};
 use crate::expr::Expr;
-use crate::simplify::{simplify, Limits, SimplifyError, SimplifyReport};
+use crate::simplify::{simplify_assuming, Assumptions, Limits, SimplifyError, SimplifyReport};
 
 /// Operation counts of one kernel through the passes. Weighted counts use the cost
 /// model ([`crate::cost`]); `ops_derived` and `ops_simplified` count every use of a
@@ -76,13 +76,22 @@ pub fn compile(
     kernels: &[(String, Vec<Expr>)],
     limits: &Limits,
 ) -> Result<Compiled, PipelineError> {
+    compile_assuming(kernels, limits, &Assumptions::default())
+}
+
+/// [`compile`] with facts the caller guarantees (see [`Assumptions`]).
+pub fn compile_assuming(
+    kernels: &[(String, Vec<Expr>)],
+    limits: &Limits,
+    assumptions: &Assumptions,
+) -> Result<Compiled, PipelineError> {
     let roots: Vec<Expr> = kernels
         .iter()
         .flat_map(|(_, outs)| outs.iter().cloned())
         .collect();
 
     let t = Instant::now();
-    let simplified = simplify(&roots, limits)?;
+    let simplified = simplify_assuming(&roots, limits, assumptions)?;
     let t_simplify = t.elapsed();
 
     let t = Instant::now();
@@ -121,10 +130,19 @@ pub fn compile(
 
 /// [`compile`] over a derived bundle's kernels, in bundle order.
 pub fn compile_bundle(bundle: &Bundle, limits: &Limits) -> Result<Compiled, PipelineError> {
+    compile_bundle_assuming(bundle, limits, &Assumptions::default())
+}
+
+/// [`compile_bundle`] with facts the caller guarantees (see [`Assumptions`]).
+pub fn compile_bundle_assuming(
+    bundle: &Bundle,
+    limits: &Limits,
+    assumptions: &Assumptions,
+) -> Result<Compiled, PipelineError> {
     let kernels: Vec<(String, Vec<Expr>)> = bundle
         .kernels
         .iter()
         .map(|k| (k.name.to_string(), k.outputs.clone()))
         .collect();
-    compile(&kernels, limits)
+    compile_assuming(&kernels, limits, assumptions)
 }

@@ -364,6 +364,11 @@ fn small_exponents(
     }
 }
 
+fn constants(a: &str, b: &str) -> impl Fn(&mut Graph, Id, &Subst) -> bool {
+    let (a, b) = (var(a), var(b));
+    move |eg, _, s| eg[s[a]].data.constant.is_some() && eg[s[b]].data.constant.is_some()
+}
+
 fn small_integer(c: &str) -> impl Fn(&mut Graph, Id, &Subst) -> bool {
     let c = var(c);
     move |eg, _, s| {
@@ -382,6 +387,18 @@ fn select_decided(cmp: Cmp, want: bool) -> impl Fn(&mut Graph, Id, &Subst) -> bo
         _ => false,
     }
 }
+
+/// Names of the associativity and commutativity rules, which run only in the
+/// second phase.
+pub const AC_RULES: [&str; 7] = [
+    "comm-add",
+    "comm-mul",
+    "assoc-add",
+    "assoc-add-rev",
+    "assoc-mul",
+    "assoc-mul-rev",
+    "sub-as-add",
+];
 
 /// The rules, each with its floating-point assumption.
 pub fn rules() -> Vec<Rewrite<Math, Folding>> {
@@ -455,6 +472,31 @@ pub fn rules() -> Vec<Rewrite<Math, Folding>> {
         rewrite!("div-add"; "(+ (/ ?a ?c) (/ ?b ?c))" => "(/ (+ ?a ?b) ?c)"),
         rewrite!("div-sub"; "(- (/ ?a ?c) (/ ?b ?c))" => "(/ (- ?a ?b) ?c)"),
         rewrite!("div-const"; "(/ ?x ?c)" => { MulByReciprocal { x: var("?x"), c: var("?c") } }),
+        // exact: −a − b = −(a + b) (rounding is symmetric in sign).
+        rewrite!("neg-sub-neg"; "(- (neg ?a) ?b)" => "(neg (+ ?a ?b))"),
+        // rounding: a common last term cancels, (a + c) − (b + c) = a − b.
+        rewrite!("cancel-add"; "(- (+ ?a ?c) (+ ?b ?c))" => "(- ?a ?b)"),
+        rewrite!("cancel-add-left"; "(- (+ ?c ?a) (+ ?c ?b))" => "(- ?a ?b)"),
+        rewrite!("cancel-add-self"; "(- (+ ?a ?c) ?c)" => "?a"),
+        rewrite!("cancel-add-self-left"; "(- (+ ?c ?a) ?c)" => "?a"),
+        // --- Constants gathered (guarded associativity: it fires only when two
+        // literals meet, so it cannot blow up). Rounding.
+        rewrite!("mul-const-const"; "(* ?a (* ?b ?x))" => "(* (* ?a ?b) ?x)"
+            if constants("?a", "?b")),
+        rewrite!("mul-const-const-r"; "(* ?a (* ?x ?b))" => "(* (* ?a ?b) ?x)"
+            if constants("?a", "?b")),
+        rewrite!("mul-const-const-l"; "(* (* ?a ?x) ?b)" => "(* (* ?a ?b) ?x)"
+            if constants("?a", "?b")),
+        rewrite!("mul-const-const-lr"; "(* (* ?x ?a) ?b)" => "(* (* ?a ?b) ?x)"
+            if constants("?a", "?b")),
+        rewrite!("add-const-const"; "(+ ?a (+ ?b ?x))" => "(+ (+ ?a ?b) ?x)"
+            if constants("?a", "?b")),
+        rewrite!("add-const-const-r"; "(+ ?a (+ ?x ?b))" => "(+ (+ ?a ?b) ?x)"
+            if constants("?a", "?b")),
+        // exact: a literal absorbs a negation.
+        rewrite!("neg-mul-const"; "(neg (* ?c ?x))" => "(* (neg ?c) ?x)" if constants("?c", "?c")),
+        // exact: a literal's sign moves into the literal.
+        rewrite!("mul-const-neg"; "(* ?c (neg ?x))" => "(* (neg ?c) ?x)" if constants("?c", "?c")),
         // --- Elementary functions.
         // no overflow of exp a.
         rewrite!("ln-exp"; "(ln (exp ?a))" => "?a"),
@@ -519,9 +561,11 @@ pub fn rules() -> Vec<Rewrite<Math, Folding>> {
 pub struct Limits {
     /// Stop once the e-graph holds this many e-nodes (`ONSAGER_EGG_NODE_LIMIT`).
     pub node_limit: usize,
-    /// Stop after this many iterations (`ONSAGER_EGG_ITER_LIMIT`).
+    /// Stop each of the two phases after this many iterations
+    /// (`ONSAGER_EGG_ITER_LIMIT`).
     pub iter_limit: usize,
-    /// Safety net: stop after this wall time (`ONSAGER_EGG_TIME_LIMIT_MS`). The
+    /// Safety net: stop each phase after this wall time
+    /// (`ONSAGER_EGG_TIME_LIMIT_MS`). The
     /// default is far above what the node and iteration limits allow, so the
     /// result never depends on the machine's speed.
     pub time_limit: Duration,
@@ -603,14 +647,14 @@ impl std::error::Error for SimplifyError {}
 /// What a run did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimplifyReport {
-    /// Iterations of rule application.
+    /// Iterations of rule application, both phases.
     pub iterations: usize,
     /// E-nodes in the final e-graph.
     pub egraph_nodes: usize,
     /// E-classes in the final e-graph.
     pub classes: usize,
-    /// Why the runner stopped (`Saturated`, `NodeLimit(n)`, `IterationLimit(n)`,
-    /// `TimeLimit(s)`).
+    /// Why each phase stopped, as `local: <reason>; all: <reason>` with reasons
+    /// `Saturated`, `NodeLimit(n)`, `IterationLimit(n)`, `TimeLimit(s)`.
     pub stop_reason: String,
     /// DAG cost of the input roots ([`dag_cost`]).
     pub cost_before: f64,
@@ -868,13 +912,34 @@ fn stop_reason(r: &Option<StopReason>) -> String {
     }
 }
 
-/// Simplify all `roots` in one e-graph and extract each root's cheapest term.
+/// Facts the caller guarantees at every state the kernels are evaluated at, which
+/// the e-graph may use as proofs (e.g. that mole fractions are positive inside the
+/// open simplex where the ideal-solution energy `x ln x` is finite, so
+/// `x · (1/x) → 1`).
+#[derive(Clone, Debug, Default)]
+pub struct Assumptions {
+    /// Expressions known to be > 0 (hence ≠ 0).
+    pub positive: Vec<Expr>,
+}
+
+/// [`simplify_assuming`] with no assumptions: every proof comes from the
+/// expressions themselves.
+pub fn simplify(roots: &[Expr], limits: &Limits) -> Result<Simplified, SimplifyError> {
+    simplify_assuming(roots, limits, &Assumptions::default())
+}
+
+/// Simplify all `roots` in one e-graph and extract each root's cheapest term,
+/// using `assumptions` as facts.
 ///
 /// Never costlier than the input: a root whose extracted term has a higher tree
 /// cost than the input keeps the input, and if the result's DAG cost (shared
 /// subterms once, as CSE will emit it) exceeds the input's, the input is returned
 /// whole.
-pub fn simplify(roots: &[Expr], limits: &Limits) -> Result<Simplified, SimplifyError> {
+pub fn simplify_assuming(
+    roots: &[Expr],
+    limits: &Limits,
+    assumptions: &Assumptions,
+) -> Result<Simplified, SimplifyError> {
     let mut eg = Graph::default();
     let mut loader = Loader {
         leaves: Vec::new(),
@@ -882,16 +947,36 @@ pub fn simplify(roots: &[Expr], limits: &Limits) -> Result<Simplified, SimplifyE
         memo: HashMap::new(),
     };
     let ids: Vec<Id> = roots.iter().map(|e| loader.add(&mut eg, e)).collect();
+    for e in &assumptions.positive {
+        let id = loader.add(&mut eg, e);
+        let mut facts = eg[id].data;
+        facts.positive = true;
+        facts.nonzero = true;
+        eg.set_analysis_data(id, facts);
+    }
     eg.rebuild();
 
-    let rules = rules();
-    let runner = Runner::default()
-        .with_egraph(eg)
-        .with_node_limit(limits.node_limit)
-        .with_iter_limit(limits.iter_limit)
-        .with_time_limit(limits.time_limit)
-        .with_scheduler(BackoffScheduler::default())
-        .run(&rules);
+    // Phase 1: every rule but associativity and commutativity, so folding,
+    // cancellation and factoring of the terms as derived run without competing
+    // for the node budget. Phase 2: everything, on the phase-1 e-graph.
+    let all = rules();
+    let local: Vec<Rewrite<Math, Folding>> = rules()
+        .into_iter()
+        .filter(|r| !AC_RULES.contains(&r.name.as_str()))
+        .collect();
+    let run = |eg: Graph, rules: &[Rewrite<Math, Folding>]| {
+        Runner::default()
+            .with_egraph(eg)
+            .with_node_limit(limits.node_limit)
+            .with_iter_limit(limits.iter_limit)
+            .with_time_limit(limits.time_limit)
+            .with_scheduler(BackoffScheduler::default())
+            .run(rules)
+    };
+    let first = run(eg, &local);
+    let first_stop = stop_reason(&first.stop_reason);
+    let first_iterations = first.iterations.len();
+    let runner = run(first.egraph, &all);
 
     let eg = &runner.egraph;
     let extractor = Extractor::new(eg, KernelCost { eg });
@@ -917,10 +1002,13 @@ pub fn simplify(roots: &[Expr], limits: &Limits) -> Result<Simplified, SimplifyE
     Ok(Simplified {
         exprs,
         report: SimplifyReport {
-            iterations: runner.iterations.len(),
+            iterations: first_iterations + runner.iterations.len(),
             egraph_nodes: eg.total_number_of_nodes(),
             classes: eg.number_of_classes(),
-            stop_reason: stop_reason(&runner.stop_reason),
+            stop_reason: format!(
+                "local: {first_stop}; all: {}",
+                stop_reason(&runner.stop_reason)
+            ),
             cost_before,
             cost_after,
             kept_input,

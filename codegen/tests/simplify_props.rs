@@ -231,6 +231,31 @@ fn division_by_itself_needs_a_nonzero_proof() {
 }
 
 #[test]
+fn assumed_positive_expressions_are_proofs() {
+    use onsager_codegen::simplify::{simplify_assuming, Assumptions};
+    let xc = 1.0 - a() - b();
+    // d(x ln x)/dx as derived: ln x + x·(1/x).
+    let dmix = |x: Expr| x.clone().ln() + x.clone() * (1.0 / x);
+    let roots = vec![dmix(a()) - dmix(xc.clone())];
+    let plain = simplify(&roots, &limits()).unwrap().exprs;
+    assert!(
+        format!("{plain:?}").contains("Div"),
+        "no proof, yet {plain:?}"
+    );
+    let assumed = Assumptions {
+        positive: vec![a(), xc.clone()],
+    };
+    let s = simplify_assuming(&roots, &limits(), &assumed)
+        .unwrap()
+        .exprs;
+    // ln a − ln(1 − a − b): two logarithms and the subtractions, no division.
+    assert!(!format!("{s:?}").contains("Div"), "{s:?}");
+    let env = env_at([0.2, 0.3, 0.0, 0.0]);
+    let want = 0.2_f64.ln() - 0.5_f64.ln();
+    assert!((eval(&s[0], &env).unwrap() - want).abs() <= 1e-15);
+}
+
+#[test]
 fn one_line_rewrites() {
     // (input, expected) pairs, each the cheapest form of the input.
     let cases: Vec<(Expr, Expr)> = vec![
@@ -279,15 +304,12 @@ fn ac_heavy_input_stays_within_limits_and_returns() {
     };
     let s = simplify(std::slice::from_ref(&root), &lim).expect("returns");
     let r = &s.report;
-    // egg checks the node limit after each rule's application, so one iteration
-    // may overshoot it by what a single rule adds; the stop reason says it bound.
-    assert!(
-        r.stop_reason.starts_with("NodeLimit")
-            || r.stop_reason.starts_with("IterationLimit")
-            || r.stop_reason == "Saturated",
-        "{r:?}"
-    );
-    assert!(r.iterations <= lim.iter_limit, "{r:?}");
+    eprintln!("{r:?}");
+    // Two phases, each ended by its node or iteration limit (or saturation), never
+    // by the time limit. egg checks the node limit after each rule's application,
+    // so an iteration may overshoot it by what one rule adds.
+    assert!(!r.stop_reason.contains("TimeLimit"), "{r:?}");
+    assert!(r.iterations <= 2 * lim.iter_limit, "{r:?}");
     assert!(r.egraph_nodes <= 4 * lim.node_limit, "{r:?}");
     assert!(r.cost_after <= r.cost_before, "{r:?}");
     assert_not_costlier(std::slice::from_ref(&root), &s.exprs);

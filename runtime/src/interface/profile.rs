@@ -103,6 +103,9 @@ pub struct PairProfile {
     pub residual: f64,
     /// Max over the path of |φ| of the phases other than the pair.
     pub third_phase_max: f64,
+    /// Min over the path of every phase's value (negative: the path leaves
+    /// the simplex, which the gradient flow does not forbid).
+    pub phase_min: f64,
     /// The explicit scheme's stable pseudo-time step `h²/(2κ)` (unit mobility).
     pub explicit_dt: f64,
     /// Pseudo-time the implicit relaxation covered.
@@ -147,6 +150,8 @@ pub struct SigmaStudy {
     pub sigma: f64,
     /// Max of |φ| of the phases other than the pair on the finest level.
     pub third_phase_max: f64,
+    /// Min of every phase's value on the finest level.
+    pub phase_min: f64,
     /// Pseudo-time steps the explicit scheme's stable step would need for the
     /// pseudo-time the finest level took.
     pub explicit_steps_equivalent: f64,
@@ -722,7 +727,12 @@ fn relax(
                 .collect::<Vec<f64>>()
         })
         .fold(0.0_f64, f64::max);
+    let phase_min = phases
+        .iter()
+        .flat_map(|v| v.iter().copied())
+        .fold(f64::INFINITY, f64::min);
     Ok(PairProfile {
+        phase_min,
         ends: (eq.phases[a].clone(), eq.phases[b].clone()),
         z,
         phi,
@@ -834,6 +844,7 @@ pub fn sigma_study(
             extrapolated,
             sigma: extrapolated,
             third_phase_max: finest.third_phase_max,
+            phase_min: finest.phase_min,
             explicit_steps_equivalent: finest.pseudo_time / finest.explicit_dt,
             implicit_steps: finest.steps,
             levels,

@@ -247,3 +247,23 @@ fn bad_domains_are_rejected_with_a_reason() {
     let e = Forest::uniform(d, [3, 4], BlockLayout::new(4), 0).unwrap_err();
     assert!(e.to_string().contains("symmetry axis"));
 }
+
+#[test]
+fn key_order_equals_root_then_morton_then_level() {
+    use onsager_runtime::mesh::BlockKey;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+    let slow = |k: &BlockKey<3>| {
+        let r = k.root_coords();
+        (r.0[2], r.0[1], r.0[0], k.morton(), k.level)
+    };
+    for _ in 0..20000 {
+        let key = |rng: &mut rand_chacha::ChaCha8Rng| {
+            let level = rng.gen_range(0..6u8);
+            let coords = IVec([0; 3].map(|_| rng.gen_range(0..(2i64 << level))));
+            BlockKey { level, coords }
+        };
+        let (a, b) = (key(&mut rng), key(&mut rng));
+        assert_eq!(a.cmp(&b), slow(&a).cmp(&slow(&b)), "{a:?} vs {b:?}");
+    }
+}

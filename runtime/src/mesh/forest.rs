@@ -211,7 +211,8 @@ impl<const D: usize> BlockKey<D> {
         self.level <= other.level && other.ancestor(self.level) == *self
     }
 
-    /// Morton key of the position inside the root at [`MAX_LEVEL`] resolution.
+    /// Morton key of the position inside the root at [`MAX_LEVEL`] resolution (the
+    /// slow twin of the ordering, which compares without interleaving).
     pub fn morton(&self) -> u64 {
         let local = self.coords - self.root_coords().refine(self.level as u32);
         let shifted = local.refine((MAX_LEVEL - self.level) as u32);
@@ -228,9 +229,29 @@ impl<const D: usize> Ord for BlockKey<D> {
                 o => return o,
             }
         }
-        self.morton()
-            .cmp(&other.morton())
-            .then(self.level.cmp(&other.level))
+        // Z-order of the two blocks' first cells at the deeper level, without
+        // interleaving: the axis whose coordinates differ in the most significant
+        // bit decides (a higher axis wins a tie, its bit being more significant in
+        // the Morton key).
+        let level = self.level.max(other.level);
+        let (x, y) = (
+            self.coords.refine((level - self.level) as u32),
+            other.coords.refine((level - other.level) as u32),
+        );
+        let mut decisive = None;
+        let mut top = 0u64;
+        for a in 0..D {
+            let diff = (x.0[a] ^ y.0[a]) as u64;
+            // msb(diff) < msb(top) ⇔ diff < top ∧ diff < diff ⊕ top.
+            if diff != 0 && !(diff < top && diff < (diff ^ top)) {
+                decisive = Some(a);
+                top = diff;
+            }
+        }
+        match decisive {
+            Some(a) => x.0[a].cmp(&y.0[a]),
+            None => self.level.cmp(&other.level),
+        }
     }
 }
 

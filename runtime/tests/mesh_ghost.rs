@@ -1,0 +1,216 @@
+//! Ghost filling: the optimised fill equals the brute-force fill from a uniform
+//! composite, linear fields are reproduced exactly where the limiter is inactive,
+//! mirror images carry the component's parity, and the result is byte-identical for
+//! 1 and 2 threads.
+
+mod mesh_common;
+
+use mesh_common::{
+    axisymmetric, cartesian_periodic, cube, field, random_field, random_forest, runner,
+};
+use onsager_runtime::mesh::ghost::ghost_region;
+use onsager_runtime::mesh::index::neighbour_offsets;
+use onsager_runtime::mesh::reference::fill_ghosts_reference;
+use onsager_runtime::mesh::{fill_ghosts, BlockData, BlockKey, Forest, IVec, Parity};
+use proptest::prelude::*;
+
+/// Largest |fast − reference| over every ghost cell of `comps`.
+fn max_ghost_difference<const D: usize>(
+    f: &Forest<D>,
+    a: &[BlockData<D>],
+    b: &[BlockData<D>],
+    comps: &[(usize, Parity)],
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for (x, y) in a.iter().zip(b) {
+        for off in neighbour_offsets::<D>() {
+            for c in ghost_region(f.layout(), off).iter() {
+                for &(comp, _) in comps {
+                    worst = worst.max((x.get(comp, c) - y.get(comp, c)).abs());
+                }
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn ghost_fill_equals_the_uniform_composite_reference_2d() {
+    // Values in [0, 1); the two fills differ only in summation order: 1e-13 absolute.
+    runner(16)
+        .run(
+            &(any::<u64>(), 1usize..5, 0usize..3),
+            |(seed, steps, kind)| {
+                let domain = if kind == 0 {
+                    cartesian_periodic()
+                } else {
+                    axisymmetric()
+                };
+                let n = if kind == 2 { 8 } else { 4 };
+                let f = random_forest(domain, [3, 4], n, 3, steps, seed);
+                let mut data = random_field(&f, 2, seed ^ 0x5eed);
+                let comps = [(0, Parity::EVEN), (1, Parity::odd_across(0))];
+                let reference = fill_ghosts_reference(&f, &data, &comps);
+                fill_ghosts(&f, &mut data, &comps);
+                let d = max_ghost_difference(&f, &data, &reference, &comps);
+                prop_assert!(d < 1e-13, "max difference {d}");
+                Ok(())
+            },
+        )
+        .unwrap();
+}
+
+#[test]
+fn ghost_fill_equals_the_uniform_composite_reference_3d() {
+    runner(4)
+        .run(&(any::<u64>(), 1usize..3), |(seed, steps)| {
+            let f = random_forest(cube(), [1, 1, 2], 4, 2, steps, seed);
+            let mut data = random_field(&f, 1, seed);
+            let comps = [(0, Parity::odd_across(1))];
+            let reference = fill_ghosts_reference(&f, &data, &comps);
+            fill_ghosts(&f, &mut data, &comps);
+            let d = max_ghost_difference(&f, &data, &reference, &comps);
+            prop_assert!(d < 1e-13, "max difference {d}");
+            Ok(())
+        })
+        .unwrap();
+}
+
+#[test]
+fn mirror_ghosts_carry_the_parity_at_the_axis_and_walls() {
+    let f = random_forest(axisymmetric(), [3, 4], 4, 2, 3, 5);
+    let mut data = random_field(&f, 2, 6);
+    fill_ghosts(
+        &f,
+        &mut data,
+        &[(0, Parity::EVEN), (1, Parity::odd_across(0))],
+    );
+    let n = f.layout().n as i64;
+    let mut checked = 0;
+    for id in f.ids() {
+        let k = f.key(id);
+        let b = &data[id.0];
+        if k.coords.0[0] == 0 {
+            for j in 0..n {
+                for g in 0..2 {
+                    let (ghost, image) = (IVec([-1 - g, j]), IVec([g, j]));
+                    assert_eq!(b.get(0, ghost), b.get(0, image));
+                    assert_eq!(b.get(1, ghost), -b.get(1, image));
+                    checked += 1;
+                }
+            }
+        }
+        if k.coords.0[1] == f.blocks_per_axis(k.level).0[1] - 1 {
+            for i in 0..n {
+                // The top wall is normal to z: both components even there.
+                assert_eq!(b.get(1, IVec([i, n])), b.get(1, IVec([i, n - 1])));
+                assert_eq!(b.get(0, IVec([i, n + 1])), b.get(0, IVec([i, n - 2])));
+            }
+        }
+    }
+    assert!(checked > 0);
+}
+
+/// Whether global cell `g` of `level` and the stencil of the coarse cell it would
+/// be interpolated from lie inside the domain (mirror images are not linear).
+fn stencil_inside<const D: usize>(f: &Forest<D>, level: u8, g: IVec<D>) -> bool {
+    let inside = |lev: u8, c: IVec<D>| {
+        let e = f.cells_per_axis(lev);
+        (0..D).all(|a| (0..e.0[a]).contains(&c.0[a]))
+    };
+    if !inside(level, g) {
+        return false;
+    }
+    let n = f.layout().n as i64;
+    let key = BlockKey {
+        level,
+        coords: g.map(|x| x.div_euclid(n)),
+    };
+    match f.covering(&key) {
+        Some(id) if f.key(id).level < level => {
+            let m = f.key(id).level;
+            let c = g.coarsen((level - m) as u32);
+            (0..D).all(|a| inside(m, c + IVec::unit(a, 1)) && inside(m, c + IVec::unit(a, -1)))
+        }
+        _ => true,
+    }
+}
+
+#[test]
+fn linear_fields_are_reproduced_by_coarse_fine_ghosts() {
+    // Cell averages of u = 1 + 0.03 r − 0.02 z are u at the volume centroid, in
+    // either geometry; every ghost whose stencil stays in the domain is exact.
+    let u = |x: [f64; 2]| 1.0 + 0.03 * x[0] - 0.02 * x[1];
+    for (domain, seed) in [
+        (axisymmetric(), 1u64),
+        (axisymmetric(), 2),
+        (cartesian_periodic(), 3),
+    ] {
+        let geometry = domain.geometry;
+        let f = random_forest(domain, [3, 4], 4, 3, 4, seed);
+        let mut data = field(&f, 1, |_, _, _, centroid| u(centroid));
+        fill_ghosts(&f, &mut data, &[(0, Parity::EVEN)]);
+        let n = f.layout().n as i64;
+        let mut coarse_fine = 0;
+        for id in f.ids() {
+            let k = f.key(id);
+            let geom = f.geometry(id);
+            for off in neighbour_offsets::<2>() {
+                for c in ghost_region(f.layout(), off).iter() {
+                    let g = k.coords * n + c;
+                    if !stencil_inside(&f, k.level, g) {
+                        continue;
+                    }
+                    let expect = u(geometry.centroid(geom.cell_lo(c), geom.cell_hi(c)));
+                    let got = data[id.0].get(0, c);
+                    assert!(
+                        (got - expect).abs() < 1e-12,
+                        "{k:?} {c:?}: {got} vs {expect}"
+                    );
+                    let nb = f.covering(&BlockKey {
+                        level: k.level,
+                        coords: g.map(|x| x.div_euclid(n)),
+                    });
+                    if nb.is_none_or(|j| f.key(j).level != k.level) {
+                        coarse_fine += 1;
+                    }
+                }
+            }
+        }
+        assert!(coarse_fine > 0, "the forest has coarse–fine ghosts");
+    }
+}
+
+/// Every value of every block as bits.
+fn bits<const D: usize>(data: &[BlockData<D>]) -> Vec<u64> {
+    data.iter()
+        .flat_map(|b| b.as_slice().iter().map(|v| v.to_bits()))
+        .collect()
+}
+
+#[test]
+fn ghost_fill_is_identical_for_one_and_two_threads() {
+    for (n, max_level) in [(4usize, 2u8), (4, 3), (8, 2), (16, 2)] {
+        let f = random_forest(
+            axisymmetric(),
+            [3, 4],
+            n,
+            max_level,
+            4,
+            n as u64 + max_level as u64,
+        );
+        let base = random_field(&f, 2, 99);
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut d = base.clone();
+            pool.install(|| {
+                fill_ghosts(&f, &mut d, &[(0, Parity::EVEN), (1, Parity::odd_across(0))])
+            });
+            bits(&d)
+        };
+        assert_eq!(run(1), run(2), "n = {n}, max level {max_level}");
+    }
+}

@@ -162,6 +162,16 @@ fn sigma_converges_to_sqrt_2_kappa_w_over_6() {
     assert!(((study.length - (KAPPA / (2.0 * W)).sqrt()) / study.length).abs() < 1e-3);
     let order = study.observed_order.expect("monotone convergence");
     assert!((order - 2.0).abs() < 0.2, "order {order}");
+    // The first integral κ/2 φ'² = f makes the two parts of σ equal, at O(h²).
+    let defects: Vec<f64> = study
+        .levels
+        .iter()
+        .map(|l| l.equipartition_defect.abs())
+        .collect();
+    assert!(
+        defects[2] < 1e-3 && defects[2] < 0.3 * defects[0],
+        "defects {defects:?}"
+    );
     let finest = study.levels.last().unwrap().sigma;
     // Richardson removes the h² term: the extrapolated error is far below the finest's.
     let err_fine = ((finest - exact) / exact).abs();
@@ -172,4 +182,21 @@ fn sigma_converges_to_sqrt_2_kappa_w_over_6() {
         "extrapolated {} vs {exact}",
         study.sigma
     );
+}
+
+/// σ does not depend on the domain once it is many interface lengths long.
+#[test]
+fn sigma_is_independent_of_the_domain_length() {
+    let m = model();
+    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let sig = |half_length: f64| {
+        let opts = ProfileOptions {
+            half_length,
+            levels: 2,
+            ..Default::default()
+        };
+        sigma_study(&m, &eq, "A", "B", &opts).unwrap().0.sigma
+    };
+    let (short, long) = (sig(15.0), sig(30.0));
+    assert!(((short - long) / long).abs() < 1e-10, "{short} vs {long}");
 }

@@ -617,6 +617,17 @@ fn report_has_the_estimates_angles_and_time_scales() {
         let tc = rep.t_c.unwrap();
         assert!((tc - e("eta_L") * r0 / lv).abs() <= 1e-14 * tc);
     }
+    // Off the edge too, a 1D equilibrium has g = ω − ω_eq pointwise (the first
+    // integral), so σ's two parts agree up to the discretisation, at O(h²).
+    for (pair, study) in &rep.convergence {
+        let d: Vec<f64> = study
+            .levels
+            .iter()
+            .map(|l| l.equipartition_defect.abs())
+            .collect();
+        eprintln!("{pair}: equipartition defects {d:?}, min phase {:.3e}", study.phase_min);
+        assert!(d[2] < 1e-3 && d[2] < 0.3 * d[0], "{pair}: {d:?}");
+    }
     // Angles: either finite, or absent with a reason; never clamped.
     let a = &rep.angles;
     for (key, v) in [

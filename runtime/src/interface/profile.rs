@@ -97,6 +97,11 @@ pub struct PairProfile {
     pub h: f64,
     /// σ of this discrete profile (J/m² for the reference model).
     pub sigma: f64,
+    /// Its bulk part `∫ (ω − ω_eq) dz`.
+    pub excess_bulk: f64,
+    /// Its gradient part `∫ g dz`; at equilibrium the 1D first integral
+    /// `g = ω − ω_eq` makes the two parts equal (equipartition).
+    pub excess_gradient: f64,
     /// Pseudo-time steps taken.
     pub steps: usize,
     /// Final max |δΩ/δφ| relative to the bulk curvature.
@@ -127,6 +132,11 @@ pub struct SigmaLevel {
     pub steps: usize,
     /// Max of |φ| of the phases other than the pair along the path.
     pub third_phase_max: f64,
+    /// `(∫g − ∫(ω − ω_eq)) / σ`: zero at equilibrium up to the discretisation.
+    pub equipartition_defect: f64,
+    /// Pseudo-time covered over the explicit scheme's stable step `h²/(2κ)`:
+    /// the steps explicit Euler would have needed.
+    pub explicit_steps_equivalent: f64,
 }
 
 /// σ of one pair at successively halved h.
@@ -463,14 +473,16 @@ impl Relaxer<'_, '_> {
     }
 
     /// σ of the discrete profile: Σ_nodes w h (ω − ω_eq) + Σ_faces h g.
-    fn sigma(&mut self, phi: &[Vec<f64>], x: &[Vec<f64>]) -> f64 {
+    /// The two parts `(Σ_nodes w h (ω − ω_eq), Σ_faces h g)`.
+    fn sigma(&mut self, phi: &[Vec<f64>], x: &[Vec<f64>]) -> (f64, f64) {
         let n = phi.len();
         let m = self.m;
-        let mut s = 0.0;
+        let mut bulk = 0.0;
         for i in 0..n {
             let w = if i == 0 || i == n - 1 { 0.5 } else { 1.0 };
-            s += w * self.h * (self.ev.grand_potential(&phi[i], &x[i], &self.mu) - self.omega);
+            bulk += w * self.h * (self.ev.grand_potential(&phi[i], &x[i], &self.mu) - self.omega);
         }
+        let mut s = 0.0;
         for i in 0..n - 1 {
             let avg: Vec<f64> = (0..m).map(|k| 0.5 * (phi[i][k] + phi[i + 1][k])).collect();
             let xa: Vec<f64> = x[i]
@@ -483,7 +495,7 @@ impl Relaxer<'_, '_> {
                 .collect();
             s += self.h * self.ev.gradient_energy(&avg, &xa, &d);
         }
-        s
+        (bulk, s)
     }
 }
 
@@ -712,7 +724,8 @@ fn relax(
             )));
         }
     }
-    let sigma = rel.sigma(&phi, &x);
+    let (excess_bulk, excess_gradient) = rel.sigma(&phi, &x);
+    let sigma = excess_bulk + excess_gradient;
     let layout = &rel.ev.layout;
     let pa = layout.phase_index(&eq.phases[a]).expect("phase");
     let pb = layout.phase_index(&eq.phases[b]).expect("phase");
@@ -733,6 +746,8 @@ fn relax(
         .fold(f64::INFINITY, f64::min);
     Ok(PairProfile {
         phase_min,
+        excess_bulk,
+        excess_gradient,
         ends: (eq.phases[a].clone(), eq.phases[b].clone()),
         z,
         phi,
@@ -815,6 +830,8 @@ pub fn sigma_study(
             sigma: prof.sigma,
             steps: prof.steps,
             third_phase_max: prof.third_phase_max,
+            equipartition_defect: (prof.excess_gradient - prof.excess_bulk) / prof.sigma,
+            explicit_steps_equivalent: prof.pseudo_time / prof.explicit_dt,
         });
         prev = Some(prof);
     }

@@ -687,8 +687,9 @@ pub fn derive(spec: &ModelSpec) -> Result<Bundle, DeriveError> {
         None => (zero(), zero()),
     };
     if spec.flow.is_some() {
-        equations.push(scalar_equation("rho", "\\rho", density.clone()));
-        equations.push(scalar_equation("eta", "\\eta", viscosity.clone()));
+        equations.push(scalar_equation("ρ", "\\rho", density.clone()));
+        // The viscosity is μ in the spec; μ_ψ (potentials) always carry a subscript.
+        equations.push(scalar_equation("μ", "\\mu", viscosity.clone()));
     }
     let forcing_phi_grad_mu = capillary_forcing(&fields, ForcingForm::PhiGradMu, dim);
     let forcing_mu_grad_phi = capillary_forcing(&fields, ForcingForm::MuGradPhi, dim);

@@ -475,8 +475,8 @@ fn equations_are_readable_and_deterministic() {
         "L[x_B, x_B]",
         "J[x_A]",
         "J[x_B]",
-        "rho",
-        "eta",
+        "ρ",
+        "μ",
     ] {
         assert!(
             names.iter().any(|n| n == wanted),

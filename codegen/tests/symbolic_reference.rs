@@ -650,3 +650,59 @@ fn table_one_defaults() {
     }
     assert_eq!(standard_gibbs_defaults().len(), 9);
 }
+
+#[test]
+fn potentials_and_fluxes_are_derivatives_of_the_energy_kernel() {
+    // Finite differences of the energy_density kernel along each independent value
+    // and gradient component (Richardson, relative step 1e-4; tolerance 1e-7 of
+    // the kernel's magnitude scale, many orders above the FD error and far below
+    // any missing chain-rule term through phi_V or x_C).
+    let dim = 2;
+    let spec = dissolutive_wetting(dim);
+    let b = derive(&spec).unwrap();
+    let energy = &b.kernel("energy_density").unwrap().outputs[0];
+    let local = &b.kernel("local_potential").unwrap().outputs;
+    let flux = &b.kernel("gradient_flux").unwrap().outputs;
+    let fields = ["phi_L", "phi_S", "x_A", "x_B"];
+    let mut r = rng(31337);
+    for _ in 0..200 {
+        let mut env = Env::with_param_defaults(&spec);
+        let mut s = random_state(&mut r);
+        // Keep the fractions away from 0 so the FD stencil stays in the domain of ln.
+        let floor = 0.02;
+        s.x = [
+            floor + (1.0 - 3.0 * floor) * s.x[0],
+            floor + (1.0 - 3.0 * floor) * s.x[1],
+            0.0,
+        ];
+        s.x[2] = 1.0 - s.x[0] - s.x[1];
+        bind(&mut env, &s);
+        for f in fields {
+            for a in 0..dim {
+                env.set_grad(f, a, uniform(&mut r, -1e9, 1e9));
+            }
+        }
+        let got_local = eval_all(local, &env).unwrap();
+        let got_flux = eval_all(flux, &env).unwrap();
+        for (k, f) in fields.iter().enumerate() {
+            let v = onsager_codegen::expr::Var::Field(name(f));
+            let fd = common::richardson(energy, &env, &v, 1e-4);
+            let scale = got_local[k].abs() + 1e8;
+            assert!(
+                (fd - got_local[k]).abs() <= 1e-7 * scale,
+                "∂f/∂{f}: kernel {:e}, FD {fd:e}",
+                got_local[k]
+            );
+            for a in 0..dim {
+                let v = onsager_codegen::expr::Var::Grad(name(f), a);
+                let g = env.grad(f, a).unwrap();
+                let fd = common::richardson(energy, &env, &v, 1e-4 * g.abs());
+                let want = got_flux[k * dim + a];
+                assert!(
+                    (fd - want).abs() <= 1e-7 * (want.abs() + 1e-3),
+                    "∂f/∂(∂_{a}{f}): kernel {want:e}, FD {fd:e}"
+                );
+            }
+        }
+    }
+}

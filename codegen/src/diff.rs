@@ -39,9 +39,10 @@ pub mod smart {
     }
     /// `x` where `e` is `−x` (a negation node; literals are folded instead).
     fn negated(e: &Expr) -> Option<Expr> {
-        match e.node() {
-            Node::Unary(UnaryOp::Neg, x) => Some(x.clone()),
-            _ => None,
+        if let Node::Unary(UnaryOp::Neg, x) = e.node() {
+            Some(x.clone())
+        } else {
+            None
         }
     }
     /// Whether `e` is the literal zero (either sign).

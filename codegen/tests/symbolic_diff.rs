@@ -70,7 +70,14 @@ fn branches_fixed(e: &Expr, env: &Env, v: &Var) -> bool {
                     sig.push(eval(a, env).unwrap() <= eval(b, env).unwrap())
                 }
                 Node::Unary(UnaryOp::Abs, a) => sig.push(eval(a, env).unwrap() < 0.0),
-                _ => {}
+                Node::Num(_)
+                | Node::Param(_)
+                | Node::Field(_)
+                | Node::Grad(..)
+                | Node::Coord(_)
+                | Node::Unary(..)
+                | Node::Binary(..)
+                | Node::Powi(..) => {}
             }
             stack.extend(n.children().into_iter().cloned());
         }

@@ -245,7 +245,11 @@ fn kernel_layout_and_leaf_vocabulary() {
                 independent.contains(&&**f) || independent.iter().any(|i| potential_name(i) == *f)
             }
             Node::Coord(a) => *a < dim,
-            _ => true,
+            Node::Num(_)
+            | Node::Unary(..)
+            | Node::Binary(..)
+            | Node::Powi(..)
+            | Node::Select { .. } => true,
         };
         for k in &b.kernels {
             for e in &k.outputs {

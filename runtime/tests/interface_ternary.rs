@@ -19,7 +19,8 @@ use onsager_runtime::interface::{
     EquilibriumStart, InterfaceError, InterfaceOptions, ProfileOptions,
 };
 use onsager_runtime::model::{
-    DependentInfo, FieldInfo, FieldKind, Model, ModelInfo, ParamError, ParamInfo, Point,
+    DependentInfo, DomainError, FieldInfo, FieldKind, Model, ModelInfo, ParamError, ParamInfo,
+    Point,
 };
 
 const NAMES: [&str; 24] = [
@@ -232,6 +233,20 @@ impl Model<1> for Reference {
         let m = self.get("M_phiL");
         out.copy_from_slice(&[m, m, 0.0, 0.0]);
     }
+    fn check_domain(&self, p: &Point<1>) -> Result<(), DomainError> {
+        let x = [p.value[2], p.value[3], 1.0 - p.value[2] - p.value[3]];
+        for (k, name) in ["x_A", "x_B", "x_C"].iter().enumerate() {
+            if x[k].is_nan() || x[k] <= 0.0 {
+                return Err(DomainError {
+                    operation: "ln(x)",
+                    requirement: "x > 0",
+                    argument: name,
+                    value: x[k],
+                });
+            }
+        }
+        Ok(())
+    }
     // The interface tool uses none of the kernels below.
     fn conserved_flux(&self, _p: &Point<1>, out: &mut [[f64; 1]]) {
         out.iter_mut().for_each(|o| *o = [0.0]);
@@ -421,6 +436,24 @@ fn two_phase_tie_line_at_fixed_potential_matches_the_closed_form() {
                 );
             }
         }
+    }
+}
+
+/// A start outside the domain (a negative mole fraction under `ln`) is refused
+/// by name when the model checks its domain, instead of iterating on NaN.
+#[test]
+fn start_outside_the_domain_is_refused() {
+    let m = reference();
+    let opts = EquilibriumOptions {
+        start: EquilibriumStart::Given {
+            compositions: vec![vec![0.5, 0.6]; 3],
+            mu: vec![0.0; 2],
+        },
+        ..Default::default()
+    };
+    match solve_equilibrium(&m, &opts) {
+        Err(InterfaceError::BadOption(msg)) => assert!(msg.contains("outside"), "{msg}"),
+        other => panic!("expected a domain error, got {other:?}"),
     }
 }
 
@@ -625,7 +658,10 @@ fn report_has_the_estimates_angles_and_time_scales() {
             .iter()
             .map(|l| l.equipartition_defect.abs())
             .collect();
-        eprintln!("{pair}: equipartition defects {d:?}, min phase {:.3e}", study.phase_min);
+        eprintln!(
+            "{pair}: equipartition defects {d:?}, min phase {:.3e}",
+            study.phase_min
+        );
         assert!(d[2] < 1e-3 && d[2] < 0.3 * d[0], "{pair}: {d:?}");
     }
     // Angles: either finite, or absent with a reason; never clamped.

@@ -270,6 +270,14 @@ pub fn solve_equilibrium(
             (compositions.clone(), m)
         }
     };
+    for ((v, x), &a) in vertices.iter().zip(&x0).zip(&phase_ids) {
+        if !ev.in_domain(v, x) {
+            return Err(InterfaceError::BadOption(format!(
+                "the start composition {x:?} of phase {} is outside the model's domain",
+                layout.phases[a].name
+            )));
+        }
+    }
     // Energy scale: the largest energy or potential magnitude at the start.
     let mut scale = 0.0_f64;
     for (v, x) in vertices.iter().zip(&x0) {
@@ -330,8 +338,17 @@ pub fn solve_equilibrium(
             for i in 0..nu {
                 ut[i] = u[i] + t * step[i];
             }
-            sys.evaluate(&mut ev, &ut, &mut rt, None);
-            let nt = max_abs(&rt);
+            let (xs_trial, _) = sys.unpack(&ut);
+            let inside = vertices
+                .iter()
+                .zip(&xs_trial)
+                .all(|(v, x)| ev.in_domain(v, x));
+            let nt = if inside {
+                sys.evaluate(&mut ev, &ut, &mut rt, None);
+                max_abs(&rt)
+            } else {
+                f64::INFINITY
+            };
             if nt.is_finite() && nt < (1.0 - 1e-4 * t) * norm {
                 u.copy_from_slice(&ut);
                 r.copy_from_slice(&rt);

@@ -292,6 +292,14 @@ impl<'m> Eval<'m> {
         }
     }
 
+    /// Whether (φ, x) is inside the domain of the model's expressions
+    /// (`Model::check_domain`, e.g. every mole fraction of an `ln` positive).
+    pub fn in_domain(&mut self, phi: &[f64], x: &[f64]) -> bool {
+        let zero = vec![0.0; phi.len()];
+        self.load(phi, x, &zero);
+        self.model.check_domain(&self.point()).is_ok()
+    }
+
     /// Bulk free-energy density at (φ, x).
     pub fn bulk(&mut self, phi: &[f64], x: &[f64]) -> f64 {
         let zero = vec![0.0; phi.len()];
@@ -390,6 +398,9 @@ impl<'m> Eval<'m> {
         let mut hess = vec![0.0; n * n];
         let mut xt = vec![0.0; n];
         let residual = |ev: &mut Self, xv: &[f64], out: &mut [f64]| -> f64 {
+            if !ev.in_domain(phi, xv) {
+                return f64::INFINITY;
+            }
             ev.diffusion_potentials(phi, xv, out);
             let mut s = 0.0;
             for j in 0..n {

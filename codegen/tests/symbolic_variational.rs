@@ -423,3 +423,71 @@ fn strong_form_is_the_first_variation_of_the_functional() {
         );
     }
 }
+
+#[test]
+fn general_linear_constraints_and_their_chain_rule() {
+    // chi = 2 − 0.5 a + 3 b + c: values, gradients and the chain rule of ∂/∂a.
+    let mut spec = allen_cahn_double_well(2);
+    for n in ["a", "b", "c"] {
+        spec.fields.push(onsager_codegen::model::FieldDecl {
+            name: name(n),
+            kind: FieldKind::Phase,
+            doc: String::new(),
+        });
+    }
+    spec.fields.push(onsager_codegen::model::FieldDecl {
+        name: name("chi"),
+        kind: FieldKind::Dependent(LinearConstraint {
+            constant: 2.0,
+            terms: vec![(-0.5, name("a")), (3.0, name("b")), (1.0, name("c"))],
+        }),
+        doc: String::new(),
+    });
+    let f = Expr::field("chi").powi(3) + Expr::param("k") / 2.0 * vector::grad_norm_sq("chi", 2);
+    let el = eliminate_dependents(&f, &spec).unwrap();
+    let ff = variational_derivative(&el, "a", 2).unwrap();
+    let mut r = rng(123);
+    for _ in 0..100 {
+        let mut env = Env::new();
+        let k = uniform(&mut r, 0.1, 2.0);
+        env.set_param("k", k);
+        let vals: Vec<f64> = (0..3).map(|_| uniform(&mut r, -1.0, 1.0)).collect();
+        let mut grads = [[0.0; 2]; 3];
+        for (i, n) in ["a", "b", "c"].iter().enumerate() {
+            env.set_field(n, vals[i]);
+            for (ax, g) in grads[i].iter_mut().enumerate() {
+                *g = uniform(&mut r, -1.0, 1.0);
+                env.set_grad(n, ax, *g);
+            }
+        }
+        let chi = 2.0 - 0.5 * vals[0] + 3.0 * vals[1] + vals[2];
+        let gchi: Vec<f64> = (0..2)
+            .map(|ax| -0.5 * grads[0][ax] + 3.0 * grads[1][ax] + grads[2][ax])
+            .collect();
+        let hand_f = chi.powi(3) + k / 2.0 * (gchi[0] * gchi[0] + gchi[1] * gchi[1]);
+        close(
+            eval(&el, &env).unwrap(),
+            hand_f,
+            1e-14,
+            1.0 + hand_f.abs() + 30.0,
+            "f",
+        );
+        // ∂f/∂a = 3 chi² · (−0.5), ∂f/∂(∂_x a) = k ∂_x chi · (−0.5).
+        close(
+            eval(&ff.local, &env).unwrap(),
+            -1.5 * chi * chi,
+            1e-14,
+            1.5 * chi * chi + 1.0,
+            "local",
+        );
+        for ax in 0..2 {
+            close(
+                eval(&ff.flux[ax], &env).unwrap(),
+                -0.5 * k * gchi[ax],
+                1e-14,
+                k * 5.0,
+                "flux",
+            );
+        }
+    }
+}

@@ -267,3 +267,42 @@ fn key_order_equals_root_then_morton_then_level() {
         assert_eq!(a.cmp(&b), slow(&a).cmp(&slow(&b)), "{a:?} vs {b:?}");
     }
 }
+
+#[test]
+fn every_fine_face_on_a_coarse_neighbour_is_listed_once() {
+    // From the fine side: each fine boundary cell whose face neighbour is coarser
+    // appears in exactly one coarse–fine face, on the opposite face.
+    use std::collections::BTreeMap;
+    for (domain, seed) in [(axisymmetric(), 21u64), (cartesian_periodic(), 22)] {
+        let f = random_forest(domain, [3, 4], 4, 3, 5, seed);
+        let mut listed: BTreeMap<(BlockId, IVec<2>, Face), usize> = BTreeMap::new();
+        for cf in f.coarse_fine_faces() {
+            for &(fid, cell) in &cf.fine {
+                *listed.entry((fid, cell, cf.face.opposite())).or_default() += 1;
+            }
+        }
+        let n = f.layout().n as i64;
+        let mut expected = 0;
+        for id in f.ids() {
+            for face in Face::all::<2>() {
+                if let Neighbour::Coarser(_) = f.face_neighbour(id, face) {
+                    let mut cells = f.layout().interior();
+                    let at = if face.side == Side::Lo { 0 } else { n - 1 };
+                    cells.lo.0[face.axis] = at;
+                    cells.hi.0[face.axis] = at + 1;
+                    for c in cells.iter() {
+                        assert_eq!(
+                            listed.get(&(id, c, face)),
+                            Some(&1),
+                            "{:?} {c:?} {face:?}",
+                            f.key(id)
+                        );
+                        expected += 1;
+                    }
+                }
+            }
+        }
+        assert!(expected > 0);
+        assert_eq!(listed.len(), expected);
+    }
+}

@@ -79,9 +79,9 @@ fn totals_are_conserved_and_bounds_kept_across_random_regrids() {
                 }
             }
             prop_assert!(changed > 0);
-            for c in 0..2 {
+            for (c, before) in before.into_iter().enumerate() {
                 let after = total(&f, &data, c);
-                let rel = ((after - before[c]) / before[c]).abs();
+                let rel = ((after - before) / before).abs();
                 prop_assert!(rel < 1e-13, "component {c}: relative drift {rel}");
                 // The reference total over the finest uniform grid agrees.
                 let uni = UniformComposite::new(&f, &data).total(c);

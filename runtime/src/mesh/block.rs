@@ -31,7 +31,7 @@ impl<const D: usize> BlockLayout<D> {
     /// If `n` is odd or below `2 · GHOSTS`.
     pub fn new(n: usize) -> Self {
         assert!(
-            n % 2 == 0 && n >= 2 * GHOSTS,
+            n.is_multiple_of(2) && n >= 2 * GHOSTS,
             "block size {n} must be even and at least {}",
             2 * GHOSTS
         );

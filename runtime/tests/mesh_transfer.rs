@@ -217,11 +217,13 @@ fn the_interface_band_is_refined_and_the_bulk_coarsened() {
         ..RefinementCriteria::default()
     };
     for _ in 0..3 {
+        let before = total(&f, &data, 0);
         let (g, d) = regrid(&f, &mut data, &[Parity::EVEN], &criteria);
+        let rel = ((total(&g, &d, 0) - before) / before).abs();
+        assert!(rel < 1e-14, "regrid drift {rel}");
         f = g;
         // Re-sample the analytic field so the band is sharp on the finer mesh.
         data = field(&f, 1, |_, _, _, c| phi(c));
-        let _ = d;
     }
     f.check_invariants().unwrap();
     assert_eq!(f.max_level(), 3);
@@ -288,4 +290,42 @@ fn regrid_is_identical_for_one_and_two_threads() {
         assert!(a.0.max_level() >= 2);
         assert_eq!(a, b, "n = {n}");
     }
+}
+
+#[test]
+fn transfer_across_several_levels_conserves_and_reproduces_linear_fields() {
+    // Uniform level 0 → uniform level 2 and back: not a one-level relation, so the
+    // composite reconstruction path moves the data.
+    let u = |x: [f64; 2]| 0.5 + 0.004 * x[0] + 0.003 * x[1];
+    let layout = BlockLayout::new(8);
+    let coarse = Forest::uniform(axisymmetric(), [3, 4], layout, 0).unwrap();
+    let fine = Forest::uniform(axisymmetric(), [3, 4], layout, 2).unwrap();
+    let mut data = field(&coarse, 1, |_, _, _, c| u(c));
+    fill_ghosts(&coarse, &mut data, &[(0, Parity::EVEN)]);
+    let up = transfer(&coarse, &data, &fine, &[Parity::EVEN]);
+    let before = total(&coarse, &data, 0);
+    let rel = ((total(&fine, &up, 0) - before) / before).abs();
+    assert!(rel < 1e-14, "drift {rel}");
+    let dx0 = coarse.cell_size(0);
+    let hi = coarse.domain().hi;
+    let mut checked = 0;
+    for id in fine.ids() {
+        let geom = fine.geometry(id);
+        for c in layout.interior().iter() {
+            let (lo_c, hi_c) = (geom.cell_lo(c), geom.cell_hi(c));
+            if (0..2).all(|a| lo_c[a] >= dx0[a] && hi_c[a] <= hi[a] - dx0[a]) {
+                let expect = u(geom.cell_centroid(c));
+                assert!((up[id.0].get(0, c) - expect).abs() < 1e-12);
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 1000);
+    let down = transfer(&fine, &up, &coarse, &[Parity::EVEN]);
+    let worst = interior_values(&coarse, &data)
+        .iter()
+        .zip(interior_values(&coarse, &down))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-14, "restrict(prolong(u)) − u = {worst}");
 }

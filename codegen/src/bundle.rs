@@ -695,12 +695,12 @@ pub fn derive(spec: &ModelSpec) -> Result<Bundle, DeriveError> {
     let forcing_mu_grad_phi = capillary_forcing(&fields, ForcingForm::MuGradPhi, dim);
     equations.push(Equation {
         name: "F_capillary (−Σ ψ ∇μ_ψ)".to_string(),
-        latex_name: "F_{\\mathrm{cap}}".to_string(),
+        latex_name: "F_{\\mathrm{cap}}^{\\psi \\nabla \\mu}".to_string(),
         rhs: EquationRhs::Vector(forcing_phi_grad_mu.clone()),
     });
     equations.push(Equation {
         name: "F_capillary (Σ μ_ψ ∇ψ)".to_string(),
-        latex_name: "F_{\\mathrm{cap}}".to_string(),
+        latex_name: "F_{\\mathrm{cap}}^{\\mu \\nabla \\psi}".to_string(),
         rhs: EquationRhs::Vector(forcing_mu_grad_phi.clone()),
     });
 

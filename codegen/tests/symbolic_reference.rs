@@ -463,6 +463,11 @@ fn equations_are_readable_and_deterministic() {
         .map(|e| e.text() + &e.latex())
         .collect();
     assert_eq!(one, two);
+    let eqs = derive(&spec).unwrap().equations;
+    let plain: std::collections::BTreeSet<&str> = eqs.iter().map(|e| e.name.as_str()).collect();
+    let tex: std::collections::BTreeSet<&str> = eqs.iter().map(|e| e.latex_name.as_str()).collect();
+    assert_eq!(plain.len(), eqs.len(), "equation names repeat");
+    assert_eq!(tex.len(), eqs.len(), "LaTeX equation names repeat");
     let names: Vec<String> = derive(&spec)
         .unwrap()
         .equations

@@ -3,6 +3,7 @@
 
 pub mod adapt;
 pub mod cells;
+pub mod forest;
 pub mod integrate;
 pub mod operators;
 pub mod run;

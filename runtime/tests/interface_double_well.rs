@@ -200,3 +200,15 @@ fn sigma_is_independent_of_the_domain_length() {
     let (short, long) = (sig(15.0), sig(30.0));
     assert!(((short - long) / long).abs() < 1e-10, "{short} vs {long}");
 }
+
+/// Same input, same output, bit for bit (the seeded perturbation included).
+#[test]
+fn study_is_deterministic() {
+    let m = model();
+    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let run = || {
+        let (study, prof) = sigma_study(&m, &eq, "A", "B", &ProfileOptions::default()).unwrap();
+        (format!("{study:?}"), prof.phi)
+    };
+    assert_eq!(run(), run());
+}

@@ -218,3 +218,19 @@ fn saddle_edge_is_left_and_lowers_sigma() {
     assert!(free.third_phase_max > 1e-2, "{}", free.third_phase_max);
     assert!(free.sigma < sigma_edge() * (1.0 - 1e-3));
 }
+
+/// The seeded perturbation makes the off-edge relaxation reproducible bit for bit.
+#[test]
+fn seeded_relaxation_is_deterministic() {
+    let m = ThreeWell {
+        w: W,
+        c: 60.0 * W,
+        kappa: KAPPA,
+    };
+    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let run = || {
+        let (study, prof) = sigma_study(&m, &eq, "A", "B", &ProfileOptions::default()).unwrap();
+        (format!("{study:?}"), prof.phi)
+    };
+    assert_eq!(run(), run());
+}

@@ -5,7 +5,7 @@
 //! Parameter choices of [`dissolutive_wetting`]: the nine standard molar Gibbs
 //! energies °G_j^i are separate parameters `G_j_i` (j ∈ A, B, C; i ∈ L, S, V) whose
 //! defaults are Table 1's multiples of °G_A^L = −5.0e3 J/mol; the gradient
-//! coefficients are `eps_i` with `eps_i² ` the tabulated ε_i² (so the default of
+//! coefficients are `eps_i` with `eps_i²` the tabulated ε_i² (so the default of
 //! `eps_L` is √7.38e-11); the species mobilities are nine parameters `M_j_i`; the
 //! viscosities are `eta_i` (the `mu_` prefix is reserved for potentials), the
 //! densities `rho_i`; `W_LSV` defaults to 0.

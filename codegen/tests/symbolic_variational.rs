@@ -480,10 +480,10 @@ fn general_linear_constraints_and_their_chain_rule() {
             1.5 * chi * chi + 1.0,
             "local",
         );
-        for ax in 0..2 {
+        for (flux, g) in ff.flux.iter().zip(&gchi) {
             close(
-                eval(&ff.flux[ax], &env).unwrap(),
-                -0.5 * k * gchi[ax],
+                eval(flux, &env).unwrap(),
+                -0.5 * k * g,
                 1e-14,
                 k * 5.0,
                 "flux",

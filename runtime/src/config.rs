@@ -401,7 +401,7 @@ impl RunConfig {
             }
         }
         let m = &self.mesh;
-        if !(m.band[0] < m.band[1]) {
+        if m.band[0].partial_cmp(&m.band[1]) != Some(std::cmp::Ordering::Less) {
             e.push(format!(
                 "mesh.band [{}, {}] must have low < high",
                 m.band[0], m.band[1]

@@ -87,13 +87,15 @@ fn l2_error<M: Model<2>>(sim: &Simulation<2, M>, exact: impl Fn([f64; 2]) -> f64
     (e2 / v).sqrt()
 }
 
+type SourceFn = Arc<dyn Fn([f64; 2], f64, &mut [f64]) + Send + Sync>;
+
 fn run<M: Model<2>>(
     model: M,
     geometry: Geometry,
     n: usize,
     adapted: bool,
     u: Manufactured,
-    source: Arc<dyn Fn([f64; 2], f64, &mut [f64]) + Send + Sync>,
+    source: SourceFn,
 ) -> f64 {
     let d = domain(n, geometry);
     let mesh = CellMesh::new(d, leaves(&d, adapted)).unwrap();

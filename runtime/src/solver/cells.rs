@@ -66,7 +66,10 @@ impl<const D: usize> Domain<D> {
     /// Check sizes, periodic pairing and axisymmetric requirements.
     pub fn validate(&self) -> Result<(), MeshError> {
         for a in 0..D {
-            if !(self.hi[a] > self.lo[a]) || !self.lo[a].is_finite() || !self.hi[a].is_finite() {
+            if self.hi[a].partial_cmp(&self.lo[a]) != Some(std::cmp::Ordering::Greater)
+                || !self.lo[a].is_finite()
+                || !self.hi[a].is_finite()
+            {
                 return Err(MeshError(format!(
                     "axis {a}: upper bound {} must be finite and above lower bound {}",
                     self.hi[a], self.lo[a]
@@ -483,8 +486,8 @@ impl<const D: usize> CellMesh<D> {
         let n = self.leaves.len();
         for c in 0..n {
             let h = self.domain.cell_size(self.leaves[c].level);
-            for a in 0..D {
-                self.h_min[a] = self.h_min[a].min(h[a]);
+            for (m, h) in self.h_min.iter_mut().zip(h) {
+                *m = m.min(h);
             }
         }
         let mut grads: Vec<Vec<(u32, f64)>> = Vec::with_capacity(n * D);

@@ -176,7 +176,8 @@ pub fn run<const D: usize, M: Model<D>>(
         }
         let at_frame = frames > 0 && next_frame <= frames && sim.time() >= target;
         let every = config.output.csv_every;
-        if at_frame || (every > 0 && sim.step_count() % every == 0) || sim.time() >= t_end {
+        if at_frame || (every > 0 && sim.step_count().is_multiple_of(every)) || sim.time() >= t_end
+        {
             csv.write(&sim.totals()).map_err(io(&csv_path))?;
         }
         if at_frame {
@@ -184,7 +185,7 @@ pub fn run<const D: usize, M: Model<D>>(
             next_frame += 1;
         }
         let ck = config.output.checkpoint_every;
-        if ck > 0 && sim.step_count() % ck == 0 {
+        if ck > 0 && sim.step_count().is_multiple_of(ck) {
             checkpoint::write(&ckpt_path, &sim).map_err(io(&ckpt_path))?;
         }
         progress(&Progress {

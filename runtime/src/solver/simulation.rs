@@ -255,7 +255,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             return Ok(dt);
         }
         let every = self.options.dt_every.max(1);
-        if self.dt > 0.0 && self.step % every != 0 {
+        if self.dt > 0.0 && !self.step.is_multiple_of(every) {
             return Ok(self.dt.min(self.options.dt_max));
         }
         let n = self.n_fields();
@@ -303,7 +303,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.step += 1;
         self.dt = dt;
         self.check_finite()?;
-        if self.options.regrid_every > 0 && self.step % self.options.regrid_every == 0 {
+        if self.options.regrid_every > 0 && self.step.is_multiple_of(self.options.regrid_every) {
             self.regrid_now()?;
         }
         Ok(dt)

@@ -329,3 +329,99 @@ fn transfer_across_several_levels_conserves_and_reproduces_linear_fields() {
         .fold(0.0, f64::max);
     assert!(worst < 1e-14, "restrict(prolong(u)) − u = {worst}");
 }
+
+#[test]
+fn face_restriction_keeps_every_coarse_cell_net_flux() {
+    use onsager_runtime::mesh::{restrict_faces_conservative, BlockKey, FaceData, IVec};
+    use rand::Rng;
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    for domain in [axisymmetric(), cartesian_periodic()] {
+        let f = Forest::uniform(domain, [3, 4], BlockLayout::new(8), 1).unwrap();
+        let layout = f.layout();
+        let parent = BlockKey {
+            level: 1,
+            coords: IVec([0, 1]),
+        };
+        let cg = f.block_geometry(&parent);
+        let mut coarse = FaceData::zeros(layout, 1);
+        let mut fine_net = vec![0.0; layout.interior_cells()];
+        let mut values = std::collections::BTreeMap::new();
+        for child in 0..4usize {
+            let ck = parent.child(child);
+            let fg = f.block_geometry(&ck);
+            let mut fine = FaceData::zeros(layout, 1);
+            // One random value per global face, shared by the children that meet.
+            for a in 0..2 {
+                for i in fine.interior_faces(a).iter() {
+                    let g = ck.coords * 8 + i;
+                    let v = *values
+                        .entry((a, g))
+                        .or_insert_with(|| rng.gen_range(-1.0..1.0));
+                    fine.set(0, a, i, v);
+                }
+            }
+            restrict_faces_conservative(&fine, &fg, child, &mut coarse, &[0]);
+            for c in layout.interior().iter() {
+                let mut net = 0.0;
+                for a in 0..2 {
+                    let e = IVec::unit(a, 1);
+                    net += fg.face_area(c + e, a) * fine.get(0, a, c + e)
+                        - fg.face_area(c, a) * fine.get(0, a, c);
+                }
+                let cc = (c + IVec::zero().child(child) * 8).parent();
+                fine_net[layout.interior().linear_index(cc)] += net;
+            }
+        }
+        for c in layout.interior().iter() {
+            let mut net = 0.0;
+            for a in 0..2 {
+                let e = IVec::unit(a, 1);
+                net += cg.face_area(c + e, a) * coarse.get(0, a, c + e)
+                    - cg.face_area(c, a) * coarse.get(0, a, c);
+            }
+            let want = fine_net[layout.interior().linear_index(c)];
+            assert!(
+                (net - want).abs() < 1e-12 * cg.cell_volume(c).max(1.0),
+                "{net} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn face_and_cell_storage_address_every_entry_once() {
+    use onsager_runtime::mesh::FaceData;
+    let layout = BlockLayout::<3>::new(4);
+    let mut faces = FaceData::zeros(layout, 2);
+    let mut code = 0.0;
+    for comp in 0..2 {
+        for a in 0..3 {
+            for i in faces.faces(a).iter() {
+                code += 1.0;
+                faces.set(comp, a, i, code);
+            }
+        }
+    }
+    // Every slot written once, in storage order.
+    let stored: Vec<f64> = faces.as_slice().to_vec();
+    let mut sorted = stored.clone();
+    sorted.sort_by(f64::total_cmp);
+    sorted.dedup();
+    assert_eq!(sorted.len(), stored.len());
+    assert_eq!(faces.faces(1).len(), 9 * 8 * 8);
+    for a in 0..3 {
+        let slice = faces.component(1, a);
+        for (k, i) in faces.faces(a).iter().enumerate() {
+            assert_eq!(slice[k], faces.get(1, a, i));
+        }
+    }
+    let mut cells = BlockData::zeros(layout, 2);
+    for (k, c) in layout.with_ghosts().iter().enumerate() {
+        cells.set(1, c, k as f64);
+        assert_eq!(layout.offset(c), k);
+    }
+    assert_eq!(
+        cells.component(1)[layout.offset(onsager_runtime::mesh::IVec([1, 2, 3]))],
+        cells.get(1, onsager_runtime::mesh::IVec([1, 2, 3]))
+    );
+}

@@ -267,3 +267,85 @@ impl<'a, const D: usize> BlockViewMut<'a, D> {
         }
     }
 }
+
+/// Owned face-centred values (a staggered, MAC-type field) of `ncomp` components on
+/// one block: for each axis `a` the faces normal to `a`, face `i` lying between
+/// cells `i − e_a` and `i` (so it is the low face of cell `i`), with
+/// `−G ≤ i_a ≤ n + G` and `−G ≤ i_b < n + G` along the other axes. Stored axis after
+/// axis, each component contiguous within its axis, axis 0 fastest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaceData<const D: usize> {
+    layout: BlockLayout<D>,
+    ncomp: usize,
+    values: Vec<f64>,
+}
+
+impl<const D: usize> FaceData<D> {
+    /// Zero-filled storage.
+    pub fn zeros(layout: BlockLayout<D>, ncomp: usize) -> Self {
+        let per_axis = Self::faces_of(layout, 0).len();
+        FaceData {
+            layout,
+            ncomp,
+            values: vec![0.0; D * ncomp * per_axis],
+        }
+    }
+
+    fn faces_of(layout: BlockLayout<D>, axis: usize) -> IBox<D> {
+        let mut b = layout.with_ghosts();
+        b.hi.0[axis] += 1;
+        b
+    }
+
+    /// The shape.
+    pub fn layout(&self) -> BlockLayout<D> {
+        self.layout
+    }
+
+    /// Number of components.
+    pub fn ncomp(&self) -> usize {
+        self.ncomp
+    }
+
+    /// Every face index normal to `axis`, ghosts included.
+    pub fn faces(&self, axis: usize) -> IBox<D> {
+        Self::faces_of(self.layout, axis)
+    }
+
+    /// The faces normal to `axis` bounding interior cells, `[0, n]` along `axis`.
+    pub fn interior_faces(&self, axis: usize) -> IBox<D> {
+        let mut b = self.layout.interior();
+        b.hi.0[axis] += 1;
+        b
+    }
+
+    fn index(&self, comp: usize, axis: usize, i: IVec<D>) -> usize {
+        let faces = self.faces(axis);
+        debug_assert!(faces.contains(i), "face {i:?} outside block");
+        (axis * self.ncomp + comp) * faces.len() + faces.linear_index(i)
+    }
+
+    /// Value of component `comp` on face `i` normal to `axis`.
+    pub fn get(&self, comp: usize, axis: usize, i: IVec<D>) -> f64 {
+        self.values[self.index(comp, axis, i)]
+    }
+
+    /// Sets component `comp` on face `i` normal to `axis`.
+    pub fn set(&mut self, comp: usize, axis: usize, i: IVec<D>, v: f64) {
+        let k = self.index(comp, axis, i);
+        self.values[k] = v;
+    }
+
+    /// Contiguous values of component `comp` normal to `axis`, in the order of
+    /// [`IBox::iter`] over [`FaceData::faces`].
+    pub fn component(&self, comp: usize, axis: usize) -> &[f64] {
+        let m = self.faces(axis).len();
+        let s = (axis * self.ncomp + comp) * m;
+        &self.values[s..s + m]
+    }
+
+    /// All values.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values
+    }
+}

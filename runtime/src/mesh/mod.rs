@@ -62,7 +62,9 @@ pub mod reference;
 pub mod transfer;
 
 pub use adapt::{regrid, RefinementCriteria};
-pub use block::{BlockData, BlockLayout, BlockView, BlockViewMut, DEFAULT_BLOCK_CELLS, GHOSTS};
+pub use block::{
+    BlockData, BlockLayout, BlockView, BlockViewMut, FaceData, DEFAULT_BLOCK_CELLS, GHOSTS,
+};
 pub use forest::{
     BlockId, BlockKey, Boundary, CoarseFineFace, Domain, Forest, Mark, MeshError, Neighbour,
     Touching,
@@ -70,4 +72,6 @@ pub use forest::{
 pub use geometry::{BlockGeometry, Geometry};
 pub use ghost::{fill_ghosts, Composite, Parity};
 pub use index::{Face, IBox, IVec, Side, MAX_LEVEL};
-pub use transfer::{prolong_conservative, restrict_conservative, LinearReconstruction};
+pub use transfer::{
+    prolong_conservative, restrict_conservative, restrict_faces_conservative, LinearReconstruction,
+};

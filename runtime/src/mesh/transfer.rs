@@ -190,3 +190,49 @@ pub fn restrict_block<const D: usize>(
         }
     }
 }
+
+/// Fills the interior faces of a coarse block covered by its child `child` from the
+/// child's interior faces: each coarse face normal to `a` takes the area-weighted
+/// mean `Σ A_f u_f / Σ A_f` of the 2^(D−1) fine faces covering it, so the flux
+/// `A u` through every coarse face, and hence the net flux out of every coarse cell,
+/// equals the fine one.
+pub fn restrict_faces_conservative<const D: usize>(
+    fine: &super::block::FaceData<D>,
+    fine_geom: &BlockGeometry<D>,
+    child: usize,
+    coarse: &mut super::block::FaceData<D>,
+    comps: &[usize],
+) {
+    let n = fine.layout().n as i64;
+    let offset = IVec::<D>::zero().child(child) * (n / 2);
+    for &comp in comps {
+        for axis in 0..D {
+            let mut rel_faces = super::index::IBox::<D>::cube(0, n / 2);
+            rel_faces.hi.0[axis] += 1;
+            for rel in rel_faces.iter() {
+                let (mut area, mut flux) = (0.0, 0.0);
+                for b in 0..1usize << D {
+                    if (b >> axis) & 1 == 1 {
+                        continue;
+                    }
+                    let fi = rel.child(b);
+                    let a = fine_geom.face_area(fi, axis);
+                    area += a;
+                    flux += a * fine.get(comp, axis, fi);
+                }
+                // A face on the axis r = 0 has zero area: there the mean is unweighted
+                // (its flux is zero either way).
+                let v = if area > 0.0 {
+                    flux / area
+                } else {
+                    (0..1usize << D)
+                        .filter(|b| (b >> axis) & 1 == 0)
+                        .map(|b| fine.get(comp, axis, rel.child(b)))
+                        .sum::<f64>()
+                        / (1 << (D - 1)) as f64
+                };
+                coarse.set(comp, axis, rel + offset, v);
+            }
+        }
+    }
+}

@@ -135,7 +135,10 @@ pub struct SigmaLevel {
     /// `(∫g − ∫(ω − ω_eq)) / σ`: zero at equilibrium up to the discretisation.
     pub equipartition_defect: f64,
     /// Pseudo-time covered over the explicit scheme's stable step `h²/(2κ)`:
-    /// the steps explicit Euler would have needed.
+    /// on the coarsest level, which relaxes from the tanh with Δt capped below
+    /// the inverse bulk curvature, a lower bound on the steps explicit Euler
+    /// would need; on refined levels (Δt up to `dt_cap_refined`) it overstates
+    /// what the already relaxed start needs.
     pub explicit_steps_equivalent: f64,
 }
 
@@ -162,10 +165,11 @@ pub struct SigmaStudy {
     pub third_phase_max: f64,
     /// Min of every phase's value on the finest level.
     pub phase_min: f64,
-    /// Pseudo-time steps the explicit scheme's stable step would need for the
-    /// pseudo-time the finest level took.
+    /// The coarsest level's pseudo-time over the finest level's explicit stable
+    /// step: a lower bound on the explicit Euler steps at the finest h from the
+    /// tanh start (see [`SigmaLevel::explicit_steps_equivalent`]).
     pub explicit_steps_equivalent: f64,
-    /// Pseudo-time steps taken on the finest level.
+    /// Pseudo-time steps taken over all levels.
     pub implicit_steps: usize,
 }
 
@@ -821,9 +825,13 @@ pub fn sigma_study(
     let cells0 = coarse_cells(opts)?;
     let mut levels = Vec::new();
     let mut prev: Option<PairProfile> = None;
+    let mut coarse_pseudo_time = None;
     for level in 0..opts.levels {
         let cells = cells0 << level;
         let prof = relax(&mut ev, eq, ia, ib, &scale, cells, prev.as_ref(), opts)?;
+        if level == 0 {
+            coarse_pseudo_time = Some(prof.pseudo_time);
+        }
         levels.push(SigmaLevel {
             h: prof.h,
             cells,
@@ -836,6 +844,7 @@ pub fn sigma_study(
         prev = Some(prof);
     }
     let finest = prev.expect("at least one level");
+    let coarse_pseudo_time = coarse_pseudo_time.expect("at least one level");
     let k = levels.len();
     let observed_order = if k >= 3 {
         let d1 = levels[k - 3].sigma - levels[k - 2].sigma;
@@ -862,8 +871,8 @@ pub fn sigma_study(
             sigma: extrapolated,
             third_phase_max: finest.third_phase_max,
             phase_min: finest.phase_min,
-            explicit_steps_equivalent: finest.pseudo_time / finest.explicit_dt,
-            implicit_steps: finest.steps,
+            explicit_steps_equivalent: coarse_pseudo_time / finest.explicit_dt,
+            implicit_steps: levels.iter().map(|l| l.steps).sum(),
             levels,
         },
         finest,

@@ -1,8 +1,7 @@
 //! `interfaces_report` on the workspace's reference models through `Model<1>`
 //! with the default parameter map (the `model!` declaration's names): the
-//! hand-written `HandDissolutiveWetting` of `onsager-tests` now; the generated
-//! `onsager_models::DissolutiveWetting` joins `reference_models()` once the
-//! models crate exports it.
+//! hand-written `HandDissolutiveWetting` of `onsager-tests`, and the generated
+//! `dissolutive-wetting` of the models registry once it has a 1D form there.
 //!
 //! Independent checks: the common tangent of three ideal solutions in closed
 //! form (`x_k^α = a_k exp(−°G_k^α/RT)`, `Σ_k x_k^α = 1`, a 3 × 3 linear system
@@ -17,8 +16,15 @@ use onsager_runtime::interface::{
 use onsager_runtime::Model;
 use onsager_tests::hand::dissolutive_wetting::HandDissolutiveWetting;
 
+/// The hand-written model, and the generated one from the models registry once
+/// it is registered with a 1D form.
 fn reference_models() -> Vec<(&'static str, Box<dyn Model<1>>)> {
-    vec![("hand", Box::new(HandDissolutiveWetting::default()))]
+    let mut models: Vec<(&'static str, Box<dyn Model<1>>)> =
+        vec![("hand", Box::new(HandDissolutiveWetting::default()))];
+    if let Some(new_1d) = onsager_models::find("dissolutive-wetting").and_then(|e| e.new_1d) {
+        models.push(("generated", new_1d()));
+    }
+    models
 }
 
 const PHASES: [&str; 3] = ["L", "S", "V"];
@@ -118,6 +124,7 @@ fn reference_model_interfaces() {
     for (label, model) in reference_models() {
         let m = model.as_ref();
         let opts = InterfaceOptions::default();
+        eprintln!("interfaces of the {label} reference model");
         let rep = interfaces_report(m, &opts).unwrap_or_else(|e| panic!("{label}: {e}"));
         let json = serde_json::to_value(&rep).unwrap();
         for key in [

@@ -575,7 +575,7 @@ impl Default for Limits {
     fn default() -> Self {
         Limits {
             node_limit: 20_000,
-            iter_limit: 12,
+            iter_limit: 8,
             time_limit: Duration::from_secs(60),
         }
     }

@@ -1,0 +1,74 @@
+//! The kernel suites whose emitted code `build.rs` compiles into the tests and
+//! `emitted_vs_interp.rs` checks against the interpreter. Shared by both (the build
+//! script includes this file by path), so both see the same expressions.
+
+use onsager_codegen::bundle::derive;
+use onsager_codegen::examples::{allen_cahn_double_well, dissolutive_wetting};
+use onsager_codegen::expr::{Cmp, Expr};
+
+/// A suite: a name and its kernels, each a name and its outputs.
+pub type Suite = (&'static str, Vec<(String, Vec<Expr>)>);
+
+/// Hand-written expressions covering every operation of the IR.
+fn every_operation() -> Vec<(String, Vec<Expr>)> {
+    let a = Expr::field("a");
+    let b = Expr::field("b");
+    let g = Expr::grad("a", 1);
+    let k = Expr::param("k");
+    let r = Expr::coord(0);
+    let ops = vec![
+        a.clone() + b.clone() * k.clone() - g.clone() / r.clone(),
+        -(a.clone() * a.clone()) + a.clone().powi(3) - b.clone().powi(-2),
+        a.clone().abs().sqrt() + b.clone().abs().ln() + (a.clone() * 0.1).exp(),
+        a.clone().tanh() * b.clone().sin() + g.clone().cos(),
+        a.clone().abs().pow(b.clone()) + a.clone().atan2(b.clone()),
+        a.clone().min(b.clone()) - a.clone().max(g.clone()),
+        Expr::select(
+            Cmp::Lt,
+            a.clone(),
+            b.clone(),
+            a.clone() / 3.0,
+            b.clone() * 7.0,
+        ),
+        Expr::select(
+            Cmp::Le,
+            a.clone(),
+            Expr::num(0.8),
+            k.clone(),
+            r.clone() - 1.0,
+        ),
+        Expr::select(Cmp::Gt, g.clone(), a.clone(), g.clone().powi(2), -g.clone()),
+        Expr::select(
+            Cmp::Ge,
+            b.clone(),
+            r.clone(),
+            Expr::num(-0.0),
+            b.clone().exp(),
+        ),
+        (a.clone() - b.clone()) / (a.clone() - b.clone()),
+        a.clone().exp() / a.clone().exp() + (k.clone() * 2.0 + k.clone() * 3.0) / 4.0,
+        Expr::num(2.5),
+        b,
+    ];
+    vec![("ops".to_string(), ops)]
+}
+
+/// The kernels of a derived model's bundle.
+fn bundle_kernels(spec: &onsager_codegen::ModelSpec) -> Vec<(String, Vec<Expr>)> {
+    let bundle = derive(spec).expect("the example model derives");
+    bundle
+        .kernels
+        .iter()
+        .map(|k| (k.name.to_string(), k.outputs.clone()))
+        .collect()
+}
+
+/// Every suite, in a fixed order.
+pub fn suites() -> Vec<Suite> {
+    vec![
+        ("hand", every_operation()),
+        ("allen_cahn_2d", bundle_kernels(&allen_cahn_double_well(2))),
+        ("wetting_2d", bundle_kernels(&dissolutive_wetting(2))),
+        ("wetting_3d", bundle_kernels(&dissolutive_wetting(3))),
+    ]
+}

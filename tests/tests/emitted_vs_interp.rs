@@ -1,0 +1,153 @@
+//! The emitted kernels, compiled by `build.rs` from the code generator's output,
+//! against the interpreter at 1000 seeded random points per suite:
+//!
+//! - bit for bit against `interp::eval` of the *simplified* expressions (the emitted
+//!   code performs the same f64 operations in the same order; no fused
+//!   multiply–add, `powi`/`powf`/`min`/`max`/`atan2` are the same `f64` methods);
+//! - within a rounding bound against the *derived* expressions, which the e-graph
+//!   rewrote by identities of real arithmetic (reassociation, factoring,
+//!   reciprocals) that change the last bits; the bound is relative to the largest
+//!   intermediate value of the derived kernel, the scale at which cancellation
+//!   loses digits.
+//!
+//! Re-running the pipeline here, in another process, must give the same program as
+//! the build script did (determinism).
+
+use onsager_codegen::cse::straight_line;
+use onsager_codegen::cse::{leaf_value, Leaf};
+use onsager_codegen::examples::dissolutive_wetting;
+use onsager_codegen::expr::Var;
+use onsager_codegen::interp::{eval, Env};
+use onsager_codegen::pipeline::compile;
+use onsager_codegen::simplify::Limits;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+#[path = "emitted_suites/mod.rs"]
+mod emitted_suites;
+
+mod emitted {
+    include!(concat!(env!("OUT_DIR"), "/emitted_kernels.rs"));
+}
+
+/// A random physical state of the reference model (and values for the hand
+/// suite's leaves): phase fractions and mole fractions inside the simplex,
+/// gradients of interface magnitude, potentials and their gradients.
+fn random_env(rng: &mut ChaCha8Rng, suite: &str) -> Env {
+    let mut env = if suite.starts_with("wetting") {
+        Env::with_param_defaults(&dissolutive_wetting(2))
+    } else {
+        Env::new()
+    };
+    let (pl, ps) = loop {
+        let (a, b) = (rng.gen_range(0.005..0.99), rng.gen_range(0.005..0.99));
+        if a + b < 0.995 {
+            break (a, b);
+        }
+    };
+    let (xa, xb) = loop {
+        let (a, b) = (rng.gen_range(0.005..0.99), rng.gen_range(0.005..0.99));
+        if a + b < 0.995 {
+            break (a, b);
+        }
+    };
+    env.set_field("phi_L", pl)
+        .set_field("phi_S", ps)
+        .set_field("x_A", xa)
+        .set_field("x_B", xb)
+        .set_field("phi", rng.gen_range(-0.2..1.2))
+        .set_field("a", rng.gen_range(-3.0..3.0))
+        .set_field("b", rng.gen_range(-3.0..3.0))
+        .set_param("k", rng.gen_range(-2.0..2.0))
+        .set_param("W", rng.gen_range(0.5..2.0))
+        .set_param("kappa", rng.gen_range(0.5..2.0))
+        .set_param("M", rng.gen_range(0.5..2.0));
+    for f in ["phi_L", "phi_S", "x_A", "x_B", "phi", "a"] {
+        let mu = format!("mu_{f}");
+        env.set_field(&mu, rng.gen_range(-1e9..1e9));
+        for axis in 0..3 {
+            env.set_grad(f, axis, rng.gen_range(-1e7..1e7));
+            env.set_grad(&mu, axis, rng.gen_range(-1e15..1e15));
+        }
+    }
+    // The hand suite's gradient is of order one.
+    env.set_grad("a", 1, rng.gen_range(-2.0..2.0));
+    for axis in 0..3 {
+        env.set_coord(axis, rng.gen_range(1e-6..1e-3));
+    }
+    env
+}
+
+fn leaf_text(l: &Leaf) -> String {
+    match l {
+        Var::Field(n) => format!("field {n}"),
+        Var::Grad(n, a) => format!("grad {n} {a}"),
+        Var::Param(n) => format!("param {n}"),
+        Var::Coord(a) => format!("coord {a}"),
+    }
+}
+
+#[test]
+fn emitted_kernels_agree_with_the_interpreter() {
+    let suites = emitted_suites::suites();
+    let mut checked_kernels = 0;
+    for (suite, kernels) in &suites {
+        let compiled = compile(kernels, &Limits::default()).expect("compiles");
+        let mut rng = ChaCha8Rng::seed_from_u64(0x0a5a_9e12 ^ suite.len() as u64);
+        for ((name, derived), (_, program)) in kernels.iter().zip(&compiled.programs) {
+            let (_, _, kernel, text) = emitted::EMITTED
+                .iter()
+                .find(|(s, k, _, _)| s == suite && k == name)
+                .unwrap_or_else(|| panic!("{suite}/{name} was not emitted"));
+            // The same program from this process as from the build script (the
+            // emitted tokens are a function of the program).
+            assert_eq!(
+                &format!("{program:?}"),
+                text,
+                "{suite}/{name}: programs differ"
+            );
+            let leaves = program.leaves();
+
+            let simplified: Vec<_> = (0..derived.len()).map(|i| program.output_expr(i)).collect();
+            let derived_program = straight_line(derived);
+            let mut x = vec![0.0; leaves.len()];
+            let mut out = vec![f64::NAN; derived.len()];
+            for point in 0..1000 {
+                let env = random_env(&mut rng, suite);
+                for (slot, l) in x.iter_mut().zip(&leaves) {
+                    *slot = leaf_value(&env, l)
+                        .unwrap_or_else(|_| panic!("{suite}: no value for {}", leaf_text(l)));
+                }
+                kernel(&x, &mut out);
+                let scale = derived_program
+                    .stmt_values(&|l| leaf_value(&env, l).unwrap())
+                    .iter()
+                    .chain(x.iter())
+                    .fold(
+                        0.0_f64,
+                        |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
+                    );
+                for (i, got) in out.iter().enumerate() {
+                    let want = eval(&simplified[i], &env).unwrap();
+                    assert_eq!(
+                        got.to_bits(),
+                        want.to_bits(),
+                        "{suite}/{name}[{i}] at point {point}: emitted {got} vs interpreter {want}"
+                    );
+                    let orig = eval(&derived[i], &env).unwrap();
+                    if orig.is_nan() {
+                        // Only the hand suite divides (a−b)/(a−b); NaN stays NaN.
+                        assert!(got.is_nan() || *suite == "hand", "{suite}/{name}[{i}]");
+                        continue;
+                    }
+                    assert!(
+                        (got - orig).abs() <= 1e-12 * scale,
+                        "{suite}/{name}[{i}] at point {point}: simplified {got} vs derived {orig} (scale {scale})"
+                    );
+                }
+            }
+            checked_kernels += 1;
+        }
+    }
+    assert_eq!(checked_kernels, emitted::EMITTED.len());
+}

@@ -4,19 +4,17 @@
 
 use onsager::Model;
 
-// The model modules compile once the `model!` macro lands; until then they stay
-// out of the build.
-// pub mod allen_cahn;
-// pub mod anisotropic;
-// pub mod cahn_hilliard;
-// pub mod dissolutive_wetting;
-// pub mod wbm;
+pub mod allen_cahn;
+pub mod anisotropic;
+pub mod cahn_hilliard;
+pub mod dissolutive_wetting;
+pub mod wbm;
 
-// pub use allen_cahn::AllenCahn;
-// pub use anisotropic::Anisotropic;
-// pub use cahn_hilliard::CahnHilliard;
-// pub use dissolutive_wetting::DissolutiveWetting;
-// pub use wbm::Wbm;
+pub use allen_cahn::AllenCahn;
+pub use anisotropic::Anisotropic;
+pub use cahn_hilliard::CahnHilliard;
+pub use dissolutive_wetting::DissolutiveWetting;
+pub use wbm::Wbm;
 
 /// A built-in model: its command-line name and constructors of its default
 /// instance in each dimension it supports.
@@ -59,4 +57,92 @@ pub fn find(name: &str) -> Option<&'static ModelEntry> {
     builtin().iter().find(|e| e.name == name)
 }
 
-static BUILTIN: [ModelEntry; 0] = [];
+/// The boxed default instance of a model type in dimension `D`.
+fn boxed<M: Model<D> + Default + 'static, const D: usize>() -> Box<dyn Model<D>> {
+    Box::new(M::default())
+}
+
+static BUILTIN: [ModelEntry; 5] = [
+    ModelEntry {
+        name: "dissolutive-wetting",
+        new_1d: Some(boxed::<DissolutiveWetting, 1>),
+        new_2d: boxed::<DissolutiveWetting, 2>,
+        new_3d: Some(boxed::<DissolutiveWetting, 3>),
+    },
+    ModelEntry {
+        name: "cahn-hilliard",
+        new_1d: Some(boxed::<CahnHilliard, 1>),
+        new_2d: boxed::<CahnHilliard, 2>,
+        new_3d: Some(boxed::<CahnHilliard, 3>),
+    },
+    ModelEntry {
+        name: "allen-cahn",
+        new_1d: Some(boxed::<AllenCahn, 1>),
+        new_2d: boxed::<AllenCahn, 2>,
+        new_3d: Some(boxed::<AllenCahn, 3>),
+    },
+    ModelEntry {
+        name: "wbm",
+        new_1d: Some(boxed::<Wbm, 1>),
+        new_2d: boxed::<Wbm, 2>,
+        new_3d: Some(boxed::<Wbm, 3>),
+    },
+    // The anisotropy needs the angle of (∂_x φ, ∂_y φ): no 1D form.
+    ModelEntry {
+        name: "anisotropic",
+        new_1d: None,
+        new_2d: boxed::<Anisotropic, 2>,
+        new_3d: Some(boxed::<Anisotropic, 3>),
+    },
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn registry_names_are_unique_and_found() {
+        for (i, e) in builtin().iter().enumerate() {
+            assert_eq!(find(e.name).map(|f| f.name), Some(e.name));
+            assert!(builtin()[..i].iter().all(|o| o.name != e.name));
+            assert!(!e.description().is_empty());
+        }
+        assert!(find("no-such-model").is_none());
+    }
+
+    #[test]
+    fn reference_defaults_are_table_1() {
+        let m = DissolutiveWetting::default();
+        let p = &m.params;
+        let g = -5.0e3;
+        assert_eq!(
+            [p.G_A_L, p.G_A_S, p.G_B_L, p.G_C_L, p.G_C_S, p.G_A_V, p.G_B_S, p.G_B_V, p.G_C_V],
+            [
+                g,
+                -g / 2.0,
+                -g / 2.0,
+                -g / 2.0,
+                -g / 2.0,
+                -g,
+                g / 4.0,
+                -2.0 * g,
+                g / 2.0
+            ]
+        );
+        assert_eq!([p.T, p.R, p.V_m], [450.0, 8.31, 1.0e-5]);
+        assert_eq!(
+            [p.W_LS, p.W_LV, p.W_SV, p.W_LSV],
+            [1.24e5, 1.54e5, 3.22e5, 0.0]
+        );
+        assert_eq!([p.eps_L2, p.eps_S2, p.eps_V2], [7.38e-11, 4.32e-9, 4.54e-9]);
+        let ml = 2.67e-13;
+        assert_eq!(
+            [p.M_A_L, p.M_B_L, p.M_C_L, p.M_A_V, p.M_B_V, p.M_C_V],
+            [ml; 6]
+        );
+        assert_eq!([p.M_A_S, p.M_B_S, p.M_C_S], [1e-3 * ml; 3]);
+        assert_eq!([p.M_phiL, p.M_phiS], [5.0, 5.0]);
+        assert_eq!([p.eta_L, p.eta_V, p.eta_S], [4.0e-3, 4.0e-3, 1e5 * 4.0e-3]);
+        assert_eq!([p.rho_L, p.rho_S, p.rho_V], [8.9e3, 8.9e3, 0.1 * 8.9e3]);
+    }
+}

@@ -65,9 +65,7 @@ impl<const D: usize> Model<D> for HandAllenCahn {
         out[0] = bulk_derivative(&self.params, p.value[0]);
     }
     fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
-        for a in 0..D {
-            out[0][a] = self.params.kappa * p.grad[0][a];
-        }
+        out[0] = p.grad[0].map(|g| self.params.kappa * g);
     }
     fn allen_cahn_mobility(&self, _p: &Point<D>, out: &mut [f64]) {
         out[0] = self.params.M;

@@ -66,17 +66,13 @@ impl<const D: usize> Model<D> for HandCahnHilliard {
         out[0] = bulk_derivative(&self.params, p.value[0]);
     }
     fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
-        for a in 0..D {
-            out[0][a] = self.params.kappa * p.grad[0][a];
-        }
+        out[0] = p.grad[0].map(|g| self.params.kappa * g);
     }
     fn allen_cahn_mobility(&self, _p: &Point<D>, out: &mut [f64]) {
         out[0] = 0.0;
     }
     fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
-        for a in 0..D {
-            out[0][a] = -self.params.M * p.grad_potential[0][a];
-        }
+        out[0] = p.grad_potential[0].map(|g| -self.params.M * g);
     }
     fn onsager_matrix(&self, _p: &Point<D>, out: &mut [f64]) {
         out[0] = self.params.M;

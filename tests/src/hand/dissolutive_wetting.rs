@@ -189,8 +189,7 @@ pub fn gradient_flux<const D: usize>(p: &Params, grad: &[[f64; D]]) -> [[f64; D]
 /// The gradient energy `Σ_i eps_i²/2 |∇phi_i|²`.
 pub fn gradient_energy<const D: usize>(p: &Params, grad: &[[f64; D]]) -> f64 {
     let mut e = 0.0;
-    for a in 0..D {
-        let (gl, gs) = (grad[0][a], grad[1][a]);
+    for (&gl, &gs) in grad[0].iter().zip(&grad[1]) {
         let gv = -gl - gs;
         e += 0.5 * (p.eps_L2 * gl * gl + p.eps_S2 * gs * gs + p.eps_V2 * gv * gv);
     }

@@ -190,13 +190,13 @@ mod tests {
                 m.info().name,
                 mu[k]
             );
-            for a in 0..2 {
+            for (a, &exact) in flux[k].iter().enumerate() {
                 let fd = derivative(|t| perturbed(k, Some(a), t), h_grad);
                 assert!(
-                    (fd - flux[k][a]).abs() <= tol(flux[k][a], h_grad),
+                    (fd - exact).abs() <= tol(exact, h_grad),
                     "{}: df/dgrad[{k}][{a}] = {} but the difference gives {fd}",
                     m.info().name,
-                    flux[k][a]
+                    exact
                 );
             }
         }
@@ -330,7 +330,7 @@ mod tests {
         let m = allen_cahn::HandAllenCahn::default();
         let a = Model::<2>::capillary_forcing(&m, &p, ForcingForm::MuGradPhi);
         let b = Model::<2>::capillary_forcing(&m, &p, ForcingForm::PhiGradMu);
-        let grad_product = [5.0 * 2.0 + 0.3 * 0.5, 5.0 * -1.0 + 0.3 * 4.0];
+        let grad_product = [5.0 * 2.0 + 0.3 * 0.5, -5.0 + 0.3 * 4.0];
         for ax in 0..2 {
             assert!((a[ax] - b[ax] - grad_product[ax]).abs() <= 1e-14);
         }

@@ -120,9 +120,7 @@ impl<const D: usize> Model<D> for HandWbm {
         out[..2].copy_from_slice(&bulk_derivatives(&self.params, p.value[0], p.value[1]));
     }
     fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
-        for a in 0..D {
-            out[0][a] = self.params.eps2 * p.grad[0][a];
-        }
+        out[0] = p.grad[0].map(|g| self.params.eps2 * g);
         out[1] = [0.0; D];
     }
     fn allen_cahn_mobility(&self, _p: &Point<D>, out: &mut [f64]) {
@@ -131,9 +129,7 @@ impl<const D: usize> Model<D> for HandWbm {
     fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
         let m = solute_mobility(&self.params, p.value[0], p.value[1]);
         out[0] = [0.0; D];
-        for a in 0..D {
-            out[1][a] = -m * p.grad_potential[1][a];
-        }
+        out[1] = p.grad_potential[1].map(|g| -m * g);
     }
     fn onsager_matrix(&self, p: &Point<D>, out: &mut [f64]) {
         let m = solute_mobility(&self.params, p.value[0], p.value[1]);

@@ -121,6 +121,7 @@ fn simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, fa: f64, fm: f64, fb: f64, to
 
 #[test]
 fn reference_model_interfaces() {
+    let mut sigmas = Vec::new();
     for (label, model) in reference_models() {
         let m = model.as_ref();
         let opts = InterfaceOptions::default();
@@ -193,5 +194,16 @@ fn reference_model_interfaces() {
         );
         // The free LV path may leave the edge, and then only lowers σ.
         assert!(rep.sigma["LV"] <= study.sigma * (1.0 + 1e-9));
+        sigmas.push((label, rep.sigma.clone()));
+    }
+    // Generated and hand-written kernels of the same maths give the same σ.
+    for (label, s) in &sigmas[1..] {
+        for (pair, v) in s {
+            let h = sigmas[0].1[pair];
+            assert!(
+                ((v - h) / h).abs() < 1e-8,
+                "{label} σ_{pair} {v} vs hand {h}"
+            );
+        }
     }
 }

@@ -306,3 +306,24 @@ fn every_fine_face_on_a_coarse_neighbour_is_listed_once() {
         assert_eq!(listed.len(), expected);
     }
 }
+
+#[test]
+fn a_forest_round_trips_through_json_and_bad_leaves_are_rejected() {
+    let f = random_forest(axisymmetric(), [3, 4], 8, 3, 4, 13);
+    let json = serde_json::to_string(&f).unwrap();
+    let back: Forest<2> = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, f);
+    // Dropping a leaf leaves a hole: rejected with the reason.
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    v["leaves"].as_array_mut().unwrap().remove(3);
+    let err = serde_json::from_value::<Forest<2>>(v)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("cover"), "{err}");
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    v["layout"]["n"] = serde_json::json!(7);
+    let err = serde_json::from_value::<Forest<2>>(v)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("block size 7"), "{err}");
+}

@@ -17,7 +17,7 @@ pub const GHOSTS: usize = 2;
 pub const DEFAULT_BLOCK_CELLS: usize = 16;
 
 /// The shape of a block: `n` interior cells per axis plus [`GHOSTS`] layers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct BlockLayout<const D: usize> {
     /// Interior cells per axis (even, ≥ 2·GHOSTS so a ghost region is covered by one
     /// coarse block).

@@ -89,6 +89,8 @@ pub enum MeshError {
         /// The axis.
         axis: usize,
     },
+    /// A block size that is odd or smaller than two ghost widths.
+    BadBlockSize(usize),
     /// Leaves that do not tile the domain exactly, or violate 2:1 balance.
     Invariant(String),
 }
@@ -110,6 +112,11 @@ impl fmt::Display for MeshError {
                 "symmetry axis on the {side:?} side of axis {axis}: only r = 0 of an axisymmetric domain may be one"
             ),
             MeshError::NoRoots { axis } => write!(f, "no root block along axis {axis}"),
+            MeshError::BadBlockSize(n) => write!(
+                f,
+                "block size {n} must be even and at least {}",
+                2 * super::block::GHOSTS
+            ),
             MeshError::Invariant(s) => write!(f, "invalid forest: {s}"),
         }
     }
@@ -158,7 +165,7 @@ impl<const D: usize> Domain<D> {
 /// Ordered by root (axis D−1 slowest, axis 0 fastest), then by the Morton key of its
 /// position inside the root, then by level (an ancestor before its descendants), so
 /// the leaves of a forest sorted by key are in space-filling-curve order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct BlockKey<const D: usize> {
     /// Refinement level (0 for a root block).
     pub level: u8,
@@ -318,12 +325,44 @@ pub struct CoarseFineFace<const D: usize> {
 }
 
 /// A 2^D-tree forest over a root grid (see the module documentation).
-#[derive(Clone, Debug, PartialEq)]
+/// Serialises as its domain, roots, layout and leaves; deserialising re-checks every
+/// invariant ([`Forest::from_leaves`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "ForestRepr<D>", into = "ForestRepr<D>")]
 pub struct Forest<const D: usize> {
     domain: Domain<D>,
     roots: [usize; D],
     layout: BlockLayout<D>,
     leaves: Vec<BlockKey<D>>,
+}
+
+/// The serialised form of a [`Forest`].
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct ForestRepr<const D: usize> {
+    domain: Domain<D>,
+    #[serde(with = "serde_arrays")]
+    roots: [usize; D],
+    layout: BlockLayout<D>,
+    leaves: Vec<BlockKey<D>>,
+}
+
+impl<const D: usize> From<Forest<D>> for ForestRepr<D> {
+    fn from(f: Forest<D>) -> Self {
+        ForestRepr {
+            domain: f.domain,
+            roots: f.roots,
+            layout: f.layout,
+            leaves: f.leaves,
+        }
+    }
+}
+
+impl<const D: usize> TryFrom<ForestRepr<D>> for Forest<D> {
+    type Error = MeshError;
+    fn try_from(r: ForestRepr<D>) -> Result<Self, MeshError> {
+        Forest::from_leaves(r.domain, r.roots, r.layout, r.leaves)
+    }
 }
 
 impl<const D: usize> Forest<D> {
@@ -335,6 +374,9 @@ impl<const D: usize> Forest<D> {
         level: u8,
     ) -> Result<Self, MeshError> {
         domain.validate()?;
+        if layout.n % 2 != 0 || layout.n < 2 * super::block::GHOSTS {
+            return Err(MeshError::BadBlockSize(layout.n));
+        }
         for (axis, &r) in roots.iter().enumerate() {
             if r == 0 {
                 return Err(MeshError::NoRoots { axis });

@@ -85,6 +85,22 @@ impl<const D: usize> IVec<D> {
     }
 }
 
+impl<const D: usize> serde::Serialize for IVec<D> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.as_slice().serialize(s)
+    }
+}
+
+impl<'de, const D: usize> serde::Deserialize<'de> for IVec<D> {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> Result<Self, De::Error> {
+        let v = Vec::<i64>::deserialize(d)?;
+        let n = v.len();
+        v.try_into().map(IVec).map_err(|_| {
+            <De::Error as serde::de::Error>::custom(format!("expected {D} coordinates, found {n}"))
+        })
+    }
+}
+
 impl<const D: usize> Add for IVec<D> {
     type Output = Self;
     fn add(self, o: Self) -> Self {

@@ -43,12 +43,16 @@ fn main() {
                 #[allow(non_snake_case, unused_variables, clippy::all)]
                 pub fn #f(x: &[f64], out: &mut [f64]) { #body }
             });
-            entries.extend(quote!((#suite, #name, #f as fn(&[f64], &mut [f64]), #text),));
+            entries.extend(quote!((#suite, #name, #f as EmittedKernel, #text),));
         }
     }
     code.extend(quote! {
-        /// `(suite, kernel, emitted function, program as Debug text)` for every kernel.
-        pub const EMITTED: &[(&str, &str, fn(&[f64], &mut [f64]), &str)] = &[#entries];
+        /// An emitted kernel: leaves in, outputs out.
+        pub type EmittedKernel = fn(&[f64], &mut [f64]);
+        /// `(suite, kernel, emitted function, program as Debug text)`.
+        pub type Entry = (&'static str, &'static str, EmittedKernel, &'static str);
+        /// Every emitted kernel.
+        pub const EMITTED: &[Entry] = &[#entries];
     });
     std::fs::write(out_dir.join("emitted_kernels.rs"), code.to_string())
         .expect("write the emitted kernels");

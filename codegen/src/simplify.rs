@@ -162,7 +162,25 @@ fn select_cmp(node: &Math) -> Option<Cmp> {
         Math::Le(_) => Some(Cmp::Le),
         Math::Gt(_) => Some(Cmp::Gt),
         Math::Ge(_) => Some(Cmp::Ge),
-        _ => None,
+        Math::Add(_)
+        | Math::Sub(_)
+        | Math::Mul(_)
+        | Math::Div(_)
+        | Math::Pow(_)
+        | Math::Min(_)
+        | Math::Max(_)
+        | Math::Atan2(_)
+        | Math::Neg(_)
+        | Math::Sqrt(_)
+        | Math::Ln(_)
+        | Math::Exp(_)
+        | Math::Tanh(_)
+        | Math::Abs(_)
+        | Math::Sin(_)
+        | Math::Cos(_)
+        | Math::Powi(_)
+        | Math::Num(_)
+        | Math::Leaf(_) => None,
     }
 }
 

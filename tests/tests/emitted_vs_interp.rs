@@ -135,9 +135,12 @@ fn emitted_kernels_agree_with_the_interpreter() {
                         "{suite}/{name}[{i}] at point {point}: emitted {got} vs interpreter {want}"
                     );
                     let orig = eval(&derived[i], &env).unwrap();
+                    if orig.is_infinite() {
+                        assert_eq!(got.to_bits(), orig.to_bits(), "{suite}/{name}[{i}]");
+                        continue;
+                    }
                     if orig.is_nan() {
-                        // Only the hand suite divides (a−b)/(a−b); NaN stays NaN.
-                        assert!(got.is_nan() || *suite == "hand", "{suite}/{name}[{i}]");
+                        assert!(got.is_nan(), "{suite}/{name}[{i}]: NaN became {got}");
                         continue;
                     }
                     assert!(

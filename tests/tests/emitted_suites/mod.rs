@@ -53,6 +53,31 @@ fn every_operation() -> Vec<(String, Vec<Expr>)> {
     vec![("ops".to_string(), ops)]
 }
 
+/// Literals that must read back bit for bit from the emitted text: signed zero,
+/// non-terminating binary fractions, the extremes, a subnormal and non-finite values.
+fn literals() -> Vec<(String, Vec<Expr>)> {
+    let values = [
+        -0.0,
+        0.1,
+        1.0 / 3.0,
+        -2.0 / 3.0,
+        1e-300,
+        5e-324,
+        f64::MIN_POSITIVE,
+        -f64::MAX,
+        123_456_789.123_456_79,
+        2.5e15,
+        std::f64::consts::PI,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+    ];
+    vec![(
+        "values".to_string(),
+        values.iter().map(|v| Expr::num(*v)).collect(),
+    )]
+}
+
 /// The kernels of a derived model's bundle.
 fn bundle_kernels(spec: &onsager_codegen::ModelSpec) -> Vec<(String, Vec<Expr>)> {
     let bundle = derive(spec).expect("the example model derives");
@@ -67,6 +92,7 @@ fn bundle_kernels(spec: &onsager_codegen::ModelSpec) -> Vec<(String, Vec<Expr>)>
 pub fn suites() -> Vec<Suite> {
     vec![
         ("hand", every_operation()),
+        ("literals", literals()),
         ("allen_cahn_2d", bundle_kernels(&allen_cahn_double_well(2))),
         ("wetting_2d", bundle_kernels(&dissolutive_wetting(2))),
         ("wetting_3d", bundle_kernels(&dissolutive_wetting(3))),

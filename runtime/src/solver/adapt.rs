@@ -2,8 +2,11 @@
 //! of the phase fields and a gradient indicator `h |∇ψ|`, dilated by a buffer of
 //! cells) are split, complete sibling groups with no flagged member are merged, the
 //! result is made 2:1 balanced across faces, and data are moved conservatively:
-//! a child takes its ancestor's value (so `Σ V ψ` is unchanged and values stay within
-//! bounds), a parent takes the volume-weighted mean of its descendants.
+//! a new cell inside an old one takes the old cell's limited linear reconstruction at
+//! its volume centroid, `ψ_p + Σ_a s_a (x̄_child − x̄_p)_a` with `s_a` the minmod of the
+//! one-sided differences (so the children's `Σ V ψ` equals the parent's, since
+//! `Σ V_child x̄_child = V_p x̄_p`, and values stay within the neighbours' range); a new
+//! cell covering old ones takes the volume-weighted mean of its descendants.
 
 use super::cells::{CellKey, CellMesh, MeshError, Neighbour};
 use crate::model::{FieldKind, ModelInfo};
@@ -193,7 +196,33 @@ pub fn transfer<const D: usize>(
     for (c, k) in new.leaves.iter().enumerate() {
         let v = if let Some(a) = leaf_ancestor(&old_set, k) {
             let i = old.cell_of(&a).unwrap() as usize;
-            u[i * n..(i + 1) * n].to_vec()
+            let mut v = u[i * n..(i + 1) * n].to_vec();
+            if a.level < k.level {
+                let (xc, xp) = (old.domain.centroid(k), old.domain.centroid(&a));
+                for axis in 0..D {
+                    let (lo, dl) = old.side_sample(i, axis, 0).expect("old mesh is valid");
+                    let (hi, dh) = old.side_sample(i, axis, 1).expect("old mesh is valid");
+                    for (f, vf) in v.iter_mut().enumerate() {
+                        let p = u[i * n + f];
+                        let val = |s: &[(u32, f64)]| {
+                            s.iter()
+                                .map(|&(m, w)| w * u[m as usize * n + f])
+                                .sum::<f64>()
+                        };
+                        let sl = (p - val(&lo)) / dl;
+                        let sh = (val(&hi) - p) / dh;
+                        let slope = if sl * sh <= 0.0 {
+                            0.0
+                        } else if sl.abs() < sh.abs() {
+                            sl
+                        } else {
+                            sh
+                        };
+                        *vf += slope * (xc[axis] - xp[axis]);
+                    }
+                }
+            }
+            v
         } else {
             mean_of_descendants(old, u, n, k)
         };
@@ -227,4 +256,72 @@ fn mean_of_descendants<const D: usize>(
         }
     }
     sum.iter().map(|s| s / vol).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::cells::{BoundaryKind, Domain, Geometry};
+
+    fn domain(geometry: Geometry) -> Domain<2> {
+        Domain {
+            lo: [0.0, 0.0],
+            hi: [1.0, 1.0],
+            base_cells: [8, 8],
+            geometry,
+            boundary: [[BoundaryKind::Wall; 2]; 2],
+        }
+    }
+
+    fn refine_all(g: Geometry, n: usize) -> f64 {
+        let mut d = domain(g);
+        d.base_cells = [n, n];
+        let old = CellMesh::new(d, d.base_leaves()).unwrap();
+        let lin = |x: [f64; 2]| 1.0 + 2.0 * x[0] - 0.5 * x[1];
+        let u: Vec<f64> = old.centres.iter().map(|&x| lin(x)).collect();
+        let leaves: Vec<_> = old
+            .leaves
+            .iter()
+            .flat_map(|k| k.children().collect::<Vec<_>>())
+            .collect();
+        let new = CellMesh::new(d, leaves).unwrap();
+        let v = transfer(&old, &u, 1, &new);
+        let (m0, m1): (f64, f64) = (
+            old.volumes.iter().zip(&u).map(|(a, b)| a * b).sum(),
+            new.volumes.iter().zip(&v).map(|(a, b)| a * b).sum(),
+        );
+        assert!(((m1 - m0) / m0).abs() < 1e-14, "{g:?}: {m0} vs {m1}");
+        let (lo, hi) = u
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        assert!(v.iter().all(|&x| x >= lo - 1e-14 && x <= hi + 1e-14));
+        // Largest deviation from the linear field at the child centres, away from the
+        // walls and (where the centroid offset h²/(12 r) is not O(h²)) the axis.
+        let mut worst: f64 = 0.0;
+        for (c, k) in new.leaves.iter().enumerate() {
+            let p = k.parent().index;
+            if p.iter().all(|&i| i >= 1 && i < n as i64 - 1) && new.centres[c][0] > 0.25 {
+                worst = worst.max((v[c] - lin(new.centres[c])).abs());
+            }
+        }
+        worst
+    }
+
+    /// Refining everything: totals are kept, values stay within bounds, and a linear
+    /// field is reproduced away from the walls (the limiter keeps its slope): exactly
+    /// in Cartesian geometry, and up to the centroid–centre offset `h²/(12 r)` in
+    /// axisymmetric geometry (second order at a fixed distance from the axis).
+    #[test]
+    fn refinement_is_conservative_bounded_and_linear() {
+        assert!(refine_all(Geometry::Cartesian, 8) < 1e-14);
+        let (e8, e16) = (
+            refine_all(Geometry::Axisymmetric, 8),
+            refine_all(Geometry::Axisymmetric, 16),
+        );
+        assert!(
+            e8 < 2.0 * (1.0f64 / 8.0).powi(2) / 12.0 / (1.5 / 8.0) * 2.0,
+            "{e8}"
+        );
+        assert!((e8 / e16).log2() > 1.8, "{e8} {e16}");
+    }
 }

@@ -122,6 +122,18 @@ impl<const D: usize> Domain<D> {
         std::array::from_fn(|a| self.lo[a] + (key.index[a] as f64 + 0.5) * h[a])
     }
 
+    /// Volume centroid of a cell: the centre, except `r̄ = (2/3)(r₊³ − r₋³)/(r₊² − r₋²)`
+    /// in axisymmetric geometry, so that `V u(x̄)` is the integral of a linear `u`.
+    pub fn centroid(&self, key: &CellKey<D>) -> [f64; D] {
+        let mut x = self.centre(key);
+        if self.geometry == Geometry::Axisymmetric {
+            let h = self.cell_size(key.level)[0];
+            let (lo, hi) = (x[0] - 0.5 * h, x[0] + 0.5 * h);
+            x[0] = 2.0 / 3.0 * (hi * hi + hi * lo + lo * lo) / (hi + lo);
+        }
+        x
+    }
+
     /// Volume of a cell (axisymmetric: per full turn).
     pub fn volume(&self, key: &CellKey<D>) -> f64 {
         let h = self.cell_size(key.level);
@@ -451,7 +463,7 @@ impl<const D: usize> CellMesh<D> {
 
     /// Value at the neighbouring point across `side` and its distance from the centre,
     /// for centre-gradient stencils (walls and symmetry: even mirror).
-    fn side_sample(
+    pub(crate) fn side_sample(
         &self,
         c: usize,
         axis: usize,

@@ -2,11 +2,12 @@
 #![warn(missing_docs)]
 
 pub mod mesh;
+pub mod interface;
 pub mod config;
 pub mod io;
-pub mod interface;
 pub mod model;
 pub mod solver;
+pub mod flow;
 
 pub use model::{ForcingForm, Model, ModelInfo, Point};
 

@@ -1,0 +1,444 @@
+//! Geometric multigrid on the MAC grid as a preconditioner for conjugate gradients:
+//! grid-transfer `P` by tensor-product interpolation (bilinear in cell coordinates for
+//! pressure and tangential velocity, linear along the normal for face velocities),
+//! Galerkin coarse operators `A_c = Pᵀ A P`, symmetric Gauss–Seidel smoothing
+//! (forward before, backward after the coarse correction) and a dense Cholesky solve
+//! on the coarsest grid, so that one V-cycle is a symmetric positive definite map and
+//! preconditions CG.
+//!
+//! Galerkin rather than rediscretised coarse operators: with a 1e5 viscosity jump or a
+//! density ratio, rediscretising needs a coarse coefficient (the harmonic or arithmetic
+//! mean of the fine ones, depending on the stencil entry and the jump's orientation),
+//! whereas `Pᵀ A P` is the energy-optimal coarse correction for the given `P`, is SPD
+//! whenever `A` is, and needs no per-operator knowledge; it is also what an adaptive
+//! hierarchy of leaf blocks can build from the assembled fine operator.
+//!
+//! The hierarchy (the prolongations) is built once per grid and reused; a new
+//! coefficient field only recomputes the Galerkin products ([`Multigrid::update`]).
+//! Each solve returns its iteration count ([`SolveStats`]).
+
+use super::mac::MacGrid;
+use super::sparse::CsrMatrix;
+
+/// Which unknowns a hierarchy acts on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Unknowns {
+    /// Cell-centred scalars (the pressure).
+    Cells,
+    /// Stacked face velocities `[u_0; u_1]`.
+    FaceVelocity,
+}
+
+/// Options of the V-cycle.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MultigridOptions {
+    /// Symmetric Gauss–Seidel sweeps before (forward) and after (backward) the coarse
+    /// correction.
+    pub sweeps: usize,
+    /// Stop coarsening at or below this many unknowns.
+    pub coarsest_unknowns: usize,
+    /// The constants are the null space (pure Neumann pressure).
+    pub constant_null_space: bool,
+}
+
+impl Default for MultigridOptions {
+    fn default() -> Self {
+        Self {
+            sweeps: 2,
+            coarsest_unknowns: 64,
+            constant_null_space: false,
+        }
+    }
+}
+
+/// What one Krylov solve did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveStats {
+    /// Iterations taken.
+    pub iterations: usize,
+    /// Final `‖b − A x‖ / ‖b‖`.
+    pub relative_residual: f64,
+    /// Whether the tolerance was reached.
+    pub converged: bool,
+}
+
+/// A preconditioner `z = M⁻¹ r`, symmetric positive definite for CG.
+pub trait Preconditioner {
+    /// `z = M⁻¹ r`.
+    fn apply(&self, r: &[f64], z: &mut [f64]);
+}
+
+/// No preconditioning (plain CG).
+pub struct Identity;
+
+impl Preconditioner for Identity {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        z.copy_from_slice(r);
+    }
+}
+
+/// 1D interpolation weights `fine index → [(coarse index, weight)]`.
+type Interp1d = Vec<Vec<(usize, f64)>>;
+
+/// Bilinear cell-centred weights (3/4, 1/4); at a non-periodic end the outside
+/// neighbour is clamped (constant extrapolation, which keeps constants exact).
+fn interp_cells(n_fine: usize, periodic: bool) -> Interp1d {
+    let nc = n_fine / 2;
+    (0..n_fine)
+        .map(|i| {
+            let c = i / 2;
+            let other = if i % 2 == 0 {
+                c as i64 - 1
+            } else {
+                c as i64 + 1
+            };
+            let other = if periodic {
+                other.rem_euclid(nc as i64) as usize
+            } else {
+                other.clamp(0, nc as i64 - 1) as usize
+            };
+            if other == c {
+                vec![(c, 1.0)]
+            } else {
+                vec![(c, 0.75), (other, 0.25)]
+            }
+        })
+        .collect()
+}
+
+/// Linear weights along the normal of face unknowns: coincident faces copy, faces
+/// midway average; wall faces (not unknowns) are zero.
+fn interp_faces(grid_f: &MacGrid, grid_c: &MacGrid, axis: usize) -> Interp1d {
+    (0..grid_f.normal_faces(axis))
+        .map(|k| {
+            let f = grid_f.face_coordinate(axis, k) as i64;
+            let coarse = |fc: i64| grid_c.face_unknown(axis, fc);
+            if f % 2 == 0 {
+                coarse(f / 2).map(|c| vec![(c, 1.0)]).unwrap_or_default()
+            } else {
+                [(f - 1) / 2, (f + 1) / 2]
+                    .into_iter()
+                    .filter_map(coarse)
+                    .map(|c| (c, 0.5))
+                    .collect()
+            }
+        })
+        .collect()
+}
+
+fn kron(
+    rows0: &Interp1d,
+    rows1: &Interp1d,
+    ncols0: usize,
+    row_offset: usize,
+    col_offset: usize,
+    triplets: &mut Vec<(usize, usize, f64)>,
+) {
+    for (k1, w1s) in rows1.iter().enumerate() {
+        for (k0, w0s) in rows0.iter().enumerate() {
+            let row = row_offset + k1 * rows0.len() + k0;
+            for &(c1, w1) in w1s {
+                for &(c0, w0) in w0s {
+                    triplets.push((row, col_offset + c1 * ncols0 + c0, w0 * w1));
+                }
+            }
+        }
+    }
+}
+
+/// The prolongation from `coarse` to `fine` (= `coarse` refined by two per axis).
+pub fn prolongation(fine: &MacGrid, coarse: &MacGrid, unknowns: Unknowns) -> CsrMatrix {
+    let mut triplets = Vec::new();
+    match unknowns {
+        Unknowns::Cells => {
+            let w0 = interp_cells(fine.n[0], fine.periodic(0));
+            let w1 = interp_cells(fine.n[1], fine.periodic(1));
+            kron(&w0, &w1, coarse.n[0], 0, 0, &mut triplets);
+            CsrMatrix::from_triplets(fine.cell_count(), coarse.cell_count(), triplets)
+        }
+        Unknowns::FaceVelocity => {
+            for c in 0..2 {
+                let per_axis = [0, 1].map(|a| {
+                    if a == c {
+                        interp_faces(fine, coarse, a)
+                    } else {
+                        interp_cells(fine.n[a], fine.periodic(a))
+                    }
+                });
+                kron(
+                    &per_axis[0],
+                    &per_axis[1],
+                    coarse.component_shape(c)[0],
+                    fine.component_offset(c),
+                    coarse.component_offset(c),
+                    &mut triplets,
+                );
+            }
+            CsrMatrix::from_triplets(fine.velocity_len(), coarse.velocity_len(), triplets)
+        }
+    }
+}
+
+/// Dense Cholesky factor of the coarsest operator (regularised by `α 1 1ᵀ` when the
+/// constants are its null space, which leaves the solution on `1^⊥` unchanged).
+#[derive(Clone, Debug)]
+struct DenseCholesky {
+    n: usize,
+    l: Vec<f64>,
+}
+
+impl DenseCholesky {
+    fn new(a: &CsrMatrix, constant_null_space: bool) -> Self {
+        let n = a.nrows();
+        let mut m = vec![0.0; n * n];
+        for (i, j, v) in a.triplets() {
+            m[i * n + j] += v;
+        }
+        if constant_null_space {
+            let alpha = a.diagonal().iter().sum::<f64>() / (n * n) as f64;
+            m.iter_mut().for_each(|x| *x += alpha);
+        }
+        for j in 0..n {
+            let mut d = m[j * n + j];
+            for k in 0..j {
+                d -= m[j * n + k] * m[j * n + k];
+            }
+            assert!(
+                d > 0.0,
+                "coarsest operator is not positive definite (pivot {d:e})"
+            );
+            let d = d.sqrt();
+            m[j * n + j] = d;
+            for i in j + 1..n {
+                let mut s = m[i * n + j];
+                for k in 0..j {
+                    s -= m[i * n + k] * m[j * n + k];
+                }
+                m[i * n + j] = s / d;
+            }
+        }
+        Self { n, l: m }
+    }
+
+    fn solve(&self, b: &[f64], x: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= self.l[i * n + k] * x[k];
+            }
+            x[i] = s / self.l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let mut s = x[i];
+            for k in i + 1..n {
+                s -= self.l[k * n + i] * x[k];
+            }
+            x[i] = s / self.l[i * n + i];
+        }
+    }
+}
+
+/// A multigrid hierarchy: the operator on every level (finest first) and the
+/// prolongations between them.
+#[derive(Clone, Debug)]
+pub struct Multigrid {
+    operators: Vec<CsrMatrix>,
+    prolongations: Vec<CsrMatrix>,
+    restrictions: Vec<CsrMatrix>,
+    coarse: DenseCholesky,
+    options: MultigridOptions,
+}
+
+impl Multigrid {
+    /// Build the hierarchy of `grid` for the fine operator `a`.
+    pub fn new(
+        grid: &MacGrid,
+        a: &CsrMatrix,
+        unknowns: Unknowns,
+        options: MultigridOptions,
+    ) -> Self {
+        let mut prolongations = Vec::new();
+        let mut g = grid.clone();
+        let mut size = a.nrows();
+        while size > options.coarsest_unknowns {
+            let Some(c) = g.coarsen() else { break };
+            let p = prolongation(&g, &c, unknowns);
+            size = p.ncols();
+            prolongations.push(p);
+            g = c;
+        }
+        let restrictions = prolongations.iter().map(CsrMatrix::transpose).collect();
+        let mut mg = Self {
+            operators: Vec::new(),
+            prolongations,
+            restrictions,
+            coarse: DenseCholesky {
+                n: 0,
+                l: Vec::new(),
+            },
+            options,
+        };
+        mg.update(a);
+        mg
+    }
+
+    /// Recompute the Galerkin operators for a new fine operator on the same grid.
+    pub fn update(&mut self, a: &CsrMatrix) {
+        let mut ops = vec![a.clone()];
+        for (p, r) in self.prolongations.iter().zip(&self.restrictions) {
+            let last = ops.last().expect("finest level");
+            ops.push(r.matmul(&last.matmul(p)));
+        }
+        self.coarse = DenseCholesky::new(
+            ops.last().expect("coarsest level"),
+            self.options.constant_null_space,
+        );
+        self.operators = ops;
+    }
+
+    /// Number of levels, the finest included.
+    pub fn levels(&self) -> usize {
+        self.operators.len()
+    }
+
+    /// Unknowns per level, finest first.
+    pub fn level_sizes(&self) -> Vec<usize> {
+        self.operators.iter().map(CsrMatrix::nrows).collect()
+    }
+
+    fn vcycle(&self, level: usize, b: &[f64], x: &mut [f64]) {
+        if level + 1 == self.operators.len() {
+            self.coarse.solve(b, x);
+            return;
+        }
+        let a = &self.operators[level];
+        x.iter_mut().for_each(|v| *v = 0.0);
+        for _ in 0..self.options.sweeps {
+            gauss_seidel(a, b, x, false);
+        }
+        let mut r = vec![0.0; b.len()];
+        a.mul_vec(x, &mut r);
+        r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+        let restriction = &self.restrictions[level];
+        let mut rc = vec![0.0; restriction.nrows()];
+        restriction.mul_vec(&r, &mut rc);
+        let mut ec = vec![0.0; rc.len()];
+        self.vcycle(level + 1, &rc, &mut ec);
+        let mut e = vec![0.0; b.len()];
+        self.prolongations[level].mul_vec(&ec, &mut e);
+        x.iter_mut().zip(&e).for_each(|(x, e)| *x += e);
+        for _ in 0..self.options.sweeps {
+            gauss_seidel(a, b, x, true);
+        }
+    }
+}
+
+impl Preconditioner for Multigrid {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        self.vcycle(0, r, z);
+    }
+}
+
+/// One Gauss–Seidel sweep for `A x = b`, forward or backward.
+fn gauss_seidel(a: &CsrMatrix, b: &[f64], x: &mut [f64], backward: bool) {
+    let n = a.nrows();
+    let mut sweep = |i: usize| {
+        let mut s = b[i];
+        let mut d = 0.0;
+        for (j, v) in a.row(i) {
+            if j == i {
+                d = v;
+            } else {
+                s -= v * x[j];
+            }
+        }
+        x[i] = s / d;
+    };
+    if backward {
+        (0..n).rev().for_each(&mut sweep);
+    } else {
+        (0..n).for_each(&mut sweep);
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
+fn remove_mean(v: &mut [f64]) {
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    v.iter_mut().for_each(|x| *x -= m);
+}
+
+/// Preconditioned conjugate gradients for `A x = b` from the initial guess `x`, to
+/// `‖b − A x‖ ≤ tol ‖b‖`. With `constant_null_space` the residual and the
+/// preconditioned residual are kept on `1^⊥` (`b` must already be there).
+pub fn pcg(
+    a: &CsrMatrix,
+    b: &[f64],
+    x: &mut [f64],
+    preconditioner: &dyn Preconditioner,
+    tol: f64,
+    max_iterations: usize,
+    constant_null_space: bool,
+) -> SolveStats {
+    let n = b.len();
+    let norm_b = dot(b, b).sqrt();
+    if norm_b == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return SolveStats {
+            iterations: 0,
+            relative_residual: 0.0,
+            converged: true,
+        };
+    }
+    let mut r = vec![0.0; n];
+    a.mul_vec(x, &mut r);
+    r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+    if constant_null_space {
+        remove_mean(&mut r);
+    }
+    let mut z = vec![0.0; n];
+    preconditioner.apply(&r, &mut z);
+    if constant_null_space {
+        remove_mean(&mut z);
+    }
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    let mut q = vec![0.0; n];
+    let mut rel = dot(&r, &r).sqrt() / norm_b;
+    let mut it = 0;
+    while rel > tol && it < max_iterations {
+        a.mul_vec(&p, &mut q);
+        let alpha = rz / dot(&p, &q);
+        x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
+        r.iter_mut().zip(&q).for_each(|(r, q)| *r -= alpha * q);
+        it += 1;
+        rel = dot(&r, &r).sqrt() / norm_b;
+        if rel <= tol {
+            break;
+        }
+        preconditioner.apply(&r, &mut z);
+        if constant_null_space {
+            remove_mean(&mut z);
+        }
+        let rz_new = dot(&r, &z);
+        let beta = rz_new / rz;
+        rz = rz_new;
+        p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+    }
+    let converged = rel <= tol;
+    // The recursive residual drifts from the true one; report the true one.
+    a.mul_vec(x, &mut r);
+    r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+    if constant_null_space {
+        remove_mean(&mut r);
+    }
+    let rel = dot(&r, &r).sqrt() / norm_b;
+    SolveStats {
+        iterations: it,
+        relative_residual: rel,
+        converged,
+    }
+}

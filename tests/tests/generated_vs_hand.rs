@@ -59,6 +59,8 @@ struct ModelCase {
     /// The value given to parameters whose default is 0 (so they are exercised).
     zero_default: f64,
     scales: ScaleFn,
+    /// A piecewise condition of the model, both sides of which must be sampled.
+    branch: Option<fn(&[f64]) -> bool>,
 }
 
 /// Draws `(values, gradient size, potential size, potential-gradient size)`.
@@ -183,7 +185,11 @@ fn kernels<const D: usize>() -> Vec<KernelCase<D>> {
 }
 
 fn uniform(rng: &mut ChaCha8Rng, size: f64) -> f64 {
-    rng.gen_range(-size..size)
+    if size == 0.0 {
+        0.0
+    } else {
+        rng.gen_range(-size..size)
+    }
 }
 
 fn cases() -> Vec<ModelCase> {
@@ -208,6 +214,8 @@ fn cases() -> Vec<ModelCase> {
                 (vec![phi_l, phi_s, w[0] / sum, w[1] / sum], 1e9, 1e8, 1e17)
             },
             zero_default: 2.0e5,
+            // The viscosity's tanh branch.
+            branch: Some(|v| v[1] > 0.8),
             scales: |p, v, g, gm| {
                 let ln_sum = v[2].ln().abs() + v[3].ln().abs() + (1.0 - v[2] - v[3]).ln().abs();
                 let g_max = [
@@ -244,6 +252,7 @@ fn cases() -> Vec<ModelCase> {
             hand: hand!(hand::cahn_hilliard::HandCahnHilliard),
             sample: |rng| (vec![rng.gen_range(-0.2..1.2)], 3.0, 3.0, 3.0),
             zero_default: 1.0,
+            branch: None,
             scales: double_well_scales,
         },
         ModelCase {
@@ -251,6 +260,7 @@ fn cases() -> Vec<ModelCase> {
             hand: hand!(hand::allen_cahn::HandAllenCahn),
             sample: |rng| (vec![rng.gen_range(-0.2..1.2)], 3.0, 3.0, 3.0),
             zero_default: 1.0,
+            branch: None,
             scales: double_well_scales,
         },
         ModelCase {
@@ -265,6 +275,7 @@ fn cases() -> Vec<ModelCase> {
                 )
             },
             zero_default: 1.0,
+            branch: None,
             scales: |p, v, g, gm| {
                 let c = v[1];
                 let latent = p("L_A").abs() + p("L_B").abs();
@@ -289,10 +300,18 @@ fn cases() -> Vec<ModelCase> {
             hand: hand!(hand::anisotropic::HandAnisotropic),
             sample: |rng| {
                 // One state in five with gradients down at the regularisation ξ.
-                let g = if rng.gen_bool(0.2) { 1e-2 } else { 3.0 };
+                // (and one in fifty at exactly ∇φ = 0, where only ξ keeps q > 0).
+                let g = if rng.gen_bool(0.02) {
+                    0.0
+                } else if rng.gen_bool(0.2) {
+                    1e-2
+                } else {
+                    3.0
+                };
                 (vec![rng.gen_range(-0.2..1.2)], g, 3.0, 3.0)
             },
             zero_default: 1.0,
+            branch: None,
             scales: |p, _, g, _| {
                 let xi = p("xi");
                 // |∂c₄/∂g| ≲ 40 |g|³ / q² + 4 |g| · |g|⁴/q³ with q ≥ max(g², ξ²) ~ 44/ξ at worst.
@@ -356,6 +375,7 @@ fn compare<const D: usize>(
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let kernels = kernels::<D>();
     let mut worst = vec![0.0f64; kernels.len()];
+    let mut sides = [0usize; 2];
     for state_index in 0..STATES {
         // A fresh random parameter set every 50 states.
         if state_index % 50 == 0 {
@@ -381,6 +401,9 @@ fn compare<const D: usize>(
             value,
         };
         let point = state.point();
+        if let Some(branch) = case.branch {
+            sides[branch(&state.value) as usize] += 1;
+        }
         assert!(
             generated.check_domain(&point).is_ok(),
             "{}: sampled state outside the domain",
@@ -408,6 +431,13 @@ fn compare<const D: usize>(
                 }
             }
         }
+    }
+    if case.branch.is_some() {
+        assert!(
+            sides[0] >= 100 && sides[1] >= 100,
+            "{}: branches sampled {sides:?}",
+            case.name
+        );
     }
     eprintln!("{} {D}D worst |diff|/bound per kernel:", case.name);
     for ((kernel, _, _), w) in kernels.iter().zip(&worst) {
@@ -439,7 +469,9 @@ fn generated_kernels_equal_hand_written_ones() {
 
 /// `check_domain` of the generated models accepts exactly the states where
 /// every logarithm's argument is positive (and, for the anisotropy, the
-/// regularised denominator non-zero), as the hand derivation says.
+/// regularised denominator non-zero), as the hand derivation says and the hand
+/// models' `check_domain` computes; a single violated condition is named the
+/// same way by both.
 #[test]
 fn domain_checks_match_the_logarithms() {
     let mut rng = ChaCha8Rng::seed_from_u64(77);
@@ -448,6 +480,10 @@ fn domain_checks_match_the_logarithms() {
     let ch = onsager_models::CahnHilliard::default();
     let mut aniso = onsager_models::Anisotropic::default();
     Model::<2>::set_param(&mut aniso, "xi", 0.0).unwrap();
+    let hand_dw = hand::dissolutive_wetting::HandDissolutiveWetting::default();
+    let hand_wbm = hand::wbm::HandWbm::default();
+    let mut hand_aniso = hand::anisotropic::HandAnisotropic::default();
+    hand_aniso.params.xi = 0.0;
     let zero = [[0.0; 2]; 4];
     let mut inside = [0usize; 2];
     for _ in 0..1000 {
@@ -467,9 +503,16 @@ fn domain_checks_match_the_logarithms() {
         let ok = v[2] > 0.0 && v[3] > 0.0 && 1.0 - v[2] - v[3] > 0.0;
         inside[ok as usize] += 1;
         let got = Model::<2>::check_domain(&dw, &p);
+        let want = Model::<2>::check_domain(&hand_dw, &p);
         assert_eq!(got.is_ok(), ok, "x_A = {}, x_B = {}: {got:?}", v[2], v[3]);
-        if !ok {
-            assert!(got.unwrap_err().to_string().contains("ln"));
+        assert_eq!(want.is_ok(), ok);
+        let violated = [v[2], v[3], 1.0 - v[2] - v[3]]
+            .iter()
+            .filter(|&&x| x <= 0.0)
+            .count();
+        if let (1, Err(g), Err(h)) = (violated, &got, &want) {
+            assert_eq!((g.operation, g.argument), (h.operation, h.argument));
+            assert_eq!(g.value, h.value);
         }
 
         let c = [v[0], v[2]];
@@ -487,6 +530,7 @@ fn domain_checks_match_the_logarithms() {
             "wbm c = {}",
             c[1]
         );
+        assert_eq!(Model::<2>::check_domain(&hand_wbm, &p).is_ok(), ok);
         assert!(Model::<2>::check_domain(&ch, &p).is_ok());
     }
     // Both outcomes were exercised.
@@ -502,7 +546,9 @@ fn domain_checks_match_the_logarithms() {
             grad_potential: &[[0.0; 2]],
             coord: [0.0; 2],
         };
-        Model::<2>::check_domain(&aniso, &p).is_ok()
+        let ok = Model::<2>::check_domain(&aniso, &p).is_ok();
+        assert_eq!(ok, Model::<2>::check_domain(&hand_aniso, &p).is_ok());
+        ok
     };
     assert!(!at([0.0, 0.0]));
     assert!(at([1e-3, 0.0]) && at([0.0, -2.0]));

@@ -15,7 +15,7 @@
 //! and symmetrically in y; higher axes (3D) enter `|∇φ|²` only.
 
 use onsager_runtime::model::{
-    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, param_infos};
@@ -135,5 +135,20 @@ impl<const D: usize> Model<D> for HandAnisotropic {
     }
     fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D] {
         super::capillary_forcing(p, 1, form)
+    }
+    /// The regularised `cos 4θ` divides by `q² = (φ_x² + φ_y² + ξ²)²`.
+    fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
+        let (gx, gy, _) = components(&p.grad[0]);
+        let q = gx * gx + gy * gy + self.params.xi * self.params.xi;
+        if q != 0.0 {
+            Ok(())
+        } else {
+            Err(DomainError {
+                operation: "c4 / q^2",
+                requirement: "q^2 != 0",
+                argument: "q^2",
+                value: q * q,
+            })
+        }
     }
 }

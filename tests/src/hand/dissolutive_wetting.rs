@@ -5,10 +5,10 @@
 //! Independent fields in kernel order: `phi_L, phi_S, x_A, x_B`.
 
 use onsager_runtime::model::{
-    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
 };
 
-use super::{hand_params, interp_p, interp_p_prime, param_infos};
+use super::{check_ln, hand_params, interp_p, interp_p_prime, param_infos};
 
 hand_params! {
     /// Spec Table 1 (W_LSV = 0), under the names of the `model!` declaration.
@@ -345,5 +345,12 @@ impl<const D: usize> Model<D> for HandDissolutiveWetting {
     }
     fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D] {
         super::capillary_forcing(p, 4, form)
+    }
+    /// The ideal mixing energy needs `x_A, x_B, x_C > 0`.
+    fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
+        let s = State::from_values(p.value);
+        check_ln("ln(x_A)", "x_A", "x_A > 0", s.x_a)?;
+        check_ln("ln(x_B)", "x_B", "x_B > 0", s.x_b)?;
+        check_ln("ln(x_C)", "x_C", "x_C > 0", s.x_c())
     }
 }

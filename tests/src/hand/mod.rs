@@ -85,6 +85,25 @@ macro_rules! param_infos {
 }
 pub(crate) use param_infos;
 
+/// `Err` naming `ln(arg)` when a logarithm's argument is not positive.
+pub fn check_ln(
+    operation: &'static str,
+    argument: &'static str,
+    requirement: &'static str,
+    value: f64,
+) -> Result<(), onsager_runtime::model::DomainError> {
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(onsager_runtime::model::DomainError {
+            operation,
+            requirement,
+            argument,
+            value,
+        })
+    }
+}
+
 /// `P(p) = p³(10 − 15p + 6p²)`, the interpolation with `P(0) = 0`, `P(1) = 1` and
 /// vanishing first and second derivatives at both ends.
 pub fn interp_p(p: f64) -> f64 {

@@ -11,7 +11,7 @@
 //! ```
 
 use onsager_runtime::model::{
-    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, interp_p, interp_p_prime, param_infos};
@@ -143,5 +143,10 @@ impl<const D: usize> Model<D> for HandWbm {
     }
     fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D] {
         super::capillary_forcing(p, 2, form)
+    }
+    /// The mixing energy needs `c > 0` and `1 − c > 0`.
+    fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
+        super::check_ln("ln(c)", "c", "c > 0", p.value[1])?;
+        super::check_ln("ln(1 - c)", "1 - c", "1 - c > 0", 1.0 - p.value[1])
     }
 }

@@ -374,7 +374,7 @@ impl<const D: usize> Forest<D> {
         level: u8,
     ) -> Result<Self, MeshError> {
         domain.validate()?;
-        if layout.n % 2 != 0 || layout.n < 2 * super::block::GHOSTS {
+        if !layout.n.is_multiple_of(2) || layout.n < 2 * super::block::GHOSTS {
             return Err(MeshError::BadBlockSize(layout.n));
         }
         for (axis, &r) in roots.iter().enumerate() {

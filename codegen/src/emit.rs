@@ -21,6 +21,9 @@ fn leaf_ident(i: usize) -> Ident {
 }
 
 /// An `f64` literal that reads back as exactly `v` (sign and non-finite included).
+///
+/// Finite values are written in Rust's shortest round-trip form, in scientific
+/// notation for very small or large magnitudes (`1e-300f64`, not 300 zeros).
 pub fn f64_literal(v: f64) -> TokenStream {
     if v.is_nan() {
         quote!(::core::primitive::f64::NAN)
@@ -28,13 +31,18 @@ pub fn f64_literal(v: f64) -> TokenStream {
         quote!(::core::primitive::f64::INFINITY)
     } else if v == f64::NEG_INFINITY {
         quote!(::core::primitive::f64::NEG_INFINITY)
-    } else if v.is_sign_negative() {
-        // `-0f64` is −0.0: negation of a literal is exact.
-        let lit = Literal::f64_suffixed(-v);
-        quote!(-#lit)
     } else {
-        let lit = Literal::f64_suffixed(v);
-        quote!(#lit)
+        // `{:?}` is the shortest string that parses back to the same f64, with an
+        // exponent outside 1e-5..1e16; negation of a literal is exact, so `-0f64`
+        // is −0.0.
+        let lit: Literal = format!("{:?}f64", v.abs())
+            .parse()
+            .expect("a float literal");
+        if v.is_sign_negative() {
+            quote!(-#lit)
+        } else {
+            quote!(#lit)
+        }
     }
 }
 

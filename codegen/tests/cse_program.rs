@@ -231,3 +231,42 @@ fn golden_tokens_of_a_small_model() {
     let golden = std::fs::read_to_string(path).expect("golden file (see the doc comment)");
     assert_eq!(text, golden, "emitted tokens differ from {path}");
 }
+
+#[test]
+fn emitted_literals_read_back_exactly() {
+    use onsager_codegen::emit::f64_literal;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut values = vec![
+        0.0,
+        -0.0,
+        1.0,
+        0.1,
+        5e-324,
+        f64::MAX,
+        -f64::MIN_POSITIVE,
+        1e16,
+        1e-5,
+    ];
+    values.extend(
+        (0..20_000)
+            .map(|_| f64::from_bits(rng.gen::<u64>()))
+            .filter(|v| v.is_finite()),
+    );
+    for v in values {
+        let text: String = f64_literal(v).to_string().split_whitespace().collect();
+        let back: f64 = text
+            .strip_suffix("f64")
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("{text} is not a float literal"));
+        assert_eq!(back.to_bits(), v.to_bits(), "{v:?} emitted as {text}");
+    }
+    for (v, text) in [
+        (f64::NAN, "::core::primitive::f64::NAN"),
+        (f64::INFINITY, "::core::primitive::f64::INFINITY"),
+        (f64::NEG_INFINITY, "::core::primitive::f64::NEG_INFINITY"),
+    ] {
+        let got: String = f64_literal(v).to_string().split_whitespace().collect();
+        assert_eq!(got, text);
+    }
+}

@@ -10,6 +10,8 @@
 //! `−RT ln Σ_k exp(−(g_k(φ) − V_m μ_k)/RT)`; the §7 estimates from the
 //! parameters; the Neumann angles' sum 360°.
 
+#![allow(clippy::needless_range_loop)]
+
 use onsager_runtime::interface::{
     interfaces_report, sigma_study, InterfaceOptions, ProfileOptions,
 };

@@ -194,6 +194,7 @@ impl Evaluation {
             .collect();
         serde_json::json!({
             "model": model,
+            "evaluated_at": "zero gradients and potentials",
             "state": state,
             "bulk": self.bulk,
             "d_bulk": d_bulk,

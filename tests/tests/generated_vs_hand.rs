@@ -355,7 +355,7 @@ fn compare<const D: usize>(
     let names = |i: &onsager_runtime::ModelInfo| {
         i.fields
             .iter()
-            .map(|f| (f.name, f.kind))
+            .map(|f| (f.name, f.kind, f.has_gradient_energy))
             .collect::<Vec<_>>()
     };
     assert_eq!(names(gi), names(hi), "{}: fields", case.name);

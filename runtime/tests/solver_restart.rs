@@ -39,6 +39,7 @@ fn simulation() -> Simulation<2, Diffusion> {
         integrator: Integrator::SspRk3,
         cfl: 0.9,
         regrid_every: 3,
+        dt_every: 4,
         ..StepOptions::default()
     };
     assert!(
@@ -119,5 +120,20 @@ fn identical_bytes_on_one_and_two_threads() {
     assert!(
         one == two,
         "checkpoint bytes differ between 1 and 2 threads"
+    );
+}
+
+#[test]
+fn a_clipped_step_does_not_shrink_later_ones() {
+    let mut sim = simulation();
+    sim.options.regrid_every = 0;
+    let full = sim.next_dt().unwrap();
+    let clipped = sim.advance(full * 1e-3).unwrap();
+    assert_eq!(clipped, full * 1e-3);
+    let next = sim.advance(f64::INFINITY).unwrap();
+    assert_eq!(
+        next.to_bits(),
+        full.to_bits(),
+        "cached Δt reused, not the clipped one"
     );
 }

@@ -1,5 +1,5 @@
 //! Binary checkpoints: the exact f64 bits of the domain, the leaf set, the cell data,
-//! the clock (time, step, last Δt) and the stepping and regridding options, followed
+//! the clock (time, step, last and cached automatic Δt) and the stepping and regridding options, followed
 //! by an FNV-1a 64 checksum. Restoring rebuilds the same mesh (the graph is a
 //! deterministic function of the leaves), so a restarted run continues bit for bit.
 
@@ -157,6 +157,7 @@ pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> 
     w.f64(sim.time());
     w.u64(sim.step_count());
     w.f64(sim.last_dt());
+    w.opt_f64(sim.cached_dt());
     let mesh = sim.mesh();
     w.u64(mesh.len() as u64);
     for k in &mesh.leaves {
@@ -245,6 +246,7 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
         buffer: r.u64()? as usize,
     };
     let (time, step, dt) = (r.f64()?, r.u64()?, r.f64()?);
+    let cached = r.opt_f64()?;
     let cells = r.u64()? as usize;
     let mut leaves = Vec::with_capacity(cells.min(1 << 24));
     for _ in 0..cells {
@@ -270,6 +272,7 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
     sim.options = options;
     sim.regrid = has_regrid.then_some(policy);
     sim.set_clock(time, step, dt);
+    sim.set_cached_dt(cached);
     Ok(sim)
 }
 

@@ -132,6 +132,9 @@ pub struct Simulation<const D: usize, M: Model<D>> {
     time: f64,
     step: u64,
     dt: f64,
+    /// The automatic Δt last computed (unclipped), reused for `dt_every` steps; cleared
+    /// when the mesh changes.
+    dt_auto: Option<f64>,
     /// Stepping options.
     pub options: StepOptions,
     /// Refinement policy (used when `options.regrid_every > 0`).
@@ -161,6 +164,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             time: 0.0,
             step: 0,
             dt: 0.0,
+            dt_auto: None,
             options: StepOptions::default(),
             regrid: None,
             source: None,
@@ -244,6 +248,16 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.dt = dt;
     }
 
+    /// The cached automatic Δt (checkpoints store it so restarts are bit for bit).
+    pub fn cached_dt(&self) -> Option<f64> {
+        self.dt_auto
+    }
+
+    /// Restore the cached automatic Δt (checkpoint restart).
+    pub fn set_cached_dt(&mut self, dt: Option<f64>) {
+        self.dt_auto = dt;
+    }
+
     /// Number of independent fields.
     pub fn n_fields(&self) -> usize {
         self.model.info().fields.len()
@@ -255,8 +269,10 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             return Ok(dt);
         }
         let every = self.options.dt_every.max(1);
-        if self.dt > 0.0 && !self.step.is_multiple_of(every) {
-            return Ok(self.dt.min(self.options.dt_max));
+        if let Some(dt) = self.dt_auto {
+            if !self.step.is_multiple_of(every) {
+                return Ok(dt);
+            }
         }
         let n = self.n_fields();
         centre_gradients(&self.mesh, &self.state, n, &mut self.ws.grad);
@@ -269,6 +285,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         )
         .unwrap_or(f64::INFINITY)
         .min(self.options.dt_max);
+        self.dt_auto = Some(dt);
         Ok(dt)
     }
 
@@ -342,6 +359,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             return Ok(());
         }
         let new = CellMesh::new(self.mesh.domain, leaves)?;
+        self.dt_auto = None;
         self.state = transfer(&self.mesh, &self.state, n, &new);
         self.ws = Workspace::new(&new, n);
         self.mesh = new;
@@ -359,6 +377,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.ws = Workspace::new(&mesh, n);
         self.mesh = mesh;
         self.state = state;
+        self.dt_auto = None;
         Ok(())
     }
 

@@ -214,3 +214,28 @@ fn ghost_fill_is_identical_for_one_and_two_threads() {
         assert_eq!(run(1), run(2), "n = {n}, max level {max_level}");
     }
 }
+
+#[test]
+fn the_block_fill_equals_cell_by_cell_composite_ghost_values_bitwise() {
+    // The fill's same-level copies and memoised reconstructions against one
+    // `Composite::ghost_value` call per ghost cell.
+    use onsager_runtime::mesh::Composite;
+    let f = random_forest(axisymmetric(), [3, 4], 4, 3, 4, 77);
+    let mut data = random_field(&f, 2, 78);
+    let comps = [(0, Parity::EVEN), (1, Parity::odd_across(0))];
+    let plain = data.clone();
+    fill_ghosts(&f, &mut data, &comps);
+    let composite = Composite::new(&f, &plain);
+    let n = f.layout().n as i64;
+    for id in f.ids() {
+        let k = f.key(id);
+        for off in neighbour_offsets::<2>() {
+            for c in ghost_region(f.layout(), off).iter() {
+                for &(comp, parity) in &comps {
+                    let want = composite.ghost_value(comp, parity, k.level, k.coords * n + c);
+                    assert_eq!(data[id.0].get(comp, c).to_bits(), want.to_bits());
+                }
+            }
+        }
+    }
+}

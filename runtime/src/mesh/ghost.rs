@@ -13,11 +13,12 @@ use super::geometry::BlockGeometry;
 use super::index::{neighbour_offsets, IBox, IVec};
 use super::transfer::{restrict_conservative, LinearReconstruction};
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 
 /// How a component transforms under the mirror image across a wall or the symmetry
 /// axis: bit `a` set means odd (sign flip) across boundaries normal to axis `a` (the
 /// `a` component of a vector: zero normal velocity; the radial velocity at `r = 0`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
 pub struct Parity(pub u8);
 
 impl Parity {
@@ -149,6 +150,19 @@ impl<'a, const D: usize> Composite<'a, D> {
     /// composite average if covered at `level` or finer, else the coarse cell's
     /// reconstruction averaged over the image cell; times the parity sign.
     pub fn ghost_value(&self, comp: usize, parity: Parity, level: u8, g: IVec<D>) -> f64 {
+        self.ghost_value_memo(comp, parity, level, g, &mut ReconstructionMemo::new())
+    }
+
+    /// [`Composite::ghost_value`] reusing the coarse reconstructions already in
+    /// `memo` (the fine ghosts of one coarse cell share it); same result bit for bit.
+    pub fn ghost_value_memo(
+        &self,
+        comp: usize,
+        parity: Parity,
+        level: u8,
+        g: IVec<D>,
+        memo: &mut ReconstructionMemo<D>,
+    ) -> f64 {
         let (img, sign) = self.resolve(level, g, parity);
         let n = self.forest.layout().n as i64;
         let key = BlockKey {
@@ -158,12 +172,29 @@ impl<'a, const D: usize> Composite<'a, D> {
         match self.forest.covering(&key) {
             Some(id) if self.forest.key(id).level < level => {
                 let m = self.forest.key(id).level;
-                let rec = self.reconstruction(comp, parity, m, img.coarsen((level - m) as u32));
+                let c = img.coarsen((level - m) as u32);
+                let rec = *memo
+                    .0
+                    .entry((comp, parity, m, c))
+                    .or_insert_with(|| self.reconstruction(comp, parity, m, c));
                 let geom = self.level_geometry(level);
                 sign * rec.sub_cell_average(geom.geometry, geom.cell_lo(img), geom.cell_hi(img))
             }
             _ => sign * self.average(comp, level, img),
         }
+    }
+}
+
+/// Reconstructions of coarse cells by (component, parity, level, cell).
+#[derive(Clone, Debug, Default)]
+pub struct ReconstructionMemo<const D: usize>(
+    BTreeMap<(usize, Parity, u8, IVec<D>), LinearReconstruction<D>>,
+);
+
+impl<const D: usize> ReconstructionMemo<D> {
+    /// An empty memo.
+    pub fn new() -> Self {
+        ReconstructionMemo(BTreeMap::new())
     }
 }
 
@@ -195,6 +226,7 @@ fn block_ghosts<const D: usize>(
     let key = forest.leaves()[i];
     let n = layout.n as i64;
     let mut out = Vec::new();
+    let mut memo = ReconstructionMemo::new();
     for off in neighbour_offsets::<D>() {
         let region = ghost_region(layout, off);
         let same = match forest.touching_leaves(&key, off) {
@@ -209,11 +241,15 @@ fn block_ghosts<const D: usize>(
                     let src = &composite.data[nid.0];
                     out.extend(region.iter().map(|c| src.get(comp, c - off * n)));
                 }
-                None => {
-                    out.extend(region.iter().map(|c| {
-                        composite.ghost_value(comp, parity, key.level, key.coords * n + c)
-                    }))
-                }
+                None => out.extend(region.iter().map(|c| {
+                    composite.ghost_value_memo(
+                        comp,
+                        parity,
+                        key.level,
+                        key.coords * n + c,
+                        &mut memo,
+                    )
+                })),
             }
         }
     }

@@ -111,9 +111,13 @@ fn main() {
         g.bench_function("diffusion_5pt_hand", |bch| {
             bch.iter(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)))
         });
+        g.finish();
         let mesh = uniform(GRID);
         let model = Diffusion { d: 1.0 };
         let mut ws = Workspace::new(&mesh, 1);
+        let mut g = c.benchmark_group("bandwidth_generic");
+        g.sample_size(10);
+        g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
         g.bench_function("diffusion_fv_generic", |bch| {
             bch.iter(|| rates(&model, &mesh, &u, 0.0, None, &mut ws, &mut r))
         });

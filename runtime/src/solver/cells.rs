@@ -279,6 +279,7 @@ impl Stencils {
     }
 
     /// Row `r` as `(cell, weight)` pairs.
+    #[inline]
     pub fn row(&self, r: usize) -> &[(u32, f64)] {
         &self.entries[self.offsets[r] as usize..self.offsets[r + 1] as usize]
     }
@@ -400,6 +401,7 @@ impl<const D: usize> CellMesh<D> {
     }
 
     /// Faces of cell `c` with the sign (+1 outward along +axis, −1 otherwise).
+    #[inline]
     pub fn cell_faces(&self, c: usize) -> &[(u32, f64)] {
         &self.cell_face_entries
             [self.cell_face_offsets[c] as usize..self.cell_face_offsets[c + 1] as usize]

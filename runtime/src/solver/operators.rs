@@ -67,7 +67,7 @@ pub fn centre_gradients<const D: usize>(
 }
 
 /// Value and full gradient of field `k` of `u` at face `f`.
-#[inline]
+#[inline(always)]
 fn face_sample<const D: usize>(
     mesh: &CellMesh<D>,
     f: usize,

@@ -589,6 +589,11 @@ pub struct Limits {
     pub time_limit: Duration,
 }
 
+/// 20 000 e-nodes and 8 iterations per phase: the reference model's whole bundle
+/// stops on the iteration limit at about 13 000 nodes in a few hundred milliseconds
+/// unoptimised; more iterations or nodes bought no cheaper kernels there (measured
+/// with the `pipeline` bench). 60 s of wall time is never reached by such runs, so
+/// the output never depends on the machine's speed.
 impl Default for Limits {
     fn default() -> Self {
         Limits {
@@ -950,9 +955,10 @@ pub fn simplify(roots: &[Expr], limits: &Limits) -> Result<Simplified, SimplifyE
 /// using `assumptions` as facts.
 ///
 /// Never costlier than the input: a root whose extracted term has a higher tree
-/// cost than the input keeps the input, and if the result's DAG cost (shared
-/// subterms once, as CSE will emit it) exceeds the input's, the input is returned
-/// whole.
+/// cost than the input keeps the input; then, root by root, the input form is
+/// restored wherever that lowers the DAG cost of all roots (shared subterms once,
+/// as CSE will emit them); and if the result's DAG cost still exceeds the input's,
+/// the input is returned whole.
 pub fn simplify_assuming(
     roots: &[Expr],
     limits: &Limits,
@@ -999,24 +1005,42 @@ pub fn simplify_assuming(
     let eg = &runner.egraph;
     let extractor = Extractor::new(eg, KernelCost { eg });
     let mut exprs = Vec::with_capacity(roots.len());
-    let mut kept_input = 0;
+    let mut from_input = Vec::with_capacity(roots.len());
     for (root, &id) in roots.iter().zip(&ids) {
         let (_, best) = extractor.find_best(id);
         let candidate = to_expr(&best, &loader.leaves)?;
         if tree_cost(&candidate) <= tree_cost(root) {
             exprs.push(candidate);
+            from_input.push(false);
         } else {
-            kept_input += 1;
             exprs.push(root.clone());
+            from_input.push(true);
         }
     }
+    // Extraction weighs each root as a tree; the emitted code shares subterms.
+    // Greedily, in root order, return a root to its input form wherever that
+    // lowers the bundle's DAG cost (the input may reuse values other roots need).
     let cost_before = dag_cost(roots);
     let mut cost_after = dag_cost(&exprs);
+    for i in 0..roots.len() {
+        if from_input[i] {
+            continue;
+        }
+        let saved = std::mem::replace(&mut exprs[i], roots[i].clone());
+        let c = dag_cost(&exprs);
+        if c < cost_after {
+            cost_after = c;
+            from_input[i] = true;
+        } else {
+            exprs[i] = saved;
+        }
+    }
     if cost_after > cost_before {
         exprs = roots.to_vec();
-        kept_input = roots.len();
+        from_input.iter_mut().for_each(|k| *k = true);
         cost_after = cost_before;
     }
+    let kept_input = from_input.iter().filter(|k| **k).count();
     Ok(Simplified {
         exprs,
         report: SimplifyReport {

@@ -361,3 +361,19 @@ fn limits_come_from_the_environment() {
     }
     assert_eq!(Limits::from_env().unwrap(), Limits::default());
 }
+
+#[test]
+fn the_input_is_kept_when_extraction_would_lose_sharing() {
+    // Alone, eᵃ·eᵇ → e^(a+b) saves an exp (51 → 26). Next to roots that need eᵃ
+    // and eᵇ anyway, it adds an exp to what reusing them costs (76 > 51), so the
+    // bundle as given is cheaper and must be returned.
+    let roots = vec![a().exp() * b().exp(), a().exp(), b().exp()];
+    let s = simplify(&roots, &limits()).unwrap();
+    assert_eq!(dag_cost(&roots), 51.0);
+    assert_eq!(format!("{:?}", s.exprs), format!("{roots:?}"));
+    assert!(s.report.kept_input >= 1, "{:?}", s.report);
+    assert_eq!(s.report.cost_after, 51.0);
+    // Alone, the product is rewritten.
+    let alone = simplify_one(a().exp() * b().exp());
+    assert_eq!(tree_cost(&alone), 26.0, "{alone:?}");
+}

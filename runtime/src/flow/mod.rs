@@ -1,12 +1,13 @@
 //! Incompressible flow on a uniform block: the MAC grid ([`mac`]), the pressure
 //! operator `∇·(ρ⁻¹∇p)` ([`poisson`]), the implicit viscous operator
 //! `(ρ/Δt)u − ∇·[μ(∇u+∇uᵀ)]` ([`viscous`]), their sparse storage ([`sparse`]),
-//! geometric multigrid preconditioned CG ([`multigrid`]) and faer's sparse direct
-//! solver as the reference ([`direct`]).
+//! geometric multigrid preconditioned CG ([`multigrid`]), faer's sparse direct
+//! solver as the reference ([`direct`]) and one projection step ([`projection`]).
 
 pub mod direct;
 pub mod mac;
 pub mod multigrid;
 pub mod poisson;
+pub mod projection;
 pub mod sparse;
 pub mod viscous;

@@ -53,42 +53,52 @@ fn totals_are_conserved_and_bounds_kept_across_random_regrids() {
     // Σ V u over ~10³ cells with values in [0, 1): each regrid changes it by a few
     // ulps per cell; 10 regrids stay below 1e-13 relative.
     runner(12)
-        .run(&(any::<u64>(), any::<bool>()), |(seed, axi)| {
-            let domain = if axi {
-                axisymmetric()
-            } else {
-                cartesian_periodic()
-            };
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let mut f = random_forest(domain, [3, 4], 4, 3, 2, seed);
-            let mut data = random_field(&f, 2, seed);
-            let before = [total(&f, &data, 0), total(&f, &data, 1)];
-            let mut changed = 0;
-            for _ in 0..10 {
-                let (g, d) = random_regrid(&f, &mut data, 3, &mut rng);
-                changed += usize::from(g != f);
-                f = g;
-                data = d;
-                // Component 0 is even (a phase field): it stays in [0, 1). Component 1
-                // is odd across the axis, whose mirror ghosts are negative.
-                for (b, key) in data.iter().zip(f.leaves()) {
-                    for c in f.layout().interior().iter() {
-                        let v = b.get(0, c);
-                        prop_assert!((0.0..1.0).contains(&v), "value {v} left [0, 1) in {key:?}");
+        .run(
+            &(
+                any::<u64>(),
+                any::<bool>(),
+                prop_oneof![Just(4usize), Just(8)],
+            ),
+            |(seed, axi, n)| {
+                let domain = if axi {
+                    axisymmetric()
+                } else {
+                    cartesian_periodic()
+                };
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let mut f = random_forest(domain, [3, 4], n, 3, 2, seed);
+                let mut data = random_field(&f, 2, seed);
+                let before = [total(&f, &data, 0), total(&f, &data, 1)];
+                let mut changed = 0;
+                for _ in 0..10 {
+                    let (g, d) = random_regrid(&f, &mut data, 3, &mut rng);
+                    changed += usize::from(g != f);
+                    f = g;
+                    data = d;
+                    // Component 0 is even (a phase field): it stays in [0, 1). Component 1
+                    // is odd across the axis, whose mirror ghosts are negative.
+                    for (b, key) in data.iter().zip(f.leaves()) {
+                        for c in f.layout().interior().iter() {
+                            let v = b.get(0, c);
+                            prop_assert!(
+                                (0.0..1.0).contains(&v),
+                                "value {v} left [0, 1) in {key:?}"
+                            );
+                        }
                     }
                 }
-            }
-            prop_assert!(changed > 0);
-            for (c, before) in before.into_iter().enumerate() {
-                let after = total(&f, &data, c);
-                let rel = ((after - before) / before).abs();
-                prop_assert!(rel < 1e-13, "component {c}: relative drift {rel}");
-                // The reference total over the finest uniform grid agrees.
-                let uni = UniformComposite::new(&f, &data).total(c);
-                prop_assert!(((uni - after) / after).abs() < 1e-13);
-            }
-            Ok(())
-        })
+                prop_assert!(changed > 0);
+                for (c, before) in before.into_iter().enumerate() {
+                    let after = total(&f, &data, c);
+                    let rel = ((after - before) / before).abs();
+                    prop_assert!(rel < 1e-13, "component {c}: relative drift {rel}");
+                    // The reference total over the finest uniform grid agrees.
+                    let uni = UniformComposite::new(&f, &data).total(c);
+                    prop_assert!(((uni - after) / after).abs() < 1e-13);
+                }
+                Ok(())
+            },
+        )
         .unwrap();
 }
 
@@ -424,4 +434,32 @@ fn face_and_cell_storage_address_every_entry_once() {
         cells.component(1)[layout.offset(onsager_runtime::mesh::IVec([1, 2, 3]))],
         cells.get(1, onsager_runtime::mesh::IVec([1, 2, 3]))
     );
+}
+
+#[test]
+fn random_regrids_in_3d_are_identical_for_one_and_two_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut rng = ChaCha8Rng::seed_from_u64(41);
+            let mut f = random_forest(cube(), [1, 1, 2], 4, 2, 2, 41);
+            let mut data = random_field(&f, 2, 41);
+            for _ in 0..3 {
+                let (g, d) = random_regrid(&f, &mut data, 2, &mut rng);
+                f = g;
+                data = d;
+            }
+            let bits: Vec<u64> = data
+                .iter()
+                .flat_map(|b| b.as_slice().iter().map(|v| v.to_bits()))
+                .collect();
+            (f, bits)
+        })
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.0.max_level() == 2);
+    assert_eq!(a, b);
 }

@@ -153,7 +153,8 @@ fn finite(v: f64) -> Option<Lit> {
 /// The integer exponent of a `powi` node's exponent class.
 fn int_exponent(eg: &Graph, id: Id) -> Option<i32> {
     let v = eg[id].data.constant?.value();
-    (v.fract() == 0.0 && v.abs() <= f64::from(i32::MAX)).then_some(v as i32)
+    (v.fract() == 0.0 && (f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&v))
+        .then_some(v as i32)
 }
 
 fn select_cmp(node: &Math) -> Option<Cmp> {
@@ -645,8 +646,6 @@ pub enum SimplifyError {
         /// Its value.
         value: String,
     },
-    /// An integer power's exponent does not fit an `i32`.
-    ExponentOutOfRange(i32),
     /// Extraction produced a `powi` whose exponent is not an integer literal.
     NonIntegerExponent(String),
 }
@@ -657,7 +656,6 @@ impl fmt::Display for SimplifyError {
             SimplifyError::BadLimit { var, value } => {
                 write!(f, "{var} must be a non-negative integer, got `{value}`")
             }
-            SimplifyError::ExponentOutOfRange(n) => write!(f, "exponent {n} out of range"),
             SimplifyError::NonIntegerExponent(s) => {
                 write!(f, "extracted powi with a non-integer exponent `{s}`")
             }
@@ -907,7 +905,10 @@ fn to_expr(rec: &RecExpr<Math>, leaves: &[Var]) -> Result<Expr, SimplifyError> {
             Math::Cos(a) => un(UnaryOp::Cos, a),
             Math::Powi([a, k]) => {
                 let k = match &nodes[usize::from(*k)] {
-                    Math::Num(l) if l.value().fract() == 0.0 && l.value().abs() <= 1e9 => {
+                    Math::Num(l)
+                        if l.value().fract() == 0.0
+                            && (f64::from(i32::MIN)..=f64::from(i32::MAX)).contains(&l.value()) =>
+                    {
                         l.value() as i32
                     }
                     other => return Err(SimplifyError::NonIntegerExponent(other.to_string())),

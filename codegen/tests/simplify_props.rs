@@ -377,3 +377,15 @@ fn the_input_is_kept_when_extraction_would_lose_sharing() {
     let alone = simplify_one(a().exp() * b().exp());
     assert_eq!(tree_cost(&alone), 26.0, "{alone:?}");
 }
+
+#[test]
+fn extreme_integer_exponents_survive() {
+    for n in [i32::MAX, i32::MIN, 1000, -1000] {
+        let e = a().powi(n) + b();
+        let s = simplify_one(e.clone());
+        assert!(tree_cost(&s) <= tree_cost(&e));
+        let env = env_at([1.0000001, 0.5, 0.0, 0.0]);
+        let (want, got) = (eval(&e, &env).unwrap(), eval(&s, &env).unwrap());
+        assert!(want.to_bits() == got.to_bits() || (want - got).abs() <= 1e-12 * want.abs());
+    }
+}

@@ -142,7 +142,6 @@ pub struct Simulation<const D: usize, M: Model<D>> {
     source: Option<Arc<Source<D>>>,
     ws: Workspace<D>,
     stages: Stages,
-    rate: Vec<f64>,
 }
 
 impl<const D: usize, M: Model<D>> Simulation<D, M> {
@@ -170,7 +169,6 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             source: None,
             ws,
             stages: Stages::default(),
-            rate: Vec::new(),
         })
     }
 
@@ -425,7 +423,6 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             &mut self.ws,
             &mut out,
         );
-        self.rate = out.clone();
         out
     }
 

@@ -121,8 +121,8 @@ impl MacGrid {
             if per[0] != per[1] {
                 return Err(MacError::HalfPeriodic { axis: a });
             }
-            for s in 0..2 {
-                if boundaries[a][s] == FlowBoundary::SymmetryAxis
+            for (s, &b) in boundaries[a].iter().enumerate() {
+                if b == FlowBoundary::SymmetryAxis
                     && !(a == 0 && s == 0 && geometry == Geometry::Axisymmetric && lo[0] == 0.0)
                 {
                     return Err(MacError::MisplacedAxis { axis: a, side: s });

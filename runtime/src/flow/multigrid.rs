@@ -223,18 +223,13 @@ impl DenseCholesky {
     fn solve(&self, b: &[f64], x: &mut [f64]) {
         let n = self.n;
         for i in 0..n {
-            let mut s = b[i];
-            for k in 0..i {
-                s -= self.l[i * n + k] * x[k];
-            }
+            let row = &self.l[i * n..i * n + i];
+            let s = b[i] - row.iter().zip(&x[..i]).map(|(l, x)| l * x).sum::<f64>();
             x[i] = s / self.l[i * n + i];
         }
         for i in (0..n).rev() {
-            let mut s = x[i];
-            for k in i + 1..n {
-                s -= self.l[k * n + i] * x[k];
-            }
-            x[i] = s / self.l[i * n + i];
+            let below: f64 = (i + 1..n).map(|k| self.l[k * n + i] * x[k]).sum();
+            x[i] = (x[i] - below) / self.l[i * n + i];
         }
     }
 }

@@ -19,7 +19,7 @@ impl CsrMatrix {
         ncols: usize,
         mut triplets: Vec<(usize, usize, f64)>,
     ) -> Self {
-        triplets.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        triplets.sort_by_key(|t| (t.0, t.1));
         let mut row_ptr = vec![0usize; nrows + 1];
         let mut cols = Vec::with_capacity(triplets.len());
         let mut vals: Vec<f64> = Vec::with_capacity(triplets.len());

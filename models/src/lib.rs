@@ -111,6 +111,23 @@ mod tests {
     }
 
     #[test]
+    fn parameters_load_from_json_over_the_defaults() {
+        let p: dissolutive_wetting::DissolutiveWettingParams =
+            serde_json::from_str(r#"{"T": 500.0, "W_LSV": 1e5}"#).unwrap();
+        let d = dissolutive_wetting::DissolutiveWettingParams::default();
+        assert_eq!((p.T, p.W_LSV), (500.0, 1e5));
+        assert_eq!((p.G_B_S, p.eta_S, p.M_C_S), (d.G_B_S, d.eta_S, d.M_C_S));
+        let unknown = serde_json::from_str::<wbm::WbmParams>(r#"{"T_C": 1.0}"#);
+        assert!(unknown.unwrap_err().to_string().contains("T_C"));
+        // A parameter set by name is the struct field.
+        let mut m = Wbm::default();
+        Model::<2>::set_param(&mut m, "D_S", 3e-14).unwrap();
+        assert_eq!(m.params.D_S, 3e-14);
+        assert!(Model::<2>::set_param(&mut m, "D_S", f64::NAN).is_err());
+        assert!(Model::<2>::set_param(&mut m, "nope", 1.0).is_err());
+    }
+
+    #[test]
     fn reference_defaults_are_table_1() {
         let m = DissolutiveWetting::default();
         let p = &m.params;

@@ -206,3 +206,42 @@ fn iteration_counts_bounded_under_refinement() {
         assert!(p * 3 < p_plain && v * 3 < v_plain);
     }
 }
+
+/// Reusing a hierarchy for new coefficients (only the Galerkin products recomputed)
+/// gives the same preconditioner, bit for bit, as building it afresh.
+#[test]
+fn hierarchy_update_equals_fresh_setup() {
+    use onsager_runtime::flow::multigrid::Preconditioner;
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let g = grid(
+        32,
+        Geometry::Axisymmetric,
+        [[SymmetryAxis, NoSlip], [NoSlip, FreeSlip]],
+    );
+    let mu1 = two_phase(&g, 1e5, 1.0, &mut rng);
+    let mu2 = two_phase(&g, 1.0, 1e5, &mut rng);
+    let rho = two_phase(&g, 1.0, 0.1, &mut rng);
+    let op1 = ViscousOperator::new(&g, &mu1, Some((&rho, 1e-2)));
+    let op2 = ViscousOperator::new(&g, &mu2, Some((&rho, 1e-3)));
+    let mut reused = Multigrid::new(
+        &g,
+        &op1.matrix,
+        Unknowns::FaceVelocity,
+        MultigridOptions::default(),
+    );
+    reused.update(&op2.matrix);
+    let fresh = Multigrid::new(
+        &g,
+        &op2.matrix,
+        Unknowns::FaceVelocity,
+        MultigridOptions::default(),
+    );
+    let r: Vec<f64> = (0..g.velocity_len())
+        .map(|_| rng.gen_range(-1.0..1.0))
+        .collect();
+    let (mut z1, mut z2) = (vec![0.0; r.len()], vec![0.0; r.len()]);
+    reused.apply(&r, &mut z1);
+    fresh.apply(&r, &mut z2);
+    assert_eq!(z1, z2);
+    assert_eq!(reused.level_sizes(), fresh.level_sizes());
+}

@@ -33,7 +33,9 @@ pub enum Unknowns {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MultigridOptions {
     /// Symmetric Gauss–Seidel sweeps before (forward) and after (backward) the coarse
-    /// correction.
+    /// correction. Default 2: in `benches/flow_multigrid.rs` (axisymmetric, ρ ratio 10,
+    /// μ ratio 1e5, n = 32…256) 1/2/3 sweeps took 7–8/5–6/5 pressure and 11–15/8–10/6–9
+    /// viscous iterations to 1e-8, so a third sweep saves too few iterations to pay.
     pub sweeps: usize,
     /// Stop coarsening at or below this many unknowns.
     pub coarsest_unknowns: usize,

@@ -35,7 +35,8 @@ pub struct MultigridOptions {
     /// Symmetric Gauss–Seidel sweeps before (forward) and after (backward) the coarse
     /// correction. Default 2: in `benches/flow_multigrid.rs` (axisymmetric, ρ ratio 10,
     /// μ ratio 1e5, n = 32…256) 1/2/3 sweeps took 7–8/5–6/5 pressure and 11–15/8–10/6–9
-    /// viscous iterations to 1e-8, so a third sweep saves too few iterations to pay.
+    /// viscous iterations to 1e-8: a third sweep adds half the smoothing work per cycle
+    /// (6 instead of 4 fine sweeps) and saves only 10–20 % of the iterations.
     pub sweeps: usize,
     /// Stop coarsening at or below this many unknowns.
     pub coarsest_unknowns: usize,

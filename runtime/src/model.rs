@@ -230,3 +230,50 @@ pub trait Model<const D: usize>: Send + Sync {
         Ok(())
     }
 }
+
+/// A boxed model (e.g. `Box<dyn Model<D>>` from a registry) is a model, so the
+/// generic driver runs models chosen at run time.
+impl<const D: usize, M: Model<D> + ?Sized> Model<D> for Box<M> {
+    fn info(&self) -> &'static ModelInfo {
+        (**self).info()
+    }
+    fn param(&self, name: &str) -> Option<f64> {
+        (**self).param(name)
+    }
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        (**self).set_param(name, value)
+    }
+    fn bulk_energy(&self, p: &Point<D>) -> f64 {
+        (**self).bulk_energy(p)
+    }
+    fn energy_density(&self, p: &Point<D>) -> f64 {
+        (**self).energy_density(p)
+    }
+    fn local_potential(&self, p: &Point<D>, out: &mut [f64]) {
+        (**self).local_potential(p, out)
+    }
+    fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
+        (**self).gradient_flux(p, out)
+    }
+    fn allen_cahn_mobility(&self, p: &Point<D>, out: &mut [f64]) {
+        (**self).allen_cahn_mobility(p, out)
+    }
+    fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
+        (**self).conserved_flux(p, out)
+    }
+    fn onsager_matrix(&self, p: &Point<D>, out: &mut [f64]) {
+        (**self).onsager_matrix(p, out)
+    }
+    fn density(&self, p: &Point<D>) -> f64 {
+        (**self).density(p)
+    }
+    fn viscosity(&self, p: &Point<D>) -> f64 {
+        (**self).viscosity(p)
+    }
+    fn capillary_forcing(&self, p: &Point<D>, form: ForcingForm) -> [f64; D] {
+        (**self).capillary_forcing(p, form)
+    }
+    fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
+        (**self).check_domain(p)
+    }
+}

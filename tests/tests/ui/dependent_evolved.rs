@@ -1,0 +1,12 @@
+onsager::model! {
+    pub struct M;
+    phase phi_L;
+    phase phi_S;
+    dependent phi_V = 1 - phi_L - phi_S;
+    energy bulk = phi_L * phi_S * phi_V;
+    evolve phi_L = allen_cahn(1);
+    evolve phi_S = allen_cahn(1);
+    evolve phi_V = allen_cahn(1);
+}
+
+fn main() {}

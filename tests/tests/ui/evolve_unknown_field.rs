@@ -1,0 +1,9 @@
+onsager::model! {
+    pub struct M;
+    phase phi;
+    energy bulk = phi.powi(2);
+    evolve phi = allen_cahn(1);
+    evolve psi = allen_cahn(1);
+}
+
+fn main() {}

@@ -283,3 +283,31 @@ fn the_domain_check_names_the_violated_condition() {
         Err("sqrt(c) needs c ≥ 0, got c = -0.25".to_string())
     );
 }
+
+#[test]
+fn the_reference_model_declares_the_spec_unknowns() {
+    let m = onsager_models::DissolutiveWetting::default();
+    let info = Model::<2>::info(&m);
+    let names: Vec<&str> = info.fields.iter().map(|f| f.name).collect();
+    assert_eq!(names, ["phi_L", "phi_S", "x_A", "x_B"]);
+    let dependent: Vec<(&str, f64, &[(f64, usize)])> = info
+        .dependent
+        .iter()
+        .map(|d| (d.name, d.constant, d.terms))
+        .collect();
+    assert_eq!(
+        dependent,
+        [
+            ("phi_V", 1.0, &[(-1.0, 0), (-1.0, 1)][..]),
+            ("x_C", 1.0, &[(-1.0, 2), (-1.0, 3)][..])
+        ]
+    );
+    // Spec §5: °G_B^V = −2 °G_A^L = 1e4 J/mol.
+    assert_eq!(Model::<2>::param(&m, "G_B_V"), Some(1.0e4));
+    assert!(info.has_flow);
+    // The expansion's own measure of derive + simplify + CSE time (reported, not asserted).
+    eprintln!(
+        "DissolutiveWetting: derive_seconds = {:.3}",
+        info.derive_seconds
+    );
+}

@@ -290,7 +290,8 @@ fn the_reference_model_declares_the_spec_unknowns() {
     let info = Model::<2>::info(&m);
     let names: Vec<&str> = info.fields.iter().map(|f| f.name).collect();
     assert_eq!(names, ["phi_L", "phi_S", "x_A", "x_B"]);
-    let dependent: Vec<(&str, f64, &[(f64, usize)])> = info
+    type Constraint = (&'static str, f64, &'static [(f64, usize)]);
+    let dependent: Vec<Constraint> = info
         .dependent
         .iter()
         .map(|d| (d.name, d.constant, d.terms))

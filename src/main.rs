@@ -1,5 +1,6 @@
 //! The `onsager` command line: list the built-in models, print what was derived
-//! for one, evaluate its pointwise kernels at a state.
+//! for one, evaluate its pointwise kernels at a state, compute its interface
+//! equilibria, run it on the adaptive mesh.
 
 use std::process::ExitCode;
 
@@ -25,6 +26,12 @@ enum Command {
     /// Evaluate a model's bulk energy, its derivatives, the Onsager matrix,
     /// density and viscosity at one state (gradients zero).
     Eval(cli::eval::EvalArgs),
+    /// The common-tangent equilibrium of the phases, σ of every pair from 1D
+    /// equilibrium profiles, and the estimates, angles and time scales.
+    Interfaces(cli::interfaces::InterfacesArgs),
+    /// Run a model on the adaptive mesh (embedded default: the reference drop on a
+    /// dissolving substrate, axisymmetric, without flow).
+    Run(cli::run::RunArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +40,8 @@ fn main() -> ExitCode {
         Command::Models => cli::models::run(),
         Command::Derive(args) => cli::derive::run(&args),
         Command::Eval(args) => cli::eval::run(&args),
+        Command::Interfaces(args) => cli::interfaces::run(&args),
+        Command::Run(args) => cli::run::run(&args),
     };
     match result {
         Ok(output) => {

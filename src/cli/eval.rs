@@ -30,7 +30,7 @@ pub struct EvalArgs {
 }
 
 /// `NAME=VALUE` with a finite value.
-fn parse_assignment(text: &str, what: &str) -> Result<(String, f64), CliError> {
+pub(crate) fn parse_assignment(text: &str, what: &str) -> Result<(String, f64), CliError> {
     let (name, value) = text
         .split_once('=')
         .ok_or_else(|| cli_error!("{what} `{text}` is not of the form NAME=VALUE"))?;

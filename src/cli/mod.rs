@@ -4,7 +4,9 @@
 
 pub mod derive;
 pub mod eval;
+pub mod interfaces;
 pub mod models;
+pub mod run;
 
 use onsager_models::ModelEntry;
 

@@ -1,0 +1,128 @@
+//! `onsager interfaces <model>`: the all-phase common-tangent equilibrium, σ of
+//! every pair of phases from relaxed 1D equilibrium profiles (eq. 25) with its
+//! convergence study, and the estimates, angles and time scales of spec §7.
+
+use std::fmt::Write;
+
+use clap::Args;
+use onsager_runtime::interface::{interfaces_report, InterfaceOptions, InterfaceReport};
+
+use super::eval::parse_assignment;
+use super::{cli_error, find_model, CliError};
+
+/// Arguments of `onsager interfaces`.
+#[derive(Args, Debug)]
+pub struct InterfacesArgs {
+    /// Built-in model name (see `onsager models`); it needs a 1D form.
+    pub model: String,
+    /// Override a model parameter (repeatable): `--param NAME=VALUE`.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Initial drop radius R0 for t_c, t_d and the Péclet numbers, m.
+    #[arg(long, default_value_t = 10e-9)]
+    pub drop_radius: f64,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The interface report of a model.
+pub fn run(args: &InterfacesArgs) -> Result<String, CliError> {
+    let entry = find_model(&args.model)?;
+    let new_1d = entry
+        .new_1d
+        .ok_or_else(|| cli_error!("model `{}` has no 1D form", entry.name))?;
+    let mut model = new_1d();
+    for p in &args.params {
+        let (name, v) = parse_assignment(p, "--param")?;
+        model
+            .set_param(&name, v)
+            .map_err(|e| cli_error!("--param {name}: {e}"))?;
+    }
+    let opts = InterfaceOptions {
+        drop_radius: args.drop_radius,
+        ..InterfaceOptions::default()
+    };
+    let report = interfaces_report(model.as_ref(), &opts).map_err(|e| cli_error!("{e}"))?;
+    if let Some(bad) = first_non_finite(&report) {
+        return Err(cli_error!("the interface report has a non-finite {bad}"));
+    }
+    if args.json {
+        let json = serde_json::to_string_pretty(&report).map_err(|e| cli_error!("{e}"))?;
+        return Ok(format!("{json}\n"));
+    }
+    let mut out = String::new();
+    let w = &mut out;
+    writeln!(w, "# interfaces of {}", entry.name).unwrap();
+    for (phase, x) in &report.equilibrium {
+        let comp: Vec<String> = x.iter().map(|(k, v)| format!("{k} = {v:.6}")).collect();
+        writeln!(w, "phase {phase}: {}", comp.join(", ")).unwrap();
+    }
+    for (pair, s) in &report.sigma {
+        let est = report.sigma_estimate.get(pair).copied().unwrap_or(f64::NAN);
+        writeln!(w, "σ_{pair} = {s:.6e} J/m² (estimate {est:.6e})").unwrap();
+    }
+    for (pair, why) in &report.sigma_failure {
+        writeln!(w, "σ_{pair}: {why}").unwrap();
+    }
+    let a = &report.angles;
+    for (name, v) in [
+        ("young", a.young),
+        ("neumann_L", a.neumann_L),
+        ("neumann_S", a.neumann_S),
+        ("neumann_V", a.neumann_V),
+    ] {
+        match v {
+            Some(deg) => writeln!(w, "θ_{name} = {deg:.3}°").unwrap(),
+            None => writeln!(
+                w,
+                "θ_{name}: none ({})",
+                a.reason
+                    .get(name)
+                    .map(String::as_str)
+                    .unwrap_or("σ missing")
+            )
+            .unwrap(),
+        }
+    }
+    if let Some(tc) = report.t_c {
+        writeln!(w, "t_c = {tc:.6e} s").unwrap();
+    }
+    writeln!(w, "t_d = {:.6e} s", report.t_d).unwrap();
+    Ok(out)
+}
+
+/// The first non-finite number of the report (serde_json would print it as
+/// `null`, indistinguishable from an absent angle).
+fn first_non_finite(r: &InterfaceReport) -> Option<String> {
+    let maps = [
+        ("diffusion potential", &r.diffusion_potential),
+        ("sigma", &r.sigma),
+        ("sigma estimate", &r.sigma_estimate),
+        ("delta estimate", &r.delta_estimate),
+        ("diffusivity", &r.diffusivity),
+        ("k_coeff", &r.k_coeff),
+    ];
+    let scalars = [
+        ("grand potential", Some(r.grand_potential)),
+        ("t_c", r.t_c),
+        ("t_d", Some(r.t_d)),
+    ];
+    r.equilibrium
+        .iter()
+        .flat_map(|(phase, x)| {
+            x.iter()
+                .map(move |(k, v)| (format!("equilibrium {phase}.{k}"), *v))
+        })
+        .chain(
+            maps.iter()
+                .flat_map(|(what, m)| m.iter().map(move |(k, v)| (format!("{what} {k}"), *v))),
+        )
+        .chain(
+            scalars
+                .iter()
+                .filter_map(|(what, v)| v.map(|v| (what.to_string(), v))),
+        )
+        .find(|(_, v)| !v.is_finite())
+        .map(|(what, v)| format!("{what} = {v}"))
+}

@@ -90,6 +90,58 @@ fn solve(p: &Problem, mg: &Multigrid) -> usize {
     stats.iterations
 }
 
+/// Mean of each 2×2 block of cells: arithmetic (`harmonic = false`) or harmonic.
+fn coarsen_cells(fine: &MacGrid, v: &[f64], harmonic: bool) -> Vec<f64> {
+    let (nx, ny) = (fine.n[0] / 2, fine.n[1] / 2);
+    let mut out = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            let cells = [(0, 0), (1, 0), (0, 1), (1, 1)]
+                .map(|(di, dj)| v[fine.cell(2 * i + di, 2 * j + dj)]);
+            out.push(if harmonic {
+                4.0 / cells.iter().map(|c| 1.0 / c).sum::<f64>()
+            } else {
+                cells.iter().sum::<f64>() / 4.0
+            });
+        }
+    }
+    out
+}
+
+/// Iterations with rediscretised coarse operators (ρ coarsened arithmetically, μ
+/// harmonically) for the two problems of `n`.
+fn rediscretised_iterations(n: usize, sweeps: usize) -> (String, String) {
+    let [pp, vp] = problems(n);
+    let (rho, mu) = coefficients(&pp.grid);
+    let mut out = [String::new(), String::new()];
+    for (slot, p) in [&pp, &vp].into_iter().enumerate() {
+        let opts = options(p, sweeps);
+        let grids = Multigrid::level_grids(&p.grid, p.rhs.len(), opts, p.unknowns);
+        let (mut r, mut m) = (rho.clone(), mu.clone());
+        let mut ops = Vec::new();
+        for (l, g) in grids.iter().enumerate() {
+            if l > 0 {
+                r = coarsen_cells(&grids[l - 1], &r, false);
+                m = coarsen_cells(&grids[l - 1], &m, true);
+            }
+            ops.push(match p.unknowns {
+                Unknowns::Cells => PressureOperator::new(g, &r).matrix,
+                Unknowns::FaceVelocity => ViscousOperator::new(g, &m, Some((&r, 1e-2))).matrix,
+            });
+        }
+        let mg = Multigrid::with_operators(&p.grid, ops, p.unknowns, opts);
+        let mut x = vec![0.0; p.rhs.len()];
+        let stats = pcg(&p.matrix, &p.rhs, &mut x, &mg, 1e-8, 500, p.null_space);
+        out[slot] = if stats.converged {
+            stats.iterations.to_string()
+        } else {
+            ">500".into()
+        };
+    }
+    let [a, b] = out;
+    (a, b)
+}
+
 fn main() {
     let mut c = Criterion::default()
         .sample_size(10)
@@ -124,14 +176,15 @@ fn main() {
     }
     c.final_summary();
     println!("MG-PCG iterations to 1e-8 (axisymmetric, ρ ratio 10, μ ratio 1e5):");
-    println!("   n  levels  sweeps  pressure  viscous");
+    println!("   n  levels  sweeps  pressure  viscous  (rediscretised: pressure  viscous)");
     for n in [32usize, 64, 128, 256] {
         let [pp, vp] = problems(n);
         for sweeps in [1usize, 2, 3] {
             let mgp = Multigrid::new(&pp.grid, &pp.matrix, pp.unknowns, options(&pp, sweeps));
             let mgv = Multigrid::new(&vp.grid, &vp.matrix, vp.unknowns, options(&vp, sweeps));
+            let (rp, rv) = rediscretised_iterations(n, sweeps);
             println!(
-                "{n:4}  {:6}  {sweeps:6}  {:8}  {:7}",
+                "{n:4}  {:6}  {sweeps:6}  {:8}  {:7}  ({rp:8}  {rv:7})",
                 mgp.levels(),
                 solve(&pp, &mgp),
                 solve(&vp, &mgv)

@@ -11,7 +11,12 @@
 //! mean of the fine ones, depending on the stencil entry and the jump's orientation),
 //! whereas `Pᵀ A P` is the energy-optimal coarse correction for the given `P`, is SPD
 //! whenever `A` is, and needs no per-operator knowledge; it is also what an adaptive
-//! hierarchy of leaf blocks can build from the assembled fine operator.
+//! hierarchy of leaf blocks can build from the assembled fine operator. Measured in
+//! `benches/flow_multigrid.rs` (axisymmetric, ρ ratio 10, μ ratio 1e5, 2 sweeps,
+//! to 1e-8): Galerkin took 5–6 pressure and 8–10 viscous iterations for n = 32…256;
+//! rediscretised coarse operators (ρ averaged arithmetically, μ harmonically per 2×2
+//! block) took 9–10 pressure and 92 (n = 32), 284 (n = 64) and more than 500
+//! (n ≥ 128) viscous iterations.
 //!
 //! The hierarchy (the prolongations) is built once per grid and reused; a new
 //! coefficient field only recomputes the Galerkin products ([`Multigrid::update`]).
@@ -279,6 +284,47 @@ impl Multigrid {
         };
         mg.update(a);
         mg
+    }
+
+    /// A hierarchy with caller-supplied operators on every level (finest first), e.g.
+    /// rediscretised ones; `operators.len()` must be the number of levels
+    /// [`Multigrid::new`] builds for `grid` and `options`.
+    pub fn with_operators(
+        grid: &MacGrid,
+        operators: Vec<CsrMatrix>,
+        unknowns: Unknowns,
+        options: MultigridOptions,
+    ) -> Self {
+        let mut mg = Self::new(grid, &operators[0], unknowns, options);
+        assert_eq!(operators.len(), mg.levels(), "one operator per level");
+        mg.coarse = DenseCholesky::new(
+            operators.last().expect("coarsest level"),
+            options.constant_null_space,
+        );
+        mg.operators = operators;
+        mg
+    }
+
+    /// The grids of every level, finest first.
+    pub fn level_grids(
+        grid: &MacGrid,
+        fine_unknowns: usize,
+        options: MultigridOptions,
+        unknowns: Unknowns,
+    ) -> Vec<MacGrid> {
+        let mut grids = vec![grid.clone()];
+        let mut size = fine_unknowns;
+        while size > options.coarsest_unknowns {
+            let Some(c) = grids.last().expect("finest").coarsen() else {
+                break;
+            };
+            size = match unknowns {
+                Unknowns::Cells => c.cell_count(),
+                Unknowns::FaceVelocity => c.velocity_len(),
+            };
+            grids.push(c);
+        }
+        grids
     }
 
     /// Recompute the Galerkin operators for a new fine operator on the same grid.

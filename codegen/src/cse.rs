@@ -10,7 +10,7 @@ use std::collections::HashMap;
 
 use crate::cost::{binary_cost, powi_cost, unary_cost, SELECT};
 use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp, Var};
-use crate::interp::{Env, EvalError};
+use crate::interp::{apply_binary, apply_unary, Env, EvalError};
 
 /// The value `env` binds to a leaf.
 pub fn leaf_value(env: &Env, l: &Leaf) -> Result<f64, EvalError> {
@@ -102,34 +102,6 @@ pub struct Program {
     pub outputs: Vec<Operand>,
 }
 
-/// The f64 semantics of a unary operation (the same as the interpreter's).
-pub fn eval_unary(op: UnaryOp, a: f64) -> f64 {
-    match op {
-        UnaryOp::Neg => -a,
-        UnaryOp::Sqrt => a.sqrt(),
-        UnaryOp::Ln => a.ln(),
-        UnaryOp::Exp => a.exp(),
-        UnaryOp::Tanh => a.tanh(),
-        UnaryOp::Abs => a.abs(),
-        UnaryOp::Sin => a.sin(),
-        UnaryOp::Cos => a.cos(),
-    }
-}
-
-/// The f64 semantics of a binary operation (the same as the interpreter's).
-pub fn eval_binary(op: BinaryOp, a: f64, b: f64) -> f64 {
-    match op {
-        BinaryOp::Add => a + b,
-        BinaryOp::Sub => a - b,
-        BinaryOp::Mul => a * b,
-        BinaryOp::Div => a / b,
-        BinaryOp::Pow => a.powf(b),
-        BinaryOp::Min => a.min(b),
-        BinaryOp::Max => a.max(b),
-        BinaryOp::Atan2 => a.atan2(b),
-    }
-}
-
 fn read(vals: &[f64], leaf: &dyn Fn(&Leaf) -> f64, o: &Operand) -> f64 {
     match o {
         Operand::Stmt(i) => vals[*i],
@@ -172,9 +144,9 @@ impl Program {
         let mut vals: Vec<f64> = Vec::with_capacity(self.stmts.len());
         for s in &self.stmts {
             let v = match s {
-                Stmt::Unary(op, a) => eval_unary(*op, read(&vals, leaf, a)),
+                Stmt::Unary(op, a) => apply_unary(*op, read(&vals, leaf, a)),
                 Stmt::Binary(op, a, b) => {
-                    eval_binary(*op, read(&vals, leaf, a), read(&vals, leaf, b))
+                    apply_binary(*op, read(&vals, leaf, a), read(&vals, leaf, b))
                 }
                 Stmt::Powi(a, n) => read(&vals, leaf, a).powi(*n),
                 Stmt::Select {

@@ -37,8 +37,8 @@ use egg::{
 };
 
 use crate::cost::{binary_cost, dag_cost, powi_cost, tree_cost, unary_cost, SELECT};
-use crate::cse::{eval_binary, eval_unary};
 use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp, Var};
+use crate::interp::{apply_binary, apply_unary};
 
 /// A literal in the e-graph: an `f64` compared, ordered and hashed by its bits, so
 /// the order is total and `0.0`, `-0.0` stay distinct.
@@ -191,9 +191,9 @@ impl Analysis<Math> for Folding {
     fn make(eg: &mut Graph, n: &Math) -> Facts {
         let d = |i: &Id| eg[*i].data;
         let c = |i: &Id| eg[*i].data.constant.map(Lit::value);
-        let un = |op: UnaryOp, a: &Id| c(a).and_then(|a| finite(eval_unary(op, a)));
+        let un = |op: UnaryOp, a: &Id| c(a).and_then(|a| finite(apply_unary(op, a)));
         let bin = |op: BinaryOp, [a, b]: &[Id; 2]| match (c(a), c(b)) {
-            (Some(a), Some(b)) => finite(eval_binary(op, a, b)),
+            (Some(a), Some(b)) => finite(apply_binary(op, a, b)),
             _ => None,
         };
         let (constant, nonzero, positive) = match n {

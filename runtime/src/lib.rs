@@ -1,13 +1,13 @@
 //! onsager's adaptive-mesh runtime.
 #![warn(missing_docs)]
 
-pub mod mesh;
-pub mod interface;
 pub mod config;
+pub mod flow;
+pub mod interface;
 pub mod io;
+pub mod mesh;
 pub mod model;
 pub mod solver;
-pub mod flow;
 
 pub use model::{ForcingForm, Model, ModelInfo, Point};
 

@@ -599,7 +599,11 @@ fn model_impl(
         let first = &c.terms[0].1;
         let kind = match spec.field(first).map(|g| &g.kind) {
             Some(FieldKind::Species) => quote!(::onsager::__private::FieldKind::Species),
-            _ => quote!(::onsager::__private::FieldKind::Phase),
+            // A constraint over phase fields; lowering has already rejected
+            // constraints over dependent or undeclared fields.
+            Some(FieldKind::Phase) | Some(FieldKind::Dependent(_)) | None => {
+                quote!(::onsager::__private::FieldKind::Phase)
+            }
         };
         let c0 = f64_literal(c.constant);
         let terms = c.terms.iter().map(|(coef, g)| {

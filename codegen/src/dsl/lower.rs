@@ -12,6 +12,7 @@ use syn::{BinOp, Expr as SynExpr, Ident, Lit, UnOp, Visibility};
 
 use super::syntax::{EnergyPart, FieldItemKind, FlowPart, ItemKind, ModelAst};
 use crate::expr::{name, BinaryOp, Cmp, Expr, Node, UnaryOp};
+use crate::interp::{apply_binary, apply_unary};
 use crate::model::{
     Evolution, FieldDecl, FieldKind, Flow, LinearConstraint, Mobility, ModelSpec, ParamDecl,
 };
@@ -214,32 +215,8 @@ fn const_eval(e: &Expr, params: &HashMap<String, f64>) -> Option<f64> {
         Node::Num(v) => *v,
         Node::Param(n) => *params.get(&**n)?,
         Node::Field(_) | Node::Grad(..) | Node::Coord(_) => return None,
-        Node::Unary(op, a) => {
-            let a = const_eval(a, params)?;
-            match op {
-                UnaryOp::Neg => -a,
-                UnaryOp::Sqrt => a.sqrt(),
-                UnaryOp::Ln => a.ln(),
-                UnaryOp::Exp => a.exp(),
-                UnaryOp::Tanh => a.tanh(),
-                UnaryOp::Abs => a.abs(),
-                UnaryOp::Sin => a.sin(),
-                UnaryOp::Cos => a.cos(),
-            }
-        }
-        Node::Binary(op, a, b) => {
-            let (a, b) = (const_eval(a, params)?, const_eval(b, params)?);
-            match op {
-                BinaryOp::Add => a + b,
-                BinaryOp::Sub => a - b,
-                BinaryOp::Mul => a * b,
-                BinaryOp::Div => a / b,
-                BinaryOp::Pow => a.powf(b),
-                BinaryOp::Min => a.min(b),
-                BinaryOp::Max => a.max(b),
-                BinaryOp::Atan2 => a.atan2(b),
-            }
-        }
+        Node::Unary(op, a) => apply_unary(*op, const_eval(a, params)?),
+        Node::Binary(op, a, b) => apply_binary(*op, const_eval(a, params)?, const_eval(b, params)?),
         Node::Powi(a, n) => const_eval(a, params)?.powi(*n),
         Node::Select {
             cmp,

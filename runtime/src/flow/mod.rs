@@ -4,10 +4,12 @@
 //! geometric multigrid preconditioned CG ([`multigrid`]), faer's sparse direct
 //! solver as the reference ([`direct`]) and one projection step ([`projection`]).
 
+pub mod advection;
 pub mod direct;
 pub mod mac;
 pub mod multigrid;
 pub mod poisson;
 pub mod projection;
 pub mod sparse;
+pub mod timestep;
 pub mod viscous;

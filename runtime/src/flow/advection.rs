@@ -62,8 +62,9 @@ pub enum Limiter {
     VanLeer,
     /// `φ = max(0, min(2r, (1 + r)/2, 2))` (monotonized central, van Leer 1977).
     MonotonizedCentral,
-    /// `φ = max(0, min(2r, (1 + 2r)/3, 2))` (Koren 1993): third-order upwind-biased
-    /// (κ = 1/3) where unlimited.
+    /// `φ = max(0, min(2r, (2 + r)/3, 2))` (Koren 1993, whose ratio is our `1/r`):
+    /// where unlimited, `ψ_f = ψ_U + Δ_U/6 + Δ_D/3`, the third-order upwind-biased
+    /// κ = 1/3 interpolation.
     Koren,
     /// `φ = max(0, min(2r, 1), min(r, 2))` (Roe's superbee), the least dissipative.
     Superbee,
@@ -74,10 +75,10 @@ impl Limiter {
     pub fn phi(self, r: f64) -> f64 {
         match self {
             Limiter::Upwind => 0.0,
-            Limiter::Minmod => r.min(1.0).max(0.0),
+            Limiter::Minmod => r.clamp(0.0, 1.0),
             Limiter::VanLeer => (r + r.abs()) / (1.0 + r.abs()),
-            Limiter::MonotonizedCentral => (2.0 * r).min(0.5 * (1.0 + r)).min(2.0).max(0.0),
-            Limiter::Koren => (2.0 * r).min((1.0 + 2.0 * r) / 3.0).min(2.0).max(0.0),
+            Limiter::MonotonizedCentral => (2.0 * r).min(0.5 * (1.0 + r)).clamp(0.0, 2.0),
+            Limiter::Koren => (2.0 * r).min((2.0 + r) / 3.0).clamp(0.0, 2.0),
             Limiter::Superbee => (2.0 * r).min(1.0).max(r.min(2.0)).max(0.0),
         }
     }
@@ -100,7 +101,7 @@ impl Limiter {
             // r/(1 + r) Δ_D = Δ_U Δ_D/(Δ_U + Δ_D), as a ratio in (0, 1) times Δ_D.
             Limiter::VanLeer => u / (u + d) * d,
             Limiter::MonotonizedCentral => u.min(0.25 * (u + d)).min(d),
-            Limiter::Koren => u.min((d + 2.0 * u) / 6.0).min(d),
+            Limiter::Koren => u.min((2.0 * d + u) / 6.0).min(d),
             Limiter::Superbee => (u.min(0.5 * d)).max((0.5 * u).min(d)),
         };
         magnitude.copysign(downwind)
@@ -576,9 +577,9 @@ pub fn advection_rate_reference<const D: usize>(
                 AdvectionForm::Advective => net[ncomp],
             };
             let volume = geom.cell_volume(g);
-            for comp in 0..ncomp {
+            for (comp, net) in net.iter().take(ncomp).enumerate() {
                 let psi = data[id].get(comp, c);
-                rates[id].set(comp, c, -(net[comp] - psi * divergence) / volume);
+                rates[id].set(comp, c, -(net - psi * divergence) / volume);
             }
         }
     }

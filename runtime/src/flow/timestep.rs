@@ -186,7 +186,7 @@ impl StableStep {
         let mut best: Option<(Limit, f64)> = None;
         for &(limit, value) in &limits {
             let Some(v) = value else { continue };
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return Err(TimestepError::BadParameter {
                     name: limit.name(),
                     value: v,
@@ -238,7 +238,7 @@ pub fn max_velocity_over_h<const D: usize>(
         .map(|(id, (key, u))| {
             let h = forest.cell_size(key.level);
             let mut worst: f64 = 0.0;
-            for axis in 0..D {
+            for (axis, h) in h.iter().enumerate() {
                 for i in u.interior_faces(axis).iter() {
                     let v = u.get(0, axis, i);
                     if !v.is_finite() {
@@ -249,7 +249,7 @@ pub fn max_velocity_over_h<const D: usize>(
                             value: v,
                         });
                     }
-                    worst = worst.max(v.abs() / h[axis]);
+                    worst = worst.max(v.abs() / h);
                 }
             }
             Ok(worst)
@@ -292,7 +292,7 @@ pub fn stable_step<const D: usize>(
     let advective = (rate > 0.0).then(|| cfl / rate);
     let capillary = match options.surface_tension {
         None => None,
-        Some(sigma) if sigma == 0.0 => None,
+        Some(0.0) => None,
         Some(sigma) => {
             let sigma = positive("surface tension", sigma)?;
             let rho_min = positive("rho_min", options.rho[0])?;

@@ -26,7 +26,11 @@
 //! `Σ_k w_k ≤ Δt (1/V_i) Σ_f |A_f u_f|`. So `ψ^{n+1}` stays within the range of `ψ^n`
 //! if `Δt (1/V_i) Σ_f |A_f u_f| ≤ 1`, which `Δt ≤ h/(2D max|u|)` guarantees on both
 //! metrics (`Σ_f A_f/V_i = 2D/h` for a Cartesian cube and also for an r-weighted ring);
-//! SSP Runge–Kutta steps are convex combinations of Euler steps and keep it.
+//! SSP Runge–Kutta steps are convex combinations of Euler steps and keep it. On an
+//! adapted forest the values entering a leaf's fluxes from across a coarse–fine face
+//! are its ghosts (composite averages, or limited reconstructions within the range
+//! of the coarse cell and its neighbours), so the global bounds of the field still
+//! hold (tested), though the cell-by-cell argument is then no longer exact.
 //! Phase fields and species use the same conservative update.
 //!
 //! Non-solenoidal velocities: [`AdvectionForm::Advective`] discretises `u·∇ψ` as
@@ -244,6 +248,19 @@ impl<const D: usize> Advection<D> {
         );
         assert_eq!(data.len(), forest.len(), "one BlockData per leaf");
         assert_eq!(velocity.len(), forest.len(), "one FaceData per leaf");
+        for (b, u) in data.iter().zip(velocity) {
+            assert_eq!(
+                b.layout(),
+                self.layout,
+                "field layout differs from the forest's"
+            );
+            assert_eq!(
+                u.layout(),
+                self.layout,
+                "velocity layout differs from the forest's"
+            );
+            assert!(u.ncomp() >= 1, "the velocity has no component");
+        }
     }
 
     /// `F_f = A_f u_f ψ_f` of every component (and the volume flux `A_f u_f` as the

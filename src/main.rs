@@ -1,12 +1,14 @@
 //! The `onsager` command line: list the built-in models, print what was derived
 //! for one, evaluate its pointwise kernels at a state, compute its interface
-//! equilibria, run it on the adaptive mesh.
+//! equilibria, run it on the adaptive mesh, verify the solvers against analytic
+//! solutions.
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
 mod cli;
+mod verify;
 
 /// Phase-field models from a free energy: derivation, generated kernels, runs.
 #[derive(Parser, Debug)]
@@ -32,6 +34,9 @@ enum Command {
     /// Run a model on the adaptive mesh (embedded default: the reference drop on a
     /// dissolving substrate, axisymmetric, without flow).
     Run(cli::run::RunArgs),
+    /// Run validation cases against analytic solutions (`onsager verify flow`): each
+    /// check's figure, criterion and pass/fail; non-zero exit if any check fails.
+    Verify(cli::verify::VerifyArgs),
 }
 
 fn main() -> ExitCode {
@@ -42,6 +47,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cli::eval::run(&args),
         Command::Interfaces(args) => cli::interfaces::run(&args),
         Command::Run(args) => cli::run::run(&args),
+        Command::Verify(args) => return cli::verify::main(&args),
     };
     match result {
         Ok(output) => {

@@ -7,6 +7,7 @@ pub mod eval;
 pub mod interfaces;
 pub mod models;
 pub mod run;
+pub mod verify;
 
 use onsager_models::ModelEntry;
 

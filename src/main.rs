@@ -47,7 +47,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cli::eval::run(&args),
         Command::Interfaces(args) => cli::interfaces::run(&args),
         Command::Run(args) => cli::run::run(&args),
-        Command::Verify(args) => return cli::verify::main(&args),
+        Command::Verify(args) => return cli::verify::print_report(&args),
     };
     match result {
         Ok(output) => {

@@ -60,7 +60,7 @@ pub struct Verdict {
 }
 
 /// Run a suite and print its report; non-zero exit if a check fails or a case errs.
-pub fn main(args: &VerifyArgs) -> ExitCode {
+pub fn print_report(args: &VerifyArgs) -> ExitCode {
     match run(args) {
         Ok(v) => {
             print!("{}", v.output);
@@ -144,4 +144,102 @@ fn run_suite(registry: &[Case], args: &SuiteArgs) -> Result<Verdict, CliError> {
         output,
         pass: failed == 0,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    //! The verdict of a suite against registries of cases with known outcomes.
+
+    use super::*;
+    use crate::verify::CaseReport;
+
+    fn check(name: &str, figure: f64, pass: bool) -> Check {
+        Check {
+            name: name.to_string(),
+            figure,
+            criterion: "figure ≤ 1e-3".to_string(),
+            pass,
+        }
+    }
+
+    fn one_fails(_: Size) -> Result<CaseReport, String> {
+        Ok(CaseReport {
+            checks: vec![check("met", 1e-4, true), check("missed", 2e-3, false)],
+            details: vec!["n = 8: 2e-3".to_string()],
+        })
+    }
+
+    fn all_pass(_: Size) -> Result<CaseReport, String> {
+        Ok(CaseReport {
+            checks: vec![check("met", 1e-4, true)],
+            details: Vec::new(),
+        })
+    }
+
+    fn errs(_: Size) -> Result<CaseReport, String> {
+        Err("the solve did not converge".to_string())
+    }
+
+    fn not_finite(_: Size) -> Result<CaseReport, String> {
+        Ok(CaseReport {
+            checks: vec![check("nan", f64::NAN, false)],
+            details: Vec::new(),
+        })
+    }
+
+    const fn case(name: &'static str, run: fn(Size) -> Result<CaseReport, String>) -> Case {
+        Case {
+            name,
+            summary: "a case with a known outcome",
+            run,
+        }
+    }
+
+    fn args(json: bool, cases: &[&str]) -> SuiteArgs {
+        SuiteArgs {
+            json,
+            cases: cases.iter().map(|c| c.to_string()).collect(),
+            size: Size::Small,
+        }
+    }
+
+    #[test]
+    fn a_failed_check_fails_the_verdict_and_is_still_reported() {
+        let registry = [case("good", all_pass), case("bad", one_fails)];
+        let v = run_suite(&registry, &args(true, &[])).unwrap();
+        assert!(!v.pass);
+        let json: serde_json::Value = serde_json::from_str(&v.output).unwrap();
+        let passes: Vec<(&str, bool)> = json["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| (c["name"].as_str().unwrap(), c["pass"].as_bool().unwrap()))
+            .collect();
+        assert_eq!(passes, [("met", true), ("met", true), ("missed", false)]);
+
+        let v = run_suite(&registry, &args(false, &[])).unwrap();
+        assert!(!v.pass);
+        assert!(v.output.contains("FAIL  [figure ≤ 1e-3]"), "{}", v.output);
+        assert!(
+            v.output.ends_with("2 of 3 checks pass; FAILED\n"),
+            "{}",
+            v.output
+        );
+
+        let v = run_suite(&registry, &args(false, &["good"])).unwrap();
+        assert!(v.pass);
+        assert!(v.output.ends_with("1 of 1 checks pass\n"), "{}", v.output);
+    }
+
+    #[test]
+    fn a_case_error_or_a_non_finite_figure_is_an_error_naming_the_case() {
+        let registry = [case("good", all_pass), case("diverged", errs)];
+        let e = run_suite(&registry, &args(true, &[])).err().unwrap();
+        assert_eq!(e.0, "case `diverged`: the solve did not converge");
+        let registry = [case("blown", not_finite)];
+        let e = run_suite(&registry, &args(true, &[])).err().unwrap();
+        assert!(e
+            .0
+            .starts_with("case `blown`: check `nan` has a non-finite figure"));
+    }
 }

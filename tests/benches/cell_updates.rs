@@ -267,11 +267,12 @@ fn main() {
     // Ratios from medians measured here, in the same process.
     println!("cell updates per second, 2D axisymmetric, {CELLS} cells, one thread:");
     for &(name, gen_kernel, hand_kernel) in &kernels {
-        let mut out_hand = out.clone();
+        // Each its own output, allocated alike.
+        let (mut out_gen, mut out_hand) = (out.clone(), out.clone());
         let (t_gen, t_hand) = interleaved_median_secs(
             || {
-                gen_kernel(black_box(&generated), black_box(&cells), &mut out);
-                black_box(&mut out);
+                gen_kernel(black_box(&generated), black_box(&cells), &mut out_gen);
+                black_box(&mut out_gen);
             },
             || {
                 hand_kernel(black_box(&hand), black_box(&cells), &mut out_hand);

@@ -2,9 +2,16 @@
 //! operator `∇·(ρ⁻¹∇p)` ([`poisson`]), the implicit viscous operator
 //! `(ρ/Δt)u − ∇·[μ(∇u+∇uᵀ)]` ([`viscous`]), their sparse storage ([`sparse`]),
 //! geometric multigrid preconditioned CG ([`multigrid`]), faer's sparse direct
-//! solver as the reference ([`direct`]) and one projection step ([`projection`]).
+//! solver as the reference ([`direct`]) and one projection step ([`projection`]);
+//! the same discretisation on the composite grid of an adaptive forest
+//! ([`forest_mac`], [`forest_pressure`], [`forest_viscous`]) with multigrid over the
+//! forest's hierarchy ([`forest_multigrid`]).
 
 pub mod direct;
+pub mod forest_mac;
+pub mod forest_multigrid;
+pub mod forest_pressure;
+pub mod forest_viscous;
 pub mod mac;
 pub mod multigrid;
 pub mod poisson;

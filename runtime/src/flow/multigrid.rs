@@ -271,6 +271,17 @@ impl Multigrid {
             prolongations.push(p);
             g = c;
         }
+        Self::from_prolongations(a, prolongations, options)
+    }
+
+    /// The Galerkin hierarchy of the fine operator `a` for given prolongations
+    /// (finest first, `prolongations[l]` from level `l + 1` to level `l`), e.g. those
+    /// of an adaptive forest ([`super::forest_multigrid`]).
+    pub fn from_prolongations(
+        a: &CsrMatrix,
+        prolongations: Vec<CsrMatrix>,
+        options: MultigridOptions,
+    ) -> Self {
         let restrictions = prolongations.iter().map(CsrMatrix::transpose).collect();
         let mut mg = Self {
             operators: Vec::new(),

@@ -10,8 +10,10 @@ use flow_forest_common::{cases, dot, grid, random_forest, random_vec};
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_multigrid::is_balanced;
 use onsager_runtime::flow::forest_pressure::CompositePressure;
+use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::mac::MacGrid;
 use onsager_runtime::flow::poisson::PressureOperator;
+use onsager_runtime::flow::viscous::ViscousOperator;
 use onsager_runtime::mesh::{BlockLayout, Forest};
 
 #[test]
@@ -159,6 +161,60 @@ fn uniform_forest_matches_uniform_mac_grid() {
             );
         }
         assert_eq!(a.nnz(), b.nnz());
+        // The viscous operator, matched through the face centres.
+        let mu: Vec<f64> = (0..mac.cell_count())
+            .map(|k| {
+                if k % 5 == 0 {
+                    1e5
+                } else {
+                    1.0 + (k % 3) as f64
+                }
+            })
+            .collect();
+        let mu_c: Vec<f64> = to_mac.iter().map(|&m| mu[m]).collect();
+        let mut g = g;
+        g.wall_velocity[1][1] = 0.3;
+        let mut mac = mac;
+        mac.wall_velocity[1][1] = 0.3;
+        let va = CompositeViscous::new(&g, &mu_c, Some((&rho_c, 0.1)));
+        let vb = ViscousOperator::new(&mac, &mu, Some((&rho, 0.1)));
+        let centres = mac.face_centres();
+        let face_to_mac: Vec<usize> = g
+            .faces()
+            .iter()
+            .map(|f| {
+                centres
+                    .iter()
+                    .position(|&(c, x)| {
+                        c == f.axis
+                            && (x[0] - f.centre[0]).abs() < 1e-12
+                            && (x[1] - f.centre[1]).abs() < 1e-12
+                    })
+                    .expect("the same face")
+            })
+            .collect();
+        let scale = vb
+            .matrix
+            .diagonal()
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        for (i, j, v) in va.matrix.triplets() {
+            let w = vb.matrix.get(face_to_mac[i], face_to_mac[j]);
+            assert!(
+                (v - w).abs() <= 1e-12 * scale,
+                "{}: viscous ({i}, {j}) {v} vs {w}",
+                case.name
+            );
+        }
+        for (i, &m) in face_to_mac.iter().enumerate() {
+            let (x, y) = (va.boundary_rhs[i], vb.boundary_rhs[m]);
+            assert!(
+                (x - y).abs() <= 1e-12 * scale,
+                "{}: wall term {x} vs {y}",
+                case.name
+            );
+        }
+        assert_eq!(va.matrix.nnz(), vb.matrix.nnz(), "{}", case.name);
     }
 }
 

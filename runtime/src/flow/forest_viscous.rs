@@ -1,7 +1,7 @@
 //! The implicit viscous operator `(ρ/Δt) u − ∇·[μ(∇u + ∇uᵀ)]` (with the axisymmetric
 //! hoop term `+2μ u_r/r²`) on the forest's composite MAC grid, assembled, as on the
 //! uniform grid ([`super::viscous`]), as the Hessian of the discrete dissipation
-//! `Φ(u) = ½ Σ_c V_c 2μ_c [(∂_0 u_0)² + (∂_1 u_1)²]_c + ½ Σ_n V_n μ_n γ_n²
+//! `Φ(u) = ½ Σ_c V_c 2μ_c [(∂_0 u_0)² + (∂_1 u_1)²]_c + ½ Σ_l (1 − c_l/2) w_l μ_l γ_l²
 //!        + ½ Σ_f W_f 2μ_f (u_r/r)²_f` plus the mass `½ Σ_f W_f (ρ_f/Δt) u_f²`, so it is
 //! symmetric positive definite by construction whatever interpolation the strains
 //! use at coarse–fine interfaces; CG applies.
@@ -9,33 +9,35 @@
 //! - Normal strains at cell centres: `(u(high face) − u(low face))/h`, a coarse
 //!   cell's face over fine cells taking the area-weighted mean of the fine unknowns
 //!   (the storage convention of [`super::forest_mac`]).
-//! - Shear strains `γ = ∂_1 u_0 + ∂_0 u_1` at cell corners, level by level: a corner
-//!   of depth-`d` cells with only depth-`d` cells (or the outside) around it is the
-//!   uniform grid's node (volume: a quarter of each depth-`d` cell around it,
-//!   viscosity: their harmonic mean); a corner touching finer cells is left to the
-//!   finer level. A fine corner on a straight coarse–fine interface of normal `n`
-//!   couples the fine tangential velocity `u_t` of the fine face next to it to the
-//!   coarse `u_t` at the coarse cell centre row, `∂_n u_t ≈ ±(u_coarse − u_fine)/(1.5 h)`,
-//!   with `u_coarse` the coarse face through the corner, or for a corner halfway
-//!   along a coarse face the two coarse faces on either side with half the weight
-//!   each; its volume is `1.5 h × h` (the fine half cell plus the coarse half cell),
-//!   its viscosity the series (harmonic) mean of the fine and the coarse cells, and
-//!   `∂_t u_n` the difference of the two fine interface faces. These links give every
-//!   tangential face the same total conductance on both sides, so a uniform shear
-//!   stress has zero discrete divergence across a straight interface (two-layer
-//!   Couette flow with the layers crossing the refinement is exact). Corners of the
-//!   refined region (neither case) use the uniform stencil at their depth with the
-//!   interpolated values of [`CompositeGrid::velocity_form`]: locally first order,
-//!   at isolated points.
+//! - Shear strains `γ = ∂_1 u_0 + ∂_0 u_1` on *links*. Every velocity unknown `u_a`
+//!   owns its face control volume (along `a` from one cell centre to the other,
+//!   across `a` the face's extent; faces on walls and the axis, zero, own the half
+//!   cell next to them); these tile the domain per component, across coarse–fine
+//!   interfaces too. Two volumes of `u_a` stacked along `o = 1 − a` whose facing
+//!   edges overlap form a link: the strain `∂_o u_a = (u_Q − u_P)/δ` between their
+//!   centres, on the rectangle of the overlap along `a` by `δ` along `o`, with the
+//!   series (length-weighted harmonic) mean of the viscosities of the cells it
+//!   crosses; a no-slip wall gives a link to the odd mirror of the volume next to it.
+//!   Each face volume's edge is covered exactly once by links, so the links of one
+//!   family telescope: `Σ_links w ∂_o u_a` depends on the wall values only, and a
+//!   uniform shear stress has zero discrete divergence on any composite grid. A
+//!   link of the `u_0` family completes its `γ` with the `∂_0 u_1` of the `u_1`
+//!   links averaged over its rectangle (weights: overlap areas), and vice versa;
+//!   each family enters with weight `1 − c/2`, `c` the fraction of its rectangle
+//!   that the other family covers (1 inside the domain). On a uniform grid both
+//!   families' rectangles are the corner nodes' dual cells and this is exactly the
+//!   uniform operator (tested entry by entry); across a coarse–fine interface it
+//!   keeps the stress balance of a straight or cornered interface (two-layer Couette
+//!   flow whose layers cross the refinement is exact to round-off) at the price of
+//!   a wider coupling there.
 //! - Boundaries as on the uniform grid: no-slip walls by the odd mirror about the
-//!   wall velocity (a wall corner keeps its in-domain quarters), free-slip walls and
-//!   the axis carry no shear stress (their corners drop out).
+//!   wall velocity, free-slip walls and the axis carry no shear stress (no link).
 
-use super::forest_mac::{CompositeGrid, Form, Slot};
+use super::forest_mac::{CompositeGrid, Form};
 use super::mac::FlowBoundary;
 use super::sparse::CsrMatrix;
 use crate::mesh::Geometry;
-use std::collections::BTreeSet;
+use std::collections::HashMap;
 
 /// The assembled composite viscous operator.
 #[derive(Clone, Debug)]
@@ -48,10 +50,6 @@ pub struct CompositeViscous {
     pub face_volumes: Vec<f64>,
     /// `ρ_f/Δt` at every velocity unknown (zeros for the steady operator).
     pub face_mass: Vec<f64>,
-}
-
-fn harmonic(values: &[f64]) -> f64 {
-    values.len() as f64 / values.iter().map(|m| 1.0 / m).sum::<f64>()
 }
 
 impl CompositeViscous {
@@ -95,139 +93,9 @@ impl CompositeViscous {
                 add(w, &e);
             }
         }
-        // Shear strains at the corners of every depth.
-        let mut nodes = BTreeSet::new();
-        for cell in grid.cells() {
-            let n = grid.cells_per_axis(cell.depth);
-            for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                let mut k = [cell.index[0] + di, cell.index[1] + dj];
-                for a in 0..2 {
-                    if grid.periodic(a) {
-                        k[a] = k[a].rem_euclid(n[a]);
-                    }
-                }
-                nodes.insert((cell.depth, k));
-            }
-        }
-        for &(d, k) in &nodes {
-            let n = grid.cells_per_axis(d);
-            let h = grid.cell_size(d);
-            let on_slip_boundary = (0..2).any(|a| {
-                !grid.periodic(a)
-                    && (k[a] == 0 || k[a] == n[a])
-                    && matches!(
-                        grid.boundaries[a][usize::from(k[a] == n[a])],
-                        FlowBoundary::FreeSlip | FlowBoundary::SymmetryAxis
-                    )
-            });
-            if on_slip_boundary {
-                continue;
-            }
-            // slots[q0][q1]: the depth-d cell slot k − 1 + q.
-            let slots: [[Slot; 2]; 2] =
-                [0, 1].map(|q0| [0, 1].map(|q1| grid.slot(d, [k[0] - 1 + q0, k[1] - 1 + q1])));
-            let flat: Vec<Slot> = slots.iter().flatten().copied().collect();
-            if flat.contains(&Slot::Finer) {
-                continue;
-            }
-            let same: Vec<f64> = flat
-                .iter()
-                .filter_map(|s| match s {
-                    Slot::Same(id) => Some(mu[*id]),
-                    Slot::Outside | Slot::Coarser(_) | Slot::Finer => None,
-                })
-                .collect();
-            if same.is_empty() {
-                continue;
-            }
-            let radius = if axisym {
-                grid.lo[0] + k[0] as f64 * h[0]
-            } else {
-                1.0
-            };
-            let vf = |a: usize, pos: [i64; 2]| grid.velocity_form(a, d, pos);
-            // ∂_t u_n at the corner for n the normal of a possible interface.
-            let tangential_difference = |nrm: usize| {
-                let t = 1 - nrm;
-                let mut minus = k;
-                minus[t] -= 1;
-                Form::combine(&[(1.0 / h[t], vf(nrm, k)), (-1.0 / h[t], vf(nrm, minus))])
-            };
-            let interface = (0..2).find_map(|nrm| {
-                (0..2).find_map(|sigma: usize| {
-                    let at = |qn: usize, qt: usize| {
-                        if nrm == 0 {
-                            slots[qn][qt]
-                        } else {
-                            slots[qt][qn]
-                        }
-                    };
-                    let coarse_side = [at(sigma, 0), at(sigma, 1)];
-                    let fine_side = [at(1 - sigma, 0), at(1 - sigma, 1)];
-                    let coarse_ok = coarse_side
-                        .iter()
-                        .all(|s| matches!(s, Slot::Coarser(_) | Slot::Outside))
-                        && coarse_side.iter().any(|s| matches!(s, Slot::Coarser(_)));
-                    let fine_ok = fine_side
-                        .iter()
-                        .all(|s| matches!(s, Slot::Same(_) | Slot::Outside));
-                    (coarse_ok && fine_ok).then_some((nrm, sigma, coarse_side))
-                })
-            });
-            match interface {
-                Some((nrm, sigma, coarse_side)) => {
-                    let t = 1 - nrm;
-                    let mut fine_pos = k;
-                    fine_pos[nrm] = k[nrm] - 1 + (1 - sigma) as i64;
-                    let fine = vf(t, fine_pos);
-                    let coarse_row = (k[nrm] - 1 + sigma as i64) >> 1;
-                    let links: Vec<(f64, i64)> = if k[t] & 1 == 0 {
-                        vec![(1.0, k[t] >> 1)]
-                    } else {
-                        vec![(0.5, k[t] >> 1), (0.5, (k[t] >> 1) + 1)]
-                    };
-                    let sign = if sigma == 1 { 1.0 } else { -1.0 };
-                    let dn = 1.5 * h[nrm];
-                    let mut coarse_mu: Vec<f64> = Vec::new();
-                    let mut seen = Vec::new();
-                    for s in coarse_side {
-                        if let Slot::Coarser(id) = s {
-                            if !seen.contains(&id) {
-                                seen.push(id);
-                                coarse_mu.push(mu[id]);
-                            }
-                        }
-                    }
-                    let mu_link = 1.5 / (0.5 / harmonic(&same) + 1.0 / harmonic(&coarse_mu));
-                    let volume = same.len() as f64 / 2.0 * h[t] * dn * radius;
-                    let dtun = tangential_difference(nrm);
-                    for (wl, kt) in links {
-                        let mut cpos = [0; 2];
-                        cpos[t] = kt;
-                        cpos[nrm] = coarse_row;
-                        let coarse = grid.velocity_form(t, d - 1, cpos);
-                        let gamma = Form::combine(&[
-                            (sign / dn, coarse),
-                            (-sign / dn, fine.clone()),
-                            (1.0, dtun.clone()),
-                        ]);
-                        if !gamma.terms.is_empty() {
-                            add(wl * volume * mu_link, &gamma);
-                        }
-                    }
-                }
-                None => {
-                    let volume = same.len() as f64 / 4.0 * h[0] * h[1] * radius;
-                    let gamma = Form::combine(&[
-                        (1.0 / h[1], vf(0, k)),
-                        (-1.0 / h[1], vf(0, [k[0], k[1] - 1])),
-                        (1.0, tangential_difference(1)),
-                    ]);
-                    if !gamma.terms.is_empty() {
-                        add(volume * harmonic(&same), &gamma);
-                    }
-                }
-            }
+        // Shear strains on the links of both families.
+        for (w, gamma) in shear_terms(grid, mu) {
+            add(w, &gamma);
         }
         // Hoop strain u_r/r on r-faces and the mass term, both diagonal.
         let mu_face = grid.face_mean(mu);
@@ -257,4 +125,349 @@ impl CompositeViscous {
             .map(|((s, w), b)| s * w + b)
             .collect()
     }
+}
+
+/// A face control volume of the velocity component `a` in half-finest-cell units:
+/// along `a` from the centre of the cell below to the centre of the cell above the
+/// face (the wall for a wall face), along `o = 1 − a` the face's extent.
+#[derive(Clone, Copy, Debug)]
+struct FaceVolume {
+    value: Option<usize>,
+    along: [i64; 3],
+    cells: [Option<usize>; 2],
+    across: [i64; 2],
+}
+
+/// A shear link: the strain `∂_o u_a` between two face volumes stacked along `o`
+/// (or between one and its mirror across a wall), over the rectangle `region`
+/// (`[axis][lo, hi]`, units) that spans their overlap along `a` and runs from one
+/// face centre to the other along `o`.
+#[derive(Clone, Debug)]
+struct Link {
+    region: [[i64; 2]; 2],
+    strain: Form,
+    volume: f64,
+    mu: f64,
+}
+
+struct Units {
+    /// Physical length of one unit per axis.
+    unit: [f64; 2],
+    /// Domain length in units per axis.
+    length: [i64; 2],
+    /// Cell size in units per depth.
+    finest: u8,
+}
+
+impl Units {
+    fn new(grid: &CompositeGrid) -> Self {
+        let finest = grid.max_depth();
+        let n = grid.cells_per_axis(finest);
+        let h = grid.cell_size(finest);
+        Self {
+            unit: [0.5 * h[0], 0.5 * h[1]],
+            length: [2 * n[0], 2 * n[1]],
+            finest,
+        }
+    }
+
+    fn size(&self, depth: u8) -> i64 {
+        2i64 << (self.finest - depth)
+    }
+}
+
+fn face_volumes(grid: &CompositeGrid, units: &Units, a: usize) -> Vec<FaceVolume> {
+    let o = 1 - a;
+    let mut out = Vec::new();
+    for (k, f) in grid.faces().iter().enumerate() {
+        if f.axis != a {
+            continue;
+        }
+        let s = units.size(f.depth);
+        let sm = units.size(grid.cells()[f.minus].depth);
+        let sp = units.size(grid.cells()[f.plus].depth);
+        let at = f.index[a] * s;
+        out.push(FaceVolume {
+            value: Some(k),
+            along: [at - sm / 2, at, at + sp / 2],
+            cells: [Some(f.minus), Some(f.plus)],
+            across: [f.index[o] * s, (f.index[o] + 1) * s],
+        });
+    }
+    if !grid.periodic(a) {
+        let n = |d: u8| grid.cells_per_axis(d)[a];
+        for (c, cell) in grid.cells().iter().enumerate() {
+            let s = units.size(cell.depth);
+            let across = [cell.index[o] * s, (cell.index[o] + 1) * s];
+            if cell.index[a] == 0 {
+                out.push(FaceVolume {
+                    value: None,
+                    along: [0, 0, s / 2],
+                    cells: [None, Some(c)],
+                    across,
+                });
+            }
+            if cell.index[a] == n(cell.depth) - 1 {
+                let l = units.length[a];
+                out.push(FaceVolume {
+                    value: None,
+                    along: [l - s / 2, l, l],
+                    cells: [Some(c), None],
+                    across,
+                });
+            }
+        }
+    }
+    out
+}
+
+fn value_form(v: &FaceVolume) -> Form {
+    match v.value {
+        Some(k) => Form {
+            terms: vec![(k, 1.0)],
+            constant: 0.0,
+        },
+        None => Form::default(),
+    }
+}
+
+/// Width-weighted harmonic mean of the viscosity of the cells of `v` over the
+/// along-range `[lo, hi]`.
+fn part_viscosity(v: &FaceVolume, lo: i64, hi: i64, mu: &[f64]) -> f64 {
+    let (mut w, mut inv) = (0.0, 0.0);
+    for (side, cell) in v.cells.iter().enumerate() {
+        if let Some(c) = cell {
+            let (a, b) = (v.along[side], v.along[side + 1]);
+            let width = (hi.min(b) - lo.max(a)).max(0) as f64;
+            w += width;
+            inv += width / mu[*c];
+        }
+    }
+    w / inv
+}
+
+fn shifts(periodic: bool, length: i64) -> Vec<i64> {
+    if periodic {
+        vec![-length, 0, length]
+    } else {
+        vec![0]
+    }
+}
+
+/// The links of component `a` along `o` (see [`Link`]).
+fn links(grid: &CompositeGrid, units: &Units, a: usize, mu: &[f64]) -> Vec<Link> {
+    let o = 1 - a;
+    let cvs = face_volumes(grid, units, a);
+    let (lo_len, la) = (units.length[o], units.length[a]);
+    let axisym = grid.geometry == Geometry::Axisymmetric;
+    let phys = |axis: usize, u: i64| grid.lo[axis] + u as f64 * units.unit[axis];
+    // Face volumes by the low end of their extent across, sorted along.
+    let mut by_low: HashMap<i64, Vec<usize>> = HashMap::new();
+    for (i, v) in cvs.iter().enumerate() {
+        by_low.entry(v.across[0]).or_default().push(i);
+    }
+    let mut out = Vec::new();
+    for v in &cvs {
+        let mid = (v.across[0] + v.across[1]) / 2;
+        let mut top = v.across[1];
+        if grid.periodic(o) {
+            top = top.rem_euclid(lo_len);
+        }
+        // Mirror links across walls normal to o.
+        for side in 0..2 {
+            let at_wall = !grid.periodic(o)
+                && if side == 0 {
+                    v.across[0] == 0
+                } else {
+                    v.across[1] == lo_len
+                };
+            if !at_wall {
+                continue;
+            }
+            match grid.boundaries[o][side] {
+                FlowBoundary::NoSlip => {}
+                FlowBoundary::FreeSlip | FlowBoundary::SymmetryAxis => continue,
+                FlowBoundary::Periodic => unreachable!("periodic axes wrap"),
+            }
+            let half = (v.across[1] - v.across[0]) / 2;
+            let dist = 2.0 * half as f64 * units.unit[o];
+            let wall_u = grid.wall_velocity[o][side];
+            let sign = if side == 0 { 1.0 } else { -1.0 };
+            // ∂_o u_a = ±(u − (2U − u))/dist; a wall face stays zero.
+            let strain = match v.value {
+                Some(k) => Form {
+                    terms: vec![(k, sign * 2.0 / dist)],
+                    constant: -sign * 2.0 * wall_u / dist,
+                },
+                None => Form::default(),
+            };
+            let region_across = if side == 0 { [0, mid] } else { [mid, lo_len] };
+            let mut region = [[0; 2]; 2];
+            region[a] = [v.along[0], v.along[2]];
+            region[o] = region_across;
+            let width = (v.along[2] - v.along[0]) as f64 * units.unit[a];
+            let radius = if !axisym {
+                1.0
+            } else if a == 0 {
+                phys(0, v.along[1])
+            } else {
+                phys(0, if side == 0 { 0 } else { lo_len })
+            };
+            out.push(Link {
+                region,
+                strain,
+                volume: width * 0.5 * dist * radius,
+                mu: part_viscosity(v, v.along[0], v.along[2], mu),
+            });
+        }
+        let Some(above) = by_low.get(&top) else {
+            continue;
+        };
+        for &j in above {
+            let q = &cvs[j];
+            for sh in shifts(grid.periodic(a), la) {
+                let lo = v.along[0].max(q.along[0] + sh);
+                let hi = v.along[2].min(q.along[2] + sh);
+                if hi <= lo {
+                    continue;
+                }
+                let q_mid = (q.across[0] + q.across[1]) / 2 + (v.across[1] - q.across[0]);
+                let (lp, lq) = (v.across[1] - mid, q_mid - v.across[1]);
+                let dist = (lp + lq) as f64 * units.unit[o];
+                let mut qs = *q;
+                for x in &mut qs.along {
+                    *x += sh;
+                }
+                let strain =
+                    Form::combine(&[(1.0 / dist, value_form(q)), (-1.0 / dist, value_form(v))]);
+                let mu_p = part_viscosity(v, lo, hi, mu);
+                let mu_q = part_viscosity(&qs, lo, hi, mu);
+                let mu_link = (lp + lq) as f64 / (lp as f64 / mu_p + lq as f64 / mu_q);
+                let mut region = [[0; 2]; 2];
+                region[a] = [lo, hi];
+                region[o] = [mid, q_mid];
+                let radius = if !axisym {
+                    1.0
+                } else if a == 0 {
+                    // The radius of the lower r-face (the uniform grid's corner
+                    // radius), kept inside the overlap.
+                    phys(0, v.along[1].clamp(lo, hi))
+                } else {
+                    phys(0, v.across[1])
+                };
+                out.push(Link {
+                    region,
+                    strain,
+                    volume: (hi - lo) as f64 * units.unit[a] * dist * radius,
+                    mu: mu_link,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Overlap area (units²) of two regions, across periodic images.
+fn overlap(grid: &CompositeGrid, units: &Units, r: &[[i64; 2]; 2], s: &[[i64; 2]; 2]) -> i64 {
+    let mut total = 0;
+    for sx in shifts(grid.periodic(0), units.length[0]) {
+        for sy in shifts(grid.periodic(1), units.length[1]) {
+            let wx = r[0][1].min(s[0][1] + sx) - r[0][0].max(s[0][0] + sx);
+            let wy = r[1][1].min(s[1][1] + sy) - r[1][0].max(s[1][0] + sy);
+            if wx > 0 && wy > 0 {
+                total += wx * wy;
+            }
+        }
+    }
+    total
+}
+
+/// The shear dissipation `½ Σ w μ γ²` as `(weight, γ)` pairs: links of `u_0` along
+/// axis 1 (`∂_1 u_0`) and of `u_1` along axis 0 (`∂_0 u_1`), each completed by the
+/// other family's strain averaged over its region, each family weighted
+/// `1 − c/2` with `c` the fraction of its region the other family covers.
+fn shear_terms(grid: &CompositeGrid, mu: &[f64]) -> Vec<(f64, Form)> {
+    let units = Units::new(grid);
+    let families = [links(grid, &units, 0, mu), links(grid, &units, 1, mu)];
+    // Buckets of the second family's regions.
+    let extent = families
+        .iter()
+        .flatten()
+        .flat_map(|l| (0..2).map(move |ax| l.region[ax][1] - l.region[ax][0]))
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    let nb = [0, 1].map(|ax| (units.length[ax] + extent - 1) / extent);
+    // The buckets a half-open range [lo, hi) touches (wrapped on periodic axes).
+    let touched = |ax: usize, lo: i64, hi: i64| -> Vec<i64> {
+        let mut out: Vec<i64> = (lo..hi)
+            .map(|x| {
+                let x = if grid.periodic(ax) {
+                    x.rem_euclid(units.length[ax])
+                } else {
+                    x.clamp(0, units.length[ax] - 1)
+                };
+                (x / extent).min(nb[ax] - 1)
+            })
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    };
+    let mut buckets: HashMap<[i64; 2], Vec<usize>> = HashMap::new();
+    for (m, l) in families[1].iter().enumerate() {
+        for bx in touched(0, l.region[0][0], l.region[0][1]) {
+            for by in touched(1, l.region[1][0], l.region[1][1]) {
+                buckets.entry([bx, by]).or_default().push(m);
+            }
+        }
+    }
+    let area = |r: &[[i64; 2]; 2]| ((r[0][1] - r[0][0]) * (r[1][1] - r[1][0])) as f64;
+    let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
+    for (l, link) in families[0].iter().enumerate() {
+        let mut cand = Vec::new();
+        for bx in touched(0, link.region[0][0], link.region[0][1]) {
+            for by in touched(1, link.region[1][0], link.region[1][1]) {
+                if let Some(ms) = buckets.get(&[bx, by]) {
+                    cand.extend_from_slice(ms);
+                }
+            }
+        }
+        cand.sort_unstable();
+        cand.dedup();
+        for m in cand {
+            let ov = overlap(grid, &units, &link.region, &families[1][m].region);
+            if ov > 0 {
+                pairs.push((l, m, ov as f64));
+            }
+        }
+    }
+    let mut other: [Vec<Vec<(f64, Form)>>; 2] = [
+        vec![Vec::new(); families[0].len()],
+        vec![Vec::new(); families[1].len()],
+    ];
+    let mut coverage = [vec![0.0; families[0].len()], vec![0.0; families[1].len()]];
+    for &(l, m, ov) in &pairs {
+        let (al, am) = (area(&families[0][l].region), area(&families[1][m].region));
+        other[0][l].push((ov / al, families[1][m].strain.clone()));
+        other[1][m].push((ov / am, families[0][l].strain.clone()));
+        coverage[0][l] += ov / al;
+        coverage[1][m] += ov / am;
+    }
+    let mut out = Vec::new();
+    for fam in 0..2 {
+        for (i, link) in families[fam].iter().enumerate() {
+            let mut parts = vec![(1.0, link.strain.clone())];
+            parts.append(&mut other[fam][i]);
+            let gamma = Form::combine(&parts);
+            if gamma.terms.is_empty() || link.volume == 0.0 {
+                continue;
+            }
+            out.push((
+                (1.0 - 0.5 * coverage[fam][i]) * link.volume * link.mu,
+                gamma,
+            ));
+        }
+    }
+    out
 }

@@ -1,0 +1,180 @@
+//! Multigrid-preconditioned CG over the adaptive forest's hierarchy for the flow
+//! operators on an axisymmetric drop-on-solid set-up (density ratio 10, viscosity
+//! ratio 1e5), the forest refined around the drop's interface and the solid surface:
+//! time of one solve to 1e-8 and of the hierarchy setup against faer's sparse
+//! Cholesky of the same matrix, then the iteration counts against the refinement
+//! level, measured in this run.
+
+use criterion::{BenchmarkId, Criterion};
+use onsager_runtime::flow::direct;
+use onsager_runtime::flow::forest_mac::CompositeGrid;
+use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
+use onsager_runtime::flow::forest_pressure::CompositePressure;
+use onsager_runtime::flow::forest_viscous::CompositeViscous;
+use onsager_runtime::flow::mac::FlowBoundary;
+use onsager_runtime::flow::multigrid::{MultigridOptions, Unknowns};
+use onsager_runtime::flow::sparse::CsrMatrix;
+use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, IVec, Mark};
+use std::time::Duration;
+
+const SOLID: f64 = 0.3;
+const RADIUS: f64 = 0.4;
+
+/// `(ρ, μ)` at a point: solid below `z = 0.3` (ρ 1, μ 1e5), drop of radius 0.4 on it
+/// (ρ 1, μ 1), vapour (ρ 0.1, μ 0.1).
+fn coefficients(x: [f64; 2]) -> (f64, f64) {
+    let solid = x[1] < SOLID;
+    let drop = x[0] * x[0] + (x[1] - SOLID).powi(2) < RADIUS * RADIUS;
+    let rho = if solid || drop { 1.0 } else { 0.1 };
+    let mu = if solid {
+        1e5
+    } else if drop {
+        1.0
+    } else {
+        0.1
+    };
+    (rho, mu)
+}
+
+/// The forest of 2 × 2 roots of 16² cells refined `levels` times on every block
+/// within one block diagonal of the drop's interface or the solid surface.
+fn forest(levels: usize) -> Forest<2> {
+    let domain = Domain {
+        lo: [0.0, 0.0],
+        hi: [1.0, 1.0],
+        boundaries: [
+            [Boundary::SymmetryAxis, Boundary::Wall],
+            [Boundary::Wall, Boundary::Wall],
+        ],
+        geometry: Geometry::Axisymmetric,
+    };
+    let mut f = Forest::uniform(domain, [2, 2], BlockLayout::new(16), 0).unwrap();
+    for _ in 0..levels {
+        let marks: Vec<Mark> = f
+            .ids()
+            .map(|id| {
+                let g = f.geometry(id);
+                let lo = g.cell_lo(IVec([0, 0]));
+                let size = 16.0 * g.dx[0];
+                let c = [lo[0] + 0.5 * size, lo[1] + 0.5 * size];
+                let to_drop = ((c[0] * c[0] + (c[1] - SOLID).powi(2)).sqrt() - RADIUS).abs();
+                let to_solid = (c[1] - SOLID).abs();
+                if to_drop.min(to_solid) < size {
+                    Mark::Refine
+                } else {
+                    Mark::Keep
+                }
+            })
+            .collect();
+        f = f.adapt(&marks);
+    }
+    f
+}
+
+struct Problem {
+    grid: CompositeGrid,
+    matrix: CsrMatrix,
+    rhs: Vec<f64>,
+    unknowns: Unknowns,
+    options: MultigridOptions,
+}
+
+/// The pressure and viscous (ρ/Δt mass, Δt = 1e-2) problems of `levels`, with a
+/// smooth right-hand side.
+fn problems(levels: usize) -> [Problem; 2] {
+    let boundaries = [
+        [FlowBoundary::SymmetryAxis, FlowBoundary::NoSlip],
+        [FlowBoundary::NoSlip, FlowBoundary::FreeSlip],
+    ];
+    let grid = CompositeGrid::from_forest(&forest(levels), boundaries).unwrap();
+    let (rho, mu): (Vec<f64>, Vec<f64>) = (0..grid.cell_count())
+        .map(|k| coefficients(grid.cell_centre(k)))
+        .unzip();
+    let p = CompositePressure::new(&grid, &rho);
+    let source: Vec<f64> = (0..grid.cell_count())
+        .map(|k| {
+            let x = grid.cell_centre(k);
+            (3.0 * x[0]).sin() * (2.0 * x[1]).cos()
+        })
+        .collect();
+    let pressure = Problem {
+        grid: grid.clone(),
+        rhs: p.rhs(&source),
+        matrix: p.matrix,
+        unknowns: Unknowns::Cells,
+        options: MultigridOptions {
+            constant_null_space: true,
+            ..Default::default()
+        },
+    };
+    let v = CompositeViscous::new(&grid, &mu, Some((&rho, 1e-2)));
+    let force: Vec<f64> = grid
+        .faces()
+        .iter()
+        .map(|f| (4.0 * f.centre[0]).cos() * (1.0 + f.centre[1]) * (f.axis as f64 + 0.5))
+        .collect();
+    let viscous = Problem {
+        grid,
+        rhs: v.rhs(&force),
+        matrix: v.matrix,
+        unknowns: Unknowns::FaceVelocity,
+        options: MultigridOptions::default(),
+    };
+    [pressure, viscous]
+}
+
+fn solve(p: &Problem, mg: &CompositeMultigrid) -> usize {
+    let mut x = vec![0.0; p.rhs.len()];
+    let stats = mg.solve(&p.matrix, &p.rhs, &mut x, 1e-8, 500);
+    assert!(stats.converged, "{stats:?}");
+    stats.iterations
+}
+
+fn main() {
+    let mut c = Criterion::default()
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1))
+        .configure_from_args();
+    for levels in [2usize] {
+        for (name, p) in ["pressure", "viscous"].into_iter().zip(problems(levels)) {
+            let mut group = c.benchmark_group(format!("forest_{name}"));
+            let mg = CompositeMultigrid::new(&p.grid, &p.matrix, p.unknowns, p.options);
+            group.bench_function(BenchmarkId::new("setup", levels), |b| {
+                b.iter(|| CompositeMultigrid::new(&p.grid, &p.matrix, p.unknowns, p.options))
+            });
+            group.bench_function(BenchmarkId::new("mg_pcg_solve", levels), |b| {
+                b.iter(|| solve(&p, &mg))
+            });
+            group.bench_function(BenchmarkId::new("faer_cholesky_solve", levels), |b| {
+                b.iter(|| {
+                    if p.options.constant_null_space {
+                        direct::solve_constant_null_space(&p.matrix, &p.rhs).unwrap()
+                    } else {
+                        direct::solve_spd(&p.matrix, &p.rhs).unwrap()
+                    }
+                })
+            });
+            group.finish();
+        }
+    }
+    c.final_summary();
+    println!(
+        "MG-PCG iterations to 1e-8 on the adapted forest (axisymmetric, ρ ratio 10, μ ratio 1e5):"
+    );
+    println!("levels  leaves  cells  faces  mg levels  pressure  viscous");
+    for levels in 0..=4usize {
+        let [pp, vp] = problems(levels);
+        let mgp = CompositeMultigrid::new(&pp.grid, &pp.matrix, pp.unknowns, pp.options);
+        let mgv = CompositeMultigrid::new(&vp.grid, &vp.matrix, vp.unknowns, vp.options);
+        println!(
+            "{levels:6}  {:6}  {:5}  {:5}  {:9}  {:8}  {:7}",
+            pp.grid.cell_count() / 256,
+            pp.grid.cell_count(),
+            vp.grid.velocity_len(),
+            mgp.level_sizes().len(),
+            solve(&pp, &mgp),
+            solve(&vp, &mgv)
+        );
+    }
+}

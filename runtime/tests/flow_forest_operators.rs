@@ -240,3 +240,27 @@ fn hierarchy_coarsens_to_uniform_grids() {
         assert!(levels >= 4, "{}: {levels} levels", case.name);
     }
 }
+
+/// A non-finite coefficient stops the assembly with a message naming the field and
+/// the cell.
+#[test]
+#[should_panic(expected = "viscosity μ = NaN at cell 5")]
+fn non_finite_viscosity_names_the_cell() {
+    let case = cases()[0];
+    let forest = random_forest(case.domain, [2, 2], 4, 2, 2, 1);
+    let g = grid(&case, &forest);
+    let mut mu = vec![1.0; g.cell_count()];
+    mu[5] = f64::NAN;
+    let _ = CompositeViscous::new(&g, &mu, None);
+}
+
+#[test]
+#[should_panic(expected = "density ρ = -1 at cell 3")]
+fn negative_density_names_the_cell() {
+    let case = cases()[3];
+    let forest = random_forest(case.domain, [2, 2], 4, 2, 2, 2);
+    let g = grid(&case, &forest);
+    let mut rho = vec![1.0; g.cell_count()];
+    rho[3] = -1.0;
+    let _ = CompositePressure::new(&g, &rho);
+}

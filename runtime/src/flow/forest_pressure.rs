@@ -26,10 +26,13 @@ impl CompositePressure {
     /// Assemble `−V ∇·(ρ⁻¹∇p)` for the cell densities `rho`.
     pub fn new(grid: &CompositeGrid, rho: &[f64]) -> Self {
         assert_eq!(rho.len(), grid.cell_count());
-        assert!(
-            rho.iter().all(|r| r.is_finite() && *r > 0.0),
-            "density must be positive"
-        );
+        if let Some(k) = rho.iter().position(|r| !(r.is_finite() && *r > 0.0)) {
+            panic!(
+                "density ρ = {} at cell {k} (centre {:?}) is not positive and finite",
+                rho[k],
+                grid.cell_centre(k)
+            );
+        }
         let face_beta: Vec<f64> = grid.face_mean(rho).iter().map(|r| 1.0 / r).collect();
         let mut triplets = Vec::with_capacity(4 * face_beta.len() + grid.cell_count());
         for (f, &beta) in grid.faces().iter().zip(&face_beta) {

@@ -57,10 +57,23 @@ impl CompositeViscous {
     /// time step of the mass term `ρ/Δt` (`None`: the steady operator).
     pub fn new(grid: &CompositeGrid, mu: &[f64], mass: Option<(&[f64], f64)>) -> Self {
         assert_eq!(mu.len(), grid.cell_count());
-        assert!(
-            mu.iter().all(|m| m.is_finite() && *m > 0.0),
-            "viscosity must be positive"
-        );
+        for (name, field) in [("viscosity μ", Some(mu)), ("density ρ", mass.map(|m| m.0))] {
+            let Some(field) = field else { continue };
+            if let Some(k) = field.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+                panic!(
+                    "{name} = {} at cell {k} (centre {:?}) is not positive and finite",
+                    field[k],
+                    grid.cell_centre(k)
+                );
+            }
+        }
+        if let Some((rho, dt)) = mass {
+            assert_eq!(rho.len(), grid.cell_count());
+            assert!(
+                dt.is_finite() && dt > 0.0,
+                "time step Δt = {dt} is not positive and finite"
+            );
+        }
         let nu = grid.velocity_len();
         let face_volumes = grid.face_volumes();
         let face_mass = match mass {

@@ -4,8 +4,9 @@
 //! finest size, observed order 2 ± 0.2 over block sizes 4, 8, 16 with the same tree),
 //! two-layer Couette flow with a 1e5 viscosity ratio against the piecewise-linear
 //! profile (≤ 1e-3 of the wall velocity) on forests whose refinement crosses the layer
-//! interface, and `adapted_vs_uniform`: the adapted answer equals the uniform answer
-//! at the finest resolution to the discretisation error.
+//! interface, `adapted_vs_uniform`: the adapted answer equals the uniform answer at
+//! the finest resolution to the discretisation error, and the order of the pressure
+//! Poisson solve on the same forests.
 
 mod flow_forest_common;
 
@@ -301,5 +302,109 @@ fn adapted_vs_uniform() {
             .fold(0.0, f64::max);
         println!("couette μ = ({lo:e}, {hi:e}): adapted vs uniform max {max:.2e} of U");
         assert!(max <= 1e-3, "{max:e}");
+    }
+}
+
+/// `∇·∇p = s` with walls (`n·∇p = 0`) for `p = cos πx cos πy` (plane) and
+/// `p = cos πr cos 2πz` (axisymmetric, `s = −π sin πr / r − 5π² p`), solved by
+/// MG-PCG on the adapted forests: relative L2 error of `p` at the cell centres.
+fn pressure_error(g: &CompositeGrid) -> f64 {
+    use onsager_runtime::flow::forest_pressure::CompositePressure;
+    use std::f64::consts::PI;
+    let exact = |x: [f64; 2]| match g.geometry {
+        Geometry::Cartesian => (PI * x[0]).cos() * (PI * x[1]).cos(),
+        Geometry::Axisymmetric => (PI * x[0]).cos() * (2.0 * PI * x[1]).cos(),
+    };
+    let source = |x: [f64; 2]| match g.geometry {
+        Geometry::Cartesian => -2.0 * PI * PI * exact(x),
+        Geometry::Axisymmetric => {
+            -PI * (PI * x[0]).sin() / x[0] * (2.0 * PI * x[1]).cos() - 5.0 * PI * PI * exact(x)
+        }
+    };
+    let op = CompositePressure::new(g, &vec![1.0; g.cell_count()]);
+    let s: Vec<f64> = (0..g.cell_count())
+        .map(|k| source(g.cell_centre(k)))
+        .collect();
+    let b = op.rhs(&s);
+    let options = MultigridOptions {
+        constant_null_space: true,
+        ..Default::default()
+    };
+    let mg = CompositeMultigrid::new(g, &op.matrix, Unknowns::Cells, options);
+    let mut p = vec![0.0; g.cell_count()];
+    let stats = mg.solve(&op.matrix, &b, &mut p, TOL, 200);
+    assert!(stats.converged, "{stats:?}");
+    op.fix_mean(&mut p);
+    let mut e: Vec<f64> = (0..g.cell_count())
+        .map(|k| exact(g.cell_centre(k)))
+        .collect();
+    op.fix_mean(&mut e);
+    let v = &op.cell_volumes;
+    let num: f64 = (0..p.len()).map(|k| v[k] * (p[k] - e[k]).powi(2)).sum();
+    let den: f64 = (0..p.len()).map(|k| v[k] * e[k].powi(2)).sum();
+    (num / den).sqrt()
+}
+
+/// The pressure operator's coarse–fine flux is the two-point difference between the
+/// fine and the coarse cell centre (forced by conservation and adjointness, see
+/// `forest_mac`): exact to second order where the pressure gradient along the
+/// interface vanishes (Cartesian strip: `∂_y p = 0` on `x = 1/2`; asserted order
+/// 2 ± 0.2), first order in the flux otherwise. Measured here: Cartesian band
+/// (horizontal interfaces, `∂_x p ≠ 0` along them) orders 0.72, 0.76; Cartesian patch
+/// 1.40, 1.16; axisymmetric strip, band, patch 2.01/2.00, 2.01/2.00, 1.97/1.89.
+/// Every layout must converge at least at order 0.6.
+#[test]
+fn pressure_poisson_on_adapted_forests() {
+    let walls = |geometry| Case {
+        name: "walls",
+        domain: Domain {
+            lo: [0.0, 0.0],
+            hi: [1.0, 1.0],
+            boundaries: [
+                [
+                    if geometry == Geometry::Axisymmetric {
+                        Boundary::SymmetryAxis
+                    } else {
+                        Boundary::Wall
+                    },
+                    Boundary::Wall,
+                ],
+                [Boundary::Wall, Boundary::Wall],
+            ],
+            geometry,
+        },
+        flow: [
+            [
+                if geometry == Geometry::Axisymmetric {
+                    FlowBoundary::SymmetryAxis
+                } else {
+                    FlowBoundary::NoSlip
+                },
+                FlowBoundary::NoSlip,
+            ],
+            [FlowBoundary::NoSlip, FlowBoundary::NoSlip],
+        ],
+    };
+    for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
+        let case = walls(geometry);
+        for (name, regions) in layouts() {
+            let errors: Vec<f64> = [4, 8, 16]
+                .iter()
+                .map(|&n| {
+                    pressure_error(
+                        &CompositeGrid::from_forest(&forest(&case, n, &regions), case.flow)
+                            .unwrap(),
+                    )
+                })
+                .collect();
+            let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+            println!("pressure {geometry:?} {name}: errors {errors:?}, orders {orders:?}");
+            for &o in &orders {
+                assert!(o >= 0.6, "{geometry:?} {name}: order {o}");
+                if geometry == Geometry::Cartesian && name == "strip" {
+                    assert!((o - 2.0).abs() <= 0.2, "{name}: order {o}");
+                }
+            }
+        }
     }
 }

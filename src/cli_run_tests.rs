@@ -111,6 +111,7 @@ hi = [16e-9, 16e-9]
 base_cells = [4, 4]
 
 [mesh]
+block_cells = 4
 max_level = 3
 regrid_every = 3
 
@@ -211,6 +212,11 @@ fn bad_configurations_are_refused_before_anything_is_written() {
             "unknown field",
             SHORT_RUN.replace("phi_L = 1.0", "phi_Q = 1.0"),
             "phi_Q",
+        ),
+        (
+            "base cells not a whole number of blocks",
+            SHORT_RUN.replace("base_cells = [4, 4]", "base_cells = [4, 6]"),
+            "not a whole number of blocks",
         ),
         (
             "wrong type",

@@ -1,17 +1,22 @@
 //! Finite-volume throughput: a STREAM triad `a = b + s c` against (1) a hand-written
-//! 5-point diffusion update on a flat array and (2) the generic model-driven
-//! right-hand side (`solver::operators::rates`) with a linear-diffusion model, in
-//! bytes per second of minimal traffic (read ψ, write ∂ψ/∂t: 16 B per cell; the triad
-//! moves 24 B per element); and cell updates per second of the FV right-hand side for
-//! Allen–Cahn on uniform and adapted meshes. All single-threaded for a like-for-like
-//! ratio, which is printed after the criterion groups from medians measured in this run.
+//! 5-point diffusion update on a flat array, (2) the runtime's structured per-block
+//! diffusion kernel (`solver::operators::diffusion_block`) over every ghosted block of
+//! a uniform forest, (3) the ghost fill alone and (4) the generic model-driven
+//! right-hand side (`solver::operators::rates`, ghost fills included) with a
+//! linear-diffusion model, in bytes per second of minimal traffic (read ψ, write
+//! ∂ψ/∂t: 16 B per cell; the triad moves 24 B per element); and cell updates per
+//! second of the FV right-hand side for Allen–Cahn on uniform and adapted forests.
+//! All single-threaded for a like-for-like ratio, which is printed after the
+//! criterion groups from medians measured in this run.
 
 #[path = "../tests/solver_models/mod.rs"]
 mod solver_models;
 
 use criterion::{black_box, BenchmarkId, Criterion, Throughput};
-use onsager_runtime::solver::operators::{rates, Workspace};
-use onsager_runtime::solver::{BoundaryKind, CellMesh, Domain, Geometry};
+use onsager_runtime::mesh::{
+    fill_ghosts, BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, Mark,
+};
+use onsager_runtime::solver::operators::{diffusion_block, even_components, rates, Workspace};
 use solver_models::{AllenCahn, Diffusion};
 use std::time::Instant;
 
@@ -39,42 +44,74 @@ fn diffusion_5pt(u: &[f64], r: &mut [f64], n: usize, d_over_h2: f64) {
     }
 }
 
-fn uniform(n: usize) -> CellMesh<2> {
+/// Cells per block side of the bandwidth forest.
+const BLOCK: usize = 32;
+
+fn uniform(n: usize, block: usize) -> Forest<2> {
     let d = Domain {
         lo: [0.0, 0.0],
         hi: [1.0, 1.0],
-        base_cells: [n, n],
+        boundaries: [[Boundary::Wall; 2]; 2],
         geometry: Geometry::Cartesian,
-        boundary: [[BoundaryKind::Wall; 2]; 2],
     };
-    CellMesh::new(d, d.base_leaves()).unwrap()
+    Forest::uniform(d, [n / block, n / block], BlockLayout::new(block), 0).unwrap()
 }
 
-fn adapted(n: usize) -> CellMesh<2> {
+/// Base blocks of 16 cells, those near the circle r = 0.3 around (0, 0.5) refined once.
+fn adapted(n: usize) -> Forest<2> {
     let d = Domain {
         lo: [0.0, 0.0],
         hi: [1.0, 1.0],
-        base_cells: [n, n],
-        geometry: Geometry::Axisymmetric,
-        boundary: [
-            [BoundaryKind::Symmetry, BoundaryKind::Wall],
-            [BoundaryKind::Wall; 2],
+        boundaries: [
+            [Boundary::SymmetryAxis, Boundary::Wall],
+            [Boundary::Wall; 2],
         ],
+        geometry: Geometry::Axisymmetric,
     };
-    let leaves = d
-        .base_leaves()
-        .into_iter()
-        .flat_map(|k| {
-            let x = d.centre(&k);
+    let f = Forest::uniform(d, [n / 16, n / 16], BlockLayout::new(16), 0).unwrap();
+    let marks: Vec<Mark> = f
+        .ids()
+        .map(|id| {
+            let g = f.geometry(id);
+            let x = g.cell_hi(onsager_runtime::mesh::IVec([7, 7]));
             let r = (x[0] * x[0] + (x[1] - 0.5).powi(2)).sqrt();
             if (r - 0.3).abs() < 0.1 {
-                k.children().collect::<Vec<_>>()
+                Mark::Refine
             } else {
-                vec![k]
+                Mark::Keep
             }
         })
         .collect();
-    CellMesh::new(d, leaves).unwrap()
+    f.adapt(&marks)
+}
+
+fn sample(f: &Forest<2>, u: impl Fn([f64; 2]) -> f64) -> Vec<BlockData<2>> {
+    f.ids()
+        .map(|id| {
+            let g = f.geometry(id);
+            let mut b = BlockData::zeros(f.layout(), 1);
+            for c in f.layout().interior().iter() {
+                b.set(0, c, u(g.cell_centroid(c)));
+            }
+            b
+        })
+        .collect()
+}
+
+fn zeros(f: &Forest<2>) -> Vec<BlockData<2>> {
+    vec![BlockData::zeros(f.layout(), 1); f.len()]
+}
+
+fn cells(f: &Forest<2>) -> usize {
+    f.len() * f.layout().interior_cells()
+}
+
+/// The structured kernel over every block (ghosts already filled).
+fn block_sweep(f: &Forest<2>, u: &[BlockData<2>], r: &mut [BlockData<2>]) {
+    let dx = f.cell_size(0);
+    for (ub, rb) in u.iter().zip(r.iter_mut()) {
+        diffusion_block(f.layout(), dx, 1.0, ub.component(0), rb.component_mut(0));
+    }
 }
 
 fn median_secs(mut f: impl FnMut(), reps: usize) -> f64 {
@@ -112,14 +149,24 @@ fn main() {
             bch.iter(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)))
         });
         g.finish();
-        let mesh = uniform(GRID);
+        let forest = uniform(GRID, BLOCK);
+        let mut ub = sample(&forest, |x| (10.0 * x[0]).sin() * (7.0 * x[1]).cos());
+        let mut rb = zeros(&forest);
+        let comps = even_components(1);
+        fill_ghosts(&forest, &mut ub, &comps);
         let model = Diffusion { d: 1.0 };
-        let mut ws = Workspace::new(&mesh, 1);
-        let mut g = c.benchmark_group("bandwidth_generic");
+        let mut ws = Workspace::new(&forest, 1);
+        let mut g = c.benchmark_group("bandwidth_blocks");
         g.sample_size(10);
         g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
+        g.bench_function("diffusion_block_kernel", |bch| {
+            bch.iter(|| block_sweep(&forest, &ub, &mut rb))
+        });
+        g.bench_function("ghost_fill", |bch| {
+            bch.iter(|| fill_ghosts(&forest, &mut ub, &comps))
+        });
         g.bench_function("diffusion_fv_generic", |bch| {
-            bch.iter(|| rates(&model, &mesh, &u, 0.0, None, &mut ws, &mut r))
+            bch.iter(|| rates(&model, &forest, &mut ub, 0.0, None, &mut ws, &mut rb))
         });
         g.finish();
 
@@ -129,20 +176,16 @@ fn main() {
             kappa: 1e-3,
             m: 1.0,
         };
-        for (name, m) in [
-            ("uniform_256", uniform(256)),
+        for (name, f) in [
+            ("uniform_256", uniform(256, 16)),
             ("adapted_axisym_128", adapted(128)),
         ] {
-            let u: Vec<f64> = m
-                .centres
-                .iter()
-                .map(|x| 0.5 + 0.3 * (7.0 * x[0]).sin())
-                .collect();
-            let mut out = vec![0.0; m.len()];
-            let mut ws = Workspace::new(&m, 1);
-            g.throughput(Throughput::Elements(m.len() as u64));
-            g.bench_with_input(BenchmarkId::new("allen_cahn", name), &m, |bch, m| {
-                bch.iter(|| rates(&ac, m, &u, 0.0, None, &mut ws, &mut out))
+            let mut u = sample(&f, |x| 0.5 + 0.3 * (7.0 * x[0]).sin());
+            let mut out = zeros(&f);
+            let mut ws = Workspace::new(&f, 1);
+            g.throughput(Throughput::Elements(cells(&f) as u64));
+            g.bench_with_input(BenchmarkId::new("allen_cahn", name), &f, |bch, f| {
+                bch.iter(|| rates(&ac, f, &mut u, 0.0, None, &mut ws, &mut out))
             });
         }
         g.finish();
@@ -151,19 +194,32 @@ fn main() {
         // Ratios from medians measured here, in the same process.
         let t_triad = median_secs(|| triad(&mut a, &b, &cc, black_box(3.0)), 15);
         let t_hand = median_secs(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)), 15);
-        let t_fv = median_secs(|| rates(&model, &mesh, &u, 0.0, None, &mut ws, &mut r), 7);
+        let t_block = median_secs(|| block_sweep(&forest, &ub, &mut rb), 15);
+        let t_ghost = median_secs(|| fill_ghosts(&forest, &mut ub, &comps), 7);
+        let t_fv = median_secs(
+            || rates(&model, &forest, &mut ub, 0.0, None, &mut ws, &mut rb),
+            7,
+        );
+        let cells = (GRID * GRID) as f64;
         let bw_triad = 24.0 * STREAM_N as f64 / t_triad;
-        let bw_hand = 16.0 * (GRID * GRID) as f64 / t_hand;
-        let bw_fv = 16.0 * (GRID * GRID) as f64 / t_fv;
+        let bw = |t: f64| 16.0 * cells / t;
+        let pct = |t: f64| 100.0 * bw(t) / bw_triad;
         println!(
             "STREAM triad {:.2} GB/s; hand 5-point diffusion {:.2} GB/s ({:.0}% of triad); \
+             structured block kernel ({BLOCK}² blocks) {:.2} GB/s ({:.0}% of triad); \
+             ghost fill {:.3e} s ({:.2} GB/s-equivalent, {:.0}%); \
              generic FV diffusion {:.2} GB/s ({:.0}% of triad), {:.3e} cells/s",
             bw_triad / 1e9,
-            bw_hand / 1e9,
-            100.0 * bw_hand / bw_triad,
-            bw_fv / 1e9,
-            100.0 * bw_fv / bw_triad,
-            (GRID * GRID) as f64 / t_fv
+            bw(t_hand) / 1e9,
+            pct(t_hand),
+            bw(t_block) / 1e9,
+            pct(t_block),
+            t_ghost,
+            bw(t_ghost) / 1e9,
+            pct(t_ghost),
+            bw(t_fv) / 1e9,
+            pct(t_fv),
+            cells / t_fv
         );
     });
 }

@@ -26,9 +26,9 @@
 //! values = { phi = 1.0 }
 //! ```
 
+use crate::mesh::{self, BlockLayout, Boundary, Domain, Forest, GHOSTS};
 use crate::model::ModelInfo;
-use crate::solver::adapt::RegridPolicy;
-use crate::solver::{BoundaryKind, Domain, Geometry, Integrator, StepOptions};
+use crate::solver::{Integrator, RegridPolicy, StepOptions};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -69,6 +69,49 @@ pub struct RunConfig {
     pub initial: InitialConfig,
 }
 
+/// Kind of a domain side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryKind {
+    /// Impermeable wall: zero normal flux and `n·∇ψ = 0`.
+    Wall,
+    /// Mirror symmetry: the axis r = 0 of an axisymmetric domain.
+    Symmetry,
+    /// Periodic: the side is glued to the opposite one.
+    Periodic,
+}
+
+impl BoundaryKind {
+    /// The mesh layer's boundary.
+    pub fn boundary(self) -> Boundary {
+        match self {
+            BoundaryKind::Wall => Boundary::Wall,
+            BoundaryKind::Symmetry => Boundary::SymmetryAxis,
+            BoundaryKind::Periodic => Boundary::Periodic,
+        }
+    }
+}
+
+/// Coordinate system of the domain.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Geometry {
+    /// Plain Cartesian coordinates.
+    Cartesian,
+    /// Axisymmetric (r, z): axis 0 is r ≥ 0; volumes per radian.
+    Axisymmetric,
+}
+
+impl Geometry {
+    /// The mesh layer's metric.
+    pub fn metric(self) -> mesh::Geometry {
+        match self {
+            Geometry::Cartesian => mesh::Geometry::Cartesian,
+            Geometry::Axisymmetric => mesh::Geometry::Axisymmetric,
+        }
+    }
+}
+
 /// The box.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -82,7 +125,8 @@ pub struct DomainConfig {
     pub lo: Option<Vec<f64>>,
     /// Upper corner, m, one entry per dimension. Required.
     pub hi: Vec<f64>,
-    /// Level-0 cells per axis (each positive). Required.
+    /// Level-0 cells per axis (each a positive multiple of `mesh.block_cells`).
+    /// Required.
     pub base_cells: Vec<usize>,
     /// Per axis `[low side, high side]`, each `wall`, `symmetry` or `periodic`.
     /// Default: walls, except `symmetry` at r = 0 in axisymmetric geometry.
@@ -98,6 +142,10 @@ fn default_geometry() -> Geometry {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeshConfig {
+    /// Cells per block side (even, at least 4); every level-0 block holds
+    /// `block_cells^D` cells. Default 8.
+    #[serde(default = "default_block_cells")]
+    pub block_cells: usize,
     /// Deepest refinement level above the base grid. Default 0 (uniform).
     #[serde(default)]
     pub max_level: u8,
@@ -108,14 +156,19 @@ pub struct MeshConfig {
     /// `[0.01, 0.99]`.
     #[serde(default = "default_band")]
     pub band: [f64; 2],
-    /// Refine where `h |∇ψ|` of any field exceeds this (dimensionless). Default: off.
+    /// Refine where any field jumps by more than this across a cell face (≈ `h |∇ψ|`,
+    /// in the field's units). Default: off.
     #[serde(default)]
     pub gradient_threshold: Option<f64>,
-    /// Buffer of cells added around flagged cells. Default 2.
+    /// Buffer of cells around flagged cells within which a block is refined (at most
+    /// 2, the ghost width). Default 2.
     #[serde(default = "default_buffer")]
     pub buffer: usize,
 }
 
+fn default_block_cells() -> usize {
+    8
+}
 fn default_regrid_every() -> u64 {
     5
 }
@@ -129,6 +182,7 @@ fn default_buffer() -> usize {
 impl Default for MeshConfig {
     fn default() -> Self {
         MeshConfig {
+            block_cells: default_block_cells(),
             max_level: 0,
             regrid_every: default_regrid_every(),
             band: default_band(),
@@ -358,9 +412,22 @@ impl RunConfig {
                 ));
             }
         }
+        let bc = self.mesh.block_cells;
+        let block_ok = bc.is_multiple_of(2) && bc >= 2 * GHOSTS;
+        if !block_ok {
+            e.push(format!(
+                "mesh.block_cells {bc} must be even and at least {}",
+                2 * GHOSTS
+            ));
+        }
         for (a, &n) in d.base_cells.iter().enumerate() {
             if n == 0 {
                 e.push(format!("domain.base_cells[{a}] is 0; it must be positive"));
+            } else if block_ok && !n.is_multiple_of(bc) {
+                e.push(format!(
+                    "domain.base_cells[{a}] = {n} is not a whole number of blocks of \
+                     mesh.block_cells = {bc}"
+                ));
             }
         }
         if let Some(b) = &d.boundary {
@@ -412,11 +479,17 @@ impl RunConfig {
                 e.push(format!("mesh.gradient_threshold {t} must be positive"));
             }
         }
-        if m.max_level > crate::solver::cells::MAX_LEVEL {
+        if m.max_level > mesh::MAX_LEVEL {
             e.push(format!(
                 "mesh.max_level {} above the supported {}",
                 m.max_level,
-                crate::solver::cells::MAX_LEVEL
+                mesh::MAX_LEVEL
+            ));
+        }
+        if m.buffer > GHOSTS {
+            e.push(format!(
+                "mesh.buffer {} above the ghost width {GHOSTS}",
+                m.buffer
             ));
         }
         let t = &self.time;
@@ -549,19 +622,39 @@ impl RunConfig {
         let out = Domain {
             lo: std::array::from_fn(|a| lo[a]),
             hi: std::array::from_fn(|a| d.hi[a]),
-            base_cells: std::array::from_fn(|a| d.base_cells[a]),
-            geometry: d.geometry,
-            boundary: std::array::from_fn(|a| match &d.boundary {
-                Some(b) => b[a],
-                None if a == 0 && d.geometry == Geometry::Axisymmetric && lo[0] == 0.0 => {
-                    [BoundaryKind::Symmetry, BoundaryKind::Wall]
-                }
-                None => [BoundaryKind::Wall; 2],
+            geometry: d.geometry.metric(),
+            boundaries: std::array::from_fn(|a| {
+                let sides = match &d.boundary {
+                    Some(b) => b[a],
+                    None if a == 0 && d.geometry == Geometry::Axisymmetric && lo[0] == 0.0 => {
+                        [BoundaryKind::Symmetry, BoundaryKind::Wall]
+                    }
+                    None => [BoundaryKind::Wall; 2],
+                };
+                sides.map(BoundaryKind::boundary)
             }),
         };
         out.validate()
-            .map_err(|e| ConfigError(vec![format!("domain: {}", e.0)]))?;
+            .map_err(|e| ConfigError(vec![format!("domain: {e}")]))?;
         Ok(out)
+    }
+
+    /// The level-0 forest: `base_cells / block_cells` root blocks per axis (call
+    /// [`RunConfig::validate`] first).
+    pub fn forest<const D: usize>(&self) -> Result<Forest<D>, ConfigError> {
+        let domain = self.domain::<D>()?;
+        let bc = self.mesh.block_cells;
+        let roots: [usize; D] = std::array::from_fn(|a| self.domain.base_cells[a] / bc.max(1));
+        let layout = if bc.is_multiple_of(2) && bc >= 2 * GHOSTS {
+            BlockLayout::new(bc)
+        } else {
+            return Err(ConfigError(vec![format!(
+                "mesh.block_cells {bc} must be even and at least {}",
+                2 * GHOSTS
+            )]));
+        };
+        Forest::uniform(domain, roots, layout, 0)
+            .map_err(|e| ConfigError(vec![format!("mesh: {e}")]))
     }
 
     /// Stepping options.

@@ -1,39 +1,27 @@
 //! Output files are well formed: the `.vtu` document is balanced XML whose arrays hold
 //! one value per cell (values round-tripping exactly), `level` and `block` agree with
-//! the mesh; the CSV has a header and one row per call with matching column counts;
+//! the forest; the CSV has a header and one row per call with matching column counts;
 //! no temporary file is left behind.
 
 #[path = "solver_models/mod.rs"]
 mod solver_models;
 
 use onsager_runtime::io::{csv::CsvSeries, vtk};
-use onsager_runtime::solver::{BoundaryKind, CellMesh, Domain, Geometry, Simulation};
+use onsager_runtime::mesh::{BlockData, Forest, Geometry};
+use onsager_runtime::solver::Simulation;
 use onsager_runtime::Model;
-use solver_models::CahnHilliard;
+use solver_models::{base_forest, refine_where, sample, unit_square, CahnHilliard};
 
-fn mesh() -> CellMesh<2> {
-    let d = Domain {
-        lo: [0.0, 0.0],
-        hi: [1.0, 1.0],
-        base_cells: [4, 4],
-        geometry: Geometry::Axisymmetric,
-        boundary: [
-            [BoundaryKind::Symmetry, BoundaryKind::Wall],
-            [BoundaryKind::Wall; 2],
-        ],
-    };
-    let leaves = d
-        .base_leaves()
-        .into_iter()
-        .flat_map(|k| {
-            if k.index == [1, 2] {
-                k.children().collect::<Vec<_>>()
-            } else {
-                vec![k]
-            }
-        })
-        .collect();
-    CellMesh::new(d, leaves).unwrap()
+/// 4 × 4 blocks of 4 × 4 cells with root block (1, 2) refined once.
+fn forest() -> Forest<2> {
+    let f = base_forest(unit_square(Geometry::Axisymmetric, false), [16, 16], 4);
+    refine_where(&f, |x| {
+        (x[0] - 0.375).abs() < 0.1 && (x[1] - 0.625).abs() < 0.1
+    })
+}
+
+fn cells(f: &Forest<2>) -> usize {
+    f.len() * f.layout().interior_cells()
 }
 
 /// Check tags nest properly; return the (name, body) of every `DataArray`.
@@ -76,20 +64,31 @@ fn parse(xml: &str) -> Vec<(String, String)> {
 
 #[test]
 fn vtu_is_well_formed_and_exact() {
-    let mesh = mesh();
+    let f = forest();
     let model = CahnHilliard {
         w: 1.0,
         kappa: 1.0,
         l: 1.0,
     };
     let info = Model::<2>::info(&model);
-    let state: Vec<f64> = (0..mesh.len())
-        .map(|c| 0.1 + (c as f64).sqrt() / 7.0)
+    let ncells = cells(&f);
+    let mut state: Vec<f64> = Vec::new();
+    let blocks: Vec<BlockData<2>> = f
+        .ids()
+        .map(|_| {
+            let mut b = BlockData::zeros(f.layout(), 1);
+            for c in f.layout().interior().iter() {
+                let v = 0.1 + (state.len() as f64).sqrt() / 7.0;
+                b.set(0, c, v);
+                state.push(v);
+            }
+            b
+        })
         .collect();
     let dir = std::env::temp_dir().join(format!("onsager-vtu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("out_0001.vtu");
-    vtk::write_vtu(&path, &mesh, info, &state, 0.25).unwrap();
+    vtk::write_vtu(&path, &f, &blocks, info, 0.25).unwrap();
     vtk::write_pvd(&dir.join("out.pvd"), &[(0.25, "out_0001.vtu".into())]).unwrap();
     let names: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
@@ -101,7 +100,7 @@ fn vtu_is_well_formed_and_exact() {
         "only the two outputs, no temporary files: {names:?}"
     );
     let xml = std::fs::read_to_string(&path).unwrap();
-    assert!(xml.contains(&format!("NumberOfCells=\"{}\"", mesh.len())));
+    assert!(xml.contains(&format!("NumberOfCells=\"{ncells}\"")));
     let arrays = parse(&xml);
     let get = |n: &str| -> Vec<String> {
         arrays
@@ -114,52 +113,61 @@ fn vtu_is_well_formed_and_exact() {
             .collect()
     };
     let c: Vec<f64> = get("c").iter().map(|s| s.parse().unwrap()).collect();
-    assert_eq!(c.len(), mesh.len());
+    assert_eq!(c.len(), ncells);
     assert!(c
         .iter()
         .zip(&state)
         .all(|(a, b)| a.to_bits() == b.to_bits()));
     let level: Vec<u8> = get("level").iter().map(|s| s.parse().unwrap()).collect();
+    let per_block = f.layout().interior_cells();
     assert_eq!(
         level,
-        mesh.leaves.iter().map(|k| k.level).collect::<Vec<_>>()
+        f.leaves()
+            .iter()
+            .flat_map(|k| std::iter::repeat_n(k.level, per_block))
+            .collect::<Vec<_>>()
     );
+    assert_eq!(f.len(), 15 + 4);
+    assert_eq!(level.iter().filter(|&&l| l == 1).count(), 4 * per_block);
     let block: Vec<usize> = get("block").iter().map(|s| s.parse().unwrap()).collect();
-    assert!(block.iter().all(|&b| b < 16));
-    assert_eq!(block.iter().filter(|&&b| b == 2 * 4 + 1).count(), 4);
-    assert_eq!(get("connectivity").len(), 4 * mesh.len());
-    assert_eq!(get("types").len(), mesh.len());
+    assert_eq!(
+        block,
+        (0..f.len())
+            .flat_map(|b| std::iter::repeat_n(b, per_block))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(get("connectivity").len(), 4 * ncells);
+    assert_eq!(get("types").len(), ncells);
     let pts: Vec<f64> = arrays
         .iter()
-        .find(|a| a.0.is_empty() && a.1.split_whitespace().count() == 12 * mesh.len())
+        .find(|a| a.0.is_empty() && a.1.split_whitespace().count() == 12 * ncells)
         .expect("points array")
         .1
         .split_whitespace()
         .map(|s| s.parse().unwrap())
         .collect();
-    // Every quad's area equals its cell's h_r h_z.
+    // Every quad's area equals its cell's h_r h_z, and the quads tile the domain.
+    let mut area = 0.0;
     for (cell, p) in pts.chunks(12).enumerate() {
-        let h = mesh.domain.cell_size(mesh.leaves[cell].level);
+        let h = f.cell_size(f.leaves()[cell / per_block].level);
         assert!(((p[3] - p[0]) * (p[7] - p[4]) - h[0] * h[1]).abs() < 1e-15);
+        area += (p[3] - p[0]) * (p[7] - p[4]);
     }
+    assert!((area - 1.0).abs() < 1e-12);
     parse(&std::fs::read_to_string(dir.join("out.pvd")).unwrap());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn csv_rows_match_the_header() {
-    let mesh = mesh();
+    let f = forest();
     let model = CahnHilliard {
         w: 1.0,
         kappa: 1e-3,
         l: 1.0,
     };
-    let state: Vec<f64> = mesh
-        .centres
-        .iter()
-        .map(|x| 0.5 + 0.2 * (4.0 * x[1]).cos())
-        .collect();
-    let mut sim = Simulation::new(model, mesh, state).unwrap();
+    let state = sample(&f, |x| 0.5 + 0.2 * (4.0 * x[1]).cos());
+    let mut sim = Simulation::new(model, f, state).unwrap();
     let dir = std::env::temp_dir().join(format!("onsager-csv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("series.csv");
@@ -193,7 +201,7 @@ fn csv_rows_match_the_header() {
         assert_eq!(cols[1].parse::<u64>().unwrap(), i as u64);
         assert_eq!(cols[3].parse::<f64>().unwrap(), totals[i].free_energy);
         assert_eq!(cols[4].parse::<f64>().unwrap(), totals[i].species[0].1);
-        assert_eq!(&cols[5..], &["15", "4", "0"]);
+        assert_eq!(&cols[5..], &["240", "64", "0"]);
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -64,9 +64,12 @@ fn parses_and_validates() {
     cfg.validate(info(), 2).unwrap();
     let d = cfg.domain::<2>().unwrap();
     assert_eq!(
-        d.boundary[0][0],
-        onsager_runtime::solver::BoundaryKind::Symmetry
+        d.boundaries[0][0],
+        onsager_runtime::mesh::Boundary::SymmetryAxis
     );
+    assert_eq!(cfg.mesh.block_cells, 8);
+    let f = cfg.forest::<2>().unwrap();
+    assert_eq!((f.roots(), f.layout().n, f.len()), ([1, 1], 8, 1));
     assert_eq!(cfg.time.cfl, 0.9);
     assert_eq!(cfg.mesh.band, [0.01, 0.99]);
 }
@@ -113,6 +116,47 @@ fn bad_values_are_all_reported() {
         cfg.validate(info(), 3).is_err(),
         "axisymmetric needs 2 dimensions"
     );
+}
+
+#[test]
+fn block_size_is_validated() {
+    let with = |block: &str, base: &str| {
+        let text = DROP
+            .replace(
+                "max_level = 2",
+                &format!("max_level = 2\nblock_cells = {block}"),
+            )
+            .replace("base_cells = [8, 8]", base);
+        RunConfig::from_toml_str(&text).unwrap()
+    };
+    let ok = with("4", "base_cells = [12, 8]");
+    ok.validate(info(), 2).unwrap();
+    assert_eq!(ok.forest::<2>().unwrap().roots(), [3, 2]);
+    let odd = with("5", "base_cells = [10, 10]")
+        .validate(info(), 2)
+        .unwrap_err();
+    assert!(
+        odd.to_string().contains("mesh.block_cells 5 must be even"),
+        "{odd}"
+    );
+    let small = with("2", "base_cells = [8, 8]")
+        .validate(info(), 2)
+        .unwrap_err();
+    assert!(small.to_string().contains("at least 4"), "{small}");
+    let partial = with("4", "base_cells = [8, 10]")
+        .validate(info(), 2)
+        .unwrap_err();
+    assert!(
+        partial
+            .to_string()
+            .contains("domain.base_cells[1] = 10 is not a whole number of blocks"),
+        "{partial}"
+    );
+    assert_eq!(partial.0.len(), 1);
+    let mut buffered = RunConfig::from_toml_str(DROP).unwrap();
+    buffered.mesh.buffer = 3;
+    let err = buffered.validate(info(), 2).unwrap_err();
+    assert!(err.to_string().contains("mesh.buffer 3"), "{err}");
 }
 
 #[test]

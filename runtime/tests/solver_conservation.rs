@@ -4,21 +4,19 @@
 
 mod solver_models;
 
-use onsager_runtime::solver::adapt::RegridPolicy;
-use onsager_runtime::solver::{
-    BoundaryKind, Domain, Geometry, Integrator, Simulation, StepOptions,
-};
+use onsager_runtime::mesh::{Forest, Geometry};
+use onsager_runtime::solver::{Integrator, RegridPolicy, Simulation, StepOptions};
 use onsager_runtime::Model;
-use solver_models::{CahnHilliard, Diffusion};
+use solver_models::{base_forest, unit_square, CahnHilliard, Diffusion};
 
-fn run_drift<M: Model<2>>(model: M, domain: Domain<2>, initial: impl Fn([f64; 2], &mut [f64])) {
+fn run_drift<M: Model<2>>(model: M, base: Forest<2>, initial: impl Fn([f64; 2], &mut [f64])) {
     let policy = RegridPolicy {
         max_level: 2,
         band: [0.01, 0.99],
         gradient_threshold: Some(0.02),
         buffer: 1,
     };
-    let mut sim = Simulation::with_initial(model, domain, Some(policy), initial).unwrap();
+    let mut sim = Simulation::with_initial(model, base, Some(policy), initial).unwrap();
     sim.options = StepOptions {
         integrator: Integrator::SspRk2,
         cfl: 0.9,
@@ -29,9 +27,9 @@ fn run_drift<M: Model<2>>(model: M, domain: Domain<2>, initial: impl Fn([f64; 2]
     let mut changes = 0;
     let mut worst: f64 = 0.0;
     for _ in 0..1000 {
-        let before = sim.mesh().leaves.clone();
+        let before = sim.forest().leaves().to_vec();
         sim.advance(f64::INFINITY).unwrap();
-        if sim.mesh().leaves != before {
+        if sim.forest().leaves() != before.as_slice() {
             changes += 1;
         }
         let m = sim.totals().species[0].1;
@@ -40,7 +38,7 @@ fn run_drift<M: Model<2>>(model: M, domain: Domain<2>, initial: impl Fn([f64; 2]
     eprintln!(
         "{}: {changes} mesh changes, cells per level {:?}, worst relative drift {worst:e}",
         sim.model.info().name,
-        sim.mesh().cells_per_level()
+        sim.cells_per_level()
     );
     assert!(
         changes >= 3,
@@ -51,16 +49,7 @@ fn run_drift<M: Model<2>>(model: M, domain: Domain<2>, initial: impl Fn([f64; 2]
 
 #[test]
 fn diffusion_axisymmetric_mass_is_conserved_across_regrids() {
-    let domain = Domain {
-        lo: [0.0, 0.0],
-        hi: [1.0, 1.0],
-        base_cells: [8, 8],
-        geometry: Geometry::Axisymmetric,
-        boundary: [
-            [BoundaryKind::Symmetry, BoundaryKind::Wall],
-            [BoundaryKind::Wall; 2],
-        ],
-    };
+    let domain = base_forest(unit_square(Geometry::Axisymmetric, false), [8, 8], 4);
     run_drift(Diffusion { d: 1.0 }, domain, |x, out| {
         let r = (x[0] * x[0] + (x[1] - 0.5).powi(2)).sqrt();
         out[0] = 1.0 + 0.5 * (1.0 - ((r - 0.25) / 0.03).tanh());
@@ -69,13 +58,7 @@ fn diffusion_axisymmetric_mass_is_conserved_across_regrids() {
 
 #[test]
 fn cahn_hilliard_periodic_mass_is_conserved_across_regrids() {
-    let domain = Domain {
-        lo: [0.0, 0.0],
-        hi: [1.0, 1.0],
-        base_cells: [8, 8],
-        geometry: Geometry::Cartesian,
-        boundary: [[BoundaryKind::Periodic; 2]; 2],
-    };
+    let domain = base_forest(unit_square(Geometry::Cartesian, true), [8, 8], 4);
     // Steep profile and strong diffusion so the interface region changes over the run.
     run_drift(
         CahnHilliard {

@@ -1,33 +1,15 @@
 //! Free energy is non-increasing for Allen–Cahn and Cahn–Hilliard without flow, from
 //! seeded random initial data, on uniform Cartesian (periodic) and axisymmetric
-//! meshes: the discrete energy is the one whose variation the potentials are, so each
+//! block forests: the discrete energy is the one whose variation the potentials are, so each
 //! explicit step within the stable Δt is a discrete gradient-flow step.
 
 mod solver_models;
 
-use onsager_runtime::solver::{
-    BoundaryKind, CellMesh, Domain, Geometry, Integrator, Simulation, StepOptions,
-};
+use onsager_runtime::mesh::{BlockData, Geometry};
+use onsager_runtime::solver::{Integrator, Simulation, StepOptions};
 use onsager_runtime::Model;
 use rand::{Rng, SeedableRng};
-use solver_models::{AllenCahn, CahnHilliard};
-
-fn domain(geometry: Geometry) -> Domain<2> {
-    let b = match geometry {
-        Geometry::Cartesian => [[BoundaryKind::Periodic; 2]; 2],
-        Geometry::Axisymmetric => [
-            [BoundaryKind::Symmetry, BoundaryKind::Wall],
-            [BoundaryKind::Wall; 2],
-        ],
-    };
-    Domain {
-        lo: [0.0, 0.0],
-        hi: [1.0, 1.0],
-        base_cells: [24, 24],
-        geometry,
-        boundary: b,
-    }
-}
+use solver_models::{base_forest, unit_square, AllenCahn, CahnHilliard};
 
 fn check<M: Model<2>>(
     model: M,
@@ -36,13 +18,23 @@ fn check<M: Model<2>>(
     steps: usize,
     seed: u64,
 ) {
-    let d = domain(geometry);
-    let mesh = CellMesh::new(d, d.base_leaves()).unwrap();
+    let forest = base_forest(
+        unit_square(geometry, geometry == Geometry::Cartesian),
+        [24, 24],
+        8,
+    );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let state: Vec<f64> = (0..mesh.len())
-        .map(|_| 0.5 + rng.gen_range(-0.3..0.3))
+    let state: Vec<BlockData<2>> = forest
+        .ids()
+        .map(|_| {
+            let mut b = BlockData::zeros(forest.layout(), 1);
+            for c in forest.layout().interior().iter() {
+                b.set(0, c, 0.5 + rng.gen_range(-0.3..0.3));
+            }
+            b
+        })
         .collect();
-    let mut sim = Simulation::new(model, mesh, state).unwrap();
+    let mut sim = Simulation::new(model, forest, state).unwrap();
     sim.options = StepOptions {
         integrator,
         cfl: 0.9,

@@ -1,51 +1,22 @@
 //! Method of manufactured solutions: diffusion and Allen–Cahn on uniform and adapted
-//! meshes, Cartesian and axisymmetric, with analytic source terms; the observed order
+//! block forests, Cartesian and axisymmetric, with analytic source terms; the observed order
 //! of the volume-weighted L2 error over three resolutions must be 2 ± 0.2.
 
 mod solver_models;
 
-use onsager_runtime::solver::{
-    BoundaryKind, CellKey, CellMesh, Domain, Geometry, Integrator, Simulation, StepOptions,
-};
+use onsager_runtime::mesh::Geometry;
+use onsager_runtime::solver::{Integrator, Simulation, StepOptions};
 use onsager_runtime::Model;
-use solver_models::{AllenCahn, Diffusion};
+use solver_models::{
+    base_forest, integrate, refine_where, sample, unit_square, AllenCahn, Diffusion,
+};
 use std::f64::consts::PI;
 use std::sync::Arc;
 
 const T_END: f64 = 0.02;
 
-fn domain(n: usize, geometry: Geometry) -> Domain<2> {
-    let low = match geometry {
-        Geometry::Cartesian => BoundaryKind::Wall,
-        Geometry::Axisymmetric => BoundaryKind::Symmetry,
-    };
-    Domain {
-        lo: [0.0, 0.0],
-        hi: [1.0, 1.0],
-        base_cells: [n, n],
-        geometry,
-        boundary: [
-            [low, BoundaryKind::Wall],
-            [BoundaryKind::Wall, BoundaryKind::Wall],
-        ],
-    }
-}
-
-/// Level-0 cells, with those whose centre lies in a disc off the centre split once.
-fn leaves(d: &Domain<2>, adapted: bool) -> Vec<CellKey<2>> {
-    d.base_leaves()
-        .into_iter()
-        .flat_map(|k| {
-            let x = d.centre(&k);
-            let inside = (x[0] - 0.35).powi(2) + (x[1] - 0.6).powi(2) < 0.3f64.powi(2);
-            if adapted && inside {
-                k.children().collect::<Vec<_>>()
-            } else {
-                vec![k]
-            }
-        })
-        .collect()
-}
+/// Cells per block side.
+const BLOCK: usize = 4;
 
 /// The manufactured field `a + b cos(πx) cos(πy) e^{−t}` (x = r in axisymmetric
 /// geometry): zero normal derivative on every wall and on the axis.
@@ -77,13 +48,9 @@ impl Manufactured {
 }
 
 fn l2_error<M: Model<2>>(sim: &Simulation<2, M>, exact: impl Fn([f64; 2]) -> f64) -> f64 {
-    let mesh = sim.mesh();
-    let (mut e2, mut v) = (0.0, 0.0);
-    for c in 0..mesh.len() {
-        let e = sim.state()[c] - exact(mesh.centres[c]);
-        e2 += mesh.volumes[c] * e * e;
-        v += mesh.volumes[c];
-    }
+    let f = sim.forest();
+    let e2 = integrate(f, |b, c, x| (sim.blocks()[b].get(0, c) - exact(x)).powi(2));
+    let v = integrate(f, |_, _, _| 1.0);
     (e2 / v).sqrt()
 }
 
@@ -97,10 +64,16 @@ fn run<M: Model<2>>(
     u: Manufactured,
     source: SourceFn,
 ) -> f64 {
-    let d = domain(n, geometry);
-    let mesh = CellMesh::new(d, leaves(&d, adapted)).unwrap();
-    let state: Vec<f64> = mesh.centres.iter().map(|&x| u.value(x, 0.0)).collect();
-    let mut sim = Simulation::new(model, mesh, state).unwrap();
+    let mut forest = base_forest(unit_square(geometry, false), [n, n], BLOCK);
+    if adapted {
+        // The quadrant r < 1/2, z > 1/2 one level finer at every resolution: its
+        // coarse–fine faces at r = 1/2 and z = 1/2 cross the steepest part of u.
+        forest = refine_where(&forest, |x| x[0] < 0.5 && x[1] > 0.5);
+        assert_eq!(forest.max_level(), 1);
+        assert!(!forest.coarse_fine_faces().is_empty());
+    }
+    let state = sample(&forest, |x| u.value(x, 0.0));
+    let mut sim = Simulation::new(model, forest, state).unwrap();
     sim.options = StepOptions {
         integrator: Integrator::SspRk3,
         cfl: 0.8,

@@ -3,19 +3,34 @@
 
 mod solver_models;
 
-use onsager_runtime::solver::{
-    BoundaryKind, CellMesh, Domain, Geometry, Integrator, Simulation, SolverError, StepOptions,
+use onsager_runtime::mesh::{
+    BlockData, BlockId, BlockLayout, Boundary, Domain, Forest, Geometry, IVec,
 };
+use onsager_runtime::solver::{Integrator, Simulation, SolverError, StepOptions};
 use solver_models::AllenCahn;
 
-fn domain() -> Domain<2> {
-    Domain {
+/// A 2 × 1 box of 8 × 4 cells in blocks of 4.
+fn forest() -> Forest<2> {
+    let d = Domain {
         lo: [0.0, 0.0],
         hi: [2.0, 1.0],
-        base_cells: [8, 4],
+        boundaries: [[Boundary::Wall; 2]; 2],
         geometry: Geometry::Cartesian,
-        boundary: [[BoundaryKind::Wall; 2]; 2],
-    }
+    };
+    Forest::uniform(d, [2, 1], BlockLayout::new(4), 0).unwrap()
+}
+
+fn filled(f: &Forest<2>, v: impl Fn([f64; 2]) -> f64) -> Vec<BlockData<2>> {
+    f.ids()
+        .map(|id| {
+            let g = f.geometry(id);
+            let mut b = BlockData::zeros(f.layout(), 1);
+            for c in f.layout().interior().iter() {
+                b.set(0, c, v(g.cell_centroid(c)));
+            }
+            b
+        })
+        .collect()
 }
 
 const MODEL: AllenCahn = AllenCahn {
@@ -26,47 +41,43 @@ const MODEL: AllenCahn = AllenCahn {
 
 #[test]
 fn injected_nan_is_reported_with_field_cell_and_time() {
-    let d = domain();
-    let mesh = CellMesh::new(d, d.base_leaves()).unwrap();
-    let bad = 13;
-    let mut state = vec![0.5; mesh.len()];
-    state[bad] = f64::NAN;
-    let key = mesh.leaves[bad];
-    let centre = mesh.centres[bad];
-    let mut sim = Simulation::new(MODEL, mesh, state).unwrap();
+    let f = forest();
+    let mut state = filled(&f, |_| 0.5);
+    // Cell (1, 2) of the second block: global cell (5, 2).
+    let bad = IVec([1, 2]);
+    state[1].set(0, bad, f64::NAN);
+    let centre = f.geometry(BlockId(1)).cell_centroid(bad);
+    let mut sim = Simulation::new(MODEL, f, state).unwrap();
     sim.set_clock(2.5, 7, 0.1);
     match sim.check_finite() {
         Err(SolverError::NonFinite {
             field,
+            level,
             cell,
+            block,
             coord,
             time,
             step,
             ..
         }) => {
             assert_eq!(field, "phi");
-            assert_eq!((cell.level, &cell.index[..2]), (key.level, &key.index[..]));
+            assert_eq!((level, &cell[..], block), (0, &[5i64, 2][..], 1));
             assert_eq!(coord, centre.to_vec());
             assert_eq!((time, step), (2.5, 7));
         }
         other => panic!("expected a non-finite error, got {other:?}"),
     }
     let msg = sim.check_finite().unwrap_err().to_string();
-    for part in ["`phi`", &format!("{:?}", key.index), "time 2.5e0", "step 7"] {
+    for part in ["`phi`", "[5, 2]", "(block 1)", "time 2.5e0", "step 7"] {
         assert!(msg.contains(part), "message `{msg}` lacks `{part}`");
     }
 }
 
 #[test]
 fn explicit_instability_stops_the_run() {
-    let d = domain();
-    let mesh = CellMesh::new(d, d.base_leaves()).unwrap();
-    let state: Vec<f64> = mesh
-        .centres
-        .iter()
-        .map(|x| 0.5 + 0.1 * (3.0 * x[0]).sin())
-        .collect();
-    let mut sim = Simulation::new(MODEL, mesh, state).unwrap();
+    let f = forest();
+    let state = filled(&f, |x| 0.5 + 0.1 * (3.0 * x[0]).sin());
+    let mut sim = Simulation::new(MODEL, f, state).unwrap();
     sim.options = StepOptions {
         integrator: Integrator::ForwardEuler,
         dt_fixed: Some(50.0),

@@ -1,36 +1,25 @@
 //! Restart and determinism: a run checkpointed halfway and restored continues bit for
 //! bit (identical checkpoint bytes at the end, regridding included), and the same run
-//! on 1 and 2 threads gives identical bytes.
+//! on 1, 2 and 4 threads gives identical bytes.
 
 mod solver_models;
 
 use onsager_runtime::io::checkpoint;
-use onsager_runtime::solver::adapt::RegridPolicy;
-use onsager_runtime::solver::{
-    BoundaryKind, Domain, Geometry, Integrator, Simulation, StepOptions,
-};
-use solver_models::Diffusion;
+use onsager_runtime::mesh::Geometry;
+use onsager_runtime::solver::{Integrator, RegridPolicy, Simulation, StepOptions};
+use solver_models::{base_forest, unit_square, Diffusion};
 
 const MODEL: Diffusion = Diffusion { d: 1.0 };
 
 fn simulation() -> Simulation<2, Diffusion> {
-    let domain = Domain {
-        lo: [0.0, 0.0],
-        hi: [1.0, 1.0],
-        base_cells: [16, 16],
-        geometry: Geometry::Axisymmetric,
-        boundary: [
-            [BoundaryKind::Symmetry, BoundaryKind::Wall],
-            [BoundaryKind::Wall; 2],
-        ],
-    };
+    let base = base_forest(unit_square(Geometry::Axisymmetric, false), [16, 16], 8);
     let policy = RegridPolicy {
         max_level: 2,
         band: [0.01, 0.99],
         gradient_threshold: Some(0.02),
         buffer: 1,
     };
-    let mut sim = Simulation::with_initial(MODEL, domain, Some(policy), |x, out| {
+    let mut sim = Simulation::with_initial(MODEL, base, Some(policy), |x, out| {
         let r = (x[0] * x[0] + (x[1] - 0.4).powi(2)).sqrt();
         out[0] = 1.0 + 0.5 * (1.0 - ((r - 0.3) / 0.02).tanh());
     })
@@ -43,9 +32,9 @@ fn simulation() -> Simulation<2, Diffusion> {
         ..StepOptions::default()
     };
     assert!(
-        sim.mesh().len() > 512,
-        "several parallel chunks: {} cells",
-        sim.mesh().len()
+        sim.forest().len() > 8,
+        "several parallel tasks: {} blocks",
+        sim.forest().len()
     );
     sim
 }
@@ -59,9 +48,13 @@ fn advance(sim: &mut Simulation<2, Diffusion>, steps: usize) {
 #[test]
 fn restart_continues_bit_for_bit() {
     let mut straight = simulation();
-    let initial = straight.mesh().leaves.clone();
+    let initial = straight.forest().leaves().to_vec();
     advance(&mut straight, 60);
-    assert_ne!(initial, straight.mesh().leaves, "the run must regrid");
+    assert_ne!(
+        initial.as_slice(),
+        straight.forest().leaves(),
+        "the run must regrid"
+    );
 
     let mut first = simulation();
     advance(&mut first, 30);
@@ -75,13 +68,16 @@ fn restart_continues_bit_for_bit() {
     advance(&mut resumed, 30);
     std::fs::remove_dir_all(&dir).unwrap();
 
-    assert_eq!(straight.mesh().leaves, resumed.mesh().leaves);
+    assert_eq!(straight.forest(), resumed.forest());
     assert_eq!(straight.time().to_bits(), resumed.time().to_bits());
+    let interior = straight.forest().layout().interior();
     assert!(straight
-        .state()
+        .blocks()
         .iter()
-        .zip(resumed.state())
-        .all(|(a, b)| a.to_bits() == b.to_bits()));
+        .zip(resumed.blocks())
+        .all(|(a, b)| interior
+            .iter()
+            .all(|c| a.get(0, c).to_bits() == b.get(0, c).to_bits())));
     assert_eq!(
         checkpoint::to_bytes(&straight),
         checkpoint::to_bytes(&resumed)
@@ -101,7 +97,7 @@ fn corrupt_checkpoint_is_rejected() {
 }
 
 #[test]
-fn identical_bytes_on_one_and_two_threads() {
+fn identical_bytes_on_one_two_and_four_threads() {
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -115,12 +111,14 @@ fn identical_bytes_on_one_and_two_threads() {
             })
     };
     let (one, e1) = run(1);
-    let (two, e2) = run(2);
-    assert_eq!(e1, e2);
-    assert!(
-        one == two,
-        "checkpoint bytes differ between 1 and 2 threads"
-    );
+    for threads in [2, 4] {
+        let (other, e) = run(threads);
+        assert_eq!(e1, e, "energy differs between 1 and {threads} threads");
+        assert!(
+            one == other,
+            "checkpoint bytes differ between 1 and {threads} threads"
+        );
+    }
 }
 
 #[test]

@@ -1,19 +1,18 @@
-//! Binary checkpoints: the exact f64 bits of the domain, the leaf set, the cell data,
-//! the clock (time, step, last and cached automatic Δt) and the stepping and regridding options, followed
-//! by an FNV-1a 64 checksum. Restoring rebuilds the same mesh (the graph is a
-//! deterministic function of the leaves), so a restarted run continues bit for bit.
+//! Binary checkpoints: the exact f64 bits of the domain, the forest (roots, block
+//! size, leaves in forest order), every leaf's interior cell data, the clock (time,
+//! step, last and cached automatic Δt) and the stepping and regridding options,
+//! followed by an FNV-1a 64 checksum. Restoring rebuilds the same forest (checked by
+//! [`Forest::from_leaves`]) and the ghosts are refilled from the interiors before any
+//! use, so a restarted run continues bit for bit.
 
 use super::write_atomic;
+use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
 use crate::model::Model;
-use crate::solver::adapt::RegridPolicy;
-use crate::solver::{
-    BoundaryKind, CellKey, CellMesh, Domain, Geometry, Integrator, Simulation, SolverError,
-    StepOptions,
-};
+use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptions};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ONSGCKPT";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
@@ -94,19 +93,19 @@ impl Reader<'_> {
     }
 }
 
-fn boundary_code(b: BoundaryKind) -> u8 {
+fn boundary_code(b: Boundary) -> u8 {
     match b {
-        BoundaryKind::Wall => 0,
-        BoundaryKind::Symmetry => 1,
-        BoundaryKind::Periodic => 2,
+        Boundary::Wall => 0,
+        Boundary::SymmetryAxis => 1,
+        Boundary::Periodic => 2,
     }
 }
 
-fn boundary_from(c: u8) -> Result<BoundaryKind, SolverError> {
+fn boundary_from(c: u8) -> Result<Boundary, SolverError> {
     match c {
-        0 => Ok(BoundaryKind::Wall),
-        1 => Ok(BoundaryKind::Symmetry),
-        2 => Ok(BoundaryKind::Periodic),
+        0 => Ok(Boundary::Wall),
+        1 => Ok(Boundary::SymmetryAxis),
+        2 => Ok(Boundary::Periodic),
         _ => Err(bad(format!("boundary code {c}"))),
     }
 }
@@ -118,12 +117,14 @@ pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> 
     w.u32(VERSION);
     w.u32(D as u32);
     let info = sim.model.info();
+    let n_fields = info.fields.len();
     w.str(info.name);
     w.u32(info.fields.len() as u32);
     for f in info.fields {
         w.str(f.name);
     }
-    let d = &sim.mesh().domain;
+    let forest = sim.forest();
+    let d = forest.domain();
     w.u8(match d.geometry {
         Geometry::Cartesian => 0,
         Geometry::Axisymmetric => 1,
@@ -131,10 +132,11 @@ pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> 
     for a in 0..D {
         w.f64(d.lo[a]);
         w.f64(d.hi[a]);
-        w.u64(d.base_cells[a] as u64);
-        w.u8(boundary_code(d.boundary[a][0]));
-        w.u8(boundary_code(d.boundary[a][1]));
+        w.u64(forest.roots()[a] as u64);
+        w.u8(boundary_code(d.boundaries[a][0]));
+        w.u8(boundary_code(d.boundaries[a][1]));
     }
+    w.u64(forest.layout().n as u64);
     let o = &sim.options;
     w.u8(o.integrator.code());
     w.f64(o.cfl);
@@ -158,16 +160,20 @@ pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> 
     w.u64(sim.step_count());
     w.f64(sim.last_dt());
     w.opt_f64(sim.cached_dt());
-    let mesh = sim.mesh();
-    w.u64(mesh.len() as u64);
-    for k in &mesh.leaves {
+    w.u64(forest.len() as u64);
+    for k in forest.leaves() {
         w.u8(k.level);
         for a in 0..D {
-            w.i64(k.index[a]);
+            w.i64(k.coords.0[a]);
         }
     }
-    for &v in sim.state() {
-        w.f64(v);
+    let interior = forest.layout().interior();
+    for b in sim.blocks() {
+        for k in 0..n_fields {
+            for c in interior.iter() {
+                w.f64(b.get(k, c));
+            }
+        }
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -219,16 +225,21 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
     let mut domain = Domain {
         lo: [0.0; D],
         hi: [0.0; D],
-        base_cells: [0; D],
+        boundaries: [[Boundary::Wall; 2]; D],
         geometry,
-        boundary: [[BoundaryKind::Wall; 2]; D],
     };
-    for a in 0..D {
+    let mut roots = [0usize; D];
+    for (a, root) in roots.iter_mut().enumerate() {
         domain.lo[a] = r.f64()?;
         domain.hi[a] = r.f64()?;
-        domain.base_cells[a] = r.u64()? as usize;
-        domain.boundary[a] = [boundary_from(r.u8()?)?, boundary_from(r.u8()?)?];
+        *root = r.u64()? as usize;
+        domain.boundaries[a] = [boundary_from(r.u8()?)?, boundary_from(r.u8()?)?];
     }
+    let block_n = r.u64()? as usize;
+    if !(block_n.is_multiple_of(2) && block_n >= 2 * crate::mesh::GHOSTS) {
+        return Err(bad(format!("block size {block_n}")));
+    }
+    let layout = BlockLayout::<D>::new(block_n);
     let code = r.u8()?;
     let options = StepOptions {
         integrator: Integrator::from_code(code).ok_or_else(|| bad(format!("integrator {code}")))?,
@@ -247,28 +258,38 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
     };
     let (time, step, dt) = (r.f64()?, r.u64()?, r.f64()?);
     let cached = r.opt_f64()?;
-    let cells = r.u64()? as usize;
-    let mut leaves = Vec::with_capacity(cells.min(1 << 24));
-    for _ in 0..cells {
+    let count = r.u64()? as usize;
+    let mut leaves = Vec::with_capacity(count.min(1 << 20));
+    for _ in 0..count {
         let level = r.u8()?;
-        let mut index = [0i64; D];
-        for i in index.iter_mut() {
-            *i = r.i64()?;
+        let mut coords = [0i64; D];
+        for c in coords.iter_mut() {
+            *c = r.i64()?;
         }
-        leaves.push(CellKey { level, index });
+        leaves.push(BlockKey {
+            level,
+            coords: IVec(coords),
+        });
     }
-    let mut state = Vec::with_capacity((cells * n).min(1 << 26));
-    for _ in 0..cells * n {
-        state.push(r.f64()?);
+    let forest = Forest::from_leaves(domain, roots, layout, leaves.clone())?;
+    if forest.leaves() != leaves.as_slice() {
+        return Err(bad("leaves are not in forest order"));
+    }
+    let interior = layout.interior();
+    let mut blocks = Vec::with_capacity(count);
+    for _ in 0..count {
+        let mut b = BlockData::zeros(layout, n);
+        for k in 0..n {
+            for c in interior.iter() {
+                b.set(k, c, r.f64()?);
+            }
+        }
+        blocks.push(b);
     }
     if r.at != body.len() {
         return Err(bad("trailing bytes"));
     }
-    let mesh = CellMesh::new(domain, leaves.clone())?;
-    if mesh.leaves != leaves {
-        return Err(bad("leaves are not in Morton order"));
-    }
-    let mut sim = Simulation::new(model, mesh, state)?;
+    let mut sim = Simulation::new(model, forest, blocks)?;
     sim.options = options;
     sim.regrid = has_regrid.then_some(policy);
     sim.set_clock(time, step, dt);

@@ -1,11 +1,12 @@
-//! VTK XML unstructured grids (`.vtu`, ASCII) of all leaf cells — quads in 2D, hexahedra
-//! in 3D, lines in 1D — with cell data for every independent and dependent field,
-//! the refinement `level` and the `block` (level-0 cell) id, and a `.pvd` collection
-//! indexing the files by time for ParaView. Axisymmetric (r, z) is written as (x, y).
+//! VTK XML unstructured grids (`.vtu`, ASCII) of every leaf block's interior cells —
+//! quads in 2D, hexahedra in 3D, lines in 1D — in (block, cell) order, with cell data
+//! for every independent and dependent field, the refinement `level` and the `block`
+//! (leaf id in forest order), and a `.pvd` collection indexing the files by time for
+//! ParaView. Axisymmetric (r, z) is written as (x, y).
 
 use super::write_atomic;
+use crate::mesh::{BlockData, BlockId, Forest};
 use crate::model::ModelInfo;
-use crate::solver::CellMesh;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -22,16 +23,25 @@ fn corner_offsets(d: usize) -> Vec<Vec<f64>> {
     }
 }
 
-/// The `.vtu` document of cell-major data `state` (`state[cell * n + k]`) at `time`.
+/// The `.vtu` document of one block of data per leaf (`n` components, the model's
+/// independent fields) at `time`.
 pub fn vtu_string<const D: usize>(
-    mesh: &CellMesh<D>,
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
     info: &ModelInfo,
-    state: &[f64],
     time: f64,
 ) -> String {
     let n = info.fields.len();
+    let layout = forest.layout();
+    let per_block = layout.interior_cells();
+    let ncells = forest.len() * per_block;
     let corners = corner_offsets(D);
-    let npts = mesh.len() * corners.len();
+    let npts = ncells * corners.len();
+    let cells = || {
+        forest
+            .ids()
+            .flat_map(move |id| layout.interior().iter().map(move |c| (id, c)))
+    };
     let mut s = String::new();
     s.push_str("<?xml version=\"1.0\"?>\n");
     s.push_str("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
@@ -43,32 +53,32 @@ pub fn vtu_string<const D: usize>(
     s.push_str("</FieldData>\n");
     let _ = writeln!(
         s,
-        "<Piece NumberOfPoints=\"{npts}\" NumberOfCells=\"{}\">",
-        mesh.len()
+        "<Piece NumberOfPoints=\"{npts}\" NumberOfCells=\"{ncells}\">"
     );
     s.push_str(
         "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n",
     );
-    for (c, key) in mesh.leaves.iter().enumerate() {
-        let h = mesh.domain.cell_size(key.level);
+    for (id, c) in cells() {
+        let geom = forest.geometry(id);
+        let (lo, hi) = (geom.cell_lo(c), geom.cell_hi(c));
         for off in &corners {
             let mut p = [0.0; 3];
             for a in 0..D {
-                p[a] = mesh.centres[c][a] + (off[a] - 0.5) * h[a];
+                p[a] = if off[a] == 0.0 { lo[a] } else { hi[a] };
             }
             let _ = writeln!(s, "{} {} {}", p[0], p[1], p[2]);
         }
     }
     s.push_str("</DataArray>\n</Points>\n<Cells>\n");
     s.push_str("<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
-    for c in 0..mesh.len() {
+    for c in 0..ncells {
         let ids: Vec<String> = (0..corners.len())
             .map(|i| (c * corners.len() + i).to_string())
             .collect();
         let _ = writeln!(s, "{}", ids.join(" "));
     }
     s.push_str("</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
-    for c in 0..mesh.len() {
+    for c in 0..ncells {
         let _ = writeln!(s, "{}", (c + 1) * corners.len());
     }
     let cell_type = match D {
@@ -77,7 +87,7 @@ pub fn vtu_string<const D: usize>(
         _ => 12,
     };
     s.push_str("</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
-    for _ in 0..mesh.len() {
+    for _ in 0..ncells {
         let _ = writeln!(s, "{cell_type}");
     }
     s.push_str("</DataArray>\n</Cells>\n<CellData>\n");
@@ -96,28 +106,31 @@ pub fn vtu_string<const D: usize>(
         array(
             f.name,
             "Float64",
-            &mut (0..mesh.len()).map(|c| state[c * n + k].to_string()),
+            &mut cells().map(|(id, c)| blocks[id.0].get(k, c).to_string()),
         );
     }
+    let mut values = vec![0.0; n];
     for dep in info.dependent {
         array(
             dep.name,
             "Float64",
-            &mut (0..mesh.len()).map(|c| dep.value(&state[c * n..(c + 1) * n]).to_string()),
+            &mut cells().map(|(id, c)| {
+                for (k, v) in values.iter_mut().enumerate() {
+                    *v = blocks[id.0].get(k, c);
+                }
+                dep.value(&values).to_string()
+            }),
         );
     }
     array(
         "level",
         "Int32",
-        &mut mesh.leaves.iter().map(|k| k.level.to_string()),
+        &mut cells().map(|(id, _)| forest.key(id).level.to_string()),
     );
     array(
         "block",
         "Int32",
-        &mut mesh
-            .leaves
-            .iter()
-            .map(|k| mesh.domain.root_id(k).to_string()),
+        &mut cells().map(|(id, _): (BlockId, _)| id.0.to_string()),
     );
     s.push_str("</CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
     s
@@ -126,12 +139,12 @@ pub fn vtu_string<const D: usize>(
 /// Write the `.vtu` file atomically.
 pub fn write_vtu<const D: usize>(
     path: &Path,
-    mesh: &CellMesh<D>,
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
     info: &ModelInfo,
-    state: &[f64],
     time: f64,
 ) -> std::io::Result<()> {
-    write_atomic(path, vtu_string(mesh, info, state, time).as_bytes())
+    write_atomic(path, vtu_string(forest, blocks, info, time).as_bytes())
 }
 
 /// Write a ParaView collection (`.pvd`) of `(time, file name relative to the .pvd)`.

@@ -12,8 +12,7 @@
 //! `s L κ ∇⁴`), and forward Euler (and SSP-RK2/3, whose real stability interval
 //! contains Euler's) is stable for `Δt ≤ 2/λ`. The step is `Δt = cfl · 2/λ_max`.
 
-use super::cells::CellMesh;
-use super::operators::CHUNK;
+use crate::mesh::{BlockData, BlockId, Forest, IVec};
 use crate::model::{Model, Point};
 use rayon::prelude::*;
 
@@ -60,53 +59,84 @@ impl Integrator {
     }
 }
 
-/// Stage buffers of a step, allocated once.
+/// Stage buffers of a step, allocated once per mesh.
 #[derive(Clone, Debug, Default)]
-pub struct Stages {
-    k: Vec<f64>,
-    y1: Vec<f64>,
-    y2: Vec<f64>,
+pub struct Stages<const D: usize> {
+    k: Vec<BlockData<D>>,
+    y1: Vec<BlockData<D>>,
+    y2: Vec<BlockData<D>>,
 }
 
-fn axpy_into(out: &mut [f64], a: f64, x: &[f64], b: f64, y: &[f64], c: f64, r: &[f64]) {
-    out.par_chunks_mut(CHUNK * 8)
-        .zip(x.par_chunks(CHUNK * 8))
-        .zip(y.par_chunks(CHUNK * 8))
-        .zip(r.par_chunks(CHUNK * 8))
+impl<const D: usize> Stages<D> {
+    /// Buffers shaped like `y`.
+    pub fn like(y: &[BlockData<D>]) -> Self {
+        let z: Vec<BlockData<D>> = y
+            .iter()
+            .map(|b| BlockData::zeros(b.layout(), b.ncomp()))
+            .collect();
+        Stages {
+            k: z.clone(),
+            y1: z.clone(),
+            y2: z,
+        }
+    }
+}
+
+/// `out = a x + b y + c r` element-wise over every block (ghosts included).
+fn axpy_into<const D: usize>(
+    out: &mut [BlockData<D>],
+    a: f64,
+    x: &[BlockData<D>],
+    b: f64,
+    y: &[BlockData<D>],
+    c: f64,
+    r: &[BlockData<D>],
+) {
+    out.par_iter_mut()
+        .zip(x.par_iter())
+        .zip(y.par_iter())
+        .zip(r.par_iter())
         .for_each(|(((o, x), y), r)| {
+            let (o, x, y, r) = (o.as_mut_slice(), x.as_slice(), y.as_slice(), r.as_slice());
             for i in 0..o.len() {
                 o[i] = a * x[i] + b * y[i] + c * r[i];
             }
         });
 }
 
-/// Advance `y` from `t` by `dt` with `integrator`; `rate(t, y, out)` writes `R(t, y)`.
-/// Stage values are combined element-wise, so the result is independent of the
-/// thread count. Returns the first error of `rate`.
-pub fn step<E>(
+fn copy_into<const D: usize>(out: &mut [BlockData<D>], x: &[BlockData<D>]) {
+    out.par_iter_mut()
+        .zip(x.par_iter())
+        .for_each(|(o, x)| o.as_mut_slice().copy_from_slice(x.as_slice()));
+}
+
+/// Advance `y` from `t` by `dt` with `integrator`; `rate(t, y, out)` writes `R(t, y)`
+/// (and may fill `y`'s ghosts). Stage values are combined element-wise, so the result
+/// is independent of the thread count. Returns the first error of `rate`.
+///
+/// # Panics
+/// If `stages` is not shaped like `y` (see [`Stages::like`]).
+pub fn step<const D: usize, E>(
     integrator: Integrator,
     t: f64,
     dt: f64,
-    y: &mut [f64],
-    stages: &mut Stages,
-    mut rate: impl FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    y: &mut [BlockData<D>],
+    stages: &mut Stages<D>,
+    mut rate: impl FnMut(f64, &mut [BlockData<D>], &mut [BlockData<D>]) -> Result<(), E>,
 ) -> Result<(), E> {
-    let n = y.len();
-    for v in [&mut stages.k, &mut stages.y1, &mut stages.y2] {
-        v.resize(n, 0.0);
-    }
+    assert_eq!(stages.k.len(), y.len(), "stages shaped like the state");
     let Stages { k, y1, y2 } = stages;
     match integrator {
         Integrator::ForwardEuler => {
             rate(t, y, k)?;
-            y1.copy_from_slice(y);
+            copy_into(y1, y);
             axpy_into(y, 1.0, y1, 0.0, y1, dt, k);
         }
         Integrator::SspRk2 => {
             rate(t, y, k)?;
             axpy_into(y1, 1.0, y, 0.0, y, dt, k);
             rate(t + dt, y1, k)?;
-            y2.copy_from_slice(y);
+            copy_into(y2, y);
             axpy_into(y, 0.5, y2, 0.5, y1, 0.5 * dt, k);
         }
         Integrator::SspRk3 => {
@@ -115,7 +145,7 @@ pub fn step<E>(
             rate(t + dt, y1, k)?;
             axpy_into(y2, 0.75, y, 0.25, y1, 0.25 * dt, k);
             rate(t + 0.5 * dt, y2, k)?;
-            y1.copy_from_slice(y);
+            copy_into(y1, y);
             axpy_into(y, 1.0 / 3.0, y1, 2.0 / 3.0, y2, 2.0 / 3.0 * dt, k);
         }
     }
@@ -228,31 +258,37 @@ fn pt<'a, const D: usize>(
     }
 }
 
-/// The stable explicit step `cfl · 2/λ_max` of `model` at state `u` (cell-major) with
-/// centre gradients `grad`; `None` if the linearised operator vanishes (any Δt).
+/// The stable explicit step `cfl · 2/λ_max` of `model` at state `u` (one block per
+/// leaf, ghosts filled) over the interior cells, with centre gradients taken from the
+/// ghosts; `None` if the linearised operator vanishes (any Δt). The finest cells bound
+/// the spectrum everywhere (a coarse cell next to fine faces couples to them over the
+/// fine distance).
 pub fn stable_dt<const D: usize, M: Model<D>>(
     model: &M,
-    mesh: &CellMesh<D>,
-    u: &[f64],
-    grad: &[[f64; D]],
+    forest: &Forest<D>,
+    u: &[BlockData<D>],
     cfl: f64,
 ) -> Option<f64> {
     let n = model.info().fields.len();
-    // The finest cells bound the spectrum everywhere: a coarse cell next to fine
-    // faces couples to them over the fine distance.
-    let lambda2: f64 = mesh.h_min.iter().map(|h| 4.0 / (h * h)).sum();
-    let partial: Vec<f64> = (0..mesh.len().div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|chunk| {
-            let end = ((chunk + 1) * CHUNK).min(mesh.len());
-            (chunk * CHUNK..end).fold(0.0, |acc: f64, c| {
-                let l = point_stiffness(
-                    model,
-                    &u[c * n..(c + 1) * n],
-                    &grad[c * n..(c + 1) * n],
-                    mesh.centres[c],
-                    lambda2,
-                );
+    let layout = forest.layout();
+    let h = forest.cell_size(forest.max_level());
+    let lambda2: f64 = h.iter().map(|h| 4.0 / (h * h)).sum();
+    let partial: Vec<f64> = u
+        .par_iter()
+        .enumerate()
+        .map(|(b, ub)| {
+            let geom = forest.geometry(BlockId(b));
+            let mut value = vec![0.0; n];
+            let mut grad = vec![[0.0; D]; n];
+            layout.interior().iter().fold(0.0, |acc: f64, c| {
+                for k in 0..n {
+                    value[k] = ub.get(k, c);
+                    grad[k] = std::array::from_fn(|a| {
+                        let e = IVec::unit(a, 1);
+                        (ub.get(k, c + e) - ub.get(k, c - e)) / (2.0 * geom.dx[a])
+                    });
+                }
+                let l = point_stiffness(model, &value, &grad, geom.cell_centroid(c), lambda2);
                 acc.max(l)
             })
         })

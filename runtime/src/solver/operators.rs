@@ -1,306 +1,713 @@
-//! The semi-discrete right-hand side of a model on a [`CellMesh`]:
+//! The semi-discrete right-hand side of a model on a block forest, block by block:
 //! `μ_k = ∂f/∂ψ_k − (1/V) Σ_faces ±A (∂f/∂∇ψ_k)·n`, then
 //! `∂ψ_k/∂t = −M_k μ_k − (1/V) Σ_faces ±A J_k·n + s_k(x, t)`, with face values the
-//! average of the two side values, the normal face gradient the two-point difference
-//! and the transverse face gradient the average of the two cells' centre gradients.
+//! mean of the two side values, the normal face gradient the two-point difference
+//! `(ψ_i − ψ_{i−1})/Δx` and the transverse face gradient the mean of the two cells'
+//! centre gradients `(ψ_{i+1} − ψ_{i−1})/(2Δx)`. Point kernels are evaluated at cell
+//! volume centroids and at face centres (the centroid of the upper cell moved onto
+//! the face).
 //!
-//! Walls and the symmetry axis have no face: their normal fluxes are zero, which is
-//! the natural (variational) boundary condition `n·∂f/∂∇ψ = 0` and `n·J = 0`.
-//! Cells and faces are processed in fixed-size chunks in parallel; every output entry
-//! is computed by one task in a fixed order, so results do not depend on the number
-//! of threads.
+//! Every block is swept with structured loops over its interior, reading its ghost
+//! layers ([`fill_ghosts`], every field even across walls and the axis); centre
+//! gradients are taken on the interior and its first ghost ring, and the potentials'
+//! ghosts are filled before `∇μ`. Walls and the symmetry axis have zero normal flux
+//! (the natural boundary condition `n·∂f/∂∇ψ = 0`, `n·J = 0`). On a coarse–fine face
+//! the coarse block's flux `A Φ` is replaced by the sum of the fine blocks' fluxes
+//! through the faces covering it (refluxing), for the gradient-energy flux and the
+//! conserved flux alike, so `Σ V ∂ψ/∂t` telescopes to round-off. Each block's result
+//! is computed by one task, so nothing depends on the thread count.
 
-use super::cells::CellMesh;
-use crate::model::{Model, Point};
+use crate::mesh::{
+    fill_ghosts, BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, IBox, IVec,
+    Neighbour, Parity, Side,
+};
+use crate::model::{FieldKind, Model, Point};
 use rayon::prelude::*;
 
-/// Number of cells or faces per parallel task (fixed so reductions are reproducible).
-pub const CHUNK: usize = 256;
+/// Largest number of independent fields the point-kernel stack arrays hold.
+pub const MAX_FIELDS: usize = 32;
 
 /// An optional manufactured source `s(x, t)`, written per field into `out`.
 pub type Source<const D: usize> = dyn Fn([f64; D], f64, &mut [f64]) + Send + Sync;
 
-/// Scratch arrays of one right-hand-side evaluation; allocated once per mesh.
-#[derive(Clone, Debug, Default)]
-pub struct Workspace<const D: usize> {
-    /// Centre gradients of ψ, `[cell * n + k]`.
-    pub grad: Vec<[f64; D]>,
-    /// Potentials μ at centres, `[cell * n + k]`.
-    pub potential: Vec<f64>,
+/// What lies across one face of a leaf, as the operator needs it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaceRole {
+    /// A wall or the symmetry axis: zero normal flux.
+    Boundary,
+    /// A leaf of the same level (possibly itself, periodic).
+    Same,
+    /// A coarser leaf: this block is the fine side.
+    Coarser,
+    /// Finer leaves: this block's fluxes there are refluxed.
+    Finer,
+}
+
+/// One coarse cell face on a coarse–fine interface: where its flux lives in the
+/// coarse block and where the covering fine fluxes live.
+#[derive(Clone, Debug, PartialEq)]
+struct RefluxFace {
+    axis: usize,
+    /// Index of the coarse face within its axis' face array.
+    coarse: usize,
+    /// `(fine leaf, index of the fine face within its axis' face array)`.
+    fine: Vec<(usize, usize)>,
+}
+
+/// Per-block scratch of one right-hand-side evaluation.
+#[derive(Clone, Debug)]
+struct BlockScratch<const D: usize> {
+    /// Centre gradients of ψ, `[k · cells + offset]`.
+    grad: Vec<[f64; D]>,
     /// Centre gradients of μ.
-    pub grad_potential: Vec<[f64; D]>,
-    /// Normal component of a face flux, `[face * n + k]`.
-    pub face_flux: Vec<f64>,
+    grad_mu: Vec<[f64; D]>,
+    /// Face fluxes `A F·n`, `[(axis · n + k) · faces + face]`.
+    flux: Vec<f64>,
+    /// Refluxed coarse values, `[entry · n + k]`.
+    reflux: Vec<f64>,
+}
+
+/// Scratch arrays of the right-hand side on one forest and the forest's face
+/// topology; built once per mesh (rebuilt on regrid).
+#[derive(Clone, Debug)]
+pub struct Workspace<const D: usize> {
+    n: usize,
+    layout: BlockLayout<D>,
+    /// Metric of each leaf.
+    pub geometry: Vec<BlockGeometry<D>>,
+    /// `roles[block][2 · axis + side]`.
+    pub roles: Vec<[FaceRole; 12]>,
+    reflux: Vec<Vec<RefluxFace>>,
+    scratch: Vec<BlockScratch<D>>,
+    /// Potentials μ (ghosts filled after a right-hand-side evaluation).
+    pub potential: Vec<BlockData<D>>,
+}
+
+/// The faces normal to `axis` bounding interior cells: `[0, n]` along `axis`, `[0, n)`
+/// across.
+pub fn face_box<const D: usize>(layout: BlockLayout<D>, axis: usize) -> IBox<D> {
+    let mut b = layout.interior();
+    b.hi.0[axis] += 1;
+    b
+}
+
+fn faces_per_axis<const D: usize>(layout: BlockLayout<D>) -> usize {
+    (layout.n + 1) * layout.n.pow(D as u32 - 1)
+}
+
+/// What lies across every face of every leaf.
+pub fn face_roles<const D: usize>(forest: &Forest<D>) -> Vec<[FaceRole; 12]> {
+    assert!(D <= 6, "at most 6 dimensions");
+    forest
+        .ids()
+        .map(|id| {
+            let mut r = [FaceRole::Boundary; 12];
+            for face in Face::all::<D>() {
+                r[2 * face.axis + face.side.index()] = match forest.face_neighbour(id, face) {
+                    Neighbour::Boundary(Boundary::Wall | Boundary::SymmetryAxis) => {
+                        FaceRole::Boundary
+                    }
+                    Neighbour::Boundary(Boundary::Periodic) | Neighbour::Same(_) => FaceRole::Same,
+                    Neighbour::Coarser(_) => FaceRole::Coarser,
+                    Neighbour::Finer(_) => FaceRole::Finer,
+                };
+            }
+            r
+        })
+        .collect()
 }
 
 impl<const D: usize> Workspace<D> {
-    /// Sized for `mesh` and `n` fields.
-    pub fn new(mesh: &CellMesh<D>, n: usize) -> Self {
+    /// Sized for `forest` and `n` fields.
+    ///
+    /// # Panics
+    /// If `n > MAX_FIELDS`.
+    pub fn new(forest: &Forest<D>, n: usize) -> Self {
+        assert!(n <= MAX_FIELDS, "at most {MAX_FIELDS} fields");
+        let layout = forest.layout();
+        let mut reflux: Vec<Vec<RefluxFace>> = vec![Vec::new(); forest.len()];
+        for cf in forest.coarse_fine_faces() {
+            let a = cf.face.axis;
+            let fb = face_box(layout, a);
+            let coarse_face = match cf.face.side {
+                Side::Lo => cf.coarse_cell,
+                Side::Hi => cf.coarse_cell + IVec::unit(a, 1),
+            };
+            let fine = cf
+                .fine
+                .iter()
+                .map(|&(fid, cell)| {
+                    let f = match cf.face.side {
+                        Side::Hi => cell,
+                        Side::Lo => cell + IVec::unit(a, 1),
+                    };
+                    (fid.0, fb.linear_index(f))
+                })
+                .collect();
+            reflux[cf.coarse.0].push(RefluxFace {
+                axis: a,
+                coarse: fb.linear_index(coarse_face),
+                fine,
+            });
+        }
+        let cells = layout.cells_with_ghosts();
+        let scratch = reflux
+            .iter()
+            .map(|r| BlockScratch {
+                grad: vec![[0.0; D]; n * cells],
+                grad_mu: vec![[0.0; D]; n * cells],
+                flux: vec![0.0; D * n * faces_per_axis(layout)],
+                reflux: vec![0.0; r.len() * n],
+            })
+            .collect();
         Workspace {
-            grad: vec![[0.0; D]; mesh.len() * n],
-            potential: vec![0.0; mesh.len() * n],
-            grad_potential: vec![[0.0; D]; mesh.len() * n],
-            face_flux: vec![0.0; mesh.faces.len() * n],
+            n,
+            layout,
+            geometry: forest.ids().map(|id| forest.geometry(id)).collect(),
+            roles: face_roles(forest),
+            reflux,
+            scratch,
+            potential: vec![BlockData::zeros(layout, n); forest.len()],
         }
     }
 }
 
-/// Centre gradients of every field of a cell-major array `u` (n fields) into `out`.
-pub fn centre_gradients<const D: usize>(
-    mesh: &CellMesh<D>,
-    u: &[f64],
+/// The parities of `n` fields for [`fill_ghosts`]: all even.
+pub fn even_components(n: usize) -> Vec<(usize, Parity)> {
+    (0..n).map(|k| (k, Parity::EVEN)).collect()
+}
+
+/// The point where the kernels are evaluated on face `i` (low face of cell `i`)
+/// normal to `axis`: the cell centroid moved onto the face.
+#[inline]
+pub fn face_point<const D: usize>(geom: &BlockGeometry<D>, i: IVec<D>, axis: usize) -> [f64; D] {
+    let mut x = geom.cell_centroid(i);
+    x[axis] = geom.cell_lo(i)[axis];
+    x
+}
+
+/// Centre gradients `(u_{c+e} − u_{c−e})/(2Δx)` of every component of `u` on the
+/// interior and its first ghost ring into `out` (`[k · cells + offset]`).
+fn centre_gradients<const D: usize>(
+    u: &BlockData<D>,
+    geom: &BlockGeometry<D>,
     n: usize,
     out: &mut [[f64; D]],
 ) {
-    out.par_chunks_mut(CHUNK * n)
-        .enumerate()
-        .for_each(|(chunk, out)| {
-            for (i, g) in out.chunks_mut(n).enumerate() {
-                let c = chunk * CHUNK + i;
-                for (k, gk) in g.iter_mut().enumerate() {
-                    for (a, ga) in gk.iter_mut().enumerate() {
-                        *ga = mesh.cell_grad.apply(c * D + a, u, n, k);
-                    }
+    let layout = u.layout();
+    let cells = layout.cells_with_ghosts();
+    let strides: [usize; D] = std::array::from_fn(|a| layout.stride(a));
+    let inv: [f64; D] = std::array::from_fn(|a| 0.5 / geom.dx[a]);
+    let ring = layout.interior().grow(1);
+    for k in 0..n {
+        let uk = u.component(k);
+        let gk = &mut out[k * cells..(k + 1) * cells];
+        for_rows(layout, ring, |o, len| {
+            for o in o..o + len {
+                for a in 0..D {
+                    gk[o][a] = (uk[o + strides[a]] - uk[o - strides[a]]) * inv[a];
                 }
             }
         });
+    }
 }
 
-/// Value and full gradient of field `k` of `u` at face `f`.
+/// Calls `row(offset, len)` for every run of cells of `b` along axis 0, in
+/// [`IBox::iter`] order.
+#[inline]
+fn for_rows<const D: usize>(layout: BlockLayout<D>, b: IBox<D>, mut row: impl FnMut(usize, usize)) {
+    let mut rows = b;
+    rows.hi.0[0] = rows.lo.0[0] + 1;
+    let len = (b.hi.0[0] - b.lo.0[0]).max(0) as usize;
+    for start in rows.iter() {
+        row(layout.offset(start), len);
+    }
+}
+
+/// Face sample of component `k`: the mean value and the gradient (normal two-point,
+/// transverse the mean of the two centre gradients) on the low face of the cell at
+/// offset `hi` normal to `axis`.
 #[inline(always)]
 fn face_sample<const D: usize>(
-    mesh: &CellMesh<D>,
-    f: usize,
     u: &[f64],
     grad: &[[f64; D]],
-    n: usize,
-    k: usize,
+    lo: usize,
+    hi: usize,
+    axis: usize,
+    inv_dx: f64,
 ) -> (f64, [f64; D]) {
-    let face = &mesh.faces[f];
-    let lo = mesh.face_lo.apply(f, u, n, k);
-    let hi = mesh.face_hi.apply(f, u, n, k);
-    let (cl, ch) = (face.lo as usize, face.hi as usize);
-    let mut g: [f64; D] =
-        std::array::from_fn(|a| 0.5 * (grad[cl * n + k][a] + grad[ch * n + k][a]));
-    g[face.axis] = (hi - lo) / face.distance;
-    (0.5 * (lo + hi), g)
+    let mut g: [f64; D] = std::array::from_fn(|b| 0.5 * (grad[lo][b] + grad[hi][b]));
+    g[axis] = (u[hi] - u[lo]) * inv_dx;
+    (0.5 * (u[lo] + u[hi]), g)
 }
 
-/// Normal components of `∂f/∂∇ψ` on every face into `face_flux`.
-fn gradient_face_fluxes<const D: usize, M: Model<D>>(
+/// Which flux a face sweep evaluates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FluxKind {
+    /// `∂f/∂∇ψ` from ψ.
+    GradientEnergy,
+    /// The conserved flux from ψ and μ.
+    Conserved,
+}
+
+/// The face fluxes `A F·n` of one block for every field into `flux`; zero on walls
+/// and the axis.
+#[allow(clippy::too_many_arguments)]
+fn block_fluxes<const D: usize, M: Model<D>>(
     model: &M,
-    mesh: &CellMesh<D>,
-    u: &[f64],
+    kind: FluxKind,
+    u: &BlockData<D>,
     grad: &[[f64; D]],
+    mu: &BlockData<D>,
+    grad_mu: &[[f64; D]],
+    geom: &BlockGeometry<D>,
+    roles: &[FaceRole; 12],
     n: usize,
-    face_flux: &mut [f64],
+    flux: &mut [f64],
 ) {
-    face_flux
-        .par_chunks_mut(CHUNK * n)
-        .enumerate()
-        .for_each(|(chunk, out)| {
-            let mut value = vec![0.0; n];
-            let mut g = vec![[0.0; D]; n];
-            let zeros = vec![0.0; n];
-            let zgrad = vec![[0.0; D]; n];
-            let mut flux = vec![[0.0; D]; n];
-            for (i, o) in out.chunks_mut(n).enumerate() {
-                let f = chunk * CHUNK + i;
+    let layout = u.layout();
+    let cells = layout.cells_with_ghosts();
+    let nf = faces_per_axis(layout);
+    let mut value = [0.0; MAX_FIELDS];
+    let mut g = [[0.0; D]; MAX_FIELDS];
+    let mut pot = [0.0; MAX_FIELDS];
+    let mut gpot = [[0.0; D]; MAX_FIELDS];
+    let mut out = [[0.0; D]; MAX_FIELDS];
+    for axis in 0..D {
+        let s = layout.stride(axis);
+        let inv_dx = 1.0 / geom.dx[axis];
+        let top = layout.n as i64;
+        let zero_lo = roles[2 * axis] == FaceRole::Boundary;
+        let zero_hi = roles[2 * axis + 1] == FaceRole::Boundary;
+        for (f, i) in face_box(layout, axis).iter().enumerate() {
+            let slot = |k: usize| (axis * n + k) * nf + f;
+            if (zero_lo && i.0[axis] == 0) || (zero_hi && i.0[axis] == top) {
                 for k in 0..n {
-                    (value[k], g[k]) = face_sample(mesh, f, u, grad, n, k);
+                    flux[slot(k)] = 0.0;
                 }
-                let p = Point {
-                    value: &value,
-                    grad: &g,
-                    potential: &zeros,
-                    grad_potential: &zgrad,
-                    coord: mesh.faces[f].centre,
-                };
-                model.gradient_flux(&p, &mut flux);
-                let axis = mesh.faces[f].axis;
-                for k in 0..n {
-                    o[k] = flux[k][axis];
+                continue;
+            }
+            let hi = layout.offset(i);
+            let lo = hi - s;
+            for k in 0..n {
+                let r = k * cells..(k + 1) * cells;
+                (value[k], g[k]) =
+                    face_sample(u.component(k), &grad[r.clone()], lo, hi, axis, inv_dx);
+                if kind == FluxKind::Conserved {
+                    (pot[k], gpot[k]) =
+                        face_sample(mu.component(k), &grad_mu[r], lo, hi, axis, inv_dx);
                 }
             }
-        });
+            let p = Point {
+                value: &value[..n],
+                grad: &g[..n],
+                potential: &pot[..n],
+                grad_potential: &gpot[..n],
+                coord: face_point(geom, i, axis),
+            };
+            match kind {
+                FluxKind::GradientEnergy => model.gradient_flux(&p, &mut out[..n]),
+                FluxKind::Conserved => model.conserved_flux(&p, &mut out[..n]),
+            }
+            let area = geom.face_area(i, axis);
+            for k in 0..n {
+                flux[slot(k)] = area * out[k][axis];
+            }
+        }
+    }
 }
 
-/// `(1/V) Σ_faces ±A F·n` for field `k` of cell `c`.
+/// The refluxed coarse fluxes of every coarse–fine face of every block.
+fn gather_reflux<const D: usize>(ws: &mut Workspace<D>) {
+    let n = ws.n;
+    let nf = faces_per_axis(ws.layout);
+    let fluxes: Vec<&[f64]> = ws.scratch.iter().map(|s| &s.flux[..]).collect();
+    let values: Vec<Vec<f64>> = ws
+        .reflux
+        .par_iter()
+        .map(|entries| {
+            let mut v = Vec::with_capacity(entries.len() * n);
+            for e in entries {
+                for k in 0..n {
+                    let sum = e.fine.iter().fold(0.0, |acc, &(b, f)| {
+                        acc + fluxes[b][(e.axis * n + k) * nf + f]
+                    });
+                    v.push(sum);
+                }
+            }
+            v
+        })
+        .collect();
+    for (s, v) in ws.scratch.iter_mut().zip(values) {
+        s.reflux.copy_from_slice(&v);
+    }
+}
+
+/// Writes the refluxed values into a coarse block's flux array.
+fn apply_reflux<const D: usize>(
+    entries: &[RefluxFace],
+    scratch: &mut BlockScratch<D>,
+    n: usize,
+    nf: usize,
+) {
+    for (j, e) in entries.iter().enumerate() {
+        for k in 0..n {
+            scratch.flux[(e.axis * n + k) * nf + e.coarse] = scratch.reflux[j * n + k];
+        }
+    }
+}
+
+/// `(1/V) Σ_faces ±A F·n` of field `k` at interior cell `c`.
 #[inline]
 fn divergence<const D: usize>(
-    mesh: &CellMesh<D>,
-    face_flux: &[f64],
+    flux: &[f64],
+    layout: BlockLayout<D>,
     n: usize,
-    c: usize,
     k: usize,
+    c: IVec<D>,
+    volume: f64,
 ) -> f64 {
-    let s = mesh.cell_faces(c).iter().fold(0.0, |acc, &(f, sign)| {
-        acc + sign * mesh.faces[f as usize].area * face_flux[f as usize * n + k]
-    });
-    s / mesh.volumes[c]
+    let nf = faces_per_axis(layout);
+    let mut s = 0.0;
+    for axis in 0..D {
+        let fb = face_box(layout, axis);
+        let lo = fb.linear_index(c);
+        let hi = fb.linear_index(c + IVec::unit(axis, 1));
+        let base = (axis * n + k) * nf;
+        s += flux[base + hi] - flux[base + lo];
+    }
+    s / volume
 }
 
-/// Potentials `μ_k = ∂f/∂ψ_k − ∇·(∂f/∂∇ψ_k)` at every centre into `ws.potential`
-/// (also leaves `ws.grad` holding the centre gradients of ψ).
+/// Whether any field of the model has gradient energy / is conserved.
+fn needs<const D: usize, M: Model<D>>(model: &M) -> (bool, bool) {
+    let info = model.info();
+    (
+        info.fields.iter().any(|f| f.has_gradient_energy),
+        info.fields.iter().any(|f| f.kind == FieldKind::Species),
+    )
+}
+
+/// Potentials `μ_k = ∂f/∂ψ_k − ∇·(∂f/∂∇ψ_k)` at every interior cell into
+/// `ws.potential`, ghosts then filled. Fills the ghosts of `u` first; leaves the
+/// centre gradients of ψ in the workspace.
 pub fn potentials<const D: usize, M: Model<D>>(
     model: &M,
-    mesh: &CellMesh<D>,
-    u: &[f64],
+    forest: &Forest<D>,
+    u: &mut [BlockData<D>],
     ws: &mut Workspace<D>,
 ) {
-    let n = model.info().fields.len();
-    centre_gradients(mesh, u, n, &mut ws.grad);
-    gradient_face_fluxes(model, mesh, u, &ws.grad, n, &mut ws.face_flux);
-    let grad = &ws.grad;
-    let face_flux = &ws.face_flux;
+    let n = ws.n;
+    let layout = ws.layout;
+    let nf = faces_per_axis(layout);
+    let (gradient_energy, _) = needs(model);
+    fill_ghosts(forest, u, &even_components(n));
+    let u: &[BlockData<D>] = u;
+    ws.scratch
+        .par_iter_mut()
+        .zip(u.par_iter())
+        .zip(ws.geometry.par_iter())
+        .zip(ws.roles.par_iter())
+        .for_each(|(((s, ub), geom), roles)| {
+            centre_gradients(ub, geom, n, &mut s.grad);
+            if gradient_energy {
+                block_fluxes(
+                    model,
+                    FluxKind::GradientEnergy,
+                    ub,
+                    &s.grad,
+                    ub,
+                    &s.grad,
+                    geom,
+                    roles,
+                    n,
+                    &mut s.flux,
+                );
+            }
+        });
+    if gradient_energy {
+        gather_reflux(ws);
+    }
+    let cells = layout.cells_with_ghosts();
     ws.potential
-        .par_chunks_mut(CHUNK * n)
-        .enumerate()
-        .for_each(|(chunk, out)| {
-            let zeros = vec![0.0; n];
-            let zgrad = vec![[0.0; D]; n];
-            for (i, o) in out.chunks_mut(n).enumerate() {
-                let c = chunk * CHUNK + i;
+        .par_iter_mut()
+        .zip(ws.scratch.par_iter_mut())
+        .zip(u.par_iter())
+        .zip(ws.geometry.par_iter())
+        .zip(ws.reflux.par_iter())
+        .for_each(|((((mu, s), ub), geom), entries)| {
+            if gradient_energy {
+                apply_reflux(entries, s, n, nf);
+            }
+            let mut value = [0.0; MAX_FIELDS];
+            let mut g = [[0.0; D]; MAX_FIELDS];
+            let zeros = [0.0; MAX_FIELDS];
+            let zgrad = [[0.0; D]; MAX_FIELDS];
+            let mut out = [0.0; MAX_FIELDS];
+            for c in layout.interior().iter() {
+                let o = layout.offset(c);
+                for k in 0..n {
+                    value[k] = ub.component(k)[o];
+                    g[k] = s.grad[k * cells + o];
+                }
                 let p = Point {
-                    value: &u[c * n..(c + 1) * n],
-                    grad: &grad[c * n..(c + 1) * n],
-                    potential: &zeros,
-                    grad_potential: &zgrad,
-                    coord: mesh.centres[c],
+                    value: &value[..n],
+                    grad: &g[..n],
+                    potential: &zeros[..n],
+                    grad_potential: &zgrad[..n],
+                    coord: geom.cell_centroid(c),
                 };
-                model.local_potential(&p, o);
-                for (k, ok) in o.iter_mut().enumerate() {
-                    *ok -= divergence(mesh, face_flux, n, c, k);
+                model.local_potential(&p, &mut out[..n]);
+                let v = geom.cell_volume(c);
+                for (k, &local) in out[..n].iter().enumerate() {
+                    let div = if gradient_energy {
+                        divergence(&s.flux, layout, n, k, c, v)
+                    } else {
+                        0.0
+                    };
+                    mu.component_mut(k)[o] = local - div;
                 }
             }
         });
 }
 
-/// The rate `∂ψ/∂t` of every field at every centre into `rate` (cell-major).
+/// The rate `∂ψ/∂t` of every field at every interior cell into `rate` (one block per
+/// leaf, `n` components; ghosts untouched). Fills the ghosts of `u`.
 pub fn rates<const D: usize, M: Model<D>>(
     model: &M,
-    mesh: &CellMesh<D>,
-    u: &[f64],
+    forest: &Forest<D>,
+    u: &mut [BlockData<D>],
     time: f64,
     source: Option<&Source<D>>,
     ws: &mut Workspace<D>,
-    rate: &mut [f64],
+    rate: &mut [BlockData<D>],
 ) {
-    let n = model.info().fields.len();
-    potentials(model, mesh, u, ws);
-    centre_gradients(mesh, &ws.potential, n, &mut ws.grad_potential);
-    let (grad, mu, gmu) = (&ws.grad, &ws.potential, &ws.grad_potential);
-    ws.face_flux
-        .par_chunks_mut(CHUNK * n)
-        .enumerate()
-        .for_each(|(chunk, out)| {
-            let mut value = vec![0.0; n];
-            let mut g = vec![[0.0; D]; n];
-            let mut pot = vec![0.0; n];
-            let mut gpot = vec![[0.0; D]; n];
-            let mut flux = vec![[0.0; D]; n];
-            for (i, o) in out.chunks_mut(n).enumerate() {
-                let f = chunk * CHUNK + i;
-                for k in 0..n {
-                    (value[k], g[k]) = face_sample(mesh, f, u, grad, n, k);
-                    (pot[k], gpot[k]) = face_sample(mesh, f, mu, gmu, n, k);
-                }
-                let p = Point {
-                    value: &value,
-                    grad: &g,
-                    potential: &pot,
-                    grad_potential: &gpot,
-                    coord: mesh.faces[f].centre,
-                };
-                model.conserved_flux(&p, &mut flux);
-                let axis = mesh.faces[f].axis;
-                for k in 0..n {
-                    o[k] = flux[k][axis];
-                }
+    let n = ws.n;
+    let layout = ws.layout;
+    let nf = faces_per_axis(layout);
+    let (_, conserved) = needs(model);
+    potentials(model, forest, u, ws);
+    let u: &[BlockData<D>] = u;
+    if conserved {
+        fill_ghosts(forest, &mut ws.potential, &even_components(n));
+        let mu = &ws.potential;
+        ws.scratch
+            .par_iter_mut()
+            .zip(u.par_iter())
+            .zip(mu.par_iter())
+            .zip(ws.geometry.par_iter())
+            .zip(ws.roles.par_iter())
+            .for_each(|((((s, ub), mb), geom), roles)| {
+                centre_gradients(mb, geom, n, &mut s.grad_mu);
+                block_fluxes(
+                    model,
+                    FluxKind::Conserved,
+                    ub,
+                    &s.grad,
+                    mb,
+                    &s.grad_mu,
+                    geom,
+                    roles,
+                    n,
+                    &mut s.flux,
+                );
+            });
+        gather_reflux(ws);
+    }
+    let cells = layout.cells_with_ghosts();
+    let mu = &ws.potential;
+    rate.par_iter_mut()
+        .zip(ws.scratch.par_iter_mut())
+        .zip(u.par_iter())
+        .zip(mu.par_iter())
+        .zip(ws.geometry.par_iter())
+        .zip(ws.reflux.par_iter())
+        .for_each(|(((((rb, s), ub), mb), geom), entries)| {
+            if conserved {
+                apply_reflux(entries, s, n, nf);
             }
-        });
-    let face_flux = &ws.face_flux;
-    rate.par_chunks_mut(CHUNK * n)
-        .enumerate()
-        .for_each(|(chunk, out)| {
-            let mut mob = vec![0.0; n];
-            let mut src = vec![0.0; n];
-            for (i, o) in out.chunks_mut(n).enumerate() {
-                let c = chunk * CHUNK + i;
-                let p = Point {
-                    value: &u[c * n..(c + 1) * n],
-                    grad: &grad[c * n..(c + 1) * n],
-                    potential: &mu[c * n..(c + 1) * n],
-                    grad_potential: &gmu[c * n..(c + 1) * n],
-                    coord: mesh.centres[c],
-                };
-                model.allen_cahn_mobility(&p, &mut mob);
-                if let Some(s) = source {
-                    s(mesh.centres[c], time, &mut src);
-                }
+            let mut value = [0.0; MAX_FIELDS];
+            let mut g = [[0.0; D]; MAX_FIELDS];
+            let mut pot = [0.0; MAX_FIELDS];
+            let mut gpot = [[0.0; D]; MAX_FIELDS];
+            let mut mob = [0.0; MAX_FIELDS];
+            let mut src = [0.0; MAX_FIELDS];
+            for c in layout.interior().iter() {
+                let o = layout.offset(c);
                 for k in 0..n {
-                    o[k] = -mob[k] * mu[c * n + k] - divergence(mesh, face_flux, n, c, k) + src[k];
+                    value[k] = ub.component(k)[o];
+                    g[k] = s.grad[k * cells + o];
+                    pot[k] = mb.component(k)[o];
+                    gpot[k] = if conserved {
+                        s.grad_mu[k * cells + o]
+                    } else {
+                        [0.0; D]
+                    };
+                }
+                let x = geom.cell_centroid(c);
+                let p = Point {
+                    value: &value[..n],
+                    grad: &g[..n],
+                    potential: &pot[..n],
+                    grad_potential: &gpot[..n],
+                    coord: x,
+                };
+                model.allen_cahn_mobility(&p, &mut mob[..n]);
+                if let Some(sf) = source {
+                    sf(x, time, &mut src[..n]);
+                }
+                let v = geom.cell_volume(c);
+                for k in 0..n {
+                    let div = if conserved {
+                        divergence(&s.flux, layout, n, k, c, v)
+                    } else {
+                        0.0
+                    };
+                    rb.component_mut(k)[o] = -mob[k] * pot[k] - div + src[k];
                 }
             }
         });
 }
 
-/// `Σ_c V_c g(c)` summed in fixed chunks, reproducible for any thread count.
-pub fn volume_sum<const D: usize>(mesh: &CellMesh<D>, g: impl Fn(usize) -> f64 + Sync) -> f64 {
-    let partial: Vec<f64> = (0..mesh.len().div_ceil(CHUNK))
+/// `Σ_c V_c g(block, c)` over the interiors, summed per block then in block order.
+pub fn volume_sum<const D: usize>(
+    forest: &Forest<D>,
+    g: impl Fn(usize, IVec<D>) -> f64 + Sync,
+) -> f64 {
+    let layout = forest.layout();
+    let partial: Vec<f64> = (0..forest.len())
         .into_par_iter()
-        .map(|chunk| {
-            let end = ((chunk + 1) * CHUNK).min(mesh.len());
-            (chunk * CHUNK..end).fold(0.0, |acc, c| acc + mesh.volumes[c] * g(c))
+        .map(|b| {
+            let geom = forest.geometry(crate::mesh::BlockId(b));
+            layout
+                .interior()
+                .iter()
+                .fold(0.0, |acc, c| acc + geom.cell_volume(c) * g(b, c))
         })
         .collect();
     partial.iter().sum()
 }
 
-/// Total free energy `∫ f dV` of the cell-major state `u` in the discrete form whose
-/// variation the potentials are: `Σ_c V_c f_bulk(ψ_c) + Σ_faces A d f_grad(ψ_f, n ∂_nψ)`,
+/// Whether block `roles` owns its face `i` normal to `axis` in the energy sum: every
+/// face inside the block, the low block face unless across it lies a boundary or a
+/// finer leaf, and the high block face only across a coarser leaf (each face of the
+/// mesh is then counted once, coarse–fine faces on their fine side).
+fn owns_face<const D: usize>(
+    roles: &[FaceRole; 12],
+    layout: BlockLayout<D>,
+    axis: usize,
+    i: IVec<D>,
+) -> bool {
+    let x = i.0[axis];
+    if x == 0 {
+        matches!(roles[2 * axis], FaceRole::Same | FaceRole::Coarser)
+    } else if x == layout.n as i64 {
+        roles[2 * axis + 1] == FaceRole::Coarser
+    } else {
+        true
+    }
+}
+
+/// Total free energy `∫ f dV` of `u` (ghosts filled) in the discrete form whose
+/// variation the potentials are: `Σ_c V_c f_bulk(ψ_c) + Σ_faces A Δx f_grad(ψ_f, n ∂_nψ)`,
 /// with `f_grad = f − f_bulk` evaluated on each face with its normal gradient only
 /// (so `κ|∇ψ|²/2` becomes the sum over axes of `κ (∂_aψ)²/2` on the faces normal to
-/// `a`). On meshes without coarse–fine faces, explicit Allen–Cahn and Cahn–Hilliard
-/// steps are then discrete gradient flows of exactly this quantity.
-pub fn total_energy<const D: usize, M: Model<D>>(model: &M, mesh: &CellMesh<D>, u: &[f64]) -> f64 {
+/// `a`); walls and the axis carry no face term. On meshes without coarse–fine faces,
+/// explicit Allen–Cahn and Cahn–Hilliard steps are discrete gradient flows of exactly
+/// this quantity.
+pub fn total_energy<const D: usize, M: Model<D>>(
+    model: &M,
+    forest: &Forest<D>,
+    u: &[BlockData<D>],
+    roles: &[[FaceRole; 12]],
+) -> f64 {
     let n = model.info().fields.len();
-    let zeros = vec![0.0; n];
-    let zgrad = vec![[0.0; D]; n];
-    let bulk = volume_sum(mesh, |c| {
-        model.bulk_energy(&Point {
-            value: &u[c * n..(c + 1) * n],
-            grad: &zgrad,
-            potential: &zeros,
-            grad_potential: &zgrad,
-            coord: mesh.centres[c],
-        })
-    });
-    let partial: Vec<f64> = (0..mesh.faces.len().div_ceil(CHUNK))
+    let layout = forest.layout();
+    let partial: Vec<f64> = (0..forest.len())
         .into_par_iter()
-        .map(|chunk| {
-            let end = ((chunk + 1) * CHUNK).min(mesh.faces.len());
-            let mut value = vec![0.0; n];
-            let mut g = vec![[0.0; D]; n];
-            (chunk * CHUNK..end).fold(0.0, |acc, f| {
-                let face = &mesh.faces[f];
-                for k in 0..n {
-                    let lo = mesh.face_lo.apply(f, u, n, k);
-                    let hi = mesh.face_hi.apply(f, u, n, k);
-                    value[k] = 0.5 * (lo + hi);
-                    g[k] = [0.0; D];
-                    g[k][face.axis] = (hi - lo) / face.distance;
+        .map(|b| {
+            let geom = forest.geometry(crate::mesh::BlockId(b));
+            let ub = &u[b];
+            let zeros = [0.0; MAX_FIELDS];
+            let zgrad = [[0.0; D]; MAX_FIELDS];
+            let mut value = [0.0; MAX_FIELDS];
+            let mut g = [[0.0; D]; MAX_FIELDS];
+            let mut e = 0.0;
+            for c in layout.interior().iter() {
+                let o = layout.offset(c);
+                for (k, v) in value[..n].iter_mut().enumerate() {
+                    *v = ub.component(k)[o];
                 }
                 let p = Point {
-                    value: &value,
-                    grad: &g,
-                    potential: &zeros,
-                    grad_potential: &zgrad,
-                    coord: face.centre,
+                    value: &value[..n],
+                    grad: &zgrad[..n],
+                    potential: &zeros[..n],
+                    grad_potential: &zgrad[..n],
+                    coord: geom.cell_centroid(c),
                 };
-                acc + face.area * face.distance * (model.energy_density(&p) - model.bulk_energy(&p))
-            })
+                e += geom.cell_volume(c) * model.bulk_energy(&p);
+            }
+            for axis in 0..D {
+                let s = layout.stride(axis);
+                for i in face_box(layout, axis).iter() {
+                    if !owns_face(&roles[b], layout, axis, i) {
+                        continue;
+                    }
+                    let hi = layout.offset(i);
+                    let lo = hi - s;
+                    for k in 0..n {
+                        let (a, z) = (ub.component(k)[lo], ub.component(k)[hi]);
+                        value[k] = 0.5 * (a + z);
+                        g[k] = [0.0; D];
+                        g[k][axis] = (z - a) / geom.dx[axis];
+                    }
+                    let p = Point {
+                        value: &value[..n],
+                        grad: &g[..n],
+                        potential: &zeros[..n],
+                        grad_potential: &zgrad[..n],
+                        coord: face_point(&geom, i, axis),
+                    };
+                    e += geom.face_area(i, axis)
+                        * geom.dx[axis]
+                        * (model.energy_density(&p) - model.bulk_energy(&p));
+                }
+            }
+            e
         })
         .collect();
-    bulk + partial.iter().sum::<f64>()
+    partial.iter().sum()
+}
+
+/// The plain structured kernel of constant-coefficient Cartesian diffusion on one
+/// ghosted block, `r = d Σ_a (u_{i+e_a} − 2u_i + u_{i−e_a})/Δx_a²` on the interior,
+/// branch-free over contiguous rows so it vectorises (the bandwidth reference of the
+/// generic path: equal to [`rates`] with `f = c²/2`, `J = −d∇μ` on a uniform
+/// Cartesian block away from walls).
+pub fn diffusion_block<const D: usize>(
+    layout: BlockLayout<D>,
+    dx: [f64; D],
+    d: f64,
+    u: &[f64],
+    r: &mut [f64],
+) {
+    let strides: [usize; D] = std::array::from_fn(|a| layout.stride(a));
+    let w: [f64; D] = std::array::from_fn(|a| d / (dx[a] * dx[a]));
+    let centre: f64 = -2.0 * w.iter().sum::<f64>();
+    for_rows(layout, layout.interior(), |o, len| {
+        let row = o..o + len;
+        let out = &mut r[row.clone()];
+        let uc = &u[row.clone()];
+        for (j, x) in out.iter_mut().enumerate() {
+            *x = centre * uc[j];
+        }
+        for a in 0..D {
+            let s = strides[a];
+            let up = &u[o + s..o + s + len];
+            let dn = &u[o - s..o - s + len];
+            for j in 0..len {
+                out[j] += w[a] * (up[j] + dn[j]);
+            }
+        }
+    });
 }

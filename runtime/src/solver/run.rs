@@ -1,5 +1,5 @@
 //! A whole configured run: validate the [`RunConfig`], set the model's parameters,
-//! build the initial adapted mesh from the shapes, then step to `t_end` writing VTK
+//! build the initial adapted forest from the shapes, then step to `t_end` writing VTK
 //! frames at equal time intervals (with a `.pvd` index), a CSV row of the totals every
 //! `csv_every` steps and at every frame, and checkpoints; optionally resuming from a
 //! checkpoint, after which the run continues bit for bit.
@@ -116,9 +116,9 @@ pub fn run<const D: usize, M: Model<D>>(
             (sim, csv)
         }
         None => {
-            let domain = config.domain::<D>()?;
+            let base = config.forest::<D>()?;
             let mut sim =
-                Simulation::with_initial(model, domain, config.regrid_policy(), |x, out| {
+                Simulation::with_initial(model, base, config.regrid_policy(), |x, out| {
                     config.initial_value(info, &x, out)
                 })?;
             sim.options = config.step_options();
@@ -146,7 +146,8 @@ pub fn run<const D: usize, M: Model<D>>(
         |sim: &Simulation<D, M>, k: u64, pvd: &mut Vec<(f64, String)>, files: &mut Vec<PathBuf>| {
             let name = frame_name(k);
             let path = out_dir.join(&name);
-            vtk::write_vtu(&path, sim.mesh(), info, sim.state(), sim.time()).map_err(io(&path))?;
+            vtk::write_vtu(&path, sim.forest(), sim.blocks(), info, sim.time())
+                .map_err(io(&path))?;
             pvd.push((sim.time(), name));
             let pvd_path = out_dir.join(PVD_NAME);
             vtk::write_pvd(&pvd_path, pvd).map_err(io(&pvd_path))?;
@@ -193,7 +194,7 @@ pub fn run<const D: usize, M: Model<D>>(
             t_end,
             step: sim.step_count(),
             dt: sim.last_dt(),
-            cells: sim.mesh().len(),
+            cells: sim.cell_count(),
         });
     }
     checkpoint::write(&ckpt_path, &sim).map_err(io(&ckpt_path))?;

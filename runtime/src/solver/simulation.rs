@@ -1,17 +1,55 @@
-//! The driver: owns the model, the compiled mesh and the cell-major field data, steps
-//! `∂ψ/∂t = R(ψ, t)` with an explicit SSP integrator and automatic Δt, regrids every
-//! k steps, stops on the first non-finite value, and reports the totals
-//! `∫ f dV`, `∫ ψ_k dV` per conserved species and the cells per level.
+//! The driver: owns the model, the block forest and one block of field data per
+//! leaf, steps `∂ψ/∂t = R(ψ, t)` with an explicit SSP integrator and automatic Δt,
+//! regrids every k steps (mark, adapt, conservative transfer), stops on the first
+//! non-finite value, and reports the totals `∫ f dV`, `∫ ψ_k dV` per conserved
+//! species and the cells per level.
 
-use super::adapt::{adapt_leaves, flag_cells, transfer, RegridPolicy};
-use super::cells::{CellKey, CellMesh, Domain, MeshError};
 use super::integrate::{stable_dt, step, Integrator, Stages};
 use super::operators::{
-    centre_gradients, rates, total_energy, volume_sum, Source, Workspace, CHUNK,
+    even_components, rates, total_energy, volume_sum, Source, Workspace, MAX_FIELDS,
 };
+use crate::mesh::adapt::{refinement_marks, transfer, RefinementCriteria};
+use crate::mesh::{fill_ghosts, BlockData, BlockId, Forest, MeshError, Parity, GHOSTS};
 use crate::model::{FieldKind, Model};
 use rayon::prelude::*;
 use std::sync::Arc;
+
+/// When and how to refine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RegridPolicy {
+    /// Deepest level.
+    pub max_level: u8,
+    /// Refine where any phase field lies strictly inside `(band[0], band[1])`.
+    pub band: [f64; 2],
+    /// Refine where a field jumps by more than this across a cell face (≈ `h |∇ψ|`);
+    /// none: no gradient indicator.
+    pub gradient_threshold: Option<f64>,
+    /// Cells of buffer around flagged cells (at most the ghost width, 2).
+    pub buffer: usize,
+}
+
+impl RegridPolicy {
+    /// The mesh layer's criteria for a model with these fields.
+    pub fn criteria(&self, info: &crate::model::ModelInfo) -> RefinementCriteria {
+        RefinementCriteria {
+            phase_components: info
+                .fields
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| f.kind == FieldKind::Phase)
+                .map(|(k, _)| k)
+                .collect(),
+            band: (self.band[0], self.band[1]),
+            gradient: match self.gradient_threshold {
+                Some(t) => (0..info.fields.len()).map(|k| (k, t)).collect(),
+                None => Vec::new(),
+            },
+            buffer: self.buffer.min(GHOSTS),
+            min_level: 0,
+            max_level: self.max_level,
+        }
+    }
+}
 
 /// Why a run stopped.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,13 +58,13 @@ pub enum SolverError {
     NonFinite {
         /// Field name.
         field: String,
-        /// The leaf holding the value.
-        cell: CellKey<3>,
-        /// Dimension of `cell` (only the first `dim` entries of its index are used).
-        dim: usize,
-        /// Level-0 cell (block) id containing it.
+        /// Refinement level of the cell.
+        level: u8,
+        /// Global cell index at that level.
+        cell: Vec<i64>,
+        /// The leaf (block id, in forest order) holding the cell.
         block: usize,
-        /// Cell centre.
+        /// Cell centroid.
         coord: Vec<f64>,
         /// The value found.
         value: f64,
@@ -48,8 +86,8 @@ impl std::fmt::Display for SolverError {
         match self {
             SolverError::NonFinite {
                 field,
+                level,
                 cell,
-                dim,
                 block,
                 coord,
                 value,
@@ -57,10 +95,8 @@ impl std::fmt::Display for SolverError {
                 step,
             } => write!(
                 f,
-                "non-finite value {value} of field `{field}` in cell level {} index {:?} \
-                 (block {block}) at coordinates {coord:?}, time {time:e} s (step {step})",
-                cell.level,
-                &cell.index[..*dim]
+                "non-finite value {value} of field `{field}` in cell level {level} index \
+                 {cell:?} (block {block}) at coordinates {coord:?}, time {time:e} s (step {step})"
             ),
             SolverError::BadTimeStep(dt) => write!(f, "time step {dt} is not positive and finite"),
             SolverError::Mesh(e) => write!(f, "{e}"),
@@ -123,12 +159,12 @@ pub struct Totals {
     pub cells_per_level: Vec<usize>,
 }
 
-/// A run of model `M` in `D` dimensions.
+/// A run of model `M` in `D` dimensions on a block forest.
 pub struct Simulation<const D: usize, M: Model<D>> {
     /// The model.
     pub model: M,
-    mesh: CellMesh<D>,
-    state: Vec<f64>,
+    forest: Forest<D>,
+    blocks: Vec<BlockData<D>>,
     time: f64,
     step: u64,
     dt: f64,
@@ -141,25 +177,72 @@ pub struct Simulation<const D: usize, M: Model<D>> {
     pub regrid: Option<RegridPolicy>,
     source: Option<Arc<Source<D>>>,
     ws: Workspace<D>,
-    stages: Stages,
+    stages: Stages<D>,
+}
+
+/// Samples `initial(x, out)` at every interior cell centroid of `forest`.
+fn sample<const D: usize>(
+    forest: &Forest<D>,
+    n: usize,
+    initial: &impl Fn([f64; D], &mut [f64]),
+) -> Vec<BlockData<D>> {
+    let layout = forest.layout();
+    let mut out = vec![0.0; n];
+    forest
+        .ids()
+        .map(|id| {
+            let geom = forest.geometry(id);
+            let mut b = BlockData::zeros(layout, n);
+            for c in layout.interior().iter() {
+                initial(geom.cell_centroid(c), &mut out);
+                for (k, &v) in out.iter().enumerate() {
+                    b.set(k, c, v);
+                }
+            }
+            b
+        })
+        .collect()
 }
 
 impl<const D: usize, M: Model<D>> Simulation<D, M> {
-    /// A run on `mesh` with cell-major data `state` (`state[cell * n + k]`).
-    pub fn new(model: M, mesh: CellMesh<D>, state: Vec<f64>) -> Result<Self, SolverError> {
+    /// A run on `forest` with one block of data per leaf (`n` components, the model's
+    /// independent fields in order; interiors are used, ghosts are refilled).
+    pub fn new(
+        model: M,
+        forest: Forest<D>,
+        blocks: Vec<BlockData<D>>,
+    ) -> Result<Self, SolverError> {
         let n = model.info().fields.len();
-        if state.len() != mesh.len() * n {
+        if n > MAX_FIELDS {
             return Err(SolverError::Invalid(format!(
-                "state has {} values, mesh needs {} cells × {n} fields",
-                state.len(),
-                mesh.len()
+                "{n} fields, the solver holds at most {MAX_FIELDS}"
             )));
         }
-        let ws = Workspace::new(&mesh, n);
+        if blocks.len() != forest.len() {
+            return Err(SolverError::Invalid(format!(
+                "{} blocks of data for {} leaves",
+                blocks.len(),
+                forest.len()
+            )));
+        }
+        if let Some(b) = blocks
+            .iter()
+            .find(|b| b.ncomp() != n || b.layout() != forest.layout())
+        {
+            return Err(SolverError::Invalid(format!(
+                "block data of {} components on {} cells per side; the model has {n} fields \
+                 and the forest {} cells per side",
+                b.ncomp(),
+                b.layout().n,
+                forest.layout().n
+            )));
+        }
+        let ws = Workspace::new(&forest, n);
+        let stages = Stages::like(&blocks);
         Ok(Simulation {
             model,
-            mesh,
-            state,
+            forest,
+            blocks,
             time: 0.0,
             step: 0,
             dt: 0.0,
@@ -168,43 +251,37 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             regrid: None,
             source: None,
             ws,
-            stages: Stages::default(),
+            stages,
         })
     }
 
-    /// A run whose initial leaves follow `policy` around `initial(x, out)`: starting from
-    /// the level-0 grid, flagged cells are refined and the data re-sampled
-    /// `policy.max_level` times.
+    /// A run whose initial forest follows `policy` around `initial(x, out)`: starting
+    /// from `base` (usually the level-0 forest), leaves are marked by the policy, the
+    /// forest adapted and the initial condition re-sampled, up to `policy.max_level`
+    /// times or until the forest no longer changes.
     pub fn with_initial(
         model: M,
-        domain: Domain<D>,
+        base: Forest<D>,
         policy: Option<RegridPolicy>,
         initial: impl Fn([f64; D], &mut [f64]),
     ) -> Result<Self, SolverError> {
         let n = model.info().fields.len();
-        let sample = |mesh: &CellMesh<D>| {
-            let mut u = vec![0.0; mesh.len() * n];
-            for (c, x) in mesh.centres.iter().enumerate() {
-                initial(*x, &mut u[c * n..(c + 1) * n]);
-            }
-            u
-        };
-        let mut mesh = CellMesh::new(domain, domain.base_leaves())?;
-        let mut u = sample(&mesh);
+        let mut forest = base;
+        let mut blocks = sample(&forest, n, &initial);
         if let Some(p) = policy {
+            let criteria = p.criteria(model.info());
             for _ in 0..p.max_level {
-                let mut grad = vec![[0.0; D]; mesh.len() * n];
-                centre_gradients(&mesh, &u, n, &mut grad);
-                let flags = flag_cells(&mesh, model.info(), &u, &grad, &p)?;
-                let leaves = adapt_leaves(&mesh, &flags, p.max_level)?;
-                if leaves == mesh.leaves {
+                fill_ghosts(&forest, &mut blocks, &even_components(n));
+                let marks = refinement_marks(&forest, &blocks, &criteria);
+                let next = forest.adapt(&marks);
+                if next == forest {
                     break;
                 }
-                mesh = CellMesh::new(domain, leaves)?;
-                u = sample(&mesh);
+                forest = next;
+                blocks = sample(&forest, n, &initial);
             }
         }
-        let mut s = Self::new(model, mesh, u)?;
+        let mut s = Self::new(model, forest, blocks)?;
         s.regrid = policy;
         Ok(s)
     }
@@ -214,14 +291,29 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.source = Some(source);
     }
 
-    /// The compiled mesh.
-    pub fn mesh(&self) -> &CellMesh<D> {
-        &self.mesh
+    /// The forest.
+    pub fn forest(&self) -> &Forest<D> {
+        &self.forest
     }
 
-    /// Cell-major field data.
-    pub fn state(&self) -> &[f64] {
-        &self.state
+    /// Field data, one block per leaf in forest order (interiors are the state; ghosts
+    /// are scratch).
+    pub fn blocks(&self) -> &[BlockData<D>] {
+        &self.blocks
+    }
+
+    /// Number of leaf cells.
+    pub fn cell_count(&self) -> usize {
+        self.forest.len() * self.forest.layout().interior_cells()
+    }
+
+    /// Leaf cells per level, up to the deepest leaf.
+    pub fn cells_per_level(&self) -> Vec<usize> {
+        let mut v = vec![0; self.forest.max_level() as usize + 1];
+        for k in self.forest.leaves() {
+            v[k.level as usize] += self.forest.layout().interior_cells();
+        }
+        v
     }
 
     /// Time (s).
@@ -261,6 +353,11 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.model.info().fields.len()
     }
 
+    fn fill_state_ghosts(&mut self) {
+        let comps = even_components(self.n_fields());
+        fill_ghosts(&self.forest, &mut self.blocks, &comps);
+    }
+
     /// The Δt the next step will take (before clipping to an end time).
     pub fn next_dt(&mut self) -> Result<f64, SolverError> {
         if let Some(dt) = self.options.dt_fixed {
@@ -272,17 +369,10 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
                 return Ok(dt);
             }
         }
-        let n = self.n_fields();
-        centre_gradients(&self.mesh, &self.state, n, &mut self.ws.grad);
-        let dt = stable_dt(
-            &self.model,
-            &self.mesh,
-            &self.state,
-            &self.ws.grad,
-            self.options.cfl,
-        )
-        .unwrap_or(f64::INFINITY)
-        .min(self.options.dt_max);
+        self.fill_state_ghosts();
+        let dt = stable_dt(&self.model, &self.forest, &self.blocks, self.options.cfl)
+            .unwrap_or(f64::INFINITY)
+            .min(self.options.dt_max);
         self.dt_auto = Some(dt);
         Ok(dt)
     }
@@ -295,22 +385,22 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         }
         let Simulation {
             model,
-            mesh,
-            state,
+            forest,
+            blocks,
             ws,
             stages,
             source,
             ..
         } = self;
         let src = source.as_deref();
-        step::<SolverError>(
+        step::<D, SolverError>(
             self.options.integrator,
             self.time,
             dt,
-            state,
+            blocks,
             stages,
             |t, y, out| {
-                rates(&*model, mesh, y, t, src, ws, out);
+                rates(&*model, forest, y, t, src, ws, out);
                 Ok(())
             },
         )?;
@@ -338,86 +428,96 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         Ok(())
     }
 
-    /// Regrid now by the policy (no-op without one).
+    /// Regrid now by the policy (no-op without one): mark leaves
+    /// ([`refinement_marks`]), adapt the forest (2:1 balanced) and move the data
+    /// conservatively ([`transfer`]).
     pub fn regrid_now(&mut self) -> Result<(), SolverError> {
         let Some(policy) = self.regrid else {
             return Ok(());
         };
         let n = self.n_fields();
-        centre_gradients(&self.mesh, &self.state, n, &mut self.ws.grad);
-        let flags = flag_cells(
-            &self.mesh,
-            self.model.info(),
-            &self.state,
-            &self.ws.grad,
-            &policy,
-        )?;
-        let leaves = adapt_leaves(&self.mesh, &flags, policy.max_level)?;
-        if leaves == self.mesh.leaves {
+        self.fill_state_ghosts();
+        let marks = refinement_marks(
+            &self.forest,
+            &self.blocks,
+            &policy.criteria(self.model.info()),
+        );
+        let new = self.forest.adapt(&marks);
+        if new == self.forest {
             return Ok(());
         }
-        let new = CellMesh::new(self.mesh.domain, leaves)?;
-        self.dt_auto = None;
-        self.state = transfer(&self.mesh, &self.state, n, &new);
-        self.ws = Workspace::new(&new, n);
-        self.mesh = new;
-        Ok(())
+        let parities = vec![Parity::EVEN; n];
+        let blocks = transfer(&self.forest, &self.blocks, &new, &parities);
+        self.replace(new, blocks)
     }
 
-    /// Replace mesh and data (restart).
-    pub fn replace(&mut self, mesh: CellMesh<D>, state: Vec<f64>) -> Result<(), SolverError> {
+    /// Replace forest and data (regrid, restart).
+    pub fn replace(
+        &mut self,
+        forest: Forest<D>,
+        blocks: Vec<BlockData<D>>,
+    ) -> Result<(), SolverError> {
         let n = self.n_fields();
-        if state.len() != mesh.len() * n {
+        if blocks.len() != forest.len()
+            || blocks
+                .iter()
+                .any(|b| b.ncomp() != n || b.layout() != forest.layout())
+        {
             return Err(SolverError::Invalid(
-                "state size does not match the mesh".into(),
+                "block data do not match the forest".into(),
             ));
         }
-        self.ws = Workspace::new(&mesh, n);
-        self.mesh = mesh;
-        self.state = state;
+        self.ws = Workspace::new(&forest, n);
+        self.stages = Stages::like(&blocks);
+        self.forest = forest;
+        self.blocks = blocks;
         self.dt_auto = None;
         Ok(())
     }
 
-    /// The first non-finite value in cell order, as an error.
+    /// The first non-finite interior value in (block, cell, field) order, as an error.
     pub fn check_finite(&self) -> Result<(), SolverError> {
         let n = self.n_fields();
+        let layout = self.forest.layout();
         let first = self
-            .state
-            .par_chunks(CHUNK * n)
+            .blocks
+            .par_iter()
             .enumerate()
-            .find_map_first(|(chunk, s)| {
-                s.iter()
-                    .position(|v| !v.is_finite())
-                    .map(|i| chunk * CHUNK * n + i)
+            .find_map_first(|(b, data)| {
+                layout.interior().iter().find_map(|c| {
+                    (0..n)
+                        .find(|&k| !data.get(k, c).is_finite())
+                        .map(|k| (b, c, k))
+                })
             });
-        let Some(i) = first else { return Ok(()) };
-        let (c, k) = (i / n, i % n);
-        let key = self.mesh.leaves[c];
-        let mut index = [0i64; 3];
-        index[..D].copy_from_slice(&key.index);
+        let Some((b, c, k)) = first else {
+            return Ok(());
+        };
+        let key = self.forest.key(BlockId(b));
+        let geom = self.forest.geometry(BlockId(b));
         Err(SolverError::NonFinite {
             field: self.model.info().fields[k].name.to_string(),
-            cell: CellKey {
-                level: key.level,
-                index,
-            },
-            dim: D,
-            block: self.mesh.domain.root_id(&key),
-            coord: self.mesh.centres[c].to_vec(),
-            value: self.state[i],
+            level: key.level,
+            cell: (key.coords * layout.n as i64 + c).0.to_vec(),
+            block: b,
+            coord: geom.cell_centroid(c).to_vec(),
+            value: self.blocks[b].get(k, c),
             time: self.time,
             step: self.step,
         })
     }
 
-    /// The rates `∂ψ/∂t` of the current state (cell-major).
-    pub fn current_rates(&mut self) -> Vec<f64> {
-        let mut out = vec![0.0; self.state.len()];
+    /// The rates `∂ψ/∂t` of the current state (one block per leaf, interiors).
+    pub fn current_rates(&mut self) -> Vec<BlockData<D>> {
+        let mut out: Vec<BlockData<D>> = self
+            .blocks
+            .iter()
+            .map(|b| BlockData::zeros(b.layout(), b.ncomp()))
+            .collect();
         rates(
             &self.model,
-            &self.mesh,
-            &self.state,
+            &self.forest,
+            &mut self.blocks,
             self.time,
             self.source.as_deref(),
             &mut self.ws,
@@ -426,30 +526,36 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         out
     }
 
-    /// The potentials μ of the current state (cell-major).
-    pub fn current_potentials(&mut self) -> Vec<f64> {
-        super::operators::potentials(&self.model, &self.mesh, &self.state, &mut self.ws);
+    /// The potentials μ of the current state (one block per leaf, ghosts filled).
+    pub fn current_potentials(&mut self) -> Vec<BlockData<D>> {
+        super::operators::potentials(&self.model, &self.forest, &mut self.blocks, &mut self.ws);
         self.ws.potential.clone()
     }
 
     /// Integral quantities now.
     pub fn totals(&self) -> Totals {
         let info = self.model.info();
-        let n = info.fields.len();
         let species = info
             .fields
             .iter()
             .enumerate()
             .filter(|(_, f)| f.kind == FieldKind::Species)
-            .map(|(k, f)| (f.name, volume_sum(&self.mesh, |c| self.state[c * n + k])))
+            .map(|(k, f)| {
+                (
+                    f.name,
+                    volume_sum(&self.forest, |b, c| self.blocks[b].get(k, c)),
+                )
+            })
             .collect();
+        let mut filled = self.blocks.clone();
+        fill_ghosts(&self.forest, &mut filled, &even_components(self.n_fields()));
         Totals {
             time: self.time,
             step: self.step,
             dt: self.dt,
-            free_energy: total_energy(&self.model, &self.mesh, &self.state),
+            free_energy: total_energy(&self.model, &self.forest, &filled, &self.ws.roles),
             species,
-            cells_per_level: self.mesh.cells_per_level(),
+            cells_per_level: self.cells_per_level(),
         }
     }
 }

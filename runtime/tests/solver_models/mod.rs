@@ -181,3 +181,86 @@ impl<const D: usize> Model<D> for CahnHilliard {
         out[0] = p.grad_potential[0].map(|g| -self.l * g);
     }
 }
+
+use onsager_runtime::mesh::{BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, Mark};
+
+/// The unit square with walls, or in axisymmetric geometry the symmetry axis at
+/// r = 0 and walls elsewhere; `periodic` makes every side periodic (Cartesian only).
+pub fn unit_square(geometry: Geometry, periodic: bool) -> Domain<2> {
+    let boundaries = match (geometry, periodic) {
+        (Geometry::Cartesian, true) => [[Boundary::Periodic; 2]; 2],
+        (Geometry::Cartesian, false) => [[Boundary::Wall; 2]; 2],
+        (Geometry::Axisymmetric, _) => [
+            [Boundary::SymmetryAxis, Boundary::Wall],
+            [Boundary::Wall; 2],
+        ],
+    };
+    Domain {
+        lo: [0.0, 0.0],
+        hi: [1.0, 1.0],
+        boundaries,
+        geometry,
+    }
+}
+
+/// The level-0 forest of `base[a]` cells per axis in blocks of `block` cells.
+pub fn base_forest(domain: Domain<2>, base: [usize; 2], block: usize) -> Forest<2> {
+    Forest::uniform(
+        domain,
+        [base[0] / block, base[1] / block],
+        BlockLayout::new(block),
+        0,
+    )
+    .unwrap()
+}
+
+/// `forest` with every leaf for which `refine(block centre)` holds split once.
+pub fn refine_where(forest: &Forest<2>, refine: impl Fn([f64; 2]) -> bool) -> Forest<2> {
+    let marks: Vec<Mark> = forest
+        .ids()
+        .map(|id| {
+            let g = forest.geometry(id);
+            let n = forest.layout().n as i64;
+            let (lo, hi) = (
+                g.cell_lo(onsager_runtime::mesh::IVec([0, 0])),
+                g.cell_hi(onsager_runtime::mesh::IVec([n - 1, n - 1])),
+            );
+            if refine([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])]) {
+                Mark::Refine
+            } else {
+                Mark::Keep
+            }
+        })
+        .collect();
+    forest.adapt(&marks)
+}
+
+/// One block per leaf with `f(centroid)` in component 0 of every interior cell.
+pub fn sample(forest: &Forest<2>, f: impl Fn([f64; 2]) -> f64) -> Vec<BlockData<2>> {
+    forest
+        .ids()
+        .map(|id| {
+            let g = forest.geometry(id);
+            let mut b = BlockData::zeros(forest.layout(), 1);
+            for c in forest.layout().interior().iter() {
+                b.set(0, c, f(g.cell_centroid(c)));
+            }
+            b
+        })
+        .collect()
+}
+
+/// `Σ_b Σ_c V g(block, cell, centroid)` over the interiors.
+pub fn integrate(
+    forest: &Forest<2>,
+    g: impl Fn(usize, onsager_runtime::mesh::IVec<2>, [f64; 2]) -> f64,
+) -> f64 {
+    let mut s = 0.0;
+    for id in forest.ids() {
+        let geom = forest.geometry(id);
+        for c in forest.layout().interior().iter() {
+            s += geom.cell_volume(c) * g(id.0, c, geom.cell_centroid(c));
+        }
+    }
+    s
+}

@@ -357,3 +357,35 @@ fn structured_diffusion_kernel_matches_the_generic_path() {
     eprintln!("structured kernel vs generic: relative difference {diff:e}");
     assert!(diff <= 1e-12, "{diff:e}");
 }
+
+#[test]
+fn compiled_ghost_plan_equals_the_mesh_fill_bit_for_bit() {
+    use onsager_runtime::solver::ghosts::GhostPlan;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
+        let forest = random_forest(geometry, &mut rng);
+        let mut data: Vec<BlockData<2>> = forest
+            .ids()
+            .map(|_| {
+                let mut b = BlockData::zeros(forest.layout(), 2);
+                for c in forest.layout().interior().iter() {
+                    b.set(0, c, rng.gen_range(0.0..1.0));
+                    b.set(1, c, rng.gen_range(-3.0..3.0));
+                }
+                b
+            })
+            .collect();
+        let mut slow = data.clone();
+        onsager_runtime::mesh::fill_ghosts(&forest, &mut slow, &even_components(2));
+        GhostPlan::new(&forest).fill(&mut data, 2, &mut Vec::new());
+        let bits = |d: &[BlockData<2>]| -> Vec<u64> {
+            d.iter()
+                .flat_map(|b| b.as_slice().iter().map(|x| x.to_bits()))
+                .collect()
+        };
+        assert!(
+            bits(&data) == bits(&slow),
+            "{geometry:?}: ghost values differ from mesh::fill_ghosts"
+        );
+    }
+}

@@ -2,6 +2,7 @@
 //! block operators, explicit time integration with automatic Δt, regridding and the
 //! driver.
 
+pub mod ghosts;
 pub mod integrate;
 pub mod operators;
 pub mod run;

@@ -8,7 +8,8 @@
 //! the face).
 //!
 //! Every block is swept with structured loops over its interior, reading its ghost
-//! layers ([`fill_ghosts`], every field even across walls and the axis); centre
+//! layers ([`GhostPlan`], the values of [`crate::mesh::fill_ghosts`] with every field
+//! even across walls and the axis); centre
 //! gradients are taken on the interior and its first ghost ring, and the potentials'
 //! ghosts are filled before `∇μ`. Walls and the symmetry axis have zero normal flux
 //! (the natural boundary condition `n·∂f/∂∇ψ = 0`, `n·J = 0`). On a coarse–fine face
@@ -17,9 +18,10 @@
 //! conserved flux alike, so `Σ V ∂ψ/∂t` telescopes to round-off. Each block's result
 //! is computed by one task, so nothing depends on the thread count.
 
+use super::ghosts::GhostPlan;
 use crate::mesh::{
-    fill_ghosts, BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, IBox, IVec,
-    Neighbour, Parity, Side,
+    BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, IBox, IVec, Neighbour, Parity,
+    Side,
 };
 use crate::model::{FieldKind, Model, Point};
 use rayon::prelude::*;
@@ -81,6 +83,10 @@ pub struct Workspace<const D: usize> {
     scratch: Vec<BlockScratch<D>>,
     /// Potentials μ (ghosts filled after a right-hand-side evaluation).
     pub potential: Vec<BlockData<D>>,
+    /// The compiled ghost fill of the forest.
+    pub ghosts: GhostPlan<D>,
+    /// Per-block buffers of the ghost fill.
+    pub ghost_scratch: Vec<Vec<f64>>,
 }
 
 /// The faces normal to `axis` bounding interior cells: `[0, n]` along `axis`, `[0, n)`
@@ -168,11 +174,13 @@ impl<const D: usize> Workspace<D> {
             reflux,
             scratch,
             potential: vec![BlockData::zeros(layout, n); forest.len()],
+            ghosts: GhostPlan::new(forest),
+            ghost_scratch: vec![Vec::new(); forest.len()],
         }
     }
 }
 
-/// The parities of `n` fields for [`fill_ghosts`]: all even.
+/// The parities of `n` fields for [`crate::mesh::fill_ghosts`]: all even.
 pub fn even_components(n: usize) -> Vec<(usize, Parity)> {
     (0..n).map(|k| (k, Parity::EVEN)).collect()
 }
@@ -401,7 +409,8 @@ pub fn potentials<const D: usize, M: Model<D>>(
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (gradient_energy, _) = needs(model);
-    fill_ghosts(forest, u, &even_components(n));
+    debug_assert_eq!(u.len(), forest.len());
+    ws.ghosts.fill(u, n, &mut ws.ghost_scratch);
     let u: &[BlockData<D>] = u;
     ws.scratch
         .par_iter_mut()
@@ -489,7 +498,7 @@ pub fn rates<const D: usize, M: Model<D>>(
     potentials(model, forest, u, ws);
     let u: &[BlockData<D>] = u;
     if conserved {
-        fill_ghosts(forest, &mut ws.potential, &even_components(n));
+        ws.ghosts.fill(&mut ws.potential, n, &mut ws.ghost_scratch);
         let mu = &ws.potential;
         ws.scratch
             .par_iter_mut()

@@ -354,8 +354,10 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
     }
 
     fn fill_state_ghosts(&mut self) {
-        let comps = even_components(self.n_fields());
-        fill_ghosts(&self.forest, &mut self.blocks, &comps);
+        let n = self.n_fields();
+        self.ws
+            .ghosts
+            .fill(&mut self.blocks, n, &mut self.ws.ghost_scratch);
     }
 
     /// The Δt the next step will take (before clipping to an end time).
@@ -548,7 +550,9 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             })
             .collect();
         let mut filled = self.blocks.clone();
-        fill_ghosts(&self.forest, &mut filled, &even_components(self.n_fields()));
+        self.ws
+            .ghosts
+            .fill(&mut filled, self.n_fields(), &mut Vec::new());
         Totals {
             time: self.time,
             step: self.step,

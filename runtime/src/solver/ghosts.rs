@@ -1,0 +1,308 @@
+//! Ghost cells of every leaf from a plan compiled once per forest: the values of
+//! [`crate::mesh::fill_ghosts`] for fields even across every boundary — a copy where
+//! the neighbour has the same level, the volume-weighted mean `Σ V_f u_f / Σ V_f` of
+//! the covered finer cells, the limited linear reconstruction of the covering coarser
+//! cell averaged over the ghost cell, mirror images across walls and the axis and
+//! wrapped images across periodic sides — with every leaf lookup, index and metric
+//! resolved when the plan is built, so a fill is a gather of interior values followed
+//! by the same floating-point operations in the same order (equal bit for bit).
+
+use crate::mesh::ghost::ghost_region;
+use crate::mesh::index::neighbour_offsets;
+use crate::mesh::transfer::{restrict_conservative, LinearReconstruction};
+use crate::mesh::{BlockData, BlockGeometry, BlockKey, Boundary, Forest, Geometry, IVec, Touching};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+
+/// Where the composite average of one cell of one level comes from.
+#[derive(Clone, Debug, PartialEq)]
+enum Average {
+    /// A leaf cell at this level or coarser: `(leaf, offset in a component)`.
+    Cell(u32, u32),
+    /// Covered by finer leaves: the clamped volume-weighted mean of the children.
+    Mean(Vec<(f64, Average)>),
+}
+
+/// The limited linear reconstruction of one coarse cell `[lo, hi]`.
+#[derive(Clone, Debug, PartialEq)]
+struct Reconstruction<const D: usize> {
+    lo: [f64; D],
+    hi: [f64; D],
+    mean: Average,
+    /// `(centroid coordinate along a, average)` of the face neighbours.
+    lower: Vec<(f64, Average)>,
+    upper: Vec<(f64, Average)>,
+}
+
+/// How one ghost cell is filled.
+#[derive(Clone, Debug, PartialEq)]
+enum Recipe<const D: usize> {
+    /// The composite average of its image.
+    Value(Average),
+    /// The average of reconstruction `index` (of this block's list) over `[lo, hi]`.
+    SubCell {
+        index: u32,
+        lo: [f64; D],
+        hi: [f64; D],
+    },
+}
+
+/// The plan of one leaf.
+#[derive(Clone, Debug, Default)]
+struct BlockPlan<const D: usize> {
+    /// `(ghost offset, source leaf, source offset)`: same-level copies.
+    copies: Vec<(u32, u32, u32)>,
+    /// `(ghost offset, recipe)`.
+    cells: Vec<(u32, Recipe<D>)>,
+    reconstructions: Vec<Reconstruction<D>>,
+}
+
+/// The compiled ghost fill of one forest (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct GhostPlan<const D: usize> {
+    geometry: Geometry,
+    plans: Vec<BlockPlan<D>>,
+}
+
+struct Builder<'a, const D: usize> {
+    forest: &'a Forest<D>,
+    n: i64,
+}
+
+impl<const D: usize> Builder<'_, D> {
+    fn level_geometry(&self, level: u8) -> BlockGeometry<D> {
+        BlockGeometry {
+            first: IVec::zero(),
+            ..self.forest.block_geometry(&BlockKey {
+                level,
+                coords: IVec::zero(),
+            })
+        }
+    }
+
+    /// The in-domain image of global cell `g` of `level` (even fields: no sign).
+    fn resolve(&self, level: u8, g: IVec<D>) -> IVec<D> {
+        let extent = self.forest.cells_per_axis(level);
+        let mut out = g;
+        for a in 0..D {
+            let (x, e) = (g.0[a], extent.0[a]);
+            let side = if x < 0 {
+                0
+            } else if x >= e {
+                1
+            } else {
+                continue;
+            };
+            match self.forest.domain().boundaries[a][side] {
+                Boundary::Periodic => out.0[a] = x.rem_euclid(e),
+                Boundary::Wall | Boundary::SymmetryAxis => {
+                    out.0[a] = if side == 0 { -1 - x } else { 2 * e - 1 - x };
+                }
+            }
+        }
+        out
+    }
+
+    fn key_of(&self, level: u8, g: IVec<D>) -> BlockKey<D> {
+        BlockKey {
+            level,
+            coords: g.map(|x| x.div_euclid(self.n)),
+        }
+    }
+
+    /// Mirrors `Composite::average`.
+    fn average(&self, level: u8, g: IVec<D>) -> Average {
+        match self.forest.covering(&self.key_of(level, g)) {
+            Some(id) => {
+                let lk = self.forest.key(id);
+                let cell = g.coarsen((level - lk.level) as u32) - lk.coords * self.n;
+                Average::Cell(id.0 as u32, self.forest.layout().offset(cell) as u32)
+            }
+            None => {
+                let geom = self.level_geometry(level + 1);
+                Average::Mean(
+                    (0..1usize << D)
+                        .map(|b| {
+                            let c = g.child(b);
+                            (geom.cell_volume(c), self.average(level + 1, c))
+                        })
+                        .collect(),
+                )
+            }
+        }
+    }
+
+    /// Mirrors `Composite::reconstruction`.
+    fn reconstruction(&self, level: u8, c: IVec<D>) -> Reconstruction<D> {
+        let geom = self.level_geometry(level);
+        let side = |a: usize, s: i64| {
+            let nb = c + IVec::unit(a, s);
+            let img = self.resolve(level, nb);
+            (geom.cell_centroid(nb)[a], self.average(level, img))
+        };
+        Reconstruction {
+            lo: geom.cell_lo(c),
+            hi: geom.cell_hi(c),
+            mean: self.average(level, c),
+            lower: (0..D).map(|a| side(a, -1)).collect(),
+            upper: (0..D).map(|a| side(a, 1)).collect(),
+        }
+    }
+
+    /// Mirrors `Composite::ghost_value_memo` for ghost `g` of `level`.
+    fn recipe(
+        &self,
+        level: u8,
+        g: IVec<D>,
+        plan: &mut BlockPlan<D>,
+        memo: &mut BTreeMap<(u8, IVec<D>), u32>,
+    ) -> Recipe<D> {
+        let img = self.resolve(level, g);
+        match self.forest.covering(&self.key_of(level, img)) {
+            Some(id) if self.forest.key(id).level < level => {
+                let m = self.forest.key(id).level;
+                let c = img.coarsen((level - m) as u32);
+                let index = *memo.entry((m, c)).or_insert_with(|| {
+                    plan.reconstructions.push(self.reconstruction(m, c));
+                    (plan.reconstructions.len() - 1) as u32
+                });
+                let geom = self.level_geometry(level);
+                Recipe::SubCell {
+                    index,
+                    lo: geom.cell_lo(img),
+                    hi: geom.cell_hi(img),
+                }
+            }
+            _ => Recipe::Value(self.average(level, img)),
+        }
+    }
+
+    fn block(&self, i: usize) -> BlockPlan<D> {
+        let layout = self.forest.layout();
+        let key = self.forest.leaves()[i];
+        let mut plan = BlockPlan::default();
+        let mut memo = BTreeMap::new();
+        for off in neighbour_offsets::<D>() {
+            let region = ghost_region(layout, off);
+            let same = match self.forest.touching_leaves(&key, off) {
+                Touching::Leaves(ids)
+                    if ids.len() == 1 && self.forest.key(ids[0]).level == key.level =>
+                {
+                    Some(ids[0])
+                }
+                _ => None,
+            };
+            for c in region.iter() {
+                let dst = layout.offset(c) as u32;
+                match same {
+                    Some(nid) => plan.copies.push((
+                        dst,
+                        nid.0 as u32,
+                        layout.offset(c - off * self.n) as u32,
+                    )),
+                    None => {
+                        let r =
+                            self.recipe(key.level, key.coords * self.n + c, &mut plan, &mut memo);
+                        plan.cells.push((dst, r));
+                    }
+                }
+            }
+        }
+        plan
+    }
+}
+
+fn eval_average<const D: usize>(a: &Average, data: &[BlockData<D>], k: usize) -> f64 {
+    match a {
+        Average::Cell(b, o) => data[*b as usize].component(k)[*o as usize],
+        Average::Mean(children) => {
+            restrict_conservative(children.iter().map(|(v, c)| (*v, eval_average(c, data, k))))
+        }
+    }
+}
+
+impl<const D: usize> GhostPlan<D> {
+    /// The plan of `forest`.
+    pub fn new(forest: &Forest<D>) -> Self {
+        let b = Builder {
+            forest,
+            n: forest.layout().n as i64,
+        };
+        GhostPlan {
+            geometry: forest.domain().geometry,
+            plans: (0..forest.len())
+                .into_par_iter()
+                .map(|i| b.block(i))
+                .collect(),
+        }
+    }
+
+    /// The ghost values of leaf `i`, component after component, copies then cells.
+    fn values(&self, i: usize, data: &[BlockData<D>], ncomp: usize, out: &mut Vec<f64>) {
+        let plan = &self.plans[i];
+        out.clear();
+        let mut recs = Vec::with_capacity(plan.reconstructions.len());
+        for k in 0..ncomp {
+            out.extend(
+                plan.copies
+                    .iter()
+                    .map(|&(_, b, o)| data[b as usize].component(k)[o as usize]),
+            );
+            recs.clear();
+            recs.extend(plan.reconstructions.iter().map(|r| {
+                let side = |s: &[(f64, Average)]| -> [(f64, f64); D] {
+                    std::array::from_fn(|a| (s[a].0, eval_average(&s[a].1, data, k)))
+                };
+                LinearReconstruction::new(
+                    self.geometry,
+                    r.lo,
+                    r.hi,
+                    eval_average(&r.mean, data, k),
+                    side(&r.lower),
+                    side(&r.upper),
+                )
+            }));
+            out.extend(plan.cells.iter().map(|(_, r)| match r {
+                Recipe::Value(a) => eval_average(a, data, k),
+                Recipe::SubCell { index, lo, hi } => {
+                    recs[*index as usize].sub_cell_average(self.geometry, *lo, *hi)
+                }
+            }));
+        }
+    }
+
+    /// Fills the ghost cells of every leaf's components `0..ncomp`, using `scratch`
+    /// (one buffer per leaf, kept between calls). Parallel over blocks; the result does
+    /// not depend on the thread count.
+    ///
+    /// # Panics
+    /// If `data` does not have one block per leaf of the planned forest.
+    pub fn fill(&self, data: &mut [BlockData<D>], ncomp: usize, scratch: &mut Vec<Vec<f64>>) {
+        assert_eq!(data.len(), self.plans.len(), "one block per leaf");
+        scratch.resize(data.len(), Vec::new());
+        {
+            let data: &[BlockData<D>] = data;
+            scratch
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, out)| self.values(i, data, ncomp, out));
+        }
+        data.par_iter_mut()
+            .zip(scratch.par_iter())
+            .zip(self.plans.par_iter())
+            .for_each(|((block, values), plan)| {
+                let per = plan.copies.len() + plan.cells.len();
+                for k in 0..ncomp {
+                    let v = &values[k * per..(k + 1) * per];
+                    let dst = block.component_mut(k);
+                    let (cv, rv) = v.split_at(plan.copies.len());
+                    for (&(o, _, _), &x) in plan.copies.iter().zip(cv) {
+                        dst[o as usize] = x;
+                    }
+                    for ((o, _), &x) in plan.cells.iter().zip(rv) {
+                        dst[*o as usize] = x;
+                    }
+                }
+            });
+    }
+}

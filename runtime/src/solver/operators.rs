@@ -77,6 +77,11 @@ pub struct Workspace<const D: usize> {
     layout: BlockLayout<D>,
     /// Metric of each leaf.
     pub geometry: Vec<BlockGeometry<D>>,
+    /// Per leaf, `(volume, centroid)` of every interior cell in [`IBox::iter`] order.
+    cell_metric: Vec<Vec<(f64, [f64; D])>>,
+    /// Per leaf, `(area, kernel point)` of every face, axis after axis, each in
+    /// [`IBox::iter`] order of [`face_box`].
+    face_metric: Vec<Vec<(f64, [f64; D])>>,
     /// `roles[block][2 · axis + side]`.
     pub roles: Vec<[FaceRole; 12]>,
     reflux: Vec<Vec<RefluxFace>>,
@@ -166,10 +171,35 @@ impl<const D: usize> Workspace<D> {
                 reflux: vec![0.0; r.len() * n],
             })
             .collect();
+        let geometry: Vec<BlockGeometry<D>> = forest.ids().map(|id| forest.geometry(id)).collect();
+        let cell_metric = geometry
+            .iter()
+            .map(|g| {
+                layout
+                    .interior()
+                    .iter()
+                    .map(|c| (g.cell_volume(c), g.cell_centroid(c)))
+                    .collect()
+            })
+            .collect();
+        let face_metric = geometry
+            .iter()
+            .map(|g| {
+                (0..D)
+                    .flat_map(|a| {
+                        face_box(layout, a)
+                            .iter()
+                            .map(move |i| (g.face_area(i, a), face_point(g, i, a)))
+                    })
+                    .collect()
+            })
+            .collect();
         Workspace {
             n,
             layout,
-            geometry: forest.ids().map(|id| forest.geometry(id)).collect(),
+            geometry,
+            cell_metric,
+            face_metric,
             roles: face_roles(forest),
             reflux,
             scratch,
@@ -269,6 +299,7 @@ fn block_fluxes<const D: usize, M: Model<D>>(
     mu: &BlockData<D>,
     grad_mu: &[[f64; D]],
     geom: &BlockGeometry<D>,
+    face_metric: &[(f64, [f64; D])],
     roles: &[FaceRole; 12],
     n: usize,
     flux: &mut [f64],
@@ -306,18 +337,18 @@ fn block_fluxes<const D: usize, M: Model<D>>(
                         face_sample(mu.component(k), &grad_mu[r], lo, hi, axis, inv_dx);
                 }
             }
+            let (area, coord) = face_metric[axis * nf + f];
             let p = Point {
                 value: &value[..n],
                 grad: &g[..n],
                 potential: &pot[..n],
                 grad_potential: &gpot[..n],
-                coord: face_point(geom, i, axis),
+                coord,
             };
             match kind {
                 FluxKind::GradientEnergy => model.gradient_flux(&p, &mut out[..n]),
                 FluxKind::Conserved => model.conserved_flux(&p, &mut out[..n]),
             }
-            let area = geom.face_area(i, axis);
             for k in 0..n {
                 flux[slot(k)] = area * out[k][axis];
             }
@@ -365,26 +396,45 @@ fn apply_reflux<const D: usize>(
     }
 }
 
-/// `(1/V) Σ_faces ±A F·n` of field `k` at interior cell `c`.
-#[inline]
-fn divergence<const D: usize>(
-    flux: &[f64],
-    layout: BlockLayout<D>,
+/// Positions of faces in a block's flux array.
+struct FaceIndex<const D: usize> {
+    /// `strides[axis][b]`: step of the face index per unit of coordinate `b`.
+    strides: [[usize; D]; D],
     n: usize,
-    k: usize,
-    c: IVec<D>,
-    volume: f64,
-) -> f64 {
-    let nf = faces_per_axis(layout);
-    let mut s = 0.0;
-    for axis in 0..D {
-        let fb = face_box(layout, axis);
-        let lo = fb.linear_index(c);
-        let hi = fb.linear_index(c + IVec::unit(axis, 1));
-        let base = (axis * n + k) * nf;
-        s += flux[base + hi] - flux[base + lo];
+    nf: usize,
+}
+
+impl<const D: usize> FaceIndex<D> {
+    fn new(layout: BlockLayout<D>, n: usize) -> Self {
+        let strides = std::array::from_fn(|axis| {
+            let shape = face_box(layout, axis).shape();
+            let mut st = [0usize; D];
+            let mut m = 1usize;
+            for (b, s) in st.iter_mut().enumerate() {
+                *s = m;
+                m *= shape.0[b] as usize;
+            }
+            st
+        });
+        FaceIndex {
+            strides,
+            n,
+            nf: faces_per_axis(layout),
+        }
     }
-    s / volume
+
+    /// `(1/V) Σ_faces ±A F·n` of field `k` at interior cell `c`.
+    #[inline]
+    fn divergence(&self, flux: &[f64], k: usize, c: IVec<D>, volume: f64) -> f64 {
+        let mut s = 0.0;
+        for axis in 0..D {
+            let st = &self.strides[axis];
+            let lo = (0..D).map(|b| c.0[b] as usize * st[b]).sum::<usize>();
+            let base = (axis * self.n + k) * self.nf;
+            s += flux[base + lo + st[axis]] - flux[base + lo];
+        }
+        s / volume
+    }
 }
 
 /// Whether any field of the model has gradient energy / is conserved.
@@ -416,8 +466,9 @@ pub fn potentials<const D: usize, M: Model<D>>(
         .par_iter_mut()
         .zip(u.par_iter())
         .zip(ws.geometry.par_iter())
+        .zip(ws.face_metric.par_iter())
         .zip(ws.roles.par_iter())
-        .for_each(|(((s, ub), geom), roles)| {
+        .for_each(|((((s, ub), geom), fm), roles)| {
             centre_gradients(ub, geom, n, &mut s.grad);
             if gradient_energy {
                 block_fluxes(
@@ -428,6 +479,7 @@ pub fn potentials<const D: usize, M: Model<D>>(
                     ub,
                     &s.grad,
                     geom,
+                    fm,
                     roles,
                     n,
                     &mut s.flux,
@@ -442,35 +494,36 @@ pub fn potentials<const D: usize, M: Model<D>>(
         .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
         .zip(u.par_iter())
-        .zip(ws.geometry.par_iter())
+        .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
-        .for_each(|((((mu, s), ub), geom), entries)| {
+        .for_each(|((((mu, s), ub), cm), entries)| {
             if gradient_energy {
                 apply_reflux(entries, s, n, nf);
             }
+            let fi = FaceIndex::new(layout, n);
             let mut value = [0.0; MAX_FIELDS];
             let mut g = [[0.0; D]; MAX_FIELDS];
             let zeros = [0.0; MAX_FIELDS];
             let zgrad = [[0.0; D]; MAX_FIELDS];
             let mut out = [0.0; MAX_FIELDS];
-            for c in layout.interior().iter() {
+            for (ci, c) in layout.interior().iter().enumerate() {
                 let o = layout.offset(c);
                 for k in 0..n {
                     value[k] = ub.component(k)[o];
                     g[k] = s.grad[k * cells + o];
                 }
+                let (v, coord) = cm[ci];
                 let p = Point {
                     value: &value[..n],
                     grad: &g[..n],
                     potential: &zeros[..n],
                     grad_potential: &zgrad[..n],
-                    coord: geom.cell_centroid(c),
+                    coord,
                 };
                 model.local_potential(&p, &mut out[..n]);
-                let v = geom.cell_volume(c);
                 for (k, &local) in out[..n].iter().enumerate() {
                     let div = if gradient_energy {
-                        divergence(&s.flux, layout, n, k, c, v)
+                        fi.divergence(&s.flux, k, c, v)
                     } else {
                         0.0
                     };
@@ -505,8 +558,9 @@ pub fn rates<const D: usize, M: Model<D>>(
             .zip(u.par_iter())
             .zip(mu.par_iter())
             .zip(ws.geometry.par_iter())
+            .zip(ws.face_metric.par_iter())
             .zip(ws.roles.par_iter())
-            .for_each(|((((s, ub), mb), geom), roles)| {
+            .for_each(|(((((s, ub), mb), geom), fm), roles)| {
                 centre_gradients(mb, geom, n, &mut s.grad_mu);
                 block_fluxes(
                     model,
@@ -516,6 +570,7 @@ pub fn rates<const D: usize, M: Model<D>>(
                     mb,
                     &s.grad_mu,
                     geom,
+                    fm,
                     roles,
                     n,
                     &mut s.flux,
@@ -529,19 +584,20 @@ pub fn rates<const D: usize, M: Model<D>>(
         .zip(ws.scratch.par_iter_mut())
         .zip(u.par_iter())
         .zip(mu.par_iter())
-        .zip(ws.geometry.par_iter())
+        .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
-        .for_each(|(((((rb, s), ub), mb), geom), entries)| {
+        .for_each(|(((((rb, s), ub), mb), cm), entries)| {
             if conserved {
                 apply_reflux(entries, s, n, nf);
             }
+            let fi = FaceIndex::new(layout, n);
             let mut value = [0.0; MAX_FIELDS];
             let mut g = [[0.0; D]; MAX_FIELDS];
             let mut pot = [0.0; MAX_FIELDS];
             let mut gpot = [[0.0; D]; MAX_FIELDS];
             let mut mob = [0.0; MAX_FIELDS];
             let mut src = [0.0; MAX_FIELDS];
-            for c in layout.interior().iter() {
+            for (ci, c) in layout.interior().iter().enumerate() {
                 let o = layout.offset(c);
                 for k in 0..n {
                     value[k] = ub.component(k)[o];
@@ -553,7 +609,7 @@ pub fn rates<const D: usize, M: Model<D>>(
                         [0.0; D]
                     };
                 }
-                let x = geom.cell_centroid(c);
+                let (v, x) = cm[ci];
                 let p = Point {
                     value: &value[..n],
                     grad: &g[..n],
@@ -565,10 +621,9 @@ pub fn rates<const D: usize, M: Model<D>>(
                 if let Some(sf) = source {
                     sf(x, time, &mut src[..n]);
                 }
-                let v = geom.cell_volume(c);
                 for k in 0..n {
                     let div = if conserved {
-                        divergence(&s.flux, layout, n, k, c, v)
+                        fi.divergence(&s.flux, k, c, v)
                     } else {
                         0.0
                     };

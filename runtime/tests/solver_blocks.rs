@@ -5,7 +5,9 @@
 //! of the fine fluxes through it, walls and the axis carry none), on random adapted
 //! forests with random data, Cartesian periodic and axisymmetric, for Cahn–Hilliard
 //! (gradient-energy and conserved fluxes, both refluxed) and Allen–Cahn. And the
-//! structured diffusion block kernel against the generic path on a periodic forest.
+//! structured diffusion block kernel against the generic path on a periodic forest;
+//! the compiled ghost plan against `mesh::fill_ghosts`; and the coarsening check
+//! that keeps a family whose parent would be refined straight back.
 
 mod solver_models;
 
@@ -388,4 +390,66 @@ fn compiled_ghost_plan_equals_the_mesh_fill_bit_for_bit() {
             "{geometry:?}: ghost values differ from mesh::fill_ghosts"
         );
     }
+}
+
+#[test]
+fn a_family_whose_parent_would_be_flagged_is_not_coarsened() {
+    use onsager_runtime::mesh::adapt::{refinement_marks, stable_coarsening};
+    use onsager_runtime::mesh::{fill_ghosts, RefinementCriteria};
+    // 4 × 4 root blocks of 4 cells, all refined once (level-1 cells of 1/32); φ = ½
+    // on the level-1 column x = 10 only: inside root column 1, three fine cells right
+    // of root column 0's family — beyond its children's buffer of 2 fine cells but
+    // within its parent's buffer of 2 coarse cells.
+    let f0 = base_forest(unit_square(Geometry::Cartesian, false), [16, 16], 4);
+    let f = f0.adapt(&vec![Mark::Refine; f0.len()]);
+    let n = f.layout().n as i64;
+    let mut data: Vec<BlockData<2>> = f
+        .ids()
+        .map(|id| {
+            let key = f.key(id);
+            let mut b = BlockData::zeros(f.layout(), 1);
+            for c in f.layout().interior().iter() {
+                let gx = key.coords.0[0] * n + c.0[0];
+                b.set(0, c, if gx == 10 { 0.5 } else { 0.0 });
+            }
+            b
+        })
+        .collect();
+    fill_ghosts(&f, &mut data, &even_components(1));
+    let criteria = RefinementCriteria {
+        phase_components: vec![0],
+        buffer: 2,
+        min_level: 0,
+        max_level: 1,
+        ..RefinementCriteria::default()
+    };
+    let mut marks = refinement_marks(&f, &data, &criteria);
+    let root_column = |id: usize| f.leaves()[id].coords.0[0] / 2;
+    for (id, m) in marks.iter().enumerate() {
+        let want = if root_column(id) == 1 {
+            Mark::Keep
+        } else {
+            Mark::Coarsen
+        };
+        assert_eq!(*m, want, "leaf {:?}", f.leaves()[id]);
+    }
+    stable_coarsening(&f, &data, &[Parity::EVEN], &criteria, &mut marks);
+    for (id, m) in marks.iter().enumerate() {
+        let want = if root_column(id) <= 1 {
+            Mark::Keep
+        } else {
+            Mark::Coarsen
+        };
+        assert_eq!(*m, want, "leaf {:?} after", f.leaves()[id]);
+    }
+    // Without the check the parent of column 0 would be refined straight back.
+    let coarse = f.adapt(&refinement_marks(&f, &data, &criteria));
+    let mut cdata = onsager_runtime::mesh::adapt::transfer(&f, &data, &coarse, &[Parity::EVEN]);
+    fill_ghosts(&coarse, &mut cdata, &even_components(1));
+    let again = refinement_marks(&coarse, &cdata, &criteria);
+    assert!(coarse
+        .leaves()
+        .iter()
+        .zip(&again)
+        .any(|(k, m)| k.level == 0 && k.coords.0[0] == 0 && *m == Mark::Refine));
 }

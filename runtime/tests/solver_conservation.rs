@@ -59,17 +59,19 @@ fn diffusion_axisymmetric_mass_is_conserved_across_regrids() {
 #[test]
 fn cahn_hilliard_periodic_mass_is_conserved_across_regrids() {
     let domain = base_forest(unit_square(Geometry::Cartesian, true), [8, 8], 4);
-    // Steep profile and strong diffusion so the interface region changes over the run.
+    // A profile about three times wider than the equilibrium interface: uphill diffusion
+    // sharpens it, so the steep region (and the refined one with it) changes over the
+    // run.
     run_drift(
         CahnHilliard {
             w: 1.0,
-            kappa: 1e-5,
+            kappa: 1e-4,
             l: 1.0,
         },
         domain,
         |x, out| {
             let r = ((x[0] - 0.4).powi(2) + (x[1] - 0.55).powi(2)).sqrt();
-            out[0] = 0.5 * (1.0 - ((r - 0.22) / 0.01).tanh());
+            out[0] = 0.5 * (1.0 - ((r - 0.22) / 0.04).tanh());
         },
     );
 }

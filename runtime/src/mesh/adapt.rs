@@ -2,7 +2,10 @@
 //! field lies inside the interface band `(band_lo, band_hi)` or when a watched field
 //! jumps by more than its threshold across one of the cell's faces; a leaf is refined
 //! (to `max_level`) if a flagged cell lies within `buffer` cells of its interior,
-//! and coarsened (to `min_level`) otherwise. Data move conservatively: copies where
+//! and coarsened (to `min_level`) otherwise; [`stable_coarsening`] keeps a family
+//! whose would-be parent is itself flagged (the parent's buffer reaches twice as far
+//! as its children's, so such a family would be refined again at the next regrid).
+//! Data move conservatively: copies where
 //! a leaf is unchanged, [`prolong_conservative`] into new children,
 //! [`restrict_block`] into new parents.
 
@@ -96,6 +99,70 @@ pub fn refinement_marks<const D: usize>(
             }
         })
         .collect()
+}
+
+/// Turns the `Coarsen` marks of every family of sibling leaves into `Keep` where the
+/// parent block they would merge into — interior the conservative restriction of the
+/// children, ghosts the composite ghost values at the parent's level — would itself be
+/// flagged by `criteria` (so the next regrid would refine it again). `data` must have
+/// its ghosts filled; `parities[c]` is the parity of component `c`.
+pub fn stable_coarsening<const D: usize>(
+    forest: &Forest<D>,
+    data: &[BlockData<D>],
+    parities: &[Parity],
+    criteria: &RefinementCriteria,
+    marks: &mut [Mark],
+) {
+    let fam = 1usize << D;
+    let layout = forest.layout();
+    let n = layout.n as i64;
+    let comps: Vec<usize> = (0..parities.len()).collect();
+    let composite = Composite::new(forest, data);
+    let starts: Vec<usize> = (0..forest.len())
+        .filter(|&i| {
+            let k = forest.leaves()[i];
+            k.level > 0
+                && k.coords.child_index() == 0
+                && i + fam <= forest.len()
+                && (0..fam).all(|j| {
+                    forest.leaves()[i + j] == k.parent().expect("level > 0").child(j)
+                        && marks[i + j] == Mark::Coarsen
+                })
+        })
+        .collect();
+    let keep: Vec<bool> = starts
+        .par_iter()
+        .map(|&i| {
+            let parent = forest.leaves()[i].parent().expect("level > 0");
+            let mut block = BlockData::zeros(layout, parities.len());
+            for j in 0..fam {
+                let id = super::forest::BlockId(i + j);
+                restrict_block(
+                    &data[i + j].view(),
+                    &forest.geometry(id),
+                    j,
+                    &mut block.view_mut(),
+                    &comps,
+                );
+            }
+            for c in layout.with_ghosts().iter() {
+                if layout.interior().contains(c) {
+                    continue;
+                }
+                for (comp, &parity) in parities.iter().enumerate() {
+                    let v =
+                        composite.ghost_value(comp, parity, parent.level, parent.coords * n + c);
+                    block.set(comp, c, v);
+                }
+            }
+            block_flagged(&block, criteria)
+        })
+        .collect();
+    for (&i, k) in starts.iter().zip(keep) {
+        if k {
+            marks[i..i + fam].fill(Mark::Keep);
+        }
+    }
 }
 
 /// The data of `new` from the data of `old` (ghosts filled for every component, one

@@ -8,7 +8,7 @@ use super::integrate::{stable_dt, step, Integrator, Stages};
 use super::operators::{
     even_components, rates, total_energy, volume_sum, Source, Workspace, MAX_FIELDS,
 };
-use crate::mesh::adapt::{refinement_marks, transfer, RefinementCriteria};
+use crate::mesh::adapt::{refinement_marks, stable_coarsening, transfer, RefinementCriteria};
 use crate::mesh::{fill_ghosts, BlockData, BlockId, Forest, MeshError, Parity, GHOSTS};
 use crate::model::{FieldKind, Model};
 use rayon::prelude::*;
@@ -431,7 +431,8 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
     }
 
     /// Regrid now by the policy (no-op without one): mark leaves
-    /// ([`refinement_marks`]), adapt the forest (2:1 balanced) and move the data
+    /// ([`refinement_marks`], keeping families whose parent would be flagged again,
+    /// [`stable_coarsening`]), adapt the forest (2:1 balanced) and move the data
     /// conservatively ([`transfer`]).
     pub fn regrid_now(&mut self) -> Result<(), SolverError> {
         let Some(policy) = self.regrid else {
@@ -439,16 +440,14 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         };
         let n = self.n_fields();
         self.fill_state_ghosts();
-        let marks = refinement_marks(
-            &self.forest,
-            &self.blocks,
-            &policy.criteria(self.model.info()),
-        );
+        let criteria = policy.criteria(self.model.info());
+        let parities = vec![Parity::EVEN; n];
+        let mut marks = refinement_marks(&self.forest, &self.blocks, &criteria);
+        stable_coarsening(&self.forest, &self.blocks, &parities, &criteria, &mut marks);
         let new = self.forest.adapt(&marks);
         if new == self.forest {
             return Ok(());
         }
-        let parities = vec![Parity::EVEN; n];
         let blocks = transfer(&self.forest, &self.blocks, &new, &parities);
         self.replace(new, blocks)
     }

@@ -12,7 +12,7 @@
 //! [domain]
 //! geometry = "axisymmetric"
 //! hi = [60e-9, 80e-9]
-//! base_cells = [6, 8]
+//! base_cells = [24, 32]   # whole blocks of mesh.block_cells (default 8)
 //!
 //! [initial]
 //! width = 1e-9

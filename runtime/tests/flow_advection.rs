@@ -10,7 +10,7 @@ mod mesh_common;
 
 use mesh_common::{axisymmetric, cartesian_periodic, cube, random_field, random_forest, runner};
 use onsager_runtime::flow::advection::{
-    advection_rate_reference, Advection, AdvectionError, AdvectionForm, Limiter,
+    advection_rate_reference, Advection, AdvectionForm, Limiter,
 };
 use onsager_runtime::flow::timestep::{stable_step, TimestepOptions};
 use onsager_runtime::mesh::{
@@ -200,19 +200,11 @@ fn total(forest: &Forest<2>, data: &[BlockData<2>], comp: usize) -> f64 {
     sum + carry
 }
 
+/// Every stored value of `data`, block after block (for comparisons).
 fn pack(data: &[BlockData<2>]) -> Vec<f64> {
     data.iter()
         .flat_map(|b| b.as_slice().iter().copied())
         .collect()
-}
-
-fn unpack(y: &[f64], data: &mut [BlockData<2>]) {
-    let mut at = 0;
-    for b in data {
-        let s = b.as_mut_slice();
-        s.copy_from_slice(&y[at..at + s.len()]);
-        at += s.len();
-    }
 }
 
 /// One advection problem: forest, operator, velocity, ghost parities.
@@ -236,29 +228,16 @@ impl Problem {
 
     /// `steps` steps of `dt` with `integrator`, from `data` in place.
     fn run(&self, integrator: Integrator, dt: f64, steps: usize, data: &mut [BlockData<2>]) {
-        let mut y = pack(data);
-        let mut work = data.to_vec();
-        let mut rate = data.to_vec();
-        let mut stages = Stages::default();
+        let mut stages = Stages::like(data);
         let mut t = 0.0;
         for _ in 0..steps {
-            step(integrator, t, dt, &mut y, &mut stages, |t, y, k| {
-                unpack(y, &mut work);
-                fill_ghosts(&self.forest, &mut work, &self.parities);
-                self.advection
-                    .rate(&self.forest, &work, &self.velocity, t, &mut rate)?;
-                let mut at = 0;
-                for b in &rate {
-                    let s = b.as_slice();
-                    k[at..at + s.len()].copy_from_slice(s);
-                    at += s.len();
-                }
-                Ok::<(), AdvectionError>(())
+            step(integrator, t, dt, data, &mut stages, |t, y, k| {
+                fill_ghosts(&self.forest, y, &self.parities);
+                self.advection.rate(&self.forest, y, &self.velocity, t, k)
             })
             .expect("finite rates");
             t += dt;
         }
-        unpack(&y, data);
     }
 
     /// The step at Courant number `cfl`.

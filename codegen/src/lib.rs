@@ -22,6 +22,8 @@ pub mod cost;
 pub mod cse;
 pub mod emit;
 pub mod pipeline;
+pub mod polynomial;
+pub mod reciprocal;
 pub mod simplify;
 
 // The model! language.

@@ -1,6 +1,7 @@
 //! The compile pipeline: a model's kernels, as lists of output expressions, through
 //! one shared e-graph, extraction, and per-kernel common-subexpression elimination
-//! into straight-line programs, with operation counts and pass timings.
+//! into straight-line programs whose quotients by a common divisor share one
+//! reciprocal, with operation counts and pass timings.
 
 use std::fmt;
 use std::time::{Duration, Instant};
@@ -9,6 +10,7 @@ use crate::bundle::Bundle;
 use crate::cost::{dag_cost, op_count, tree_cost};
 use crate::cse::{straight_line, Program};
 use crate::expr::Expr;
+use crate::reciprocal::share_reciprocals;
 use crate::simplify::{simplify_assuming, Assumptions, Limits, SimplifyError, SimplifyReport};
 
 /// Operation counts of one kernel through the passes. Weighted counts use the cost
@@ -100,7 +102,7 @@ pub fn compile_assuming(
     for (name, outs) in kernels {
         let exprs = &simplified.exprs[offset..offset + outs.len()];
         offset += outs.len();
-        programs.push((name.clone(), straight_line(exprs)));
+        programs.push((name.clone(), share_reciprocals(&straight_line(exprs))));
     }
     let t_cse = t.elapsed();
 

@@ -39,6 +39,7 @@ use egg::{
 use crate::cost::{binary_cost, dag_cost, powi_cost, tree_cost, unary_cost, SELECT};
 use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp, Var};
 use crate::interp::{apply_binary, apply_unary};
+use crate::polynomial::{factored, polynomial, PolynomialMemo};
 
 /// A literal in the e-graph: an `f64` compared, ordered and hashed by its bits, so
 /// the order is total and `0.0`, `-0.0` stay distinct.
@@ -695,10 +696,18 @@ pub struct Simplified {
 }
 
 /// Adds expressions to the e-graph, numbering leaves in order of first appearance.
+/// Every polynomial subterm of degree ≥ 2 in one field ([`crate::polynomial`]) gets
+/// its factored Horner form in its class: factoring a polynomial of higher degree
+/// than its terms show is out of reach of local rewrites.
 struct Loader {
     leaves: Vec<Var>,
     leaf_index: HashMap<Var, u32>,
     memo: HashMap<usize, Id>,
+    polynomials: PolynomialMemo,
+    /// The factored forms added, kept alive so no address in `memo` is reused.
+    offered: Vec<Expr>,
+    /// Adding a factored form, whose own subterms get none.
+    offering: bool,
 }
 
 impl Loader {
@@ -776,8 +785,58 @@ impl Loader {
                 })
             }
         };
+        let id = if self.offering {
+            id
+        } else {
+            self.offer_factored(eg, e, id)
+        };
         self.memo.insert(key, id);
         id
+    }
+
+    /// Union `e`'s class `id` with `e`'s factored form if `e` is a polynomial.
+    fn offer_factored(&mut self, eg: &mut Graph, e: &Expr, id: Id) -> Id {
+        let is_polynomial_op = match e.node() {
+            Node::Binary(BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul, _, _)
+            | Node::Unary(UnaryOp::Neg, _)
+            | Node::Powi(..) => true,
+            Node::Num(_)
+            | Node::Param(_)
+            | Node::Field(_)
+            | Node::Grad(..)
+            | Node::Coord(_)
+            | Node::Unary(
+                UnaryOp::Sqrt
+                | UnaryOp::Ln
+                | UnaryOp::Exp
+                | UnaryOp::Tanh
+                | UnaryOp::Abs
+                | UnaryOp::Sin
+                | UnaryOp::Cos,
+                _,
+            )
+            | Node::Binary(
+                BinaryOp::Div | BinaryOp::Pow | BinaryOp::Min | BinaryOp::Max | BinaryOp::Atan2,
+                _,
+                _,
+            )
+            | Node::Select { .. } => false,
+        };
+        if !is_polynomial_op {
+            return id;
+        }
+        let Some(f) = polynomial(e, &mut self.polynomials).and_then(|p| factored(&p)) else {
+            return id;
+        };
+        if f == *e {
+            return id;
+        }
+        self.offering = true;
+        let fid = self.add(eg, &f);
+        self.offering = false;
+        self.offered.push(f);
+        eg.union(id, fid);
+        eg.find(id)
     }
 }
 
@@ -970,6 +1029,9 @@ pub fn simplify_assuming(
         leaves: Vec::new(),
         leaf_index: HashMap::new(),
         memo: HashMap::new(),
+        polynomials: PolynomialMemo::new(),
+        offered: Vec::new(),
+        offering: false,
     };
     let ids: Vec<Id> = roots.iter().map(|e| loader.add(&mut eg, e)).collect();
     for e in &assumptions.positive {

@@ -14,13 +14,14 @@ use quote::{format_ident, quote};
 use super::lower::{lower, Lowered, Sites};
 use super::syntax::ModelAst;
 use crate::bundle::{derive, Bundle, DeriveError, Site};
+use crate::constraint::eliminate_dependents;
 use crate::cse::{Leaf, Operand, Program};
 use crate::emit::{emit_program, f64_literal};
 use crate::expr::{BinaryOp, Cmp, Expr, Name, Node, UnaryOp};
 use crate::model::{potential_name, Evolution, FieldKind, LinearConstraint, Mobility, ModelSpec};
-use crate::pipeline::{compile_bundle, Compiled};
+use crate::pipeline::{compile_bundle_assuming, Compiled};
 use crate::print;
-use crate::simplify::Limits;
+use crate::simplify::{Assumptions, Limits};
 
 /// Expand the body of a `model!` invocation into the generated items.
 pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
@@ -45,7 +46,7 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
             Err(e) if dim == 2 => return Err(derive_error(&e, &l)),
             Err(_) => continue,
         };
-        let compiled = compile_bundle(&bundle, &limits)
+        let compiled = compile_bundle_assuming(&bundle, &limits, &domain_assumptions(&l.spec))
             .map_err(|e| syn::Error::new(l.ident.span(), format!("compiling the kernels: {e}")))?;
         dims.push((l, bundle, compiled));
     }
@@ -459,6 +460,39 @@ fn checked_expressions(spec: &ModelSpec) -> Vec<Expr> {
         es.push(flow.viscosity.clone());
     }
     es
+}
+
+/// What `check_domain` requires everywhere, as facts for the simplifier: every
+/// `ln` argument and real-power base outside any `if` is > 0, written in the
+/// independent fields as the kernels are. The kernels are specified only inside
+/// that domain: outside it the derived kernels are NaN or ±∞ wherever they
+/// evaluate the `ln` or power, while a kernel simplified with these facts (e.g.
+/// `x · (1/x) → 1`) may be finite there, so a state outside the domain is
+/// `check_domain`'s to report.
+fn domain_assumptions(spec: &ModelSpec) -> Assumptions {
+    let mut all = Vec::new();
+    for e in checked_expressions(spec) {
+        conditions(&e, &[], &mut all);
+    }
+    let mut positive: Vec<Expr> = Vec::new();
+    for c in all {
+        let unguarded_positive = c.guards.is_empty()
+            && match c.need {
+                Need::Positive => true,
+                Need::NonNegative | Need::NonZero => false,
+            };
+        if !unguarded_positive {
+            continue;
+        }
+        // A dependent field the constraints cannot express is left to the
+        // derivation, which reports it; it simply gives no fact here.
+        if let Ok(arg) = eliminate_dependents(&c.arg, spec) {
+            if !positive.contains(&arg) {
+                positive.push(arg);
+            }
+        }
+    }
+    Assumptions { positive }
 }
 
 /// The body of `check_domain`: every condition, each once, in order.

@@ -180,41 +180,46 @@ impl Program {
         }
         Ok(self.eval_with(&|l| leaf_value(env, l).expect("checked above")))
     }
+    /// The expression tree of every statement, in order (statements inlined back,
+    /// each statement's tree shared by the statements that read it).
+    pub fn stmt_exprs(&self) -> Vec<Expr> {
+        let mut built: Vec<Expr> = Vec::with_capacity(self.stmts.len());
+        for s in &self.stmts {
+            let e = stmt_expr(&built, s);
+            built.push(e);
+        }
+        built
+    }
     /// The expression tree of output `i` (statements inlined back): the inverse of
     /// [`straight_line`] up to `Rc` sharing.
     pub fn output_expr(&self, i: usize) -> Expr {
-        let mut built: Vec<Expr> = Vec::with_capacity(self.stmts.len());
-        fn expr_of(built: &[Expr], o: &Operand) -> Expr {
-            match o {
-                Operand::Stmt(i) => built[*i].clone(),
-                Operand::Leaf(l) => l.expr(),
-                Operand::Num(v) => Expr::num(*v),
-            }
-        }
-        for s in &self.stmts {
-            let e = match s {
-                Stmt::Unary(op, a) => Expr::new(Node::Unary(*op, expr_of(&built, a))),
-                Stmt::Binary(op, a, b) => {
-                    Expr::new(Node::Binary(*op, expr_of(&built, a), expr_of(&built, b)))
-                }
-                Stmt::Powi(a, n) => Expr::new(Node::Powi(expr_of(&built, a), *n)),
-                Stmt::Select {
-                    cmp,
-                    lhs,
-                    rhs,
-                    then,
-                    otherwise,
-                } => Expr::select(
-                    *cmp,
-                    expr_of(&built, lhs),
-                    expr_of(&built, rhs),
-                    expr_of(&built, then),
-                    expr_of(&built, otherwise),
-                ),
-            };
-            built.push(e);
-        }
-        expr_of(&built, &self.outputs[i])
+        operand_expr(&self.stmt_exprs(), &self.outputs[i])
+    }
+}
+
+/// The expression an operand denotes, `built[i]` being statement `i`'s.
+pub fn operand_expr(built: &[Expr], o: &Operand) -> Expr {
+    match o {
+        Operand::Stmt(i) => built[*i].clone(),
+        Operand::Leaf(l) => l.expr(),
+        Operand::Num(v) => Expr::num(*v),
+    }
+}
+
+/// The expression a statement computes, `built[i]` being statement `i`'s.
+pub fn stmt_expr(built: &[Expr], s: &Stmt) -> Expr {
+    let o = |o: &Operand| operand_expr(built, o);
+    match s {
+        Stmt::Unary(op, a) => Expr::new(Node::Unary(*op, o(a))),
+        Stmt::Binary(op, a, b) => Expr::new(Node::Binary(*op, o(a), o(b))),
+        Stmt::Powi(a, n) => Expr::new(Node::Powi(o(a), *n)),
+        Stmt::Select {
+            cmp,
+            lhs,
+            rhs,
+            then,
+            otherwise,
+        } => Expr::select(*cmp, o(lhs), o(rhs), o(then), o(otherwise)),
     }
 }
 

@@ -23,6 +23,7 @@ pub mod cse;
 pub mod emit;
 pub mod pipeline;
 pub mod polynomial;
+pub mod reassociate;
 pub mod reciprocal;
 pub mod simplify;
 

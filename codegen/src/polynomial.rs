@@ -236,12 +236,13 @@ pub fn factored(p: &Polynomial) -> Option<Expr> {
     let q: Vec<i128> = q.iter().map(|c| c / content).collect();
 
     let one_minus_x = || 1.0 - x.clone();
+    let power = |e: Expr, n: usize| if n == 1 { e } else { e.powi(n as i32) };
     let monomials: Option<Expr> = match (a, b) {
         (0, 0) => None,
-        (a, 0) => Some(x.clone().powi(a as i32)),
-        (0, b) => Some(one_minus_x().powi(b as i32)),
-        (a, b) if a == b => Some((x.clone() * one_minus_x()).powi(a as i32)),
-        (a, b) => Some(x.clone().powi(a as i32) * one_minus_x().powi(b as i32)),
+        (a, 0) => Some(power(x.clone(), a)),
+        (0, b) => Some(power(one_minus_x(), b)),
+        (a, b) if a == b => Some(power(x.clone() * one_minus_x(), a)),
+        (a, b) => Some(power(x.clone(), a) * power(one_minus_x(), b)),
     };
     let body = match (monomials, q.len()) {
         (Some(m), 1) => m,

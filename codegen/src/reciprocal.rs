@@ -12,8 +12,8 @@
 //! The pass works on the program, where sharing is visible: the e-graph extracts
 //! each root as a tree and cannot see that one reciprocal would serve several roots.
 
-use crate::cse::{straight_line, Operand, Program, Stmt};
-use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp};
+use crate::cse::{operand_expr, stmt_expr, straight_line, Operand, Program, Stmt};
+use crate::expr::{BinaryOp, Expr, Node};
 
 /// The operand's identity for grouping: statements by index, leaves by value.
 fn same(a: &Operand, b: &Operand) -> bool {
@@ -74,74 +74,39 @@ pub fn share_reciprocals(p: &Program) -> Program {
     // products with that divisor's reciprocal; CSE then computes each 1/d once.
     let mut built: Vec<Expr> = Vec::with_capacity(p.stmts.len());
     let mut reciprocals: Vec<Option<Expr>> = vec![None; shared.len()];
-    fn expr_of(built: &[Expr], o: &Operand) -> Expr {
-        match o {
-            Operand::Stmt(i) => built[*i].clone(),
-            Operand::Leaf(l) => l.expr(),
-            Operand::Num(v) => Expr::num(*v),
-        }
-    }
     for s in &p.stmts {
-        let e = match s {
-            Stmt::Binary(BinaryOp::Div, a, d) => match shared.iter().position(|o| same(o, d)) {
-                Some(k) => {
-                    let r = reciprocals[k]
-                        .get_or_insert_with(|| {
-                            Expr::new(Node::Binary(
-                                BinaryOp::Div,
-                                Expr::num(1.0),
-                                expr_of(&built, d),
-                            ))
-                        })
-                        .clone();
-                    if matches!(a, Operand::Num(v) if *v == 1.0) {
-                        r
-                    } else {
-                        Expr::new(Node::Binary(BinaryOp::Mul, expr_of(&built, a), r))
-                    }
-                }
-                None => Expr::new(Node::Binary(
-                    BinaryOp::Div,
-                    expr_of(&built, a),
-                    expr_of(&built, d),
-                )),
-            },
-            Stmt::Binary(op, a, b) => {
-                Expr::new(Node::Binary(*op, expr_of(&built, a), expr_of(&built, b)))
+        let group = match s {
+            Stmt::Binary(BinaryOp::Div, a, d) => {
+                shared.iter().position(|o| same(o, d)).map(|k| (k, a, d))
             }
-            Stmt::Unary(op, a) => unary(*op, expr_of(&built, a)),
-            Stmt::Powi(a, n) => Expr::new(Node::Powi(expr_of(&built, a), *n)),
-            Stmt::Select {
-                cmp,
-                lhs,
-                rhs,
-                then,
-                otherwise,
-            } => select(
-                *cmp,
-                [
-                    expr_of(&built, lhs),
-                    expr_of(&built, rhs),
-                    expr_of(&built, then),
-                    expr_of(&built, otherwise),
-                ],
-            ),
+            Stmt::Binary(..) | Stmt::Unary(..) | Stmt::Powi(..) | Stmt::Select { .. } => None,
+        };
+        let e = match group {
+            Some((k, a, d)) => {
+                let r = reciprocals[k]
+                    .get_or_insert_with(|| {
+                        Expr::new(Node::Binary(
+                            BinaryOp::Div,
+                            Expr::num(1.0),
+                            operand_expr(&built, d),
+                        ))
+                    })
+                    .clone();
+                if matches!(a, Operand::Num(v) if *v == 1.0) {
+                    r
+                } else {
+                    Expr::new(Node::Binary(BinaryOp::Mul, operand_expr(&built, a), r))
+                }
+            }
+            None => stmt_expr(&built, s),
         };
         built.push(e);
     }
-    let outputs: Vec<Expr> = p.outputs.iter().map(|o| expr_of(&built, o)).collect();
+    let outputs: Vec<Expr> = p.outputs.iter().map(|o| operand_expr(&built, o)).collect();
     let q = straight_line(&outputs);
     if q.cost() < p.cost() {
         q
     } else {
         p.clone()
     }
-}
-
-fn unary(op: UnaryOp, a: Expr) -> Expr {
-    Expr::new(Node::Unary(op, a))
-}
-
-fn select(cmp: Cmp, [l, r, t, e]: [Expr; 4]) -> Expr {
-    Expr::select(cmp, l, r, t, e)
 }

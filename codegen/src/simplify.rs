@@ -486,6 +486,14 @@ pub fn rules() -> Vec<Rewrite<Math, Folding>> {
         rewrite!("factor-add"; "(+ (* ?a ?b) (* ?a ?c))" => "(* ?a (+ ?b ?c))"),
         rewrite!("factor-sub"; "(- (* ?a ?b) (* ?a ?c))" => "(* ?a (- ?b ?c))"),
         rewrite!("factor-add-1"; "(+ ?a (* ?a ?c))" => "(* ?a (+ 1 ?c))"),
+        // A common factor x of a square and a first power, as the product rule
+        // leaves it in d(u²v²) = 2u u′ v² + 2u² v v′.
+        rewrite!("factor-square-add"; "(+ (* ?a (powi ?x 2)) (* ?b ?x))"
+            => "(* ?x (+ (* ?a ?x) ?b))"),
+        rewrite!("factor-square-sub"; "(- (* ?a (powi ?x 2)) (* ?b ?x))"
+            => "(* ?x (- (* ?a ?x) ?b))"),
+        rewrite!("factor-sub-square"; "(- (* ?b ?x) (* ?a (powi ?x 2)))"
+            => "(* ?x (- ?b (* ?a ?x)))"),
         rewrite!("div-div"; "(/ (/ ?a ?b) ?c)" => "(/ ?a (* ?b ?c))"),
         rewrite!("div-mul"; "(* (/ ?a ?b) ?c)" => "(/ (* ?a ?c) ?b)"),
         rewrite!("mul-recip"; "(* ?a (/ 1 ?b))" => "(/ ?a ?b)"),

@@ -286,6 +286,15 @@ fn one_line_rewrites() {
     let c = Expr::field("c");
     let s = simplify_one(a() * b() + a() * c.clone());
     assert_eq!(tree_cost(&s), 2.0, "a·b + a·c gave {s:?}");
+    // A square and a first power of b share b: four operations become three.
+    for (input, what) in [
+        (a() * b().powi(2) + c.clone() * b(), "a·b² + c·b"),
+        (a() * b().powi(2) - c.clone() * b(), "a·b² − c·b"),
+        (c.clone() * b() - a() * b().powi(2), "c·b − a·b²"),
+    ] {
+        let s = simplify_one(input);
+        assert_eq!(tree_cost(&s), 3.0, "{what} gave {s:?}");
+    }
 }
 
 #[test]
@@ -387,5 +396,40 @@ fn extreme_integer_exponents_survive() {
         let env = env_at([1.0000001, 0.5, 0.0, 0.0]);
         let (want, got) = (eval(&e, &env).unwrap(), eval(&s, &env).unwrap());
         assert!(want.to_bits() == got.to_bits() || (want - got).abs() <= 1e-12 * want.abs());
+    }
+}
+
+#[test]
+fn power_factoring_keeps_the_value() {
+    use rand::{Rng, SeedableRng};
+    // a·x² ± c·x and c·x − a·x² with x itself a sum, at seeded points in [−2, 2]:
+    // the factored x(a·x ± c) is compared within 1e-14 of the terms' magnitude
+    // |a|x² + |c||x| (a few roundings of values of that size).
+    let x = || a() + Expr::field("c");
+    let k = || Expr::param("k");
+    let roots = vec![
+        k() * x().powi(2) + b() * x(),
+        k() * x().powi(2) - b() * x(),
+        b() * x() - k() * x().powi(2),
+    ];
+    // One run per root: together they share x² and b·x, which the bundle's DAG
+    // cost rightly prefers to keep.
+    let simplified: Vec<Expr> = roots.iter().map(|r| simplify_one(r.clone())).collect();
+    for (r, o) in roots.iter().zip(&simplified) {
+        assert!(tree_cost(o) < tree_cost(r), "{r:?} not factored: {o:?}");
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..200 {
+        let v: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-2.0..2.0));
+        let env = env_at(v);
+        let xv = v[0] + v[2];
+        let scale = v[3].abs() * xv * xv + v[1].abs() * xv.abs();
+        for (r, o) in roots.iter().zip(&simplified) {
+            let (want, got) = (eval(r, &env).unwrap(), eval(o, &env).unwrap());
+            assert!(
+                (got - want).abs() <= 1e-14 * scale + 1e-300,
+                "{r:?} -> {o:?} at {v:?}: {want} vs {got}"
+            );
+        }
     }
 }

@@ -469,7 +469,7 @@ fn checked_expressions(spec: &ModelSpec) -> Vec<Expr> {
 /// evaluate the `ln` or power, while a kernel simplified with these facts (e.g.
 /// `x · (1/x) → 1`) may be finite there, so a state outside the domain is
 /// `check_domain`'s to report.
-fn domain_assumptions(spec: &ModelSpec) -> Assumptions {
+pub(crate) fn domain_assumptions(spec: &ModelSpec) -> Assumptions {
     let mut all = Vec::new();
     for e in checked_expressions(spec) {
         conditions(&e, &[], &mut all);

@@ -480,3 +480,25 @@ fn dimension_dependent_constructs() {
         Expr::coord(1) * Expr::grad("a", 1)
     );
 }
+
+#[test]
+fn domain_facts_are_the_unguarded_logarithm_and_power_arguments() {
+    use super::expand::domain_assumptions;
+    // ln(x), ln(z) and the real power of y are unconditional; ln(b) is guarded by
+    // the `if`, sqrt(a) needs only ≥ 0 and the division a nonzero divisor: no facts.
+    let spec = lowered(
+        &format!(
+            "{PRE} energy bulk = x * ln(x) + z * ln(z) + pow(y, 1.5) + sqrt(a) + R / (1 + x) \
+             + if a < 0.5 {{ ln(b) }} else {{ 0 }} + x * ln(x);"
+        ),
+        2,
+    )
+    .spec;
+    let f = Expr::field;
+    let want = vec![f("x"), 1.0 - f("x") - f("y"), f("y")];
+    let got = domain_assumptions(&spec).positive;
+    assert_eq!(
+        got.iter().map(crate::print::text).collect::<Vec<_>>(),
+        want.iter().map(crate::print::text).collect::<Vec<_>>()
+    );
+}

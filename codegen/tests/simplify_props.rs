@@ -407,7 +407,7 @@ fn power_factoring_keeps_the_value() {
     // |a|x² + |c||x| (a few roundings of values of that size).
     let x = || a() + Expr::field("c");
     let k = || Expr::param("k");
-    let roots = vec![
+    let roots = [
         k() * x().powi(2) + b() * x(),
         k() * x().powi(2) - b() * x(),
         b() * x() - k() * x().powi(2),

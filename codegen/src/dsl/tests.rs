@@ -495,7 +495,7 @@ fn domain_facts_are_the_unguarded_logarithm_and_power_arguments() {
     )
     .spec;
     let f = Expr::field;
-    let want = vec![f("x"), 1.0 - f("x") - f("y"), f("y")];
+    let want = [f("x"), 1.0 - f("x") - f("y"), f("y")];
     let got = domain_assumptions(&spec).positive;
     assert_eq!(
         got.iter().map(crate::print::text).collect::<Vec<_>>(),

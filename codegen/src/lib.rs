@@ -21,6 +21,7 @@ pub mod variational;
 pub mod cost;
 pub mod cse;
 pub mod emit;
+pub mod negation;
 pub mod pipeline;
 pub mod polynomial;
 pub mod reassociate;

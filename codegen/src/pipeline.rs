@@ -1,7 +1,8 @@
 //! The compile pipeline: a model's kernels, as lists of output expressions, through
 //! one shared e-graph, extraction, and per-kernel common-subexpression elimination
 //! into straight-line programs whose quotients by a common divisor share one
-//! reciprocal and whose sums and products regroup onto values computed anyway,
+//! reciprocal, negated products with a common factor one negation, and whose
+//! sums and products regroup onto values computed anyway,
 //! with operation counts and pass timings.
 
 use std::fmt;
@@ -11,6 +12,7 @@ use crate::bundle::Bundle;
 use crate::cost::{dag_cost, op_count, tree_cost};
 use crate::cse::{straight_line, Program};
 use crate::expr::Expr;
+use crate::negation::share_negations;
 use crate::reassociate::reassociate_onto_shared;
 use crate::reciprocal::share_reciprocals;
 use crate::simplify::{simplify_assuming, Assumptions, Limits, SimplifyError, SimplifyReport};
@@ -104,7 +106,7 @@ pub fn compile_assuming(
     for (name, outs) in kernels {
         let exprs = &simplified.exprs[offset..offset + outs.len()];
         offset += outs.len();
-        let program = share_reciprocals(&straight_line(exprs));
+        let program = share_negations(&share_reciprocals(&straight_line(exprs)));
         programs.push((name.clone(), reassociate_onto_shared(&program)));
     }
     let t_cse = t.elapsed();

@@ -494,6 +494,8 @@ pub fn rules() -> Vec<Rewrite<Math, Folding>> {
             => "(* ?x (- (* ?a ?x) ?b))"),
         rewrite!("factor-sub-square"; "(- (* ?b ?x) (* ?a (powi ?x 2)))"
             => "(* ?x (- ?b (* ?a ?x)))"),
+        // An interpolation by weights summing to 1: (1 − p)·a + p·b = a + p(b − a).
+        rewrite!("lerp"; "(+ (* (- 1 ?p) ?a) (* ?p ?b))" => "(+ ?a (* ?p (- ?b ?a)))"),
         rewrite!("div-div"; "(/ (/ ?a ?b) ?c)" => "(/ ?a (* ?b ?c))"),
         rewrite!("div-mul"; "(* (/ ?a ?b) ?c)" => "(/ (* ?a ?c) ?b)"),
         rewrite!("mul-recip"; "(* ?a (/ 1 ?b))" => "(/ ?a ?b)"),

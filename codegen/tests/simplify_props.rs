@@ -286,6 +286,9 @@ fn one_line_rewrites() {
     let c = Expr::field("c");
     let s = simplify_one(a() * b() + a() * c.clone());
     assert_eq!(tree_cost(&s), 2.0, "a·b + a·c gave {s:?}");
+    // (1 − c)·a + c·b = a + c·(b − a): four operations become three.
+    let s = simplify_one((1.0 - c.clone()) * a() + c.clone() * b());
+    assert_eq!(tree_cost(&s), 3.0, "(1 − c)·a + c·b gave {s:?}");
     // A square and a first power of b share b: four operations become three.
     for (input, what) in [
         (a() * b().powi(2) + c.clone() * b(), "a·b² + c·b"),
@@ -400,14 +403,16 @@ fn extreme_integer_exponents_survive() {
 }
 
 #[test]
-fn power_factoring_keeps_the_value() {
+fn power_factoring_and_lerp_keep_the_value() {
     use rand::{Rng, SeedableRng};
-    // a·x² ± c·x and c·x − a·x² with x itself a sum, at seeded points in [−2, 2]:
-    // the factored x(a·x ± c) is compared within 1e-14 of the terms' magnitude
-    // |a|x² + |c||x| (a few roundings of values of that size).
+    // (1 − x)·k + x·b, k·x² ± b·x and b·x − k·x² with x itself a sum, at seeded
+    // points in [−2, 2]: each rewritten form is compared within 1e-14 of the
+    // magnitude of its terms (a few roundings of values of that size).
     let x = || a() + Expr::field("c");
     let k = || Expr::param("k");
     let roots = [
+        // The interpolation form, whose terms are at most (1 + 2|x|)(|k| + |b|).
+        (1.0 - x()) * k() + x() * b(),
         k() * x().powi(2) + b() * x(),
         k() * x().powi(2) - b() * x(),
         b() * x() - k() * x().powi(2),
@@ -423,7 +428,9 @@ fn power_factoring_keeps_the_value() {
         let v: [f64; 4] = std::array::from_fn(|_| rng.gen_range(-2.0..2.0));
         let env = env_at(v);
         let xv = v[0] + v[2];
-        let scale = v[3].abs() * xv * xv + v[1].abs() * xv.abs();
+        let scale = v[3].abs() * xv * xv
+            + v[1].abs() * xv.abs()
+            + (1.0 + 2.0 * xv.abs()) * (v[3].abs() + v[1].abs());
         for (r, o) in roots.iter().zip(&simplified) {
             let (want, got) = (eval(r, &env).unwrap(), eval(o, &env).unwrap());
             assert!(

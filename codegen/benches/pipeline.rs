@@ -37,7 +37,9 @@ fn emit_all(c: &Compiled) -> Vec<TokenStream> {
 
 /// The mole fractions are positive inside the open simplex, where the
 /// ideal-solution energy is finite: what a hand-written kernel assumes when it
-/// writes d(x ln x)/dx = ln x + 1.
+/// writes d(x ln x)/dx = ln x + 1. For this model these are exactly the facts the
+/// `model!` macro passes (the `ln` arguments its `check_domain` requires > 0), so
+/// these rows are what the macro emits.
 fn fractions_positive(dim: usize) -> Assumptions {
     let spec = dissolutive_wetting(dim);
     Assumptions {
@@ -109,8 +111,16 @@ fn bench(c: &mut Criterion) {
     let none = Assumptions::default();
     report(2, &none, "no assumptions");
     report(3, &none, "no assumptions");
-    report(2, &fractions_positive(2), "mole fractions > 0");
-    report(3, &fractions_positive(3), "mole fractions > 0");
+    report(
+        2,
+        &fractions_positive(2),
+        "mole fractions > 0, as the macro",
+    );
+    report(
+        3,
+        &fractions_positive(3),
+        "mole fractions > 0, as the macro",
+    );
     let limits = Limits::from_env().expect("limits");
     let mut group = c.benchmark_group("pipeline");
     group.sample_size(10);

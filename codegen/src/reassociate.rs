@@ -1,6 +1,8 @@
 //! Reassociation onto shared values: in a straight-line program, a ∘ (b ∘ c) for
 //! ∘ ∈ {+, ·} becomes (a ∘ b) ∘ c when a ∘ b (or b ∘ a) is computed anyway and the
-//! inner b ∘ c is read nowhere else, saving one operation.
+//! inner b ∘ c is read nowhere else, saving one operation; likewise
+//! c − (a + b) becomes (c − a) − b when c − a is computed (e.g. x_C = 1 − x_A − x_B
+//! next to 1 − x_B).
 //!
 //! The e-graph extracts each root as a tree, so it cannot see that one grouping of
 //! a product reuses a value another root computes (e.g. P_S · X as p³ · (q · X)
@@ -54,6 +56,14 @@ fn find(p: &Program, op: BinaryOp, a: &Operand, b: &Operand) -> Option<usize> {
     })
 }
 
+/// The statement computing `a op b` in that order, if any.
+fn find_ordered(p: &Program, op: BinaryOp, a: &Operand, b: &Operand) -> Option<usize> {
+    p.stmts.iter().position(|s| match s {
+        Stmt::Binary(o, x, y) => *o == op && same(x, a) && same(y, b),
+        Stmt::Unary(..) | Stmt::Powi(..) | Stmt::Select { .. } => false,
+    })
+}
+
 /// One rewrite: statement `at` becomes `shared op rest`.
 struct Regroup {
     at: usize,
@@ -62,11 +72,34 @@ struct Regroup {
 }
 
 /// The first statement `a op s` (either order) with `s = b op c` read once and
-/// `a op b` or `a op c` computed by another statement.
+/// `a op b` or `a op c` computed by another statement, or `c − s` with
+/// `s = a + b` read once and `c − a` or `c − b` computed.
 fn first_regroup(p: &Program) -> Option<Regroup> {
     let n = uses(p);
     for (at, s) in p.stmts.iter().enumerate() {
         let Stmt::Binary(op, x, y) = s else { continue };
+        // c − (a + b) → (c − a) − b with c − a computed.
+        if *op == BinaryOp::Sub {
+            let Operand::Stmt(k) = y else { continue };
+            if n[*k] != 1 {
+                continue;
+            }
+            let Stmt::Binary(BinaryOp::Add, a, b) = &p.stmts[*k] else {
+                continue;
+            };
+            for (a, b) in [(a, b), (b, a)] {
+                if let Some(shared) = find_ordered(p, BinaryOp::Sub, x, a) {
+                    if shared != at {
+                        return Some(Regroup {
+                            at,
+                            shared,
+                            rest: b.clone(),
+                        });
+                    }
+                }
+            }
+            continue;
+        }
         if !reassociable(*op) {
             continue;
         }

@@ -384,6 +384,18 @@ fn small_exponents(
     }
 }
 
+/// Neither `?a` nor `?b` is a leaf or literal. For weights that are leaves, the
+/// (1 − p − q) of a three-way mixture is one value every mixture by the same
+/// weights shares (mobilities, densities), which a tree's cost does not see; the
+/// three-way interpolation rule is kept to computed weights such as P(φ).
+fn computed(a: &str, b: &str) -> impl Fn(&mut Graph, Id, &Subst) -> bool {
+    let (a, b) = (var(a), var(b));
+    move |eg, _, s| {
+        let is_value = |id: Id| eg[id].nodes.iter().all(|n| !n.is_leaf());
+        is_value(s[a]) && is_value(s[b])
+    }
+}
+
 fn constants(a: &str, b: &str) -> impl Fn(&mut Graph, Id, &Subst) -> bool {
     let (a, b) = (var(a), var(b));
     move |eg, _, s| eg[s[a]].data.constant.is_some() && eg[s[b]].data.constant.is_some()
@@ -419,6 +431,11 @@ pub const AC_RULES: [&str; 7] = [
     "assoc-mul-rev",
     "sub-as-add",
 ];
+
+/// Names of the rules that run only in the first phase: deep patterns whose
+/// search cost grows with the sums and products associativity adds, and which
+/// match the terms as derived.
+pub const FIRST_PHASE_ONLY_RULES: [&str; 1] = ["lerp2"];
 
 /// The rules, each with its floating-point assumption.
 pub fn rules() -> Vec<Rewrite<Math, Folding>> {
@@ -496,6 +513,8 @@ pub fn rules() -> Vec<Rewrite<Math, Folding>> {
             => "(* ?x (- ?b (* ?a ?x)))"),
         // An interpolation by weights summing to 1: (1 − p)·a + p·b = a + p(b − a).
         rewrite!("lerp"; "(+ (* (- 1 ?p) ?a) (* ?p ?b))" => "(+ ?a (* ?p (- ?b ?a)))"),
+        rewrite!("lerp2"; "(+ (+ (* (- (- 1 ?p) ?q) ?a) (* ?p ?b)) (* ?q ?c))"
+            => "(+ (+ ?a (* ?p (- ?b ?a))) (* ?q (- ?c ?a)))" if computed("?p", "?q")),
         rewrite!("div-div"; "(/ (/ ?a ?b) ?c)" => "(/ ?a (* ?b ?c))"),
         rewrite!("div-mul"; "(* (/ ?a ?b) ?c)" => "(/ (* ?a ?c) ?b)"),
         rewrite!("mul-recip"; "(* ?a (/ 1 ?b))" => "(/ ?a ?b)"),
@@ -1055,8 +1074,12 @@ pub fn simplify_assuming(
 
     // Phase 1: every rule but associativity and commutativity, so folding,
     // cancellation and factoring of the terms as derived run without competing
-    // for the node budget. Phase 2: everything, on the phase-1 e-graph.
-    let all = rules();
+    // for the node budget. Phase 2: everything but the first-phase-only rules,
+    // on the phase-1 e-graph.
+    let all: Vec<Rewrite<Math, Folding>> = rules()
+        .into_iter()
+        .filter(|r| !FIRST_PHASE_ONLY_RULES.contains(&r.name.as_str()))
+        .collect();
     let local: Vec<Rewrite<Math, Folding>> = rules()
         .into_iter()
         .filter(|r| !AC_RULES.contains(&r.name.as_str()))

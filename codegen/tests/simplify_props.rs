@@ -289,6 +289,23 @@ fn one_line_rewrites() {
     // (1 − c)·a + c·b = a + c·(b − a): four operations become three.
     let s = simplify_one((1.0 - c.clone()) * a() + c.clone() * b());
     assert_eq!(tree_cost(&s), 3.0, "(1 − c)·a + c·b gave {s:?}");
+    // Three-way interpolation by computed weights u = a², v = b²:
+    // (1 − u − v)·k + u·c + v·d = k + u(c − k) + v(d − k): as trees, 11
+    // operations become 8.
+    let (u, v, d, k) = (a().powi(2), b().powi(2), Expr::field("d"), Expr::param("k"));
+    let mix = (1.0 - u.clone() - v.clone()) * k.clone() + u * c.clone() + v * d.clone();
+    let s = simplify_one(mix.clone());
+    assert_eq!(tree_cost(&s), 8.0, "three-way interpolation gave {s:?}");
+    // With leaf weights the rule stays off: (1 − a − b)·k + a·c + b·d keeps its 7
+    // (the interpolated form would be 6 as a tree, but every mixture by the same
+    // weights shares 1 − a − b in the emitted program).
+    let leaf_mix = (1.0 - a() - b()) * k.clone() + a() * c.clone() + b() * d.clone();
+    let s = simplify_one(leaf_mix.clone());
+    assert_eq!(tree_cost(&s), 7.0, "leaf-weight mixture gave {s:?}");
+    assert!(
+        !format!("{s:?}").contains("Sub(Field(\"c\"), Param(\"k\"))"),
+        "leaf weights were interpolated: {s:?}"
+    );
     // A square and a first power of b share b: four operations become three.
     for (input, what) in [
         (a() * b().powi(2) + c.clone() * b(), "a·b² + c·b"),
@@ -405,7 +422,7 @@ fn extreme_integer_exponents_survive() {
 #[test]
 fn power_factoring_and_lerp_keep_the_value() {
     use rand::{Rng, SeedableRng};
-    // (1 − x)·k + x·b, k·x² ± b·x and b·x − k·x² with x itself a sum, at seeded
+    // (1 − x)·k + x·b, its three-way form, k·x² ± b·x and b·x − k·x² with x a sum, at seeded
     // points in [−2, 2]: each rewritten form is compared within 1e-14 of the
     // magnitude of its terms (a few roundings of values of that size).
     let x = || a() + Expr::field("c");
@@ -413,6 +430,11 @@ fn power_factoring_and_lerp_keep_the_value() {
     let roots = [
         // The interpolation form, whose terms are at most (1 + 2|x|)(|k| + |b|).
         (1.0 - x()) * k() + x() * b(),
+        // Three-way, by computed weights a², b²: terms at most
+        // (1 + 2a² + 2b²)(|k| + |c| + |b|).
+        (1.0 - a().powi(2) - b().powi(2)) * k()
+            + a().powi(2) * Expr::field("c")
+            + b().powi(2) * b(),
         k() * x().powi(2) + b() * x(),
         k() * x().powi(2) - b() * x(),
         b() * x() - k() * x().powi(2),
@@ -430,7 +452,8 @@ fn power_factoring_and_lerp_keep_the_value() {
         let xv = v[0] + v[2];
         let scale = v[3].abs() * xv * xv
             + v[1].abs() * xv.abs()
-            + (1.0 + 2.0 * xv.abs()) * (v[3].abs() + v[1].abs());
+            + (1.0 + 2.0 * xv.abs()) * (v[3].abs() + v[1].abs())
+            + (1.0 + 2.0 * (v[0] * v[0] + v[1] * v[1])) * (v[3].abs() + v[2].abs() + v[1].abs());
         for (r, o) in roots.iter().zip(&simplified) {
             let (want, got) = (eval(r, &env).unwrap(), eval(o, &env).unwrap());
             assert!(

@@ -433,9 +433,16 @@ pub const AC_RULES: [&str; 7] = [
 ];
 
 /// Names of the rules that run only in the first phase: deep patterns whose
-/// search cost grows with the sums and products associativity adds, and which
+/// search cost grows with the sums and products associativity adds (run in both
+/// phases they doubled the reference bundle's simplification time), and which
 /// match the terms as derived.
-pub const FIRST_PHASE_ONLY_RULES: [&str; 1] = ["lerp2"];
+pub const FIRST_PHASE_ONLY_RULES: [&str; 5] = [
+    "lerp",
+    "lerp2",
+    "factor-square-add",
+    "factor-square-sub",
+    "factor-sub-square",
+];
 
 /// The rules, each with its floating-point assumption.
 pub fn rules() -> Vec<Rewrite<Math, Folding>> {

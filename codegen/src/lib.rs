@@ -21,7 +21,11 @@ pub mod variational;
 pub mod cost;
 pub mod cse;
 pub mod emit;
+pub mod negation;
 pub mod pipeline;
+pub mod polynomial;
+pub mod reassociate;
+pub mod reciprocal;
 pub mod simplify;
 
 // The model! language.

@@ -39,6 +39,7 @@ use egg::{
 use crate::cost::{binary_cost, dag_cost, powi_cost, tree_cost, unary_cost, SELECT};
 use crate::expr::{BinaryOp, Cmp, Expr, Node, UnaryOp, Var};
 use crate::interp::{apply_binary, apply_unary};
+use crate::polynomial::{factored, polynomial, PolynomialMemo};
 
 /// A literal in the e-graph: an `f64` compared, ordered and hashed by its bits, so
 /// the order is total and `0.0`, `-0.0` stay distinct.
@@ -383,6 +384,18 @@ fn small_exponents(
     }
 }
 
+/// Neither `?a` nor `?b` is a leaf or literal. For weights that are leaves, the
+/// (1 − p − q) of a three-way mixture is one value every mixture by the same
+/// weights shares (mobilities, densities), which a tree's cost does not see; the
+/// three-way interpolation rule is kept to computed weights such as P(φ).
+fn computed(a: &str, b: &str) -> impl Fn(&mut Graph, Id, &Subst) -> bool {
+    let (a, b) = (var(a), var(b));
+    move |eg, _, s| {
+        let is_value = |id: Id| eg[id].nodes.iter().all(|n| !n.is_leaf());
+        is_value(s[a]) && is_value(s[b])
+    }
+}
+
 fn constants(a: &str, b: &str) -> impl Fn(&mut Graph, Id, &Subst) -> bool {
     let (a, b) = (var(a), var(b));
     move |eg, _, s| eg[s[a]].data.constant.is_some() && eg[s[b]].data.constant.is_some()
@@ -417,6 +430,18 @@ pub const AC_RULES: [&str; 7] = [
     "assoc-mul",
     "assoc-mul-rev",
     "sub-as-add",
+];
+
+/// Names of the rules that run only in the first phase: deep patterns whose
+/// search cost grows with the sums and products associativity adds (run in both
+/// phases they doubled the reference bundle's simplification time), and which
+/// match the terms as derived.
+pub const FIRST_PHASE_ONLY_RULES: [&str; 5] = [
+    "lerp",
+    "lerp2",
+    "factor-square-add",
+    "factor-square-sub",
+    "factor-sub-square",
 ];
 
 /// The rules, each with its floating-point assumption.
@@ -485,6 +510,18 @@ pub fn rules() -> Vec<Rewrite<Math, Folding>> {
         rewrite!("factor-add"; "(+ (* ?a ?b) (* ?a ?c))" => "(* ?a (+ ?b ?c))"),
         rewrite!("factor-sub"; "(- (* ?a ?b) (* ?a ?c))" => "(* ?a (- ?b ?c))"),
         rewrite!("factor-add-1"; "(+ ?a (* ?a ?c))" => "(* ?a (+ 1 ?c))"),
+        // A common factor x of a square and a first power, as the product rule
+        // leaves it in d(u²v²) = 2u u′ v² + 2u² v v′.
+        rewrite!("factor-square-add"; "(+ (* ?a (powi ?x 2)) (* ?b ?x))"
+            => "(* ?x (+ (* ?a ?x) ?b))"),
+        rewrite!("factor-square-sub"; "(- (* ?a (powi ?x 2)) (* ?b ?x))"
+            => "(* ?x (- (* ?a ?x) ?b))"),
+        rewrite!("factor-sub-square"; "(- (* ?b ?x) (* ?a (powi ?x 2)))"
+            => "(* ?x (- ?b (* ?a ?x)))"),
+        // An interpolation by weights summing to 1: (1 − p)·a + p·b = a + p(b − a).
+        rewrite!("lerp"; "(+ (* (- 1 ?p) ?a) (* ?p ?b))" => "(+ ?a (* ?p (- ?b ?a)))"),
+        rewrite!("lerp2"; "(+ (+ (* (- (- 1 ?p) ?q) ?a) (* ?p ?b)) (* ?q ?c))"
+            => "(+ (+ ?a (* ?p (- ?b ?a))) (* ?q (- ?c ?a)))" if computed("?p", "?q")),
         rewrite!("div-div"; "(/ (/ ?a ?b) ?c)" => "(/ ?a (* ?b ?c))"),
         rewrite!("div-mul"; "(* (/ ?a ?b) ?c)" => "(/ (* ?a ?c) ?b)"),
         rewrite!("mul-recip"; "(* ?a (/ 1 ?b))" => "(/ ?a ?b)"),
@@ -695,10 +732,18 @@ pub struct Simplified {
 }
 
 /// Adds expressions to the e-graph, numbering leaves in order of first appearance.
+/// Every polynomial subterm of degree ≥ 2 in one field ([`crate::polynomial`]) gets
+/// its factored Horner form in its class: factoring a polynomial of higher degree
+/// than its terms show is out of reach of local rewrites.
 struct Loader {
     leaves: Vec<Var>,
     leaf_index: HashMap<Var, u32>,
     memo: HashMap<usize, Id>,
+    polynomials: PolynomialMemo,
+    /// The factored forms added, kept alive so no address in `memo` is reused.
+    offered: Vec<Expr>,
+    /// Adding a factored form, whose own subterms get none.
+    offering: bool,
 }
 
 impl Loader {
@@ -776,8 +821,58 @@ impl Loader {
                 })
             }
         };
+        let id = if self.offering {
+            id
+        } else {
+            self.offer_factored(eg, e, id)
+        };
         self.memo.insert(key, id);
         id
+    }
+
+    /// Union `e`'s class `id` with `e`'s factored form if `e` is a polynomial.
+    fn offer_factored(&mut self, eg: &mut Graph, e: &Expr, id: Id) -> Id {
+        let is_polynomial_op = match e.node() {
+            Node::Binary(BinaryOp::Add | BinaryOp::Sub | BinaryOp::Mul, _, _)
+            | Node::Unary(UnaryOp::Neg, _)
+            | Node::Powi(..) => true,
+            Node::Num(_)
+            | Node::Param(_)
+            | Node::Field(_)
+            | Node::Grad(..)
+            | Node::Coord(_)
+            | Node::Unary(
+                UnaryOp::Sqrt
+                | UnaryOp::Ln
+                | UnaryOp::Exp
+                | UnaryOp::Tanh
+                | UnaryOp::Abs
+                | UnaryOp::Sin
+                | UnaryOp::Cos,
+                _,
+            )
+            | Node::Binary(
+                BinaryOp::Div | BinaryOp::Pow | BinaryOp::Min | BinaryOp::Max | BinaryOp::Atan2,
+                _,
+                _,
+            )
+            | Node::Select { .. } => false,
+        };
+        if !is_polynomial_op {
+            return id;
+        }
+        let Some(f) = polynomial(e, &mut self.polynomials).and_then(|p| factored(&p)) else {
+            return id;
+        };
+        if f == *e {
+            return id;
+        }
+        self.offering = true;
+        let fid = self.add(eg, &f);
+        self.offering = false;
+        self.offered.push(f);
+        eg.union(id, fid);
+        eg.find(id)
     }
 }
 
@@ -970,6 +1065,9 @@ pub fn simplify_assuming(
         leaves: Vec::new(),
         leaf_index: HashMap::new(),
         memo: HashMap::new(),
+        polynomials: PolynomialMemo::new(),
+        offered: Vec::new(),
+        offering: false,
     };
     let ids: Vec<Id> = roots.iter().map(|e| loader.add(&mut eg, e)).collect();
     for e in &assumptions.positive {
@@ -983,8 +1081,12 @@ pub fn simplify_assuming(
 
     // Phase 1: every rule but associativity and commutativity, so folding,
     // cancellation and factoring of the terms as derived run without competing
-    // for the node budget. Phase 2: everything, on the phase-1 e-graph.
-    let all = rules();
+    // for the node budget. Phase 2: everything but the first-phase-only rules,
+    // on the phase-1 e-graph.
+    let all: Vec<Rewrite<Math, Folding>> = rules()
+        .into_iter()
+        .filter(|r| !FIRST_PHASE_ONLY_RULES.contains(&r.name.as_str()))
+        .collect();
     let local: Vec<Rewrite<Math, Folding>> = rules()
         .into_iter()
         .filter(|r| !AC_RULES.contains(&r.name.as_str()))

@@ -5,15 +5,18 @@
 //! solver as the reference ([`direct`]) and one projection step ([`projection`]);
 //! the same discretisation on the composite grid of an adaptive forest
 //! ([`forest_mac`], [`forest_pressure`], [`forest_viscous`]) with multigrid over the
-//! forest's hierarchy ([`forest_multigrid`]).
+//! forest's hierarchy ([`forest_multigrid`]), momentum advection on it
+//! ([`momentum`]) and one projection step on it ([`forest_projection`]).
 
 pub mod advection;
 pub mod direct;
 pub mod forest_mac;
 pub mod forest_multigrid;
 pub mod forest_pressure;
+pub mod forest_projection;
 pub mod forest_viscous;
 pub mod mac;
+pub mod momentum;
 pub mod multigrid;
 pub mod poisson;
 pub mod projection;

@@ -1,0 +1,484 @@
+//! One incremental pressure-correction (projection) step of variable-density,
+//! variable-viscosity incompressible flow on the composite MAC grid of an adaptive
+//! forest ([`super::forest_mac`]), in the order:
+//! 1. explicit momentum advection `A(uⁿ) = ∇·(uⁿ uⁿ)`, upwind-biased and limited
+//!    ([`super::momentum`]);
+//! 2. implicit viscous step `(ρ_f/Δt)(u* − uⁿ) = ∇·[μ(∇u*+∇u*ᵀ)] − ρ_f A(uⁿ) − G pⁿ + f`
+//!    ([`super::forest_viscous`], multigrid-preconditioned CG);
+//! 3. pressure Poisson `∇·(ρ⁻¹∇φ) = ∇·u*/Δt` ([`super::forest_pressure`]);
+//! 4. correction `u = u* − Δt ρ_f⁻¹ G φ`, `p = pⁿ + φ`.
+//!
+//! Choices and why:
+//! - The face density `ρ_f` is the arithmetic mean over the face control volume
+//!   (the two half cells along the normal, length-weighted, [`CompositeGrid::face_mean`]):
+//!   it is the mass of the face's momentum, and the same `ρ_f` enters the mass term
+//!   of step 2 and `β_f = 1/ρ_f` of steps 3–4, which is what makes a force balanced
+//!   by a pressure gradient (`f = G p`) leave the fluid at rest exactly, whatever ρ.
+//!   (The harmonic mean would weaken the heavy side's inertia across a jump and
+//!   break that identity unless used in both places.)
+//! - The pressure is incremental (`G pⁿ` in step 2, `φ` the increment): at a
+//!   balanced state `G pⁿ = f` the viscous right-hand side vanishes, so rest stays
+//!   rest to the solver tolerance. [`ForestFlow::balance_pressure`] gives the
+//!   pressure that balances a force, `D β G p = D β f`, to start from.
+//! - Because `D` and `G` are adjoint on the composite grid,
+//!   `‖V ⊙ D u‖ = Δt ‖b − A φ‖ ≤ tol ‖V ⊙ D u*‖`: the corrected velocity is
+//!   divergence-free to the pressure solver's tolerance, across coarse–fine faces too.
+//! - The multigrid prolongations are built once per grid; new `ρ`, `μ`, `Δt` only
+//!   re-assemble the fine operators and recompute the Galerkin products, and an
+//!   operator whose coefficients did not change (byte for byte) is kept.
+//!
+//! Known weakness, inherited from the composite gradient: at a coarse–fine face the
+//! pressure gradient is a two-point difference across a tangential offset, first
+//! order where `p` varies along the interface (so a hydrostatic pressure is balanced
+//! exactly only across interfaces normal to gravity); keep interfaces inside the
+//! finest level.
+
+use super::advection::Limiter;
+use super::forest_mac::CompositeGrid;
+use super::forest_multigrid::CompositeMultigrid;
+use super::forest_pressure::CompositePressure;
+use super::forest_viscous::CompositeViscous;
+use super::momentum::MomentumAdvection;
+use super::multigrid::{MultigridOptions, SolveStats, Unknowns};
+
+/// Tolerances and limits of the two Krylov solves, and the advection limiter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForestFlowOptions {
+    /// Relative residual of the viscous solve.
+    pub viscous_tolerance: f64,
+    /// Relative residual of the pressure solve.
+    pub pressure_tolerance: f64,
+    /// Iteration cap of each solve.
+    pub max_iterations: usize,
+    /// Limiter of the carried momentum.
+    pub limiter: Limiter,
+}
+
+impl Default for ForestFlowOptions {
+    fn default() -> Self {
+        Self {
+            viscous_tolerance: 1e-10,
+            pressure_tolerance: 1e-10,
+            max_iterations: 500,
+            limiter: Limiter::MonotonizedCentral,
+        }
+    }
+}
+
+/// Which linear solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Solve {
+    /// The implicit viscous step.
+    Viscous,
+    /// The pressure Poisson equation of the correction.
+    Pressure,
+    /// The pressure balancing a force ([`ForestFlow::balance_pressure`]).
+    Balance,
+}
+
+impl Solve {
+    fn name(self) -> &'static str {
+        match self {
+            Solve::Viscous => "viscous",
+            Solve::Pressure => "pressure",
+            Solve::Balance => "pressure balance",
+        }
+    }
+}
+
+/// Why a step failed (the velocity and pressure are then left as they were).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ForestFlowError {
+    /// A Krylov solve did not reach its tolerance.
+    NotConverged {
+        /// Which solve.
+        solve: Solve,
+        /// What it did.
+        stats: SolveStats,
+        /// Simulated time at the start of the step.
+        time: f64,
+    },
+    /// A face quantity is not finite: the explicit momentum of step 2
+    /// (`ρ_f uⁿ/Δt − ρ_f A(uⁿ) − G pⁿ + f`) or the corrected velocity.
+    NonFinite {
+        /// Which quantity.
+        field: &'static str,
+        /// Index of the velocity unknown.
+        face: usize,
+        /// Its normal axis.
+        axis: usize,
+        /// Its centre.
+        centre: [f64; 2],
+        /// The value.
+        value: f64,
+        /// Simulated time at the start of the step.
+        time: f64,
+    },
+    /// An input has the wrong length or a non-positive time step.
+    BadInput(String),
+}
+
+impl std::fmt::Display for ForestFlowError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ForestFlowError::NotConverged { solve, stats, time } => write!(
+                f,
+                "t = {time}: the {} solve did not converge ({} iterations, relative \
+                 residual {:e})",
+                solve.name(),
+                stats.iterations,
+                stats.relative_residual
+            ),
+            ForestFlowError::NonFinite {
+                field,
+                face,
+                axis,
+                centre,
+                value,
+                time,
+            } => write!(
+                f,
+                "t = {time}: {field} = {value} of u_{axis} on face {face} at {centre:?} is \
+                 not finite"
+            ),
+            ForestFlowError::BadInput(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::error::Error for ForestFlowError {}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ForestStepReport {
+    /// The viscous solve.
+    pub viscous: SolveStats,
+    /// The pressure solve.
+    pub pressure: SolveStats,
+    /// `‖V ⊙ D u*‖₂` before the correction.
+    pub divergence_before: f64,
+    /// `‖V ⊙ D u‖₂` after it.
+    pub divergence_after: f64,
+    /// Advective CFL number `max_f |u_f| Δt / h_f` of the old velocity (`h_f` the
+    /// cell size of the face's depth along its normal).
+    pub cfl: f64,
+}
+
+/// The coefficient fields and forcing of one step.
+#[derive(Clone, Copy, Debug)]
+pub struct ForestStepInput<'a> {
+    /// Cell densities.
+    pub rho: &'a [f64],
+    /// Cell viscosities.
+    pub mu: &'a [f64],
+    /// Body force per unit volume at every velocity unknown (capillary forcing,
+    /// gravity `ρ_f g`, …).
+    pub body_force: &'a [f64],
+    /// Time step.
+    pub dt: f64,
+    /// Simulated time at the start of the step (for messages).
+    pub time: f64,
+}
+
+struct Cached<T> {
+    key: Vec<u64>,
+    value: T,
+}
+
+fn key(parts: &[&[f64]]) -> Vec<u64> {
+    parts
+        .iter()
+        .flat_map(|p| p.iter().map(|x| x.to_bits()))
+        .collect()
+}
+
+/// Reusable state of the projection method on one composite grid: the momentum
+/// stencils, the operators of the last coefficients and the multigrid hierarchies.
+pub struct ForestFlow {
+    grid: CompositeGrid,
+    options: ForestFlowOptions,
+    momentum: MomentumAdvection,
+    viscous: Option<Cached<CompositeViscous>>,
+    pressure: Option<Cached<CompositePressure>>,
+    viscous_mg: Option<CompositeMultigrid>,
+    pressure_mg: Option<CompositeMultigrid>,
+}
+
+fn pressure_multigrid_options() -> MultigridOptions {
+    MultigridOptions {
+        constant_null_space: true,
+        ..Default::default()
+    }
+}
+
+fn weighted_norm(d: &[f64], v: &[f64]) -> f64 {
+    d.iter()
+        .zip(v)
+        .map(|(d, v)| (d * v).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+impl ForestFlow {
+    /// A projection solver for `grid` (its wall velocities included).
+    pub fn new(grid: &CompositeGrid, options: ForestFlowOptions) -> Self {
+        Self {
+            grid: grid.clone(),
+            options,
+            momentum: MomentumAdvection::new(grid, options.limiter),
+            viscous: None,
+            pressure: None,
+            viscous_mg: None,
+            pressure_mg: None,
+        }
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &CompositeGrid {
+        &self.grid
+    }
+
+    /// The options.
+    pub fn options(&self) -> ForestFlowOptions {
+        self.options
+    }
+
+    /// The momentum advection of this grid.
+    pub fn momentum(&self) -> &MomentumAdvection {
+        &self.momentum
+    }
+
+    fn check_lengths(
+        &self,
+        rho: &[f64],
+        mu: Option<&[f64]>,
+        force: &[f64],
+    ) -> Result<(), ForestFlowError> {
+        let (nc, nu) = (self.grid.cell_count(), self.grid.velocity_len());
+        let bad = |what: &str, got: usize, want: usize| {
+            Err(ForestFlowError::BadInput(format!(
+                "{what} has {got} values, the grid has {want}"
+            )))
+        };
+        if rho.len() != nc {
+            return bad("density ρ", rho.len(), nc);
+        }
+        if let Some(mu) = mu {
+            if mu.len() != nc {
+                return bad("viscosity μ", mu.len(), nc);
+            }
+        }
+        if force.len() != nu {
+            return bad("body force", force.len(), nu);
+        }
+        Ok(())
+    }
+
+    /// The pressure operator and hierarchy for `rho` (kept if `rho` is unchanged).
+    fn prepare_pressure(&mut self, rho: &[f64]) {
+        let k = key(&[rho]);
+        if self.pressure.as_ref().is_some_and(|c| c.key == k) {
+            return;
+        }
+        let op = CompositePressure::new(&self.grid, rho);
+        match &mut self.pressure_mg {
+            Some(mg) => mg.update(&op.matrix),
+            None => {
+                self.pressure_mg = Some(CompositeMultigrid::new(
+                    &self.grid,
+                    &op.matrix,
+                    Unknowns::Cells,
+                    pressure_multigrid_options(),
+                ))
+            }
+        }
+        self.pressure = Some(Cached { key: k, value: op });
+    }
+
+    fn prepare_viscous(&mut self, rho: &[f64], mu: &[f64], dt: f64) {
+        let k = key(&[rho, mu, &[dt]]);
+        if self.viscous.as_ref().is_some_and(|c| c.key == k) {
+            return;
+        }
+        let op = CompositeViscous::new(&self.grid, mu, Some((rho, dt)));
+        match &mut self.viscous_mg {
+            Some(mg) => mg.update(&op.matrix),
+            None => {
+                self.viscous_mg = Some(CompositeMultigrid::new(
+                    &self.grid,
+                    &op.matrix,
+                    Unknowns::FaceVelocity,
+                    MultigridOptions::default(),
+                ))
+            }
+        }
+        self.viscous = Some(Cached { key: k, value: op });
+    }
+
+    /// The pressure `p` (zero volume mean) that balances the face force `f` in the
+    /// fluid of density `rho`: `D β (f − G p) = 0`, so `β (f − G p)` is the
+    /// divergence-free part of the acceleration `β f`; when `f` is a discrete
+    /// gradient `G q`, `p = q` up to a constant and the solver tolerance (`time` is
+    /// for messages).
+    pub fn balance_pressure(
+        &mut self,
+        rho: &[f64],
+        force: &[f64],
+        time: f64,
+    ) -> Result<(Vec<f64>, SolveStats), ForestFlowError> {
+        self.check_lengths(rho, None, force)?;
+        self.prepare_pressure(rho);
+        let op = &self.pressure.as_ref().expect("prepared").value;
+        let accel: Vec<f64> = force
+            .iter()
+            .zip(&op.face_beta)
+            .map(|(f, b)| f * b)
+            .collect();
+        let b = op.rhs(&self.grid.divergence(&accel));
+        let mut p = vec![0.0; self.grid.cell_count()];
+        let mg = self.pressure_mg.as_ref().expect("prepared");
+        let o = self.options;
+        let stats = mg.solve(
+            &op.matrix,
+            &b,
+            &mut p,
+            o.pressure_tolerance,
+            o.max_iterations,
+        );
+        if !stats.converged {
+            return Err(ForestFlowError::NotConverged {
+                solve: Solve::Balance,
+                stats,
+                time,
+            });
+        }
+        op.fix_mean(&mut p);
+        Ok((p, stats))
+    }
+
+    fn check_finite(
+        &self,
+        field: &'static str,
+        v: &[f64],
+        time: f64,
+    ) -> Result<(), ForestFlowError> {
+        match v.iter().position(|x| !x.is_finite()) {
+            None => Ok(()),
+            Some(k) => {
+                let f = self.grid.faces()[k];
+                Err(ForestFlowError::NonFinite {
+                    field,
+                    face: k,
+                    axis: f.axis,
+                    centre: f.centre,
+                    value: v[k],
+                    time,
+                })
+            }
+        }
+    }
+
+    /// Advance `(u, p)` by one step; on error both are left unchanged.
+    pub fn step(
+        &mut self,
+        u: &mut [f64],
+        p: &mut [f64],
+        input: ForestStepInput<'_>,
+    ) -> Result<ForestStepReport, ForestFlowError> {
+        let nu = self.grid.velocity_len();
+        self.check_lengths(input.rho, Some(input.mu), input.body_force)?;
+        if u.len() != nu || p.len() != self.grid.cell_count() {
+            return Err(ForestFlowError::BadInput(format!(
+                "velocity/pressure have {}/{} values, the grid has {}/{}",
+                u.len(),
+                p.len(),
+                nu,
+                self.grid.cell_count()
+            )));
+        }
+        let (dt, time) = (input.dt, input.time);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ForestFlowError::BadInput(format!(
+                "time step Δt = {dt} is not positive and finite"
+            )));
+        }
+        let o = self.options;
+        let cfl = self
+            .grid
+            .faces()
+            .iter()
+            .zip(u.iter())
+            .map(|(f, v)| v.abs() * dt / self.grid.cell_size(f.depth)[f.axis])
+            .fold(0.0f64, f64::max);
+
+        // 1–2: advection and the implicit viscous step.
+        let advection = self.momentum.rate(u);
+        let grad_p = self.grid.gradient(p);
+        self.prepare_viscous(input.rho, input.mu, dt);
+        let vop = &self.viscous.as_ref().expect("prepared").value;
+        // ρ_f/Δt is the operator's mass term.
+        let source: Vec<f64> = (0..nu)
+            .map(|k| {
+                vop.face_mass[k] * (u[k] - dt * advection[k]) - grad_p[k] + input.body_force[k]
+            })
+            .collect();
+        self.check_finite("explicit momentum", &source, time)?;
+        let b = vop.rhs(&source);
+        let mut u_star = u.to_vec();
+        let viscous = self.viscous_mg.as_ref().expect("prepared").solve(
+            &vop.matrix,
+            &b,
+            &mut u_star,
+            o.viscous_tolerance,
+            o.max_iterations,
+        );
+        if !viscous.converged {
+            return Err(ForestFlowError::NotConverged {
+                solve: Solve::Viscous,
+                stats: viscous,
+                time,
+            });
+        }
+
+        // 3: the pressure increment.
+        self.prepare_pressure(input.rho);
+        let pop = &self.pressure.as_ref().expect("prepared").value;
+        let div_star = self.grid.divergence(&u_star);
+        let divergence_before = weighted_norm(&div_star, &pop.cell_volumes);
+        let s: Vec<f64> = div_star.iter().map(|d| d / dt).collect();
+        let bp = pop.rhs(&s);
+        let mut phi = vec![0.0; self.grid.cell_count()];
+        let pressure = self.pressure_mg.as_ref().expect("prepared").solve(
+            &pop.matrix,
+            &bp,
+            &mut phi,
+            o.pressure_tolerance,
+            o.max_iterations,
+        );
+        if !pressure.converged {
+            return Err(ForestFlowError::NotConverged {
+                solve: Solve::Pressure,
+                stats: pressure,
+                time,
+            });
+        }
+        pop.fix_mean(&mut phi);
+
+        // 4: the correction.
+        let grad_phi = self.grid.gradient(&phi);
+        for (k, uk) in u_star.iter_mut().enumerate() {
+            *uk -= dt * pop.face_beta[k] * grad_phi[k];
+        }
+        self.check_finite("velocity", &u_star, time)?;
+        let divergence_after = weighted_norm(&self.grid.divergence(&u_star), &pop.cell_volumes);
+        u.copy_from_slice(&u_star);
+        p.iter_mut().zip(&phi).for_each(|(p, f)| *p += f);
+        Ok(ForestStepReport {
+            viscous,
+            pressure,
+            divergence_before,
+            divergence_after,
+            cfl,
+        })
+    }
+}

@@ -27,6 +27,13 @@
 //!   re-assemble the fine operators and recompute the Galerkin products, and an
 //!   operator whose coefficients did not change (byte for byte) is kept.
 //!
+//! Measured in `tests/flow_forest_projection.rs` (default options, tolerances 1e-10):
+//! 8–14 viscous and 6–8 pressure iterations per step on random adapted forests with
+//! ρ ratio 10 and μ ratio 1e5 (25–26 viscous iterations on the doubly periodic and
+//! periodic-z ones), 2–4 and 6 on the Taylor–Green vortex, 14 then 0 and 8 on the
+//! two-layer Couette start-up; the Taylor–Green energy decay is second order (1.86,
+//! 1.94 from 16 to 64 cells per side at Reynolds number 0.56).
+//!
 //! Known weakness, inherited from the composite gradient: at a coarse–fine face the
 //! pressure gradient is a two-point difference across a tangential offset, first
 //! order where `p` varies along the interface (so a hydrostatic pressure is balanced

@@ -20,6 +20,14 @@
 //! momentum it exchanges across the interface is conserved only to the truncation
 //! error. Samples beyond a wall along the normal are zero (first order there).
 //!
+//! Measured in `tests/flow_forest_projection.rs` on the Taylor–Green field
+//! (`(u·∇)u = −(a/2) sin 2a x_c`, n = 16, 32, 64 uniform periodic): the monotonized
+//! central limiter (the default of [`super::forest_projection`]) is second order in
+//! L1, L2 and the maximum (orders 2.0–2.2); Koren and van Leer clip the smooth
+//! extrema (maximum first order, L2 1.5–1.8); first-order upwind is order 0.9–1.0
+//! with 8–20 times the error. Half the domain refined once: L1 order 2.0, L2 1.5,
+//! maximum 1.0 (at the coarse–fine faces).
+//!
 //! The stencil forms are built once per grid and stored as one sparse matrix
 //! ([`MomentumAdvection::rate`]); [`rate_reference`] evaluates the same forms
 //! directly from the grid (the slow twin).

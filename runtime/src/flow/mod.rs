@@ -5,7 +5,8 @@
 //! solver as the reference ([`direct`]) and one projection step ([`projection`]);
 //! the same discretisation on the composite grid of an adaptive forest
 //! ([`forest_mac`], [`forest_pressure`], [`forest_viscous`]) with multigrid over the
-//! forest's hierarchy ([`forest_multigrid`]).
+//! forest's hierarchy ([`forest_multigrid`]); the validation problems with analytic
+//! answers on adapted and uniform forests ([`validation`]).
 
 pub mod advection;
 pub mod direct;
@@ -19,4 +20,5 @@ pub mod poisson;
 pub mod projection;
 pub mod sparse;
 pub mod timestep;
+pub mod validation;
 pub mod viscous;

@@ -95,32 +95,6 @@ pub fn random_forest(
     f
 }
 
-/// The forest refined once more wherever `refine(block centre)` holds, `times` times.
-pub fn refine_where(
-    mut forest: Forest<2>,
-    times: usize,
-    refine: impl Fn([f64; 2]) -> bool,
-) -> Forest<2> {
-    for _ in 0..times {
-        let marks: Vec<Mark> = forest
-            .ids()
-            .map(|id| {
-                let g = forest.geometry(id);
-                let lo = g.cell_lo(onsager_runtime::mesh::IVec([0, 0]));
-                let n = g.n as f64;
-                let c = [lo[0] + 0.5 * n * g.dx[0], lo[1] + 0.5 * n * g.dx[1]];
-                if refine(c) {
-                    Mark::Refine
-                } else {
-                    Mark::Keep
-                }
-            })
-            .collect();
-        forest = forest.adapt(&marks);
-    }
-    forest
-}
-
 /// The composite grid of `forest` for `case`.
 pub fn grid(case: &Case, forest: &Forest<2>) -> CompositeGrid {
     CompositeGrid::from_forest(forest, case.flow).expect("boundaries match")

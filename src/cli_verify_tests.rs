@@ -1,7 +1,8 @@
 //! `onsager verify flow` end to end at test size: the JSON report has exactly the
 //! documented structure, every check passes and its pass flag is its criterion
 //! applied to its figure (L2 error ≤ 1e-3, order within 2 ± 0.2, Couette error
-//! ≤ 1e-3), `--case` selects a subset once per name, and an unknown case is refused
+//! ≤ 1e-3, adapted-to-uniform Couette distance ≤ 1e-3 of the wall speed, Poiseuille
+//! distance over the coarse discretisation error ≤ 1), `--case` selects a subset once per name, and an unknown case is refused
 //! with a message and a non-zero exit.
 
 use std::process::{Command, Output};
@@ -45,7 +46,10 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
             "poiseuille_plane_order",
             "poiseuille_pipe_l2",
             "poiseuille_pipe_order",
-            "couette"
+            "couette",
+            "adapted_vs_uniform_couette",
+            "adapted_vs_uniform_plane",
+            "adapted_vs_uniform_pipe"
         ]
     );
     for c in &cases {
@@ -61,6 +65,9 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
         let pass = c["pass"].as_bool().expect("pass is a bool");
         let meets = if name.ends_with("_order") {
             (figure - 2.0).abs() <= 0.2
+        } else if name == "adapted_vs_uniform_plane" || name == "adapted_vs_uniform_pipe" {
+            // Distance to the uniform answer over the coarse discretisation error.
+            (0.0..=1.0).contains(&figure)
         } else {
             (0.0..=1e-3).contains(&figure)
         };
@@ -111,7 +118,7 @@ fn unknown_case_is_refused_with_the_known_ones() {
     let err = String::from_utf8(o.stderr).unwrap();
     assert!(err.contains("static_drops"), "{err}");
     assert!(
-        err.contains("poiseuille") && err.contains("couette"),
+        err.contains("poiseuille") && err.contains("couette") && err.contains("adapted_vs_uniform"),
         "{err}"
     );
 }

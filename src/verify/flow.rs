@@ -1,268 +1,258 @@
-//! Flow validation: steady states of the implicit viscous operator
-//! `−∇·[μ(∇u+∇uᵀ)] = f` on the MAC grid, solved by multigrid-preconditioned CG,
-//! against analytic profiles.
+//! Flow validation on the adaptive forest: steady states of the implicit viscous
+//! operator `−∇·[μ(∇u+∇uᵀ)] = f` on the composite MAC grid, solved by
+//! multigrid-preconditioned CG over the forest hierarchy, against analytic profiles
+//! (the problems, their forests and error measures are
+//! `onsager_runtime::flow::validation`; the criteria are here).
 //!
-//! - `poiseuille`: a body force `G` along the axis of a plane channel (walls at
-//!   `y = 0, 1`, `u = G y(1 − y)/(2μ)`) and of a pipe (axis `r = 0`, wall at `r = 1`,
-//!   `u_z = G(1 − r²)/(4μ)`), periodic along the flow. Four checks: for each geometry
-//!   the relative L2 error (face-volume weighted) at the finest resolution, ≤ 1e-3
-//!   (`poiseuille_plane_l2`, `poiseuille_pipe_l2`), and the observed order between
-//!   successive doublings farthest from 2, within 2 ± 0.2 (`poiseuille_plane_order`,
-//!   `poiseuille_pipe_order`).
+//! - `poiseuille`: a body force along a plane channel (`u = G y(1 − y)/(2μ)`) and a
+//!   pipe (`u_z = G(1 − r²)/(4μ)`) on the three adapted layouts (strip, band, patch:
+//!   coarse–fine faces normal and parallel to the walls, two levels with corners),
+//!   same tree, blocks of `n × n` cells at successive doublings of `n`. Four checks:
+//!   per geometry the largest relative L2 error (face-volume weighted) over the
+//!   layouts at the finest `n`, ≤ 1e-3 (`poiseuille_plane_l2`, `poiseuille_pipe_l2`),
+//!   and the observed order farthest from 2 over layouts and doublings, within
+//!   2 ± 0.2 (`poiseuille_plane_order`, `poiseuille_pipe_order`).
 //! - `couette`: two layers of viscosities 1 and 1e5 (each one below in turn) between a
-//!   wall at rest and one moving at `U`; the shear stress `τ = U / Σ hᵢ/μᵢ` is uniform,
-//!   so the profile is piecewise linear. One check (`couette`): the largest
-//!   `|u − u_exact| / U` over both layer orders and every resolution, ≤ 1e-3.
+//!   wall at rest and one moving at `U`, on the three adapted layouts, each of which
+//!   crosses the layer interface `y = 1/2` with coarse–fine faces; the profile is
+//!   piecewise linear. One check (`couette`): the largest `|u − u_exact| / U` over
+//!   layouts, layer orders and sizes, ≤ 1e-3.
+//! - `adapted_vs_uniform`: the same problem on the adapted forest and on the uniform
+//!   forest at the adapted forest's finest depth. Couette (strip layout, both layer
+//!   orders): `max |u_adapted − u_uniform| / U ≤ 1e-3` (`adapted_vs_uniform_couette`).
+//!   Poiseuille, plane and pipe, standing in for the static drop until the coupled
+//!   solver exists (patch layout, two levels): the relative L2 distance from the
+//!   adapted to the uniform answer is at most the discretisation error of the uniform
+//!   forest at the adapted forest's coarsest depth; the figure is their ratio, ≤ 1
+//!   (`adapted_vs_uniform_plane`, `adapted_vs_uniform_pipe`).
 
-use onsager_runtime::flow::mac::{FlowBoundary, MacGrid};
-use onsager_runtime::flow::multigrid::{pcg, Multigrid, MultigridOptions, Unknowns};
-use onsager_runtime::flow::viscous::ViscousOperator;
-use onsager_runtime::mesh::geometry::Geometry;
+use onsager_runtime::flow::forest_mac::CompositeGrid;
+use onsager_runtime::flow::validation::{
+    couette as couette_flow, forest, grid, max_distance, observed_orders,
+    poiseuille as poiseuille_flow, relative_l2_distance, uniform_forest, Channel, Layout,
+    COUETTE_WALL_SPEED,
+};
 
 use super::{Case, CaseReport, Check, Size};
-use FlowBoundary::{NoSlip, Periodic, SymmetryAxis};
 
 /// The registered flow cases, in the order they run.
 pub const CASES: &[Case] = &[
     Case {
         name: "poiseuille",
-        summary: "body-force-driven plane channel and pipe against the parabola: \
-                  L2 error ≤ 1e-3 and observed order 2 ± 0.2",
+        summary: "body-force-driven plane channel and pipe on adapted forests against the \
+                  parabola: L2 error ≤ 1e-3 and observed order 2 ± 0.2",
         run: poiseuille,
     },
     Case {
         name: "couette",
-        summary: "two-layer shear flow, viscosity ratio 1e5, against the piecewise-linear \
+        summary: "two-layer shear flow, viscosity ratio 1e5, on adapted forests whose \
+                  refinement crosses the layer interface, against the piecewise-linear \
                   profile: max error ≤ 1e-3 of the wall speed",
         run: couette,
     },
+    Case {
+        name: "adapted_vs_uniform",
+        summary: "Couette and Poiseuille (standing in for the static drop until the coupled \
+                  solver exists) on the adapted and the uniform forest agree to the \
+                  discretisation error",
+        run: adapted_vs_uniform,
+    },
 ];
 
-/// Relative residual of the steady solves: far below the discretisation errors
-/// checked (≥ 1e-7 at the finest size), so they measure the discretisation alone.
-const SOLVER_TOLERANCE: f64 = 1e-12;
-/// Iteration cap of the steady solves (multigrid-PCG takes tens).
-const MAX_ITERATIONS: usize = 200;
-
-/// The steady velocity `u` of `−∇·[μ(∇u+∇uᵀ)] = f` for cell viscosities `mu` and the
-/// face force `force` (per unit volume), by multigrid-preconditioned CG to
-/// [`SOLVER_TOLERANCE`]; an error if it does not get there.
-pub fn steady_velocity(grid: &MacGrid, mu: &[f64], force: &[f64]) -> Result<Vec<f64>, String> {
-    let op = ViscousOperator::new(grid, mu, None);
-    let b = op.rhs(force);
-    let mg = Multigrid::new(
-        grid,
-        &op.matrix,
-        Unknowns::FaceVelocity,
-        MultigridOptions::default(),
-    );
-    let mut u = vec![0.0; grid.velocity_len()];
-    let stats = pcg(
-        &op.matrix,
-        &b,
-        &mut u,
-        &mg,
-        SOLVER_TOLERANCE,
-        MAX_ITERATIONS,
-        false,
-    );
-    if !stats.converged {
-        return Err(format!(
-            "the viscous solve on {}×{} cells stopped at relative residual {:.2e} after {} \
-             iterations (tolerance {SOLVER_TOLERANCE:e})",
-            grid.n[0], grid.n[1], stats.relative_residual, stats.iterations
-        ));
-    }
-    Ok(u)
+/// The composite grid of `channel` with `layout` and blocks of `n × n` cells.
+fn layout_grid(channel: Channel, layout: Layout, n: usize) -> Result<CompositeGrid, String> {
+    grid(channel, &forest(channel, layout, n)?)
 }
 
-/// Resolutions across the profile and cells along the (periodic) flow direction.
-fn resolutions(size: Size, small: &[usize]) -> Vec<[usize; 2]> {
+/// The uniform grid of `channel` with blocks of `n × n` cells refined to `level`.
+fn uniform_grid(channel: Channel, n: usize, level: u8) -> Result<CompositeGrid, String> {
+    grid(channel, &uniform_forest(channel, n, level)?)
+}
+
+/// Cells per block side at successive doublings.
+fn block_sizes(size: Size, small: &[usize], full: &[usize]) -> Vec<usize> {
     match size {
-        // The tests' sizes: 4 cells along the flow, whose profile does not vary there.
-        Size::Small => small.iter().map(|&n| [n, 4]).collect(),
-        // Square cells on the 1 × 1/4 domain.
-        Size::Full => [32, 64, 128, 256, 512, 1024]
-            .iter()
-            .map(|&n| [n, n / 4])
-            .collect(),
+        Size::Small => small.to_vec(),
+        Size::Full => full.to_vec(),
     }
 }
 
-/// The relative L2 error of the axial velocity of Poiseuille flow with `n_across`
-/// cells across the channel (or pipe radius) and `n_along` along it.
-pub fn poiseuille_error(
-    n_across: usize,
-    n_along: usize,
-    geometry: Geometry,
-) -> Result<f64, String> {
-    let (mu, gforce) = (0.7, 1.3);
-    let (grid, axial) = match geometry {
-        Geometry::Cartesian => (
-            MacGrid::new(
-                [n_along, n_across],
-                [0.0, 0.0],
-                [0.25, 1.0],
-                geometry,
-                [[Periodic, Periodic], [NoSlip, NoSlip]],
-            ),
-            0,
-        ),
-        Geometry::Axisymmetric => (
-            MacGrid::new(
-                [n_across, n_along],
-                [0.0, 0.0],
-                [1.0, 0.25],
-                geometry,
-                [[SymmetryAxis, NoSlip], [Periodic, Periodic]],
-            ),
-            1,
-        ),
-    };
-    let grid = grid.map_err(|e| e.to_string())?;
-    let exact = |x: [f64; 2]| match geometry {
-        Geometry::Cartesian => gforce * x[1] * (1.0 - x[1]) / (2.0 * mu),
-        Geometry::Axisymmetric => gforce * (1.0 - x[0] * x[0]) / (4.0 * mu),
-    };
-    let faces = grid.face_centres();
-    let force: Vec<f64> = faces
-        .iter()
-        .map(|&(c, _)| if c == axial { gforce } else { 0.0 })
-        .collect();
-    let u = steady_velocity(&grid, &vec![mu; grid.cell_count()], &force)?;
-    let w = grid.face_volumes();
-    let (mut num, mut den) = (0.0, 0.0);
-    for (k, &(c, x)) in faces.iter().enumerate() {
-        if c == axial {
-            num += w[k] * (u[k] - exact(x)).powi(2);
-            den += w[k] * exact(x).powi(2);
-        }
-    }
-    Ok((num / den).sqrt())
+fn join<T: ToString>(v: &[T]) -> String {
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn poiseuille(size: Size) -> Result<CaseReport, String> {
     let mut report = CaseReport::default();
-    for (label, geometry) in [
-        ("plane", Geometry::Cartesian),
-        ("pipe", Geometry::Axisymmetric),
-    ] {
-        let sizes = resolutions(size, &[16, 32, 64]);
-        let mut errors = Vec::with_capacity(sizes.len());
-        for &[across, along] in &sizes {
-            let e = poiseuille_error(across, along, geometry)?;
+    let sizes = block_sizes(size, &[4, 8, 16], &[8, 16, 32, 64]);
+    let layouts: Vec<&str> = Layout::ADAPTED.iter().map(|l| l.name()).collect();
+    for channel in Channel::ALL {
+        let label = channel.name();
+        let (mut finest, mut worst_order, mut orders_pass) = (0.0f64, 2.0f64, true);
+        for layout in Layout::ADAPTED {
+            let mut errors = Vec::with_capacity(sizes.len());
+            for &n in &sizes {
+                let g = layout_grid(channel, layout, n)?;
+                let r = poiseuille_flow(channel, &g)?;
+                report.details.push(format!(
+                    "{label} {} n = {n} ({} cells): relative L2 error {:.3e}, max transverse \
+                     {:.1e}, {} MG-PCG iterations",
+                    layout.name(),
+                    g.cell_count(),
+                    r.l2_error,
+                    r.max_transverse,
+                    r.iterations
+                ));
+                errors.push(r.l2_error);
+            }
+            let orders = observed_orders(&errors);
             report.details.push(format!(
-                "{label} {across}×{along}: relative L2 error {e:.3e}"
+                "{label} {} observed orders: {}",
+                layout.name(),
+                join(&orders.iter().map(|o| format!("{o:.3}")).collect::<Vec<_>>())
             ));
-            errors.push(e);
+            finest = finest.max(*errors.last().expect("at least two sizes"));
+            for o in orders {
+                orders_pass &= (o - 2.0).abs() <= 0.2;
+                if (o - 2.0).abs() > (worst_order - 2.0).abs() {
+                    worst_order = o;
+                }
+            }
         }
-        let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
-        report.details.push(format!(
-            "{label} observed orders: {}",
-            orders
-                .iter()
-                .map(|o| format!("{o:.3}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
-        let finest = *errors.last().expect("at least two resolutions");
-        let n_finest = sizes.last().expect("at least two resolutions")[0];
+        let n_finest = *sizes.last().expect("at least two sizes");
         report.checks.push(Check {
             name: format!("poiseuille_{label}_l2"),
             figure: finest,
-            criterion: format!("relative L2 error at n = {n_finest} ≤ 1e-3"),
+            criterion: format!(
+                "relative L2 error at n = {n_finest} ≤ 1e-3 on every layout ({}; figure: the \
+                 largest)",
+                layouts.join(", ")
+            ),
             pass: finest <= 1e-3,
         });
-        let worst = orders.iter().copied().fold(2.0f64, |w, o| {
-            if (o - 2.0).abs() > (w - 2.0).abs() {
-                o
-            } else {
-                w
-            }
-        });
-        let across: Vec<String> = sizes.iter().map(|s| s[0].to_string()).collect();
         report.checks.push(Check {
             name: format!("poiseuille_{label}_order"),
-            figure: worst,
+            figure: worst_order,
             criterion: format!(
-                "observed order between successive n = {} within 2 ± 0.2 (figure: the farthest \
-                 from 2)",
-                across.join(", ")
+                "observed order between successive n = {} within 2 ± 0.2 on every layout \
+                 (figure: the farthest from 2)",
+                join(&sizes)
             ),
-            pass: orders.iter().all(|o| (o - 2.0).abs() <= 0.2),
+            pass: orders_pass,
         });
     }
     Ok(report)
 }
 
-/// Max `|u − u_exact| / U` (and `|v| / U` for the transverse component) of two-layer
-/// Couette flow: viscosity `mu_low` below `y = 1/2` and `mu_high` above, bottom wall at
-/// rest, top wall moving at `U`, on `n_across` × `n_along` cells.
-pub fn couette_error(
-    n_across: usize,
-    n_along: usize,
-    mu_low: f64,
-    mu_high: f64,
-) -> Result<f64, String> {
-    let (a, wall_u) = (0.5, 1.0);
-    let mut grid = MacGrid::new(
-        [n_along, n_across],
-        [0.0, 0.0],
-        [0.25, 1.0],
-        Geometry::Cartesian,
-        [[Periodic, Periodic], [NoSlip, NoSlip]],
-    )
-    .map_err(|e| e.to_string())?;
-    grid.wall_velocity[1][1] = wall_u;
-    let mu: Vec<f64> = (0..grid.n[1])
-        .flat_map(|j| (0..grid.n[0]).map(move |i| (i, j)))
-        .map(|(i, j)| {
-            if grid.cell_centre(i, j)[1] < a {
-                mu_low
-            } else {
-                mu_high
-            }
-        })
-        .collect();
-    let u = steady_velocity(&grid, &mu, &vec![0.0; grid.velocity_len()])?;
-    let tau = wall_u / (a / mu_low + (1.0 - a) / mu_high);
-    let exact = |y: f64| {
-        if y < a {
-            tau * y / mu_low
-        } else {
-            tau * a / mu_low + tau * (y - a) / mu_high
-        }
-    };
-    Ok(grid
-        .face_centres()
-        .iter()
-        .zip(&u)
-        .map(|(&(c, x), &v)| if c == 0 { (v - exact(x[1])).abs() } else { v.abs() } / wall_u)
-        .fold(0.0, f64::max))
-}
+/// The layer viscosities `(below, above)`: ratio 1e5 either way up.
+const LAYERS: [(f64, f64); 2] = [(1.0, 1e5), (1e5, 1.0)];
 
 fn couette(size: Size) -> Result<CaseReport, String> {
     let mut report = CaseReport::default();
-    let sizes = resolutions(size, &[16, 32]);
+    let sizes = block_sizes(size, &[4, 8], &[4, 8, 16, 32]);
     let mut worst = 0.0f64;
-    for &[across, along] in &sizes {
-        for (lo, hi) in [(1.0, 1e5), (1e5, 1.0)] {
-            let e = couette_error(across, along, lo, hi)?;
-            report.details.push(format!(
-                "{across}×{along}, μ below {lo:e}, above {hi:e}: max error {e:.3e} of U"
-            ));
-            worst = worst.max(e);
+    for layout in Layout::ADAPTED {
+        for &n in &sizes {
+            for (lo, hi) in LAYERS {
+                let mut g = layout_grid(Channel::Plane, layout, n)?;
+                let r = couette_flow(&mut g, lo, hi)?;
+                report.details.push(format!(
+                    "{} n = {n} ({} cells), μ below {lo:e}, above {hi:e}: max error {:.3e} of \
+                     U, {} MG-PCG iterations",
+                    layout.name(),
+                    g.cell_count(),
+                    r.max_error,
+                    r.iterations
+                ));
+                worst = worst.max(r.max_error);
+            }
         }
     }
-    let across: Vec<String> = sizes.iter().map(|s| s[0].to_string()).collect();
+    let layouts: Vec<&str> = Layout::ADAPTED.iter().map(|l| l.name()).collect();
     report.checks.push(Check {
         name: "couette".to_string(),
         figure: worst,
         criterion: format!(
-            "max |u − u_exact| / U ≤ 1e-3, viscosity ratio 1e5 either way up, n = {}",
-            across.join(", ")
+            "max |u − u_exact| / U ≤ 1e-3, viscosity ratio 1e5 either way up, layouts {}, \
+             n = {}",
+            layouts.join(", "),
+            join(&sizes)
         ),
         pass: worst <= 1e-3,
     });
+    Ok(report)
+}
+
+fn adapted_vs_uniform(size: Size) -> Result<CaseReport, String> {
+    let mut report = CaseReport::default();
+    let n = match size {
+        Size::Small => 8,
+        // 32 took 437 s with the dev-profile binary here: over the budget of a case.
+        Size::Full => 16,
+    };
+
+    let layout = Layout::Strip;
+    let mut adapted = layout_grid(Channel::Plane, layout, n)?;
+    let mut fine = uniform_grid(Channel::Plane, n, layout.levels())?;
+    let mut worst = 0.0f64;
+    for (lo, hi) in LAYERS {
+        let ua = couette_flow(&mut adapted, lo, hi)?;
+        let uf = couette_flow(&mut fine, lo, hi)?;
+        let d = max_distance(&adapted, &ua.velocity, &fine, &uf.velocity)? / COUETTE_WALL_SPEED;
+        report.details.push(format!(
+            "couette strip n = {n}, μ below {lo:e}, above {hi:e}: adapted ({} cells) vs \
+             uniform ({} cells) max {d:.3e} of U; errors to the exact profile {:.3e}, {:.3e}",
+            adapted.cell_count(),
+            fine.cell_count(),
+            ua.max_error,
+            uf.max_error
+        ));
+        worst = worst.max(d);
+    }
+    report.checks.push(Check {
+        name: "adapted_vs_uniform_couette".to_string(),
+        figure: worst,
+        criterion: format!(
+            "Couette, viscosity ratio 1e5 either way up, strip layout n = {n}: max |u_adapted \
+             − u_uniform| / U ≤ 1e-3 (the Couette criterion), uniform forest at the adapted \
+             finest depth"
+        ),
+        pass: worst <= 1e-3,
+    });
+
+    let layout = Layout::Patch;
+    for channel in Channel::ALL {
+        let label = channel.name();
+        let adapted = layout_grid(channel, layout, n)?;
+        let fine = uniform_grid(channel, n, layout.levels())?;
+        let coarse = uniform_grid(channel, n, 0)?;
+        let ua = poiseuille_flow(channel, &adapted)?;
+        let uf = poiseuille_flow(channel, &fine)?;
+        let uc = poiseuille_flow(channel, &coarse)?;
+        let d = relative_l2_distance(&adapted, &ua.velocity, &fine, &uf.velocity)?;
+        report.details.push(format!(
+            "poiseuille {label} patch n = {n}: adapted ({} cells) vs uniform finest ({} cells) \
+             relative L2 {d:.3e}; uniform coarsest ({} cells) error {:.3e}; adapted error \
+             {:.3e}",
+            adapted.cell_count(),
+            fine.cell_count(),
+            coarse.cell_count(),
+            uc.l2_error,
+            ua.l2_error
+        ));
+        let ratio = d / uc.l2_error;
+        report.checks.push(Check {
+            name: format!("adapted_vs_uniform_{label}"),
+            figure: ratio,
+            criterion: format!(
+                "Poiseuille {label} (stand-in for the static drop), patch layout n = {n}: \
+                 ‖u_adapted − u_uniform finest‖ / ‖u_uniform finest‖ ÷ (L2 error of the \
+                 uniform coarsest) ≤ 1"
+            ),
+            pass: ratio <= 1.0,
+        });
+    }
     Ok(report)
 }

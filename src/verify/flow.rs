@@ -189,7 +189,8 @@ fn adapted_vs_uniform(size: Size) -> Result<CaseReport, String> {
     let mut report = CaseReport::default();
     let n = match size {
         Size::Small => 8,
-        // 32 took 437 s with the dev-profile binary here: over the budget of a case.
+        // Dev-profile binary here: n = 32 took 437 s (cores shared with a compile),
+        // n = 16 takes 10 s; the budget of a case is a minute or two.
         Size::Full => 16,
     };
 

@@ -6,7 +6,9 @@
 //! the same discretisation on the composite grid of an adaptive forest
 //! ([`forest_mac`], [`forest_pressure`], [`forest_viscous`]) with multigrid over the
 //! forest's hierarchy ([`forest_multigrid`]), momentum advection on it
-//! ([`momentum`]) and one projection step on it ([`forest_projection`]).
+//! ([`momentum`]) and one projection step on it ([`forest_projection`]); the
+//! validation problems with analytic answers on adapted and uniform forests
+//! ([`validation`]).
 
 pub mod advection;
 pub mod direct;
@@ -22,4 +24,5 @@ pub mod poisson;
 pub mod projection;
 pub mod sparse;
 pub mod timestep;
+pub mod validation;
 pub mod viscous;

@@ -10,7 +10,7 @@
 
 mod flow_forest_common;
 
-use flow_forest_common::{cases, grid, random_forest, random_vec, refine_where};
+use flow_forest_common::{cases, grid, random_forest, random_vec};
 use onsager_runtime::flow::advection::Limiter;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_projection::{
@@ -18,6 +18,7 @@ use onsager_runtime::flow::forest_projection::{
 };
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::momentum::{rate_reference, MomentumAdvection};
+use onsager_runtime::flow::validation::refine_where;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
 use std::f64::consts::PI;
 

@@ -10,7 +10,7 @@ use super::operators::{
 };
 use crate::mesh::adapt::{refinement_marks, stable_coarsening, transfer, RefinementCriteria};
 use crate::mesh::{fill_ghosts, BlockData, BlockId, Forest, MeshError, Parity, GHOSTS};
-use crate::model::{FieldKind, Model};
+use crate::model::{DomainError, FieldKind, Model, Point};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -73,6 +73,26 @@ pub enum SolverError {
         /// That step's number.
         step: u64,
     },
+    /// A cell's state left the domain of the model's expressions (`ln` or real-power
+    /// base ≤ 0, `sqrt` of a negative, a zero divisor). Checked because simplification
+    /// under the domain's facts (e.g. `exp(ln x) → x` for `x > 0`) may leave a kernel
+    /// finite outside the domain, where the maths it implements is undefined.
+    OutsideDomain {
+        /// The model's condition that failed.
+        error: DomainError,
+        /// Refinement level of the cell.
+        level: u8,
+        /// Global cell index at that level.
+        cell: Vec<i64>,
+        /// The leaf (block id, in forest order) holding the cell.
+        block: usize,
+        /// Cell centroid.
+        coord: Vec<f64>,
+        /// Time at the end of the step that produced it.
+        time: f64,
+        /// That step's number.
+        step: u64,
+    },
     /// The time step is not positive and finite.
     BadTimeStep(f64),
     /// Mesh construction failed.
@@ -97,6 +117,19 @@ impl std::fmt::Display for SolverError {
                 f,
                 "non-finite value {value} of field `{field}` in cell level {level} index \
                  {cell:?} (block {block}) at coordinates {coord:?}, time {time:e} s (step {step})"
+            ),
+            SolverError::OutsideDomain {
+                error,
+                level,
+                cell,
+                block,
+                coord,
+                time,
+                step,
+            } => write!(
+                f,
+                "state outside the model's domain in cell level {level} index {cell:?} \
+                 (block {block}) at coordinates {coord:?}, time {time:e} s (step {step}): {error}"
             ),
             SolverError::BadTimeStep(dt) => write!(f, "time step {dt} is not positive and finite"),
             SolverError::Mesh(e) => write!(f, "{e}"),
@@ -410,6 +443,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.step += 1;
         self.dt = dt;
         self.check_finite()?;
+        self.check_domain()?;
         if self.options.regrid_every > 0 && self.step.is_multiple_of(self.options.regrid_every) {
             self.regrid_now()?;
         }
@@ -503,6 +537,50 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             block: b,
             coord: geom.cell_centroid(c).to_vec(),
             value: self.blocks[b].get(k, c),
+            time: self.time,
+            step: self.step,
+        })
+    }
+
+    /// The first cell (in forest order) whose state violates [`Model::check_domain`],
+    /// evaluated on the cell values alone (gradients and potentials zero: the domain
+    /// conditions of the generated models are on field values).
+    pub fn check_domain(&self) -> Result<(), SolverError> {
+        let n = self.n_fields();
+        let layout = self.forest.layout();
+        let first = self
+            .blocks
+            .par_iter()
+            .enumerate()
+            .find_map_first(|(b, data)| {
+                let geom = self.forest.geometry(BlockId(b));
+                let mut value = [0.0; MAX_FIELDS];
+                let zeros = [0.0; MAX_FIELDS];
+                let zero_grad = [[0.0; D]; MAX_FIELDS];
+                layout.interior().iter().find_map(|c| {
+                    for (k, v) in value[..n].iter_mut().enumerate() {
+                        *v = data.get(k, c);
+                    }
+                    let p = Point {
+                        value: &value[..n],
+                        grad: &zero_grad[..n],
+                        potential: &zeros[..n],
+                        grad_potential: &zero_grad[..n],
+                        coord: geom.cell_centroid(c),
+                    };
+                    self.model.check_domain(&p).err().map(|e| (b, c, e))
+                })
+            });
+        let Some((b, c, error)) = first else {
+            return Ok(());
+        };
+        let key = self.forest.key(BlockId(b));
+        Err(SolverError::OutsideDomain {
+            error,
+            level: key.level,
+            cell: (key.coords * layout.n as i64 + c).0.to_vec(),
+            block: b,
+            coord: self.forest.geometry(BlockId(b)).cell_centroid(c).to_vec(),
             time: self.time,
             step: self.step,
         })

@@ -2,7 +2,7 @@
 //! Allen–Cahn and Cahn–Hilliard, each a `Model<D>` for every `D`.
 #![allow(dead_code)]
 
-use onsager_runtime::model::{FieldInfo, FieldKind, ModelInfo, ParamError};
+use onsager_runtime::model::{DomainError, FieldInfo, FieldKind, ModelInfo, ParamError};
 use onsager_runtime::{ForcingForm, Model, Point};
 
 fn info(name: &'static str, fields: &'static [FieldInfo]) -> ModelInfo {
@@ -22,6 +22,7 @@ fn info(name: &'static str, fields: &'static [FieldInfo]) -> ModelInfo {
 static DIFFUSION: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
 static ALLEN_CAHN: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
 static CAHN_HILLIARD: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
+static IDEAL_SOLUTION: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
 
 /// `f = c²/2`, `J = −D ∇μ`: `∂c/∂t = D ∇²c`.
 #[derive(Clone, Debug)]
@@ -43,6 +44,14 @@ pub struct CahnHilliard {
     pub w: f64,
     pub kappa: f64,
     pub l: f64,
+}
+
+/// `f = c ln c`, `J = −D c ∇μ = −D ∇c` written in its simplified form, which (like a
+/// kernel simplified under the fact `c > 0`) stays finite for `c ≤ 0`, where `ln c` and
+/// so the model are undefined; `check_domain` requires `c > 0`.
+#[derive(Clone, Debug)]
+pub struct IdealSolution {
+    pub d: f64,
 }
 
 fn no_param(name: &str) -> Result<(), ParamError> {
@@ -143,6 +152,52 @@ impl<const D: usize> Model<D> for AllenCahn {
     }
     fn conserved_flux(&self, _p: &Point<D>, out: &mut [[f64; D]]) {
         out[0] = [0.0; D];
+    }
+}
+
+impl<const D: usize> Model<D> for IdealSolution {
+    fn info(&self) -> &'static ModelInfo {
+        IDEAL_SOLUTION.get_or_init(|| {
+            info(
+                "ideal_solution",
+                &[FieldInfo {
+                    name: "c",
+                    kind: FieldKind::Species,
+                    has_gradient_energy: false,
+                }],
+            )
+        })
+    }
+    common!();
+    fn bulk_energy(&self, p: &Point<D>) -> f64 {
+        p.value[0] * p.value[0].ln()
+    }
+    fn energy_density(&self, p: &Point<D>) -> f64 {
+        self.bulk_energy(p)
+    }
+    fn local_potential(&self, p: &Point<D>, out: &mut [f64]) {
+        out[0] = p.value[0].ln() + 1.0;
+    }
+    fn gradient_flux(&self, _p: &Point<D>, out: &mut [[f64; D]]) {
+        out[0] = [0.0; D];
+    }
+    fn allen_cahn_mobility(&self, _p: &Point<D>, out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+    fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
+        out[0] = p.grad[0].map(|g| -self.d * g);
+    }
+    fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
+        if p.value[0] > 0.0 {
+            Ok(())
+        } else {
+            Err(DomainError {
+                operation: "ln(c)",
+                requirement: "c > 0",
+                argument: "c",
+                value: p.value[0],
+            })
+        }
     }
 }
 

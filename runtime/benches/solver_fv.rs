@@ -20,8 +20,15 @@ use onsager_runtime::solver::operators::{diffusion_block, even_components, rates
 use solver_models::{AllenCahn, Diffusion};
 use std::time::Instant;
 
-const STREAM_N: usize = 1 << 22;
-const GRID: usize = 1024;
+/// Triad length: 3 × 512 MiB, well beyond the 480 MiB L3 this machine reports, so the
+/// triad measures memory, not cache, bandwidth.
+const STREAM_N: usize = 1 << 26;
+/// Side of the bandwidth grids: 512 MiB per array (ψ and ∂ψ/∂t), also beyond L3.
+const GRID: usize = 8192;
+/// Side of the grid of the generic path and the ghost fill (too slow at [`GRID`]); its
+/// ratio is against the same triad, so it mixes regimes — the generic path is far from
+/// bandwidth-bound either way.
+const GENERIC_GRID: usize = 1024;
 
 fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
     for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
@@ -150,23 +157,28 @@ fn main() {
         });
         g.finish();
         let forest = uniform(GRID, BLOCK);
-        let mut ub = sample(&forest, |x| (10.0 * x[0]).sin() * (7.0 * x[1]).cos());
+        let profile = |x: [f64; 2]| (10.0 * x[0]).sin() * (7.0 * x[1]).cos();
+        let mut ub = sample(&forest, profile);
         let mut rb = zeros(&forest);
         let comps = even_components(1);
         fill_ghosts(&forest, &mut ub, &comps);
+        let small = uniform(GENERIC_GRID, BLOCK);
+        let mut us = sample(&small, profile);
+        let mut rs = zeros(&small);
         let model = Diffusion { d: 1.0 };
-        let mut ws = Workspace::new(&forest, 1);
+        let mut ws = Workspace::new(&small, 1);
         let mut g = c.benchmark_group("bandwidth_blocks");
         g.sample_size(10);
         g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
         g.bench_function("diffusion_block_kernel", |bch| {
             bch.iter(|| block_sweep(&forest, &ub, &mut rb))
         });
+        g.throughput(Throughput::Bytes(16 * (GENERIC_GRID * GENERIC_GRID) as u64));
         g.bench_function("ghost_fill", |bch| {
-            bch.iter(|| fill_ghosts(&forest, &mut ub, &comps))
+            bch.iter(|| fill_ghosts(&small, &mut us, &comps))
         });
         g.bench_function("diffusion_fv_generic", |bch| {
-            bch.iter(|| rates(&model, &forest, &mut ub, 0.0, None, &mut ws, &mut rb))
+            bch.iter(|| rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs))
         });
         g.finish();
 
@@ -195,31 +207,32 @@ fn main() {
         let t_triad = median_secs(|| triad(&mut a, &b, &cc, black_box(3.0)), 15);
         let t_hand = median_secs(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)), 15);
         let t_block = median_secs(|| block_sweep(&forest, &ub, &mut rb), 15);
-        let t_ghost = median_secs(|| fill_ghosts(&forest, &mut ub, &comps), 7);
+        let t_ghost = median_secs(|| fill_ghosts(&small, &mut us, &comps), 7);
         let t_fv = median_secs(
-            || rates(&model, &forest, &mut ub, 0.0, None, &mut ws, &mut rb),
+            || rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs),
             7,
         );
-        let cells = (GRID * GRID) as f64;
         let bw_triad = 24.0 * STREAM_N as f64 / t_triad;
-        let bw = |t: f64| 16.0 * cells / t;
-        let pct = |t: f64| 100.0 * bw(t) / bw_triad;
+        let bw_of = |cells: usize, t: f64| 16.0 * (cells * cells) as f64 / t;
+        let pct_of = |cells: usize, t: f64| 100.0 * bw_of(cells, t) / bw_triad;
+        let (bw, pct) = (|t| bw_of(GRID, t), |t| pct_of(GRID, t));
+        let (bw_small, pct_small) = (|t| bw_of(GENERIC_GRID, t), |t| pct_of(GENERIC_GRID, t));
         println!(
             "STREAM triad {:.2} GB/s; hand 5-point diffusion {:.2} GB/s ({:.0}% of triad); \
              structured block kernel ({BLOCK}² blocks) {:.2} GB/s ({:.0}% of triad); \
-             ghost fill {:.3e} s ({:.2} GB/s-equivalent, {:.0}%); \
-             generic FV diffusion {:.2} GB/s ({:.0}% of triad), {:.3e} cells/s",
+             ({GRID}² cells); ghost fill {:.3e} s ({:.2} GB/s-equivalent, {:.0}%); \
+             generic FV diffusion {:.2} GB/s ({:.0}% of triad), {:.3e} cells/s ({GENERIC_GRID}² cells)",
             bw_triad / 1e9,
             bw(t_hand) / 1e9,
             pct(t_hand),
             bw(t_block) / 1e9,
             pct(t_block),
             t_ghost,
-            bw(t_ghost) / 1e9,
-            pct(t_ghost),
-            bw(t_fv) / 1e9,
-            pct(t_fv),
-            cells / t_fv
+            bw_small(t_ghost) / 1e9,
+            pct_small(t_ghost),
+            bw_small(t_fv) / 1e9,
+            pct_small(t_fv),
+            (GENERIC_GRID * GENERIC_GRID) as f64 / t_fv
         );
     });
 }

@@ -78,8 +78,8 @@ pub enum SolverError {
     /// under the domain's facts (e.g. `exp(ln x) → x` for `x > 0`) may leave a kernel
     /// finite outside the domain, where the maths it implements is undefined.
     OutsideDomain {
-        /// The model's condition that failed.
-        error: DomainError,
+        /// The model's condition that failed (boxed: it would double the error's size).
+        error: Box<DomainError>,
         /// Refinement level of the cell.
         level: u8,
         /// Global cell index at that level.
@@ -576,7 +576,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         };
         let key = self.forest.key(BlockId(b));
         Err(SolverError::OutsideDomain {
-            error,
+            error: Box::new(error),
             level: key.level,
             cell: (key.coords * layout.n as i64 + c).0.to_vec(),
             block: b,

@@ -9,7 +9,9 @@ use super::operators::{
     even_components, rates, total_energy, volume_sum, Source, Workspace, MAX_FIELDS,
 };
 use crate::mesh::adapt::{refinement_marks, stable_coarsening, transfer, RefinementCriteria};
-use crate::mesh::{fill_ghosts, BlockData, BlockId, Forest, MeshError, Parity, GHOSTS};
+use crate::mesh::{
+    fill_ghosts, BlockData, BlockGeometry, BlockId, Forest, IVec, MeshError, Parity, GHOSTS,
+};
 use crate::model::{DomainError, FieldKind, Model, Point};
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -510,32 +512,51 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         Ok(())
     }
 
+    /// The first interior cell, in (block, cell) order, where `probe` finds something,
+    /// with its block and block-local index; parallel over blocks, the same answer for
+    /// every thread count.
+    fn first_cell<T: Send>(
+        &self,
+        probe: impl Fn(&BlockData<D>, &BlockGeometry<D>, IVec<D>) -> Option<T> + Sync,
+    ) -> Option<(usize, IVec<D>, T)> {
+        let interior = self.forest.layout().interior();
+        self.blocks
+            .par_iter()
+            .zip(self.ws.geometry.par_iter())
+            .enumerate()
+            .find_map_first(|(b, (data, geom))| {
+                interior
+                    .iter()
+                    .find_map(|c| probe(data, geom, c).map(|t| (b, c, t)))
+            })
+    }
+
+    /// `(level, global cell index, centroid)` of interior cell `c` of block `b`.
+    fn cell_location(&self, b: usize, c: IVec<D>) -> (u8, Vec<i64>, Vec<f64>) {
+        let key = self.forest.key(BlockId(b));
+        let n = self.forest.layout().n as i64;
+        (
+            key.level,
+            (key.coords * n + c).0.to_vec(),
+            self.ws.geometry[b].cell_centroid(c).to_vec(),
+        )
+    }
+
     /// The first non-finite interior value in (block, cell, field) order, as an error.
     pub fn check_finite(&self) -> Result<(), SolverError> {
         let n = self.n_fields();
-        let layout = self.forest.layout();
-        let first = self
-            .blocks
-            .par_iter()
-            .enumerate()
-            .find_map_first(|(b, data)| {
-                layout.interior().iter().find_map(|c| {
-                    (0..n)
-                        .find(|&k| !data.get(k, c).is_finite())
-                        .map(|k| (b, c, k))
-                })
-            });
-        let Some((b, c, k)) = first else {
+        let Some((b, c, k)) =
+            self.first_cell(|data, _, c| (0..n).find(|&k| !data.get(k, c).is_finite()))
+        else {
             return Ok(());
         };
-        let key = self.forest.key(BlockId(b));
-        let geom = self.forest.geometry(BlockId(b));
+        let (level, cell, coord) = self.cell_location(b, c);
         Err(SolverError::NonFinite {
             field: self.model.info().fields[k].name.to_string(),
-            level: key.level,
-            cell: (key.coords * layout.n as i64 + c).0.to_vec(),
+            level,
+            cell,
             block: b,
-            coord: geom.cell_centroid(c).to_vec(),
+            coord,
             value: self.blocks[b].get(k, c),
             time: self.time,
             step: self.step,
@@ -547,40 +568,31 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
     /// conditions of the generated models are on field values).
     pub fn check_domain(&self) -> Result<(), SolverError> {
         let n = self.n_fields();
-        let layout = self.forest.layout();
-        let first = self
-            .blocks
-            .par_iter()
-            .enumerate()
-            .find_map_first(|(b, data)| {
-                let geom = self.forest.geometry(BlockId(b));
-                let mut value = [0.0; MAX_FIELDS];
-                let zeros = [0.0; MAX_FIELDS];
-                let zero_grad = [[0.0; D]; MAX_FIELDS];
-                layout.interior().iter().find_map(|c| {
-                    for (k, v) in value[..n].iter_mut().enumerate() {
-                        *v = data.get(k, c);
-                    }
-                    let p = Point {
-                        value: &value[..n],
-                        grad: &zero_grad[..n],
-                        potential: &zeros[..n],
-                        grad_potential: &zero_grad[..n],
-                        coord: geom.cell_centroid(c),
-                    };
-                    self.model.check_domain(&p).err().map(|e| (b, c, e))
-                })
-            });
-        let Some((b, c, error)) = first else {
+        let zeros = [0.0; MAX_FIELDS];
+        let zero_grad = [[0.0; D]; MAX_FIELDS];
+        let Some((b, c, error)) = self.first_cell(|data, geom, c| {
+            let mut value = [0.0; MAX_FIELDS];
+            for (k, v) in value[..n].iter_mut().enumerate() {
+                *v = data.get(k, c);
+            }
+            let p = Point {
+                value: &value[..n],
+                grad: &zero_grad[..n],
+                potential: &zeros[..n],
+                grad_potential: &zero_grad[..n],
+                coord: geom.cell_centroid(c),
+            };
+            self.model.check_domain(&p).err()
+        }) else {
             return Ok(());
         };
-        let key = self.forest.key(BlockId(b));
+        let (level, cell, coord) = self.cell_location(b, c);
         Err(SolverError::OutsideDomain {
             error: Box::new(error),
-            level: key.level,
-            cell: (key.coords * layout.n as i64 + c).0.to_vec(),
+            level,
+            cell,
             block: b,
-            coord: self.forest.geometry(BlockId(b)).cell_centroid(c).to_vec(),
+            coord,
             time: self.time,
             step: self.step,
         })

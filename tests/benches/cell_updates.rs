@@ -25,8 +25,9 @@ use std::time::{Duration, Instant};
 const N: usize = 4;
 /// Dimension (axisymmetric `(r, z)`).
 const D: usize = 2;
-/// Benched cells: 4096 cells of inputs (≈ 1.3 MB) stay in L2/L3, so the kernels'
-/// arithmetic rather than memory traffic is what is compared.
+/// Benched cells: 4096 cells of inputs (624 B each, ≈ 2.6 MB) and outputs (320 B each,
+/// ≈ 1.3 MB) stay in L2/L3, so the kernels' arithmetic rather than memory traffic is
+/// what is compared.
 const CELLS: usize = 4096;
 
 /// Everything a kernel reads at one evaluation point.
@@ -206,18 +207,34 @@ fn assert_same_maths(
 
 type Kernel<M> = fn(&M, &[Cell], &mut [CellOutput]);
 
-/// The medians of `reps` timings of `a` and of `b`, alternated so that a change in the
-/// machine's load during the measurement falls on both alike (one warm-up call each).
-fn interleaved_median_secs(mut a: impl FnMut(), mut b: impl FnMut(), reps: usize) -> (f64, f64) {
-    let time = |f: &mut dyn FnMut()| {
+/// The medians of `reps` timings of `a` and of `b` on the same `state`, interleaved so that a change in the
+/// machine's load during the measurement falls on both alike, in alternating order
+/// (`a b`, `b a`, …) so that neither always runs on what the other left in the caches
+/// (one warm-up call each).
+fn interleaved_median_secs<S>(
+    state: &mut S,
+    mut a: impl FnMut(&mut S),
+    mut b: impl FnMut(&mut S),
+    reps: usize,
+) -> (f64, f64) {
+    let mut time = |f: &mut dyn FnMut(&mut S)| {
         let s = Instant::now();
-        f();
+        f(state);
         s.elapsed().as_secs_f64()
     };
-    a();
-    b();
-    let (mut ta, mut tb): (Vec<f64>, Vec<f64>) =
-        (0..reps).map(|_| (time(&mut a), time(&mut b))).unzip();
+    time(&mut a);
+    time(&mut b);
+    let (mut ta, mut tb): (Vec<f64>, Vec<f64>) = (0..reps)
+        .map(|rep| {
+            if rep % 2 == 0 {
+                let ta = time(&mut a);
+                (ta, time(&mut b))
+            } else {
+                let tb = time(&mut b);
+                (time(&mut a), tb)
+            }
+        })
+        .unzip();
     ta.sort_by(f64::total_cmp);
     tb.sort_by(f64::total_cmp);
     (ta[reps / 2], tb[reps / 2])
@@ -267,16 +284,19 @@ fn main() {
     // Ratios from medians measured here, in the same process.
     println!("cell updates per second, 2D axisymmetric, {CELLS} cells, one thread:");
     for &(name, gen_kernel, hand_kernel) in &kernels {
-        // Each its own output, allocated alike.
-        let (mut out_gen, mut out_hand) = (out.clone(), out.clone());
+        // One output buffer for both, as in the criterion groups: the same pages and
+        // alignment (separate allocations can differ in page size and cache-set
+        // placement, which alone moved identical machine code by 2× on the
+        // store-bound mobility kernel).
         let (t_gen, t_hand) = interleaved_median_secs(
-            || {
-                gen_kernel(black_box(&generated), black_box(&cells), &mut out_gen);
-                black_box(&mut out_gen);
+            &mut out,
+            |o| {
+                gen_kernel(black_box(&generated), black_box(&cells), o);
+                black_box(o);
             },
-            || {
-                hand_kernel(black_box(&hand), black_box(&cells), &mut out_hand);
-                black_box(&mut out_hand);
+            |o| {
+                hand_kernel(black_box(&hand), black_box(&cells), o);
+                black_box(o);
             },
             301,
         );

@@ -67,6 +67,7 @@ pub struct State {
 
 impl State {
     /// From the kernel-ordered value slice.
+    #[inline]
     pub fn from_values(v: &[f64]) -> Self {
         State {
             phi_l: v[0],
@@ -76,10 +77,12 @@ impl State {
         }
     }
     /// `phi_V = 1 − phi_L − phi_S`.
+    #[inline]
     pub fn phi_v(&self) -> f64 {
         1.0 - self.phi_l - self.phi_s
     }
     /// `x_C = 1 − x_A − x_B`.
+    #[inline]
     pub fn x_c(&self) -> f64 {
         1.0 - self.x_a - self.x_b
     }
@@ -87,27 +90,33 @@ impl State {
 
 /// The linear (reference-state) part of `G_m^i`: `Σ_j x_j °G_j^i`, for phase
 /// `i` given by its three `°G`.
+#[inline]
 fn reference_part(s: &State, g: [f64; 3]) -> f64 {
     s.x_a * g[0] + s.x_b * g[1] + s.x_c() * g[2]
 }
 
+#[inline]
 fn g_liquid(p: &Params) -> [f64; 3] {
     [p.G_A_L, p.G_B_L, p.G_C_L]
 }
+#[inline]
 fn g_solid(p: &Params) -> [f64; 3] {
     [p.G_A_S, p.G_B_S, p.G_C_S]
 }
+#[inline]
 fn g_vapor(p: &Params) -> [f64; 3] {
     [p.G_A_V, p.G_B_V, p.G_C_V]
 }
 
 /// The ideal mixing energy `R T Σ x ln x`, common to the three phases.
+#[inline]
 fn mixing(p: &Params, s: &State) -> f64 {
     let xc = s.x_c();
     p.R * p.T * (s.x_a * s.x_a.ln() + s.x_b * s.x_b.ln() + xc * xc.ln())
 }
 
 /// The molar Gibbs energy `G_m` (spec eq. 2), J/mol.
+#[inline]
 pub fn molar_gibbs(p: &Params, s: &State) -> f64 {
     let (pl, ps) = (interp_p(s.phi_l), interp_p(s.phi_s));
     let (l, sv, v) = (s.phi_l, s.phi_s, s.phi_v());
@@ -122,6 +131,7 @@ pub fn molar_gibbs(p: &Params, s: &State) -> f64 {
 }
 
 /// The bulk free-energy density `G_m / V_m`, J/m³.
+#[inline]
 pub fn bulk_energy(p: &Params, s: &State) -> f64 {
     molar_gibbs(p, s) / p.V_m
 }
@@ -137,6 +147,7 @@ pub fn bulk_energy(p: &Params, s: &State) -> f64 {
 ///             − 2 W_SV phi_S² phi_V + 2 W_LSV phi_L phi_S² phi_V (phi_V − phi_L)
 /// ∂G_m/∂x_A   = Σ_i w_i (°G_A^i − °G_C^i) + R T (ln x_A − ln x_C),  w = (1−P_L−P_S, P_L, P_S)
 /// ```
+#[inline]
 pub fn bulk_derivatives(p: &Params, s: &State) -> [f64; 4] {
     let (l, sv, v) = (s.phi_l, s.phi_s, s.phi_v());
     let (gl, gs, gv) = (g_liquid(p), g_solid(p), g_vapor(p));
@@ -176,6 +187,7 @@ pub fn bulk_derivatives(p: &Params, s: &State) -> [f64; 4] {
 /// `∂f_grad/∂∇(phi_L, phi_S)`: `eps_L² ∇phi_L + eps_V² (∇phi_L + ∇phi_S)` and
 /// `eps_S² ∇phi_S + eps_V² (∇phi_L + ∇phi_S)` (from `∇phi_V = −∇phi_L − ∇phi_S`);
 /// zero for the species.
+#[inline]
 pub fn gradient_flux<const D: usize>(p: &Params, grad: &[[f64; D]]) -> [[f64; D]; 4] {
     let mut out = [[0.0; D]; 4];
     for a in 0..D {
@@ -187,6 +199,7 @@ pub fn gradient_flux<const D: usize>(p: &Params, grad: &[[f64; D]]) -> [[f64; D]
 }
 
 /// The gradient energy `Σ_i eps_i²/2 |∇phi_i|²`.
+#[inline]
 pub fn gradient_energy<const D: usize>(p: &Params, grad: &[[f64; D]]) -> f64 {
     let mut e = 0.0;
     for (&gl, &gs) in grad[0].iter().zip(&grad[1]) {
@@ -197,6 +210,7 @@ pub fn gradient_energy<const D: usize>(p: &Params, grad: &[[f64; D]]) -> f64 {
 }
 
 /// The species mobilities `M_j = M_j^L phi_L + M_j^S phi_S + M_j^V phi_V`, j = A, B, C.
+#[inline]
 pub fn species_mobilities(p: &Params, s: &State) -> [f64; 3] {
     let (l, sv, v) = (s.phi_l, s.phi_s, s.phi_v());
     [
@@ -207,6 +221,7 @@ pub fn species_mobilities(p: &Params, s: &State) -> [f64; 3] {
 }
 
 /// The Onsager matrix over `(x_A, x_B)`, spec eqs. 15–17 written out.
+#[inline]
 pub fn onsager_matrix(p: &Params, s: &State) -> [[f64; 2]; 2] {
     let [ma, mb, mc] = species_mobilities(p, s);
     let (xa, xb, xc) = (s.x_a, s.x_b, s.x_c());
@@ -217,11 +232,13 @@ pub fn onsager_matrix(p: &Params, s: &State) -> [[f64; 2]; 2] {
 }
 
 /// `ρ = ρ_L phi_L + ρ_S phi_S + ρ_V phi_V` (spec eq. 10).
+#[inline]
 pub fn density(p: &Params, s: &State) -> f64 {
     p.rho_L * s.phi_l + p.rho_S * s.phi_s + p.rho_V * s.phi_v()
 }
 
 /// The piecewise viscosity of spec eq. 11 (η for μ).
+#[inline]
 pub fn viscosity(p: &Params, s: &State) -> f64 {
     if s.phi_s <= 0.8 {
         p.eta_L * s.phi_l + p.eta_V * s.phi_v()
@@ -299,25 +316,31 @@ impl<const D: usize> Model<D> for HandDissolutiveWetting {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+    #[inline]
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         bulk_energy(&self.params, &State::from_values(p.value))
     }
+    #[inline]
     fn energy_density(&self, p: &Point<D>) -> f64 {
         bulk_energy(&self.params, &State::from_values(p.value))
             + gradient_energy(&self.params, p.grad)
     }
+    #[inline]
     fn local_potential(&self, p: &Point<D>, out: &mut [f64]) {
         out[..4].copy_from_slice(&bulk_derivatives(
             &self.params,
             &State::from_values(p.value),
         ));
     }
+    #[inline]
     fn gradient_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
         out[..4].copy_from_slice(&gradient_flux(&self.params, p.grad));
     }
+    #[inline]
     fn allen_cahn_mobility(&self, _p: &Point<D>, out: &mut [f64]) {
         out[..4].copy_from_slice(&[self.params.M_phiL, self.params.M_phiS, 0.0, 0.0]);
     }
+    #[inline]
     fn conserved_flux(&self, p: &Point<D>, out: &mut [[f64; D]]) {
         let l = onsager_matrix(&self.params, &State::from_values(p.value));
         let gm = p.grad_potential;
@@ -328,6 +351,7 @@ impl<const D: usize> Model<D> for HandDissolutiveWetting {
             out[3][a] = -self.params.V_m * (l[1][0] * gm[2][a] + l[1][1] * gm[3][a]);
         }
     }
+    #[inline]
     fn onsager_matrix(&self, p: &Point<D>, out: &mut [f64]) {
         let l = onsager_matrix(&self.params, &State::from_values(p.value));
         out[..16].fill(0.0);
@@ -337,9 +361,11 @@ impl<const D: usize> Model<D> for HandDissolutiveWetting {
             }
         }
     }
+    #[inline]
     fn density(&self, p: &Point<D>) -> f64 {
         density(&self.params, &State::from_values(p.value))
     }
+    #[inline]
     fn viscosity(&self, p: &Point<D>) -> f64 {
         viscosity(&self.params, &State::from_values(p.value))
     }

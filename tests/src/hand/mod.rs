@@ -106,21 +106,25 @@ pub fn check_ln(
 
 /// `P(p) = p³(10 − 15p + 6p²)`, the interpolation with `P(0) = 0`, `P(1) = 1` and
 /// vanishing first and second derivatives at both ends.
+#[inline]
 pub fn interp_p(p: f64) -> f64 {
     p * p * p * (10.0 - 15.0 * p + 6.0 * p * p)
 }
 
 /// `P'(p) = 30 p² (1 − p)²`.
+#[inline]
 pub fn interp_p_prime(p: f64) -> f64 {
     30.0 * p * p * (1.0 - p) * (1.0 - p)
 }
 
 /// The double well `g(p) = p²(1 − p)²`.
+#[inline]
 pub fn double_well(p: f64) -> f64 {
     p * p * (1.0 - p) * (1.0 - p)
 }
 
 /// `g'(p) = 2p(1 − p)(1 − 2p)`.
+#[inline]
 pub fn double_well_prime(p: f64) -> f64 {
     2.0 * p * (1.0 - p) * (1.0 - 2.0 * p)
 }

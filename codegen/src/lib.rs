@@ -26,6 +26,7 @@ pub mod pipeline;
 pub mod polynomial;
 pub mod reassociate;
 pub mod reciprocal;
+pub mod schedule;
 pub mod simplify;
 
 // The model! language.

@@ -2,8 +2,8 @@
 //! one shared e-graph, extraction, and per-kernel common-subexpression elimination
 //! into straight-line programs whose quotients by a common divisor share one
 //! reciprocal, negated products with a common factor one negation, and whose
-//! sums and products regroup onto values computed anyway,
-//! with operation counts and pass timings.
+//! sums and products regroup onto values computed anyway, and whose statements that
+//! do not wait on a library call come first, with operation counts and pass timings.
 
 use std::fmt;
 use std::time::{Duration, Instant};
@@ -15,6 +15,7 @@ use crate::expr::Expr;
 use crate::negation::share_negations;
 use crate::reassociate::reassociate_onto_shared;
 use crate::reciprocal::share_reciprocals;
+use crate::schedule::library_calls_last;
 use crate::simplify::{simplify_assuming, Assumptions, Limits, SimplifyError, SimplifyReport};
 
 /// Operation counts of one kernel through the passes. Weighted counts use the cost
@@ -107,7 +108,8 @@ pub fn compile_assuming(
         let exprs = &simplified.exprs[offset..offset + outs.len()];
         offset += outs.len();
         let program = share_negations(&share_reciprocals(&straight_line(exprs)));
-        programs.push((name.clone(), reassociate_onto_shared(&program)));
+        let program = reassociate_onto_shared(&program);
+        programs.push((name.clone(), library_calls_last(&program)));
     }
     let t_cse = t.elapsed();
 

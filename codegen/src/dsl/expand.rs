@@ -547,11 +547,94 @@ fn domain_check(spec: &ModelSpec) -> TokenStream {
     body
 }
 
+/// How a kernel writes its outputs.
+#[derive(Clone, Copy)]
+enum Sink {
+    /// `return value;` (one output).
+    Scalar,
+    /// `out[i] = value;` into `out: &mut [f64]`.
+    Slice,
+    /// `out[i / D][i % D] = value;` into `out: &mut [[f64; D]]`.
+    Vectors,
+    /// `r[i] = value;` into the local `r: [f64; D]`.
+    Array,
+}
+
+/// The point slices a program reads, each cut once to the prefix it indexes:
+/// `let p = Point { value: &p.value[..m], … }`, and `out` to the outputs it
+/// writes. One length check per slice in place of one per access, and the
+/// constant-index reads and writes after it need none.
+fn slice_prelude(program: &Program, leaves: &Leaves, sink: Sink, d: usize) -> TokenStream {
+    // Prefix lengths of value, grad, potential, grad_potential (0: not read).
+    let mut len = [0usize; 4];
+    let mut need = |slot: usize, k: usize| len[slot] = len[slot].max(k + 1);
+    for l in program.leaves() {
+        match &l {
+            Leaf::Field(n) => {
+                if let Some(&k) = leaves.field.get(n) {
+                    need(0, k);
+                } else if let Some(&k) = leaves.potential.get(n) {
+                    need(2, k);
+                } else if let Some(c) = leaves.dependent.get(n) {
+                    for (_, f) in &c.terms {
+                        need(0, leaves.field[f]);
+                    }
+                }
+            }
+            Leaf::Grad(n, _) => {
+                if let Some(&k) = leaves.field.get(n) {
+                    need(1, k);
+                } else if let Some(&k) = leaves.potential.get(n) {
+                    need(3, k);
+                }
+            }
+            Leaf::Param(_) | Leaf::Coord(_) => {}
+        }
+    }
+    let cut = |slot: usize, field: TokenStream| {
+        let m = len[slot];
+        if m == 0 {
+            quote!(p.#field)
+        } else {
+            quote!(&p.#field[..#m])
+        }
+    };
+    let mut prelude = TokenStream::new();
+    if len.iter().any(|&m| m > 0) {
+        let (value, grad, potential, grad_potential) = (
+            cut(0, quote!(value)),
+            cut(1, quote!(grad)),
+            cut(2, quote!(potential)),
+            cut(3, quote!(grad_potential)),
+        );
+        prelude.extend(quote! {
+            let p = &::onsager::__private::Point {
+                value: #value,
+                grad: #grad,
+                potential: #potential,
+                grad_potential: #grad_potential,
+                coord: p.coord,
+            };
+        });
+    }
+    let written = match sink {
+        Sink::Slice => Some(program.outputs.len()),
+        Sink::Vectors => Some(program.outputs.len().div_ceil(d)),
+        Sink::Scalar | Sink::Array => None,
+    };
+    if let Some(m) = written.filter(|&m| m > 0) {
+        prelude.extend(quote!(let out = &mut out[..#m];));
+    }
+    prelude
+}
+
 /// The kernel method bodies of one dimension.
 fn kernel_body(
     compiled: &Compiled,
     leaves: &Leaves,
     name: &str,
+    sink: Sink,
+    d: usize,
     output: &dyn Fn(usize, TokenStream) -> TokenStream,
 ) -> syn::Result<TokenStream> {
     let program: &Program = compiled
@@ -562,7 +645,9 @@ fn kernel_body(
         .ok_or_else(|| {
             syn::Error::new(Span::call_site(), format!("no compiled kernel `{name}`"))
         })?;
-    Ok(emit_program(program, &|l| leaves.leaf(l), output))
+    let prelude = slice_prelude(program, leaves, sink, d);
+    let body = emit_program(program, &|l| leaves.leaf(l), output);
+    Ok(quote!(#prelude #body))
 }
 
 fn model_impl(
@@ -587,20 +672,20 @@ fn model_impl(
         quote!(out[#k][#a] = #v;)
     };
     let array = |i: usize, v: TokenStream| quote!(r[#i] = #v;);
-    let k = |name: &str, out: &dyn Fn(usize, TokenStream) -> TokenStream| {
-        kernel_body(compiled, &leaves, name, out)
+    let k = |name: &str, sink: Sink, out: &dyn Fn(usize, TokenStream) -> TokenStream| {
+        kernel_body(compiled, &leaves, name, sink, d, out)
     };
-    let bulk = k("bulk_energy", &scalar)?;
-    let energy = k("energy_density", &scalar)?;
-    let local = k("local_potential", &slice)?;
-    let gflux = k("gradient_flux", &vecs)?;
-    let acm = k("allen_cahn_mobility", &slice)?;
-    let cflux = k("conserved_flux", &vecs)?;
-    let onsager = k("onsager_matrix", &slice)?;
-    let density = k("density", &scalar)?;
-    let viscosity = k("viscosity", &scalar)?;
-    let f_phi = k("capillary_forcing_phi_grad_mu", &array)?;
-    let f_mu = k("capillary_forcing_mu_grad_phi", &array)?;
+    let bulk = k("bulk_energy", Sink::Scalar, &scalar)?;
+    let energy = k("energy_density", Sink::Scalar, &scalar)?;
+    let local = k("local_potential", Sink::Slice, &slice)?;
+    let gflux = k("gradient_flux", Sink::Vectors, &vecs)?;
+    let acm = k("allen_cahn_mobility", Sink::Slice, &slice)?;
+    let cflux = k("conserved_flux", Sink::Vectors, &vecs)?;
+    let onsager = k("onsager_matrix", Sink::Slice, &slice)?;
+    let density = k("density", Sink::Scalar, &scalar)?;
+    let viscosity = k("viscosity", Sink::Scalar, &scalar)?;
+    let f_phi = k("capillary_forcing_phi_grad_mu", Sink::Array, &array)?;
+    let f_mu = k("capillary_forcing_mu_grad_phi", Sink::Array, &array)?;
 
     // A field has gradient energy when its simplified ∂f/∂∇ψ is not identically 0.
     let gprog = &compiled

@@ -1,13 +1,19 @@
 //! Finite-volume throughput: a STREAM triad `a = b + s c` against (1) a hand-written
 //! 5-point diffusion update on a flat array, (2) the runtime's structured per-block
 //! diffusion kernel (`solver::operators::diffusion_block`) over every ghosted block of
-//! a uniform forest, (3) the ghost fill alone and (4) the generic model-driven
-//! right-hand side (`solver::operators::rates`, ghost fills included) with a
-//! linear-diffusion model, in bytes per second of minimal traffic (read ψ, write
-//! ∂ψ/∂t: 16 B per cell; the triad moves 24 B per element); and cell updates per
-//! second of the FV right-hand side for Allen–Cahn on uniform and adapted forests.
-//! All single-threaded for a like-for-like ratio, which is printed after the
-//! criterion groups from medians measured in this run.
+//! a uniform forest, for several block sizes, (3) the ghost fill alone and (4) the
+//! generic model-driven right-hand side (`solver::operators::rates`, ghost fills
+//! included) with a linear-diffusion model; and cell updates per second of the FV
+//! right-hand side for Allen–Cahn on uniform and adapted forests.
+//!
+//! Bytes are counted in two traffic models, the same for the triad and the stencils:
+//! *minimal* (every array element read or written once: triad 24 B per element, a
+//! stencil 16 B per interior cell — read ψ, write ∂ψ/∂t) and *write-allocate* (each
+//! store also reads its line first: triad 32 B, stencil 24 B). Ghost cells are not
+//! counted (a block kernel reads its ghost ring and its blocks' padded rows at its own
+//! cost). All single-threaded for a like-for-like ratio. After the criterion groups,
+//! each kernel is timed alternately with the triad and the ratio printed is the
+//! median over those pairs, so both sides of a ratio see the same machine load.
 
 #[path = "../tests/solver_models/mod.rs"]
 mod solver_models;
@@ -16,7 +22,9 @@ use criterion::{black_box, BenchmarkId, Criterion, Throughput};
 use onsager_runtime::mesh::{
     fill_ghosts, BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, Mark,
 };
-use onsager_runtime::solver::operators::{diffusion_block, even_components, rates, Workspace};
+use onsager_runtime::solver::operators::{
+    diffusion_block, diffusion_blocks, even_components, rates, Workspace,
+};
 use solver_models::{AllenCahn, Diffusion};
 use std::time::Instant;
 
@@ -29,6 +37,8 @@ const GRID: usize = 8192;
 /// ratio is against the same triad, so it mixes regimes — the generic path is far from
 /// bandwidth-bound either way.
 const GENERIC_GRID: usize = 1024;
+/// Cells per block side of the generic path's forest.
+const BLOCK_GENERIC: usize = 32;
 
 fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
     for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
@@ -36,23 +46,38 @@ fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
     }
 }
 
-/// `r = D ∇²u` with the 5-point stencil and mirror (zero-flux) walls.
+/// `r = D ∇²u` with the 5-point stencil and mirror (zero-flux) walls, summed as
+/// `D (u_W + u_E + u_S + u_N − 4 u_C)`: branch-free rows of zipped slices, the two wall
+/// columns of each row outside the loop.
 fn diffusion_5pt(u: &[f64], r: &mut [f64], n: usize, d_over_h2: f64) {
+    assert!(n >= 2 && u.len() == n * n && r.len() == n * n);
     for j in 0..n {
-        let jm = if j == 0 { 0 } else { j - 1 };
-        let jp = if j == n - 1 { n - 1 } else { j + 1 };
-        for i in 0..n {
-            let im = if i == 0 { 0 } else { i - 1 };
-            let ip = if i == n - 1 { n - 1 } else { i + 1 };
-            let c = u[j * n + i];
-            r[j * n + i] = d_over_h2
-                * (u[j * n + im] + u[j * n + ip] + u[jm * n + i] + u[jp * n + i] - 4.0 * c);
+        let (jm, jp) = (j.saturating_sub(1), (j + 1).min(n - 1));
+        let c = &u[j * n..(j + 1) * n];
+        let (south, north) = (&u[jm * n..(jm + 1) * n], &u[jp * n..(jp + 1) * n]);
+        let out = &mut r[j * n..(j + 1) * n];
+        let cell = |w: f64, e: f64, s: f64, nn: f64, c: f64| d_over_h2 * (w + e + s + nn - 4.0 * c);
+        out[0] = cell(c[0], c[1], south[0], north[0], c[0]);
+        out[n - 1] = cell(c[n - 2], c[n - 1], south[n - 1], north[n - 1], c[n - 1]);
+        for ((x, (w, e)), ((s, nn), c)) in out[1..n - 1]
+            .iter_mut()
+            .zip(c[..n - 2].iter().zip(&c[2..]))
+            .zip(
+                south[1..n - 1]
+                    .iter()
+                    .zip(&north[1..n - 1])
+                    .zip(&c[1..n - 1]),
+            )
+        {
+            *x = cell(*w, *e, *s, *nn, *c);
         }
     }
 }
 
-/// Cells per block side of the bandwidth forest.
-const BLOCK: usize = 32;
+/// Cells per block side of the bandwidth forests: the default block, the 32² blocks
+/// of earlier runs and a large block (`mesh.block_cells` is a config key) whose ghost
+/// ring and padded rows cost little.
+const BLOCKS: [usize; 3] = [16, 32, 128];
 
 fn uniform(n: usize, block: usize) -> Forest<2> {
     let d = Domain {
@@ -113,25 +138,76 @@ fn cells(f: &Forest<2>) -> usize {
     f.len() * f.layout().interior_cells()
 }
 
-/// The structured kernel over every block (ghosts already filled).
+/// The structured kernel over every block (ghosts already filled), as the runtime
+/// sweeps a slice of blocks: the next block's lines requested ahead.
 fn block_sweep(f: &Forest<2>, u: &[BlockData<2>], r: &mut [BlockData<2>]) {
+    diffusion_blocks(f.layout(), f.cell_size(0), 1.0, u, r, 0);
+}
+
+/// The same kernel called block by block, with no request ahead.
+fn block_sweep_cold(f: &Forest<2>, u: &[BlockData<2>], r: &mut [BlockData<2>]) {
     let dx = f.cell_size(0);
     for (ub, rb) in u.iter().zip(r.iter_mut()) {
         diffusion_block(f.layout(), dx, 1.0, ub.component(0), rb.component_mut(0));
     }
 }
 
-fn median_secs(mut f: impl FnMut(), reps: usize) -> f64 {
-    f();
-    let mut t: Vec<f64> = (0..reps)
-        .map(|_| {
-            let s = Instant::now();
-            f();
-            s.elapsed().as_secs_f64()
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[reps / 2]
+/// Bytes per element of the triad and per interior cell of a stencil in the two
+/// traffic models (see the module documentation).
+const TRIAD_BYTES: [f64; 2] = [24.0, 32.0];
+const STENCIL_BYTES: [f64; 2] = [16.0, 24.0];
+
+/// A kernel timed alternately with the triad: median seconds of each and the median
+/// over pairs of `(t_triad / t_kernel)`, the bandwidth ratio up to the bytes factors.
+struct Paired {
+    triad: f64,
+    kernel: f64,
+    speed: f64,
+}
+
+fn paired(mut triad: impl FnMut(), mut kernel: impl FnMut(), reps: usize) -> Paired {
+    triad();
+    kernel();
+    let mut t = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let s = Instant::now();
+        triad();
+        let tt = s.elapsed().as_secs_f64();
+        let s = Instant::now();
+        kernel();
+        t.push((tt, s.elapsed().as_secs_f64()));
+    }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Paired {
+        triad: median(t.iter().map(|p| p.0).collect()),
+        kernel: median(t.iter().map(|p| p.1).collect()),
+        speed: median(t.iter().map(|p| p.0 / p.1).collect()),
+    }
+}
+
+impl Paired {
+    /// `name: X GB/s, R % of the triad (minimal traffic); X' GB/s, R' % (write-allocate)`
+    /// for a kernel over `cells` interior cells.
+    fn line(&self, name: &str, cells: usize) -> String {
+        let models = ["minimal", "write-allocate"];
+        let parts: Vec<String> = (0..2)
+            .map(|m| {
+                let bw = STENCIL_BYTES[m] * cells as f64 / self.kernel;
+                let pct = 100.0 * self.speed * (STENCIL_BYTES[m] * cells as f64)
+                    / (TRIAD_BYTES[m] * STREAM_N as f64);
+                format!("{:.2} GB/s, {pct:.0}% of triad ({})", bw / 1e9, models[m])
+            })
+            .collect();
+        format!(
+            "{name}: {}; {:.3e} cells/s; triad alongside {:.2} GB/s (minimal)",
+            parts.join("; "),
+            cells as f64 / self.kernel,
+            TRIAD_BYTES[0] * STREAM_N as f64 / self.triad / 1e9
+        )
+    }
 }
 
 fn main() {
@@ -141,6 +217,7 @@ fn main() {
         .unwrap();
     pool.install(|| {
         let mut c = Criterion::default().configure_from_args();
+        let mut report = Vec::new();
         let b: Vec<f64> = (0..STREAM_N).map(|i| i as f64).collect();
         let cc: Vec<f64> = (0..STREAM_N).map(|i| 1.0 / (1.0 + i as f64)).collect();
         let mut a = vec![0.0; STREAM_N];
@@ -149,38 +226,114 @@ fn main() {
         g.bench_function("stream_triad", |bch| {
             bch.iter(|| triad(&mut a, &b, &cc, black_box(3.0)))
         });
-        let u: Vec<f64> = (0..GRID * GRID).map(|i| (i as f64 * 1e-3).sin()).collect();
-        let mut r = vec![0.0; GRID * GRID];
-        g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
-        g.bench_function("diffusion_5pt_hand", |bch| {
-            bch.iter(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)))
-        });
+        {
+            let u: Vec<f64> = (0..GRID * GRID).map(|i| (i as f64 * 1e-3).sin()).collect();
+            let mut r = vec![0.0; GRID * GRID];
+            g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
+            g.bench_function("diffusion_5pt_hand", |bch| {
+                bch.iter(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)))
+            });
+            let p = paired(
+                || triad(&mut a, &b, &cc, black_box(3.0)),
+                || diffusion_5pt(&u, &mut r, GRID, black_box(1.0)),
+                11,
+            );
+            report.push(p.line(
+                &format!("hand 5-point diffusion, {GRID}² flat array"),
+                GRID * GRID,
+            ));
+        }
         g.finish();
-        let forest = uniform(GRID, BLOCK);
         let profile = |x: [f64; 2]| (10.0 * x[0]).sin() * (7.0 * x[1]).cos();
-        let mut ub = sample(&forest, profile);
-        let mut rb = zeros(&forest);
         let comps = even_components(1);
-        fill_ghosts(&forest, &mut ub, &comps);
-        let small = uniform(GENERIC_GRID, BLOCK);
+        let mut g = c.benchmark_group("bandwidth_blocks");
+        g.sample_size(10);
+        for block in BLOCKS {
+            let forest = uniform(GRID, block);
+            let mut ub = sample(&forest, profile);
+            let mut rb = zeros(&forest);
+            fill_ghosts(&forest, &mut ub, &comps);
+            g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
+            g.bench_with_input(
+                BenchmarkId::new("diffusion_block_kernel", block),
+                &block,
+                |bch, _| bch.iter(|| block_sweep(&forest, &ub, &mut rb)),
+            );
+            let p = paired(
+                || triad(&mut a, &b, &cc, black_box(3.0)),
+                || block_sweep(&forest, &ub, &mut rb),
+                11,
+            );
+            report.push(p.line(
+                &format!("structured block kernel, {block}² blocks, {GRID}² cells"),
+                cells(&forest),
+            ));
+            if block == 32 {
+                let p = paired(
+                    || triad(&mut a, &b, &cc, black_box(3.0)),
+                    || block_sweep_cold(&forest, &ub, &mut rb),
+                    11,
+                );
+                report.push(p.line(
+                    &format!(
+                        "structured block kernel without the request ahead, {block}² blocks, \
+                         {GRID}² cells"
+                    ),
+                    cells(&forest),
+                ));
+            }
+        }
+        let small = uniform(GENERIC_GRID, BLOCK_GENERIC);
         let mut us = sample(&small, profile);
         let mut rs = zeros(&small);
         let model = Diffusion { d: 1.0 };
         let mut ws = Workspace::new(&small, 1);
-        let mut g = c.benchmark_group("bandwidth_blocks");
-        g.sample_size(10);
-        g.throughput(Throughput::Bytes(16 * (GRID * GRID) as u64));
-        g.bench_function("diffusion_block_kernel", |bch| {
-            bch.iter(|| block_sweep(&forest, &ub, &mut rb))
-        });
         g.throughput(Throughput::Bytes(16 * (GENERIC_GRID * GENERIC_GRID) as u64));
-        g.bench_function("ghost_fill", |bch| {
+        g.bench_function("ghost_fill_mesh", |bch| {
             bch.iter(|| fill_ghosts(&small, &mut us, &comps))
+        });
+        g.bench_function("ghost_fill_plan", |bch| {
+            bch.iter(|| ws.ghosts.fill(&mut us, 1, &mut ws.ghost_scratch))
         });
         g.bench_function("diffusion_fv_generic", |bch| {
             bch.iter(|| rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs))
         });
         g.finish();
+        let generic_cells = cells(&small);
+        let p = paired(
+            || triad(&mut a, &b, &cc, black_box(3.0)),
+            || fill_ghosts(&small, &mut us, &comps),
+            7,
+        );
+        report.push(p.line(
+            &format!(
+                "ghost fill (mesh::fill_ghosts), {GENERIC_GRID}² cells in {BLOCK_GENERIC}² blocks"
+            ),
+            generic_cells,
+        ));
+        let p = paired(
+            || triad(&mut a, &b, &cc, black_box(3.0)),
+            || ws.ghosts.fill(&mut us, 1, &mut ws.ghost_scratch),
+            7,
+        );
+        report.push(p.line(
+            &format!(
+                "ghost fill (compiled plan), {GENERIC_GRID}² cells in {BLOCK_GENERIC}² blocks"
+            ),
+            generic_cells,
+        ));
+        let p = paired(
+            || triad(&mut a, &b, &cc, black_box(3.0)),
+            || rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs),
+            7,
+        );
+        report.push(p.line(
+            &format!(
+                "generic FV diffusion (rates, ghost fills included), {GENERIC_GRID}² cells in \
+                 {BLOCK_GENERIC}² blocks"
+            ),
+            generic_cells,
+        ));
 
         let mut g = c.benchmark_group("fv_rhs_cell_updates");
         let ac = AllenCahn {
@@ -203,36 +356,14 @@ fn main() {
         g.finish();
         c.final_summary();
 
-        // Ratios from medians measured here, in the same process.
-        let t_triad = median_secs(|| triad(&mut a, &b, &cc, black_box(3.0)), 15);
-        let t_hand = median_secs(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)), 15);
-        let t_block = median_secs(|| block_sweep(&forest, &ub, &mut rb), 15);
-        let t_ghost = median_secs(|| fill_ghosts(&small, &mut us, &comps), 7);
-        let t_fv = median_secs(
-            || rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs),
-            7,
-        );
-        let bw_triad = 24.0 * STREAM_N as f64 / t_triad;
-        let bw_of = |cells: usize, t: f64| 16.0 * (cells * cells) as f64 / t;
-        let pct_of = |cells: usize, t: f64| 100.0 * bw_of(cells, t) / bw_triad;
-        let (bw, pct) = (|t| bw_of(GRID, t), |t| pct_of(GRID, t));
-        let (bw_small, pct_small) = (|t| bw_of(GENERIC_GRID, t), |t| pct_of(GENERIC_GRID, t));
         println!(
-            "STREAM triad {:.2} GB/s; hand 5-point diffusion {:.2} GB/s ({:.0}% of triad); \
-             structured block kernel ({BLOCK}² blocks) {:.2} GB/s ({:.0}% of triad); \
-             ({GRID}² cells); ghost fill {:.3e} s ({:.2} GB/s-equivalent, {:.0}%); \
-             generic FV diffusion {:.2} GB/s ({:.0}% of triad), {:.3e} cells/s ({GENERIC_GRID}² cells)",
-            bw_triad / 1e9,
-            bw(t_hand) / 1e9,
-            pct(t_hand),
-            bw(t_block) / 1e9,
-            pct(t_block),
-            t_ghost,
-            bw_small(t_ghost) / 1e9,
-            pct_small(t_ghost),
-            bw_small(t_fv) / 1e9,
-            pct_small(t_fv),
-            (GENERIC_GRID * GENERIC_GRID) as f64 / t_fv
+            "Bandwidth, one thread, each kernel timed alternately with a STREAM triad over \
+             3 × {STREAM_N} f64 (medians; ratio = median over pairs). Traffic models: minimal \
+             (triad 24 B/element, stencil 16 B/cell) and write-allocate (triad 32 B, stencil \
+             24 B); ghost cells not counted."
         );
+        for line in report {
+            println!("  {line}");
+        }
     });
 }

@@ -262,6 +262,19 @@ fn for_rows<const D: usize>(layout: BlockLayout<D>, b: IBox<D>, mut row: impl Fn
     }
 }
 
+/// The runs of cells of `b` along axis 0 in [`IBox::iter`] order: their common
+/// length and each run's first cell with its offset.
+#[inline]
+fn rows_of<const D: usize>(
+    layout: BlockLayout<D>,
+    b: IBox<D>,
+) -> (usize, impl Iterator<Item = (IVec<D>, usize)>) {
+    let mut rows = b;
+    rows.hi.0[0] = rows.lo.0[0] + 1;
+    let len = (b.hi.0[0] - b.lo.0[0]).max(0) as usize;
+    (len, rows.iter().map(move |s| (s, layout.offset(s))))
+}
+
 /// Face sample of component `k`: the mean value and the gradient (normal two-point,
 /// transverse the mean of the two centre gradients) on the low face of the cell at
 /// offset `hi` normal to `axis`.
@@ -279,6 +292,33 @@ fn face_sample<const D: usize>(
     (0.5 * (u[lo] + u[hi]), g)
 }
 
+/// Evaluates `$body` with the field count `$n` rebound to a constant for the common
+/// counts, so the per-field loops of the sweeps inlined into it unroll and their
+/// bounds checks fold (the same arithmetic for every count).
+macro_rules! with_field_count {
+    ($n:ident, $body:expr) => {
+        match $n {
+            1 => {
+                let $n = 1;
+                $body
+            }
+            2 => {
+                let $n = 2;
+                $body
+            }
+            3 => {
+                let $n = 3;
+                $body
+            }
+            4 => {
+                let $n = 4;
+                $body
+            }
+            _ => $body,
+        }
+    };
+}
+
 /// Which flux a face sweep evaluates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum FluxKind {
@@ -291,6 +331,7 @@ enum FluxKind {
 /// The face fluxes `A F·n` of one block for every field into `flux`; zero on walls
 /// and the axis.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn block_fluxes<const D: usize, M: Model<D>>(
     model: &M,
     kind: FluxKind,
@@ -318,40 +359,51 @@ fn block_fluxes<const D: usize, M: Model<D>>(
         let top = layout.n as i64;
         let zero_lo = roles[2 * axis] == FaceRole::Boundary;
         let zero_hi = roles[2 * axis + 1] == FaceRole::Boundary;
-        for (f, i) in face_box(layout, axis).iter().enumerate() {
-            let slot = |k: usize| (axis * n + k) * nf + f;
-            if (zero_lo && i.0[axis] == 0) || (zero_hi && i.0[axis] == top) {
+        let mut first = 0;
+        let (len, rows) = rows_of(layout, face_box(layout, axis));
+        for (start, row) in rows {
+            for j in 0..len {
+                let f = first + j;
+                let slot = |k: usize| (axis * n + k) * nf + f;
+                let x = if axis == 0 {
+                    start.0[0] + j as i64
+                } else {
+                    start.0[axis]
+                };
+                if (zero_lo && x == 0) || (zero_hi && x == top) {
+                    for k in 0..n {
+                        flux[slot(k)] = 0.0;
+                    }
+                    continue;
+                }
+                let hi = row + j;
+                let lo = hi - s;
                 for k in 0..n {
-                    flux[slot(k)] = 0.0;
+                    let r = k * cells..(k + 1) * cells;
+                    (value[k], g[k]) =
+                        face_sample(u.component(k), &grad[r.clone()], lo, hi, axis, inv_dx);
+                    if kind == FluxKind::Conserved {
+                        (pot[k], gpot[k]) =
+                            face_sample(mu.component(k), &grad_mu[r], lo, hi, axis, inv_dx);
+                    }
                 }
-                continue;
-            }
-            let hi = layout.offset(i);
-            let lo = hi - s;
-            for k in 0..n {
-                let r = k * cells..(k + 1) * cells;
-                (value[k], g[k]) =
-                    face_sample(u.component(k), &grad[r.clone()], lo, hi, axis, inv_dx);
-                if kind == FluxKind::Conserved {
-                    (pot[k], gpot[k]) =
-                        face_sample(mu.component(k), &grad_mu[r], lo, hi, axis, inv_dx);
+                let (area, coord) = face_metric[axis * nf + f];
+                let p = Point {
+                    value: &value[..n],
+                    grad: &g[..n],
+                    potential: &pot[..n],
+                    grad_potential: &gpot[..n],
+                    coord,
+                };
+                match kind {
+                    FluxKind::GradientEnergy => model.gradient_flux(&p, &mut out[..n]),
+                    FluxKind::Conserved => model.conserved_flux(&p, &mut out[..n]),
+                }
+                for k in 0..n {
+                    flux[slot(k)] = area * out[k][axis];
                 }
             }
-            let (area, coord) = face_metric[axis * nf + f];
-            let p = Point {
-                value: &value[..n],
-                grad: &g[..n],
-                potential: &pot[..n],
-                grad_potential: &gpot[..n],
-                coord,
-            };
-            match kind {
-                FluxKind::GradientEnergy => model.gradient_flux(&p, &mut out[..n]),
-                FluxKind::Conserved => model.conserved_flux(&p, &mut out[..n]),
-            }
-            for k in 0..n {
-                flux[slot(k)] = area * out[k][axis];
-            }
+            first += len;
         }
     }
 }
@@ -423,15 +475,23 @@ impl<const D: usize> FaceIndex<D> {
         }
     }
 
-    /// `(1/V) Σ_faces ±A F·n` of field `k` at interior cell `c`.
+    /// The index of the low face normal to each axis of cell `c` (its high face is
+    /// `strides[axis][axis]` further on); along axis 0 every index steps by one.
     #[inline]
-    fn divergence(&self, flux: &[f64], k: usize, c: IVec<D>, volume: f64) -> f64 {
+    fn low_faces(&self, c: IVec<D>) -> [usize; D] {
+        std::array::from_fn(|axis| {
+            let st = &self.strides[axis];
+            (0..D).map(|b| c.0[b] as usize * st[b]).sum::<usize>()
+        })
+    }
+
+    /// [`FaceIndex::divergence`] from the cell's [`FaceIndex::low_faces`].
+    #[inline(always)]
+    fn divergence_at(&self, flux: &[f64], k: usize, lo: [usize; D], volume: f64) -> f64 {
         let mut s = 0.0;
         for axis in 0..D {
-            let st = &self.strides[axis];
-            let lo = (0..D).map(|b| c.0[b] as usize * st[b]).sum::<usize>();
             let base = (axis * self.n + k) * self.nf;
-            s += flux[base + lo + st[axis]] - flux[base + lo];
+            s += flux[base + lo[axis] + self.strides[axis][axis]] - flux[base + lo[axis]];
         }
         s / volume
     }
@@ -446,9 +506,67 @@ fn needs<const D: usize, M: Model<D>>(model: &M) -> (bool, bool) {
     )
 }
 
+/// The potentials `μ_k = ∂f/∂ψ_k − (1/V) Σ_faces ±A (∂f/∂∇ψ_k)·n` of one block's
+/// interior cells into `mu`, from its face fluxes (refluxed) and centre gradients.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn potential_cells<const D: usize, M: Model<D>>(
+    model: &M,
+    gradient_energy: bool,
+    layout: BlockLayout<D>,
+    n: usize,
+    s: &BlockScratch<D>,
+    ub: &BlockData<D>,
+    cm: &[(f64, [f64; D])],
+    mu: &mut BlockData<D>,
+) {
+    let cells = layout.cells_with_ghosts();
+    let fi = FaceIndex::new(layout, n);
+    let mut value = [0.0; MAX_FIELDS];
+    let mut g = [[0.0; D]; MAX_FIELDS];
+    let zeros = [0.0; MAX_FIELDS];
+    let zgrad = [[0.0; D]; MAX_FIELDS];
+    let mut out = [0.0; MAX_FIELDS];
+    let mut ci = 0;
+    let (len, rows) = rows_of(layout, layout.interior());
+    for (start, row) in rows {
+        let lo0 = fi.low_faces(start);
+        for j in 0..len {
+            let o = row + j;
+            for k in 0..n {
+                value[k] = ub.component(k)[o];
+                g[k] = s.grad[k * cells + o];
+            }
+            let (v, coord) = cm[ci];
+            ci += 1;
+            let p = Point {
+                value: &value[..n],
+                grad: &g[..n],
+                potential: &zeros[..n],
+                grad_potential: &zgrad[..n],
+                coord,
+            };
+            model.local_potential(&p, &mut out[..n]);
+            let lo = lo0.map(|f| f + j);
+            for (k, &local) in out[..n].iter().enumerate() {
+                let div = if gradient_energy {
+                    fi.divergence_at(&s.flux, k, lo, v)
+                } else {
+                    0.0
+                };
+                mu.component_mut(k)[o] = local - div;
+            }
+        }
+    }
+}
+
 /// Potentials `μ_k = ∂f/∂ψ_k − ∇·(∂f/∂∇ψ_k)` at every interior cell into
-/// `ws.potential`, ghosts then filled. Fills the ghosts of `u` first; leaves the
+/// `ws.potential` (ghosts not filled). Fills the ghosts of `u` first; leaves the
 /// centre gradients of ψ in the workspace.
+///
+/// A block none of whose faces is refluxed has its potentials computed in the same
+/// task as its gradients and fluxes, while they are in cache; the others after the
+/// fine fluxes have been gathered. The arithmetic is the same either way.
 pub fn potentials<const D: usize, M: Model<D>>(
     model: &M,
     forest: &Forest<D>,
@@ -462,79 +580,135 @@ pub fn potentials<const D: usize, M: Model<D>>(
     debug_assert_eq!(u.len(), forest.len());
     ws.ghosts.fill(u, n, &mut ws.ghost_scratch);
     let u: &[BlockData<D>] = u;
-    ws.scratch
+    ws.potential
         .par_iter_mut()
+        .zip(ws.scratch.par_iter_mut())
         .zip(u.par_iter())
         .zip(ws.geometry.par_iter())
         .zip(ws.face_metric.par_iter())
         .zip(ws.roles.par_iter())
-        .for_each(|((((s, ub), geom), fm), roles)| {
+        .zip(ws.cell_metric.par_iter())
+        .zip(ws.reflux.par_iter())
+        .for_each(|(((((((mu, s), ub), geom), fm), roles), cm), entries)| {
             centre_gradients(ub, geom, n, &mut s.grad);
             if gradient_energy {
-                block_fluxes(
-                    model,
-                    FluxKind::GradientEnergy,
-                    ub,
-                    &s.grad,
-                    ub,
-                    &s.grad,
-                    geom,
-                    fm,
-                    roles,
+                with_field_count!(
                     n,
-                    &mut s.flux,
+                    block_fluxes(
+                        model,
+                        FluxKind::GradientEnergy,
+                        ub,
+                        &s.grad,
+                        ub,
+                        &s.grad,
+                        geom,
+                        fm,
+                        roles,
+                        n,
+                        &mut s.flux,
+                    )
+                );
+            }
+            if !gradient_energy || entries.is_empty() {
+                with_field_count!(
+                    n,
+                    potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
                 );
             }
         });
-    if gradient_energy {
-        gather_reflux(ws);
+    if !gradient_energy {
+        return;
     }
-    let cells = layout.cells_with_ghosts();
+    gather_reflux(ws);
     ws.potential
         .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
         .zip(u.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
+        .filter(|(_, entries)| !entries.is_empty())
         .for_each(|((((mu, s), ub), cm), entries)| {
-            if gradient_energy {
-                apply_reflux(entries, s, n, nf);
-            }
-            let fi = FaceIndex::new(layout, n);
-            let mut value = [0.0; MAX_FIELDS];
-            let mut g = [[0.0; D]; MAX_FIELDS];
-            let zeros = [0.0; MAX_FIELDS];
-            let zgrad = [[0.0; D]; MAX_FIELDS];
-            let mut out = [0.0; MAX_FIELDS];
-            for (ci, c) in layout.interior().iter().enumerate() {
-                let o = layout.offset(c);
-                for k in 0..n {
-                    value[k] = ub.component(k)[o];
-                    g[k] = s.grad[k * cells + o];
-                }
-                let (v, coord) = cm[ci];
-                let p = Point {
-                    value: &value[..n],
-                    grad: &g[..n],
-                    potential: &zeros[..n],
-                    grad_potential: &zgrad[..n],
-                    coord,
-                };
-                model.local_potential(&p, &mut out[..n]);
-                for (k, &local) in out[..n].iter().enumerate() {
-                    let div = if gradient_energy {
-                        fi.divergence(&s.flux, k, c, v)
-                    } else {
-                        0.0
-                    };
-                    mu.component_mut(k)[o] = local - div;
-                }
-            }
+            apply_reflux(entries, s, n, nf);
+            with_field_count!(
+                n,
+                potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
+            );
         });
+}
+
+/// The rates `∂ψ_k/∂t = −M_k μ_k − (1/V) Σ_faces ±A J_k·n + s_k` of one block's
+/// interior cells into `rb`, from its conserved face fluxes (refluxed) when
+/// `conserved`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rate_cells<const D: usize, M: Model<D>>(
+    model: &M,
+    conserved: bool,
+    layout: BlockLayout<D>,
+    n: usize,
+    time: f64,
+    source: Option<&Source<D>>,
+    s: &BlockScratch<D>,
+    ub: &BlockData<D>,
+    mb: &BlockData<D>,
+    cm: &[(f64, [f64; D])],
+    rb: &mut BlockData<D>,
+) {
+    let cells = layout.cells_with_ghosts();
+    let fi = FaceIndex::new(layout, n);
+    let mut value = [0.0; MAX_FIELDS];
+    let mut g = [[0.0; D]; MAX_FIELDS];
+    let mut pot = [0.0; MAX_FIELDS];
+    let mut gpot = [[0.0; D]; MAX_FIELDS];
+    let mut mob = [0.0; MAX_FIELDS];
+    let mut src = [0.0; MAX_FIELDS];
+    let mut ci = 0;
+    let (len, rows) = rows_of(layout, layout.interior());
+    for (start, row) in rows {
+        let lo0 = fi.low_faces(start);
+        for j in 0..len {
+            let o = row + j;
+            for k in 0..n {
+                value[k] = ub.component(k)[o];
+                g[k] = s.grad[k * cells + o];
+                pot[k] = mb.component(k)[o];
+                gpot[k] = if conserved {
+                    s.grad_mu[k * cells + o]
+                } else {
+                    [0.0; D]
+                };
+            }
+            let (v, x) = cm[ci];
+            ci += 1;
+            let p = Point {
+                value: &value[..n],
+                grad: &g[..n],
+                potential: &pot[..n],
+                grad_potential: &gpot[..n],
+                coord: x,
+            };
+            model.allen_cahn_mobility(&p, &mut mob[..n]);
+            if let Some(sf) = source {
+                sf(x, time, &mut src[..n]);
+            }
+            let lo = lo0.map(|f| f + j);
+            for k in 0..n {
+                let div = if conserved {
+                    fi.divergence_at(&s.flux, k, lo, v)
+                } else {
+                    0.0
+                };
+                rb.component_mut(k)[o] = -mob[k] * pot[k] - div + src[k];
+            }
+        }
+    }
 }
 
 /// The rate `∂ψ/∂t` of every field at every interior cell into `rate` (one block per
 /// leaf, `n` components; ghosts untouched). Fills the ghosts of `u`.
+///
+/// As in [`potentials`], a block without refluxed faces has its rates computed in
+/// the task that computes its conserved fluxes.
 pub fn rates<const D: usize, M: Model<D>>(
     model: &M,
     forest: &Forest<D>,
@@ -550,35 +724,60 @@ pub fn rates<const D: usize, M: Model<D>>(
     let (_, conserved) = needs(model);
     potentials(model, forest, u, ws);
     let u: &[BlockData<D>] = u;
-    if conserved {
-        ws.ghosts.fill(&mut ws.potential, n, &mut ws.ghost_scratch);
+    if !conserved {
         let mu = &ws.potential;
-        ws.scratch
-            .par_iter_mut()
+        rate.par_iter_mut()
+            .zip(ws.scratch.par_iter())
             .zip(u.par_iter())
             .zip(mu.par_iter())
-            .zip(ws.geometry.par_iter())
-            .zip(ws.face_metric.par_iter())
-            .zip(ws.roles.par_iter())
-            .for_each(|(((((s, ub), mb), geom), fm), roles)| {
-                centre_gradients(mb, geom, n, &mut s.grad_mu);
-                block_fluxes(
-                    model,
-                    FluxKind::Conserved,
-                    ub,
-                    &s.grad,
-                    mb,
-                    &s.grad_mu,
-                    geom,
-                    fm,
-                    roles,
+            .zip(ws.cell_metric.par_iter())
+            .for_each(|((((rb, s), ub), mb), cm)| {
+                with_field_count!(
                     n,
-                    &mut s.flux,
+                    rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
                 );
             });
-        gather_reflux(ws);
+        return;
     }
-    let cells = layout.cells_with_ghosts();
+    ws.ghosts.fill(&mut ws.potential, n, &mut ws.ghost_scratch);
+    let mu = &ws.potential;
+    rate.par_iter_mut()
+        .zip(ws.scratch.par_iter_mut())
+        .zip(u.par_iter())
+        .zip(mu.par_iter())
+        .zip(ws.geometry.par_iter())
+        .zip(ws.face_metric.par_iter())
+        .zip(ws.roles.par_iter())
+        .zip(ws.cell_metric.par_iter())
+        .zip(ws.reflux.par_iter())
+        .for_each(
+            |((((((((rb, s), ub), mb), geom), fm), roles), cm), entries)| {
+                centre_gradients(mb, geom, n, &mut s.grad_mu);
+                with_field_count!(
+                    n,
+                    block_fluxes(
+                        model,
+                        FluxKind::Conserved,
+                        ub,
+                        &s.grad,
+                        mb,
+                        &s.grad_mu,
+                        geom,
+                        fm,
+                        roles,
+                        n,
+                        &mut s.flux,
+                    )
+                );
+                if entries.is_empty() {
+                    with_field_count!(
+                        n,
+                        rate_cells(model, true, layout, n, time, source, s, ub, mb, cm, rb)
+                    );
+                }
+            },
+        );
+    gather_reflux(ws);
     let mu = &ws.potential;
     rate.par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
@@ -586,50 +785,13 @@ pub fn rates<const D: usize, M: Model<D>>(
         .zip(mu.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
+        .filter(|(_, entries)| !entries.is_empty())
         .for_each(|(((((rb, s), ub), mb), cm), entries)| {
-            if conserved {
-                apply_reflux(entries, s, n, nf);
-            }
-            let fi = FaceIndex::new(layout, n);
-            let mut value = [0.0; MAX_FIELDS];
-            let mut g = [[0.0; D]; MAX_FIELDS];
-            let mut pot = [0.0; MAX_FIELDS];
-            let mut gpot = [[0.0; D]; MAX_FIELDS];
-            let mut mob = [0.0; MAX_FIELDS];
-            let mut src = [0.0; MAX_FIELDS];
-            for (ci, c) in layout.interior().iter().enumerate() {
-                let o = layout.offset(c);
-                for k in 0..n {
-                    value[k] = ub.component(k)[o];
-                    g[k] = s.grad[k * cells + o];
-                    pot[k] = mb.component(k)[o];
-                    gpot[k] = if conserved {
-                        s.grad_mu[k * cells + o]
-                    } else {
-                        [0.0; D]
-                    };
-                }
-                let (v, x) = cm[ci];
-                let p = Point {
-                    value: &value[..n],
-                    grad: &g[..n],
-                    potential: &pot[..n],
-                    grad_potential: &gpot[..n],
-                    coord: x,
-                };
-                model.allen_cahn_mobility(&p, &mut mob[..n]);
-                if let Some(sf) = source {
-                    sf(x, time, &mut src[..n]);
-                }
-                for k in 0..n {
-                    let div = if conserved {
-                        fi.divergence(&s.flux, k, c, v)
-                    } else {
-                        0.0
-                    };
-                    rb.component_mut(k)[o] = -mob[k] * pot[k] - div + src[k];
-                }
-            }
+            apply_reflux(entries, s, n, nf);
+            with_field_count!(
+                n,
+                rate_cells(model, true, layout, n, time, source, s, ub, mb, cm, rb)
+            );
         });
 }
 

@@ -12,8 +12,9 @@
 //! store also reads its line first: triad 32 B, stencil 24 B). Ghost cells are not
 //! counted (a block kernel reads its ghost ring and its blocks' padded rows at its own
 //! cost). All single-threaded for a like-for-like ratio. After the criterion groups,
-//! each kernel is timed alternately with the triad and the ratio printed is the
-//! median over those pairs, so both sides of a ratio see the same machine load.
+//! each kernel is timed alternately with the triad, piece by piece, and the ratio
+//! printed is the median over those pairs, so both sides of a ratio see nearly the
+//! same machine load.
 
 #[path = "../tests/solver_models/mod.rs"]
 mod solver_models;
@@ -46,12 +47,29 @@ fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
     }
 }
 
+/// Piece `p` of `pieces` of the triad.
+fn triad_piece(a: &mut [f64], b: &[f64], c: &[f64], p: usize, pieces: usize) {
+    let q = piece(a.len(), p, pieces);
+    triad(&mut a[q.clone()], &b[q.clone()], &c[q], black_box(3.0));
+}
+
 /// `r = D ∇²u` with the 5-point stencil and mirror (zero-flux) walls, summed as
 /// `D (u_W + u_E + u_S + u_N − 4 u_C)`: branch-free rows of zipped slices, the two wall
 /// columns of each row outside the loop.
 fn diffusion_5pt(u: &[f64], r: &mut [f64], n: usize, d_over_h2: f64) {
+    diffusion_5pt_rows(u, r, n, d_over_h2, 0..n);
+}
+
+/// [`diffusion_5pt`] on the rows `rows` only.
+fn diffusion_5pt_rows(
+    u: &[f64],
+    r: &mut [f64],
+    n: usize,
+    d_over_h2: f64,
+    rows: std::ops::Range<usize>,
+) {
     assert!(n >= 2 && u.len() == n * n && r.len() == n * n);
-    for j in 0..n {
+    for j in rows {
         let (jm, jp) = (j.saturating_sub(1), (j + 1).min(n - 1));
         let c = &u[j * n..(j + 1) * n];
         let (south, north) = (&u[jm * n..(jm + 1) * n], &u[jp * n..(jp + 1) * n]);
@@ -165,27 +183,50 @@ struct Paired {
     speed: f64,
 }
 
-fn paired(mut triad: impl FnMut(), mut kernel: impl FnMut(), reps: usize) -> Paired {
-    triad();
-    kernel();
-    let mut t = Vec::with_capacity(reps);
+/// Pieces a sweep is cut into for [`paired`]: each piece still far beyond the caches
+/// (the sweep cycles through every piece before it comes back), and a pair of pieces
+/// is timed within a few tens of milliseconds, so load from other processes, which
+/// changes over seconds, is nearly the same on both sides of a ratio.
+const PIECES: usize = 8;
+
+/// Times `triad(p)` and `kernel(p)` alternately for every piece `p < pieces`, `reps`
+/// times round; piece `p` of each is the fraction `1/pieces` of its whole sweep.
+/// The medians are scaled back to whole sweeps.
+fn paired(
+    mut triad: impl FnMut(usize),
+    mut kernel: impl FnMut(usize),
+    pieces: usize,
+    reps: usize,
+) -> Paired {
+    for p in 0..pieces {
+        triad(p);
+        kernel(p);
+    }
+    let mut t = Vec::with_capacity(reps * pieces);
     for _ in 0..reps {
-        let s = Instant::now();
-        triad();
-        let tt = s.elapsed().as_secs_f64();
-        let s = Instant::now();
-        kernel();
-        t.push((tt, s.elapsed().as_secs_f64()));
+        for p in 0..pieces {
+            let s = Instant::now();
+            triad(p);
+            let tt = s.elapsed().as_secs_f64();
+            let s = Instant::now();
+            kernel(p);
+            t.push((tt, s.elapsed().as_secs_f64()));
+        }
     }
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
     Paired {
-        triad: median(t.iter().map(|p| p.0).collect()),
-        kernel: median(t.iter().map(|p| p.1).collect()),
+        triad: pieces as f64 * median(t.iter().map(|p| p.0).collect()),
+        kernel: pieces as f64 * median(t.iter().map(|p| p.1).collect()),
         speed: median(t.iter().map(|p| p.0 / p.1).collect()),
     }
+}
+
+/// Piece `p` of `pieces` of `0..len`.
+fn piece(len: usize, p: usize, pieces: usize) -> std::ops::Range<usize> {
+    len * p / pieces..len * (p + 1) / pieces
 }
 
 impl Paired {
@@ -234,9 +275,10 @@ fn main() {
                 bch.iter(|| diffusion_5pt(&u, &mut r, GRID, black_box(1.0)))
             });
             let p = paired(
-                || triad(&mut a, &b, &cc, black_box(3.0)),
-                || diffusion_5pt(&u, &mut r, GRID, black_box(1.0)),
-                11,
+                |p| triad_piece(&mut a, &b, &cc, p, PIECES),
+                |p| diffusion_5pt_rows(&u, &mut r, GRID, black_box(1.0), piece(GRID, p, PIECES)),
+                PIECES,
+                5,
             );
             report.push(p.line(
                 &format!("hand 5-point diffusion, {GRID}² flat array"),
@@ -260,9 +302,13 @@ fn main() {
                 |bch, _| bch.iter(|| block_sweep(&forest, &ub, &mut rb)),
             );
             let p = paired(
-                || triad(&mut a, &b, &cc, black_box(3.0)),
-                || block_sweep(&forest, &ub, &mut rb),
-                11,
+                |p| triad_piece(&mut a, &b, &cc, p, PIECES),
+                |p| {
+                    let q = piece(ub.len(), p, PIECES);
+                    block_sweep(&forest, &ub[q.clone()], &mut rb[q])
+                },
+                PIECES,
+                5,
             );
             report.push(p.line(
                 &format!("structured block kernel, {block}² blocks, {GRID}² cells"),
@@ -270,9 +316,13 @@ fn main() {
             ));
             if block == 32 {
                 let p = paired(
-                    || triad(&mut a, &b, &cc, black_box(3.0)),
-                    || block_sweep_cold(&forest, &ub, &mut rb),
-                    11,
+                    |p| triad_piece(&mut a, &b, &cc, p, PIECES),
+                    |p| {
+                        let q = piece(ub.len(), p, PIECES);
+                        block_sweep_cold(&forest, &ub[q.clone()], &mut rb[q])
+                    },
+                    PIECES,
+                    5,
                 );
                 report.push(p.line(
                     &format!(
@@ -301,8 +351,9 @@ fn main() {
         g.finish();
         let generic_cells = cells(&small);
         let p = paired(
-            || triad(&mut a, &b, &cc, black_box(3.0)),
-            || fill_ghosts(&small, &mut us, &comps),
+            |_| triad(&mut a, &b, &cc, black_box(3.0)),
+            |_| fill_ghosts(&small, &mut us, &comps),
+            1,
             7,
         );
         report.push(p.line(
@@ -312,8 +363,9 @@ fn main() {
             generic_cells,
         ));
         let p = paired(
-            || triad(&mut a, &b, &cc, black_box(3.0)),
-            || ws.ghosts.fill(&mut us, 1, &mut ws.ghost_scratch),
+            |_| triad(&mut a, &b, &cc, black_box(3.0)),
+            |_| ws.ghosts.fill(&mut us, 1, &mut ws.ghost_scratch),
+            1,
             7,
         );
         report.push(p.line(
@@ -323,8 +375,9 @@ fn main() {
             generic_cells,
         ));
         let p = paired(
-            || triad(&mut a, &b, &cc, black_box(3.0)),
-            || rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs),
+            |_| triad(&mut a, &b, &cc, black_box(3.0)),
+            |_| rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs),
+            1,
             7,
         );
         report.push(p.line(
@@ -358,7 +411,8 @@ fn main() {
 
         println!(
             "Bandwidth, one thread, each kernel timed alternately with a STREAM triad over \
-             3 × {STREAM_N} f64 (medians; ratio = median over pairs). Traffic models: minimal \
+             3 × {STREAM_N} f64, in {PIECES} pieces for the {GRID}² sweeps (medians; ratio = \
+             median over pairs). Traffic models: minimal \
              (triad 24 B/element, stencil 16 B/cell) and write-allocate (triad 32 B, stencil \
              24 B); ghost cells not counted."
         );

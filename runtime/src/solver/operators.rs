@@ -928,10 +928,11 @@ pub fn diffusion_block<const D: usize>(
 }
 
 /// [`diffusion_block`] on component `k` of every block of `u` into `r`, all blocks of
-/// cell size `dx`, in slice order. While one block is swept, the lines of the next
-/// block's `u` and `r` are requested ahead, spread over the rows: the blocks are
-/// separate allocations, and without the hint each block's streams start cold (a
-/// single core's bandwidth is bounded by the misses it has in flight).
+/// cell size `dx`, in slice order. While one block is swept, the lines of the `u` and
+/// `r` of the block about [`PREFETCH_BYTES`] further on are requested ahead, spread
+/// over the rows: the blocks are separate allocations, and without the hint each
+/// block's streams start cold (a single core's bandwidth is bounded by the misses it
+/// has in flight).
 ///
 /// # Panics
 /// If `u` and `r` differ in length or a block has fewer than `k + 1` components.
@@ -944,11 +945,13 @@ pub fn diffusion_blocks<const D: usize>(
     k: usize,
 ) {
     assert_eq!(u.len(), r.len(), "one output block per input block");
+    let block_bytes = 2 * layout.cells_with_ghosts() * std::mem::size_of::<f64>();
+    let by = (PREFETCH_BYTES / block_bytes).clamp(1, 8);
     for (i, ub) in u.iter().enumerate() {
         let (done, rest) = r.split_at_mut(i + 1);
         let ahead = u
-            .get(i + 1)
-            .zip(rest.first())
+            .get(i + by)
+            .zip(rest.get(by - 1))
             .map(|(un, rn)| (un.component(k).as_ptr(), rn.component(k).as_ptr()));
         let rb = done[i].component_mut(k);
         diffusion_block_prefetching(layout, dx, d, ub.component(k), rb, ahead);
@@ -989,6 +992,12 @@ fn diffusion_block_prefetching<const D: usize>(
         diffusion_row(out, uc, up, dn, centre, w);
     });
 }
+
+/// How far ahead [`diffusion_blocks`] requests blocks, in bytes of `u` and `r`
+/// (whole blocks, one to eight): measured on 32² blocks, requests one block ahead
+/// recover about half of what two to four blocks do, and the distance stays well
+/// inside a 2 MiB second-level cache for large blocks.
+const PREFETCH_BYTES: usize = 96 * 1024;
 
 /// Bytes of a cache line of the machines the prefetch distance is laid out for.
 const CACHE_LINE: usize = 64;

@@ -973,14 +973,30 @@ fn diffusion_block_prefetching<const D: usize>(
     let strides: [usize; D] = std::array::from_fn(|a| layout.stride(a));
     let w: [f64; D] = std::array::from_fn(|a| d / (dx[a] * dx[a]));
     let centre: f64 = -2.0 * w.iter().sum::<f64>();
-    let lines = (cells * std::mem::size_of::<f64>()).div_ceil(CACHE_LINE);
+    // The spans the sweep touches, in bytes: `r` from the first to the last interior
+    // cell, `u` one outermost stride beyond on either side (not the outer ghost layers).
+    let interior = layout.interior();
+    let (first, last) = (
+        layout.offset(interior.lo),
+        layout.offset(interior.hi - IVec::splat(1)),
+    );
+    let reach = strides[D - 1];
+    let bytes = |o: usize| o * std::mem::size_of::<f64>();
+    let r_lines = bytes(first) / CACHE_LINE..bytes(last) / CACHE_LINE + 1;
+    let u_lines = bytes(first - reach) / CACHE_LINE..bytes(last + reach) / CACHE_LINE + 1;
     let rows = layout.n.pow(D as u32 - 1);
-    let per_row = lines.div_ceil(rows);
+    let (r_per_row, u_per_row) = (r_lines.len().div_ceil(rows), u_lines.len().div_ceil(rows));
     let mut row = 0;
-    for_rows(layout, layout.interior(), |o, len| {
+    for_rows(layout, interior, |o, len| {
         if let Some((nu, nr)) = ahead {
-            for l in (row * per_row..(row + 1) * per_row).take_while(|&l| l < lines) {
+            let spread = |lines: &std::ops::Range<usize>, per_row: usize| {
+                let start = lines.start + row * per_row;
+                start.min(lines.end)..(start + per_row).min(lines.end)
+            };
+            for l in spread(&u_lines, u_per_row) {
                 prefetch(nu, l * CACHE_LINE);
+            }
+            for l in spread(&r_lines, r_per_row) {
                 prefetch(nr, l * CACHE_LINE);
             }
             row += 1;

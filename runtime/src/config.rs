@@ -26,8 +26,10 @@
 //! values = { phi = 1.0 }
 //! ```
 
+use crate::flow::advection::Limiter;
+use crate::flow::mac::FlowBoundary;
 use crate::mesh::{self, BlockLayout, Boundary, Domain, Forest, GHOSTS};
-use crate::model::ModelInfo;
+use crate::model::{ForcingForm, ModelInfo};
 use crate::solver::{Integrator, RegridPolicy, StepOptions};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -67,6 +69,10 @@ pub struct RunConfig {
     pub params: BTreeMap<String, f64>,
     /// Initial fields.
     pub initial: InitialConfig,
+    /// Incompressible flow coupled to the model (absent: no flow, the model fields
+    /// evolve by their own equations alone).
+    #[serde(default)]
+    pub flow: Option<FlowConfig>,
 }
 
 /// Kind of a domain side.
@@ -277,6 +283,156 @@ impl Default for OutputConfig {
         }
     }
 }
+
+/// Flow boundary condition of a domain side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowBoundaryKind {
+    /// Impermeable wall, `u = 0` (a `wall` side of the domain).
+    NoSlip,
+    /// Impermeable wall with zero tangential shear stress (a `wall` side).
+    FreeSlip,
+    /// The symmetry axis r = 0: `u_r = 0`, zero radial gradients (a `symmetry` side).
+    Symmetry,
+    /// Glued to the opposite side (a `periodic` side).
+    Periodic,
+}
+
+impl FlowBoundaryKind {
+    /// The flow solver's boundary.
+    pub fn boundary(self) -> FlowBoundary {
+        match self {
+            FlowBoundaryKind::NoSlip => FlowBoundary::NoSlip,
+            FlowBoundaryKind::FreeSlip => FlowBoundary::FreeSlip,
+            FlowBoundaryKind::Symmetry => FlowBoundary::SymmetryAxis,
+            FlowBoundaryKind::Periodic => FlowBoundary::Periodic,
+        }
+    }
+
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        match self {
+            FlowBoundaryKind::NoSlip => "no_slip",
+            FlowBoundaryKind::FreeSlip => "free_slip",
+            FlowBoundaryKind::Symmetry => "symmetry",
+            FlowBoundaryKind::Periodic => "periodic",
+        }
+    }
+
+    /// Whether this flow condition can sit on a domain side of kind `mesh`: walls
+    /// take no-slip or free-slip, the axis and periodic sides their own kind.
+    pub fn fits(self, mesh: BoundaryKind) -> bool {
+        match self {
+            FlowBoundaryKind::NoSlip | FlowBoundaryKind::FreeSlip => mesh == BoundaryKind::Wall,
+            FlowBoundaryKind::Symmetry => mesh == BoundaryKind::Symmetry,
+            FlowBoundaryKind::Periodic => mesh == BoundaryKind::Periodic,
+        }
+    }
+
+    /// The default flow condition of a domain side: no-slip on walls.
+    pub fn default_for(mesh: BoundaryKind) -> Self {
+        match mesh {
+            BoundaryKind::Wall => FlowBoundaryKind::NoSlip,
+            BoundaryKind::Symmetry => FlowBoundaryKind::Symmetry,
+            BoundaryKind::Periodic => FlowBoundaryKind::Periodic,
+        }
+    }
+}
+
+impl BoundaryKind {
+    /// The config name.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundaryKind::Wall => "wall",
+            BoundaryKind::Symmetry => "symmetry",
+            BoundaryKind::Periodic => "periodic",
+        }
+    }
+}
+
+/// Incompressible flow (2D Cartesian or axisymmetric): a projection step per time
+/// step (advection, implicit viscous step, pressure Poisson equation, correction),
+/// driven by the model's capillary forcing and optional gravity, carrying every model
+/// field. The model must declare density and viscosity.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowConfig {
+    /// Per axis `[low side, high side]`, each `no_slip`, `free_slip` (on `wall`
+    /// sides of `domain.boundary`), `symmetry` (on the axis) or `periodic` (on
+    /// periodic sides). Default: `no_slip` on every wall, the domain's kind elsewhere.
+    #[serde(default)]
+    pub boundary: Option<Vec<[FlowBoundaryKind; 2]>>,
+    /// Form of the capillary (Korteweg) forcing: `mu_grad_phi` (`Σ μ_ψ ∇ψ`, default)
+    /// or `phi_grad_mu` (`−Σ ψ ∇μ_ψ`); they differ by a gradient absorbed into the
+    /// pressure.
+    #[serde(default)]
+    pub forcing: ForcingForm,
+    /// Gravitational acceleration `[g_r, g_z]` (or `[g_x, g_y]`), m/s²; the body force
+    /// is `ρ g`. Default `[0, 0]`. In axisymmetric geometry `g_r` must be 0.
+    #[serde(default)]
+    pub gravity: [f64; 2],
+    /// Advective Courant number `C` of the flow, `Δt ≤ C h/|u|`, in (0, 1]
+    /// (`≤ 0.25` keeps bounded advected fields bounded). Default 0.25.
+    #[serde(default = "default_flow_cfl")]
+    pub cfl: f64,
+    /// Relative residual of the implicit viscous solve, in (0, 1). Default 1e-8.
+    #[serde(default = "default_solver_tolerance")]
+    pub viscous_tolerance: f64,
+    /// Relative residual of the pressure solve, in (0, 1): the projected velocity's
+    /// divergence norm is at most this fraction of the predicted one. Default 1e-8.
+    #[serde(default = "default_solver_tolerance")]
+    pub pressure_tolerance: f64,
+    /// Iteration cap of each multigrid-preconditioned Krylov solve (≥ 1); a solve
+    /// that does not converge within it stops the run. Default 200.
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: usize,
+    /// Flux limiter of the advection of the model fields and the momentum:
+    /// `upwind`, `minmod`, `van_leer`, `monotonized_central`, `koren` or `superbee`.
+    /// Default `monotonized_central`.
+    #[serde(default = "default_limiter")]
+    pub limiter: Limiter,
+    /// Surface tension for the capillary time-step limit (Brackbill, Kothe & Zemach
+    /// 1992) `Δt ≤ sqrt(ρ̄ h³/(2π σ))`, J/m²: the largest σ of the model's interfaces
+    /// (`onsager interfaces <model>`). Default: no capillary limit.
+    #[serde(default)]
+    pub surface_tension: Option<f64>,
+    /// Uniform initial velocity `[u_r, u_z]` (or `[u_x, u_y]`) on every interior
+    /// face, m/s; the first projection makes it divergence-free. Default `[0, 0]`.
+    #[serde(default)]
+    pub initial_velocity: [f64; 2],
+}
+
+fn default_flow_cfl() -> f64 {
+    0.25
+}
+fn default_solver_tolerance() -> f64 {
+    1e-8
+}
+fn default_max_iterations() -> usize {
+    200
+}
+fn default_limiter() -> Limiter {
+    Limiter::MonotonizedCentral
+}
+
+impl Default for FlowConfig {
+    fn default() -> Self {
+        FlowConfig {
+            boundary: None,
+            forcing: ForcingForm::default(),
+            gravity: [0.0; 2],
+            cfl: default_flow_cfl(),
+            viscous_tolerance: default_solver_tolerance(),
+            pressure_tolerance: default_solver_tolerance(),
+            max_iterations: default_max_iterations(),
+            limiter: default_limiter(),
+            surface_tension: None,
+            initial_velocity: [0.0; 2],
+        }
+    }
+}
+
+const SIDE: [&str; 2] = ["low", "high"];
 
 /// Initial conditions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -603,6 +759,7 @@ impl RunConfig {
                 ));
             }
         }
+        self.validate_flow(info, dim, &mut e);
         if e.is_empty() {
             Ok(())
         } else {
@@ -623,20 +780,138 @@ impl RunConfig {
             lo: std::array::from_fn(|a| lo[a]),
             hi: std::array::from_fn(|a| d.hi[a]),
             geometry: d.geometry.metric(),
-            boundaries: std::array::from_fn(|a| {
-                let sides = match &d.boundary {
-                    Some(b) => b[a],
-                    None if a == 0 && d.geometry == Geometry::Axisymmetric && lo[0] == 0.0 => {
-                        [BoundaryKind::Symmetry, BoundaryKind::Wall]
-                    }
-                    None => [BoundaryKind::Wall; 2],
-                };
-                sides.map(BoundaryKind::boundary)
-            }),
+            boundaries: {
+                let kinds = self.boundary_kinds(D);
+                std::array::from_fn(|a| kinds[a].map(BoundaryKind::boundary))
+            },
         };
         out.validate()
             .map_err(|e| ConfigError(vec![format!("domain: {e}")]))?;
         Ok(out)
+    }
+
+    /// The kind of every domain side, `[axis][side]`, defaults included (walls,
+    /// except `symmetry` at r = 0 in axisymmetric geometry).
+    pub fn boundary_kinds(&self, dim: usize) -> Vec<[BoundaryKind; 2]> {
+        let d = &self.domain;
+        let r0 = d.lo.as_ref().and_then(|l| l.first().copied()).unwrap_or(0.0);
+        (0..dim)
+            .map(|a| match &d.boundary {
+                Some(b) if a < b.len() => b[a],
+                _ if a == 0 && d.geometry == Geometry::Axisymmetric && r0 == 0.0 => {
+                    [BoundaryKind::Symmetry, BoundaryKind::Wall]
+                }
+                _ => [BoundaryKind::Wall; 2],
+            })
+            .collect()
+    }
+
+    /// The flow condition of every side, `[axis][side]`, defaults included (no-slip
+    /// on walls); `None` without a `[flow]` section.
+    pub fn flow_boundary_kinds(&self) -> Option<Vec<[FlowBoundaryKind; 2]>> {
+        let flow = self.flow.as_ref()?;
+        let mesh = self.boundary_kinds(2);
+        Some(match &flow.boundary {
+            Some(b) => b.clone(),
+            None => mesh
+                .iter()
+                .map(|s| s.map(FlowBoundaryKind::default_for))
+                .collect(),
+        })
+    }
+
+    /// The flow solver's boundaries `[axis][side]` (call [`RunConfig::validate`]
+    /// first); `None` without a `[flow]` section.
+    pub fn flow_boundaries(&self) -> Option<[[FlowBoundary; 2]; 2]> {
+        let kinds = self.flow_boundary_kinds()?;
+        (kinds.len() == 2).then(|| std::array::from_fn(|a| kinds[a].map(|k| k.boundary())))
+    }
+
+    fn validate_flow(&self, info: &ModelInfo, dim: usize, e: &mut Vec<String>) {
+        let Some(f) = &self.flow else {
+            return;
+        };
+        if !info.has_flow {
+            e.push(format!(
+                "flow: model `{}` declares no density and viscosity, so it cannot be coupled \
+                 to the flow; remove the [flow] section",
+                info.name
+            ));
+        }
+        if dim != 2 {
+            e.push(format!(
+                "flow: the coupled flow solver is 2D (Cartesian or axisymmetric), the run is \
+                 {dim}-dimensional"
+            ));
+            return;
+        }
+        let mesh = self.boundary_kinds(2);
+        if let Some(b) = &f.boundary {
+            if b.len() != 2 {
+                e.push(format!(
+                    "flow.boundary has {} entries, the run is 2-dimensional",
+                    b.len()
+                ));
+            } else {
+                for (a, sides) in b.iter().enumerate() {
+                    for (s, k) in sides.iter().enumerate() {
+                        if !k.fits(mesh[a][s]) {
+                            let allowed = match mesh[a][s] {
+                                BoundaryKind::Wall => "no_slip or free_slip",
+                                BoundaryKind::Symmetry => "symmetry",
+                                BoundaryKind::Periodic => "periodic",
+                            };
+                            e.push(format!(
+                                "flow.boundary[{a}][{s}] (axis {a}, {} side) is `{}` but \
+                                 domain.boundary there is `{}`; it must be {allowed}",
+                                SIDE[s],
+                                k.name(),
+                                mesh[a][s].name()
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        let g = f.gravity;
+        if g.iter().any(|v| !v.is_finite()) {
+            e.push(format!("flow.gravity {g:?} m/s² must be finite"));
+        } else if self.domain.geometry == Geometry::Axisymmetric && g[0] != 0.0 {
+            e.push(format!(
+                "flow.gravity[0] = {} m/s²: in axisymmetric geometry gravity must lie along \
+                 the axis (g_r = 0)",
+                g[0]
+            ));
+        }
+        if !(f.cfl > 0.0 && f.cfl <= 1.0) {
+            e.push(format!("flow.cfl {} must lie in (0, 1]", f.cfl));
+        }
+        for (k, v) in [
+            ("flow.viscous_tolerance", f.viscous_tolerance),
+            ("flow.pressure_tolerance", f.pressure_tolerance),
+        ] {
+            if !(v > 0.0 && v < 1.0) {
+                e.push(format!("{k} {v} must lie in (0, 1)"));
+            }
+        }
+        if f.max_iterations == 0 {
+            e.push("flow.max_iterations must be at least 1".into());
+        }
+        if let Some(s) = f.surface_tension {
+            if !positive(s) {
+                e.push(format!("flow.surface_tension {s} J/m² must be positive"));
+            }
+        }
+        let u = f.initial_velocity;
+        if u.iter().any(|v| !v.is_finite()) {
+            e.push(format!("flow.initial_velocity {u:?} m/s must be finite"));
+        } else if mesh[0][0] == BoundaryKind::Symmetry && u[0] != 0.0 {
+            e.push(format!(
+                "flow.initial_velocity[0] = {} m/s: a radial velocity is not allowed with a \
+                 symmetry axis (u_r = 0 at r = 0)",
+                u[0]
+            ));
+        }
     }
 
     /// The level-0 forest: `base_cells / block_cells` root blocks per axis (call

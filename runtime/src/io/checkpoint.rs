@@ -1,18 +1,186 @@
 //! Binary checkpoints: the exact f64 bits of the domain, the forest (roots, block
 //! size, leaves in forest order), every leaf's interior cell data, the clock (time,
-//! step, last and cached automatic Δt) and the stepping and regridding options,
-//! followed by an FNV-1a 64 checksum. Restoring rebuilds the same forest (checked by
-//! [`Forest::from_leaves`]) and the ghosts are refilled from the interiors before any
-//! use, so a restarted run continues bit for bit.
+//! step, last and cached automatic Δt) and the stepping and regridding options, then
+//! (version 3) a flag and, for a coupled run, the flow's section: its options, the
+//! face velocities and the cell pressures; followed by an FNV-1a 64 checksum.
+//! Restoring rebuilds the same forest (checked by [`Forest::from_leaves`]) and the
+//! ghosts are refilled from the interiors before any use, so a restarted run
+//! continues bit for bit.
+//!
+//! Version 2 files (no flow section) still load, as runs without flow; a run with flow
+//! refuses them with a message saying so.
 
 use super::write_atomic;
+use crate::flow::advection::Limiter;
+use crate::flow::mac::FlowBoundary;
 use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
-use crate::model::Model;
+use crate::model::{ForcingForm, Model};
 use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptions};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ONSGCKPT";
-const VERSION: u32 = 2;
+const VERSION: u32 = 3;
+/// The last version without a flow section, still read.
+const VERSION_WITHOUT_FLOW: u32 = 2;
+
+/// The flow's part of a coupled run: every option the coupled step depends on, the
+/// normal velocity on every velocity unknown (the composite grid's face order) and
+/// the pressure on every leaf cell (its cell order).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowCheckpoint {
+    /// `[axis][side]`.
+    pub boundaries: [[FlowBoundary; 2]; 2],
+    /// Form of the capillary forcing.
+    pub forcing: ForcingForm,
+    /// Gravitational acceleration, m/s².
+    pub gravity: [f64; 2],
+    /// Limiter of the advection.
+    pub limiter: Limiter,
+    /// Relative residual of the viscous solve.
+    pub viscous_tolerance: f64,
+    /// Relative residual of the pressure solve.
+    pub pressure_tolerance: f64,
+    /// Iteration cap of each solve.
+    pub max_iterations: u64,
+    /// Advective Courant number.
+    pub cfl: f64,
+    /// Smallest and largest density of the capillary limit, kg/m³.
+    pub rho: [f64; 2],
+    /// Surface tension of the capillary limit, J/m².
+    pub surface_tension: Option<f64>,
+    /// Largest step, s.
+    pub ceiling: Option<f64>,
+    /// Regrid every this many coupled steps (0 never): the coupled step takes the
+    /// regridding over from the phase simulation, whose own stored option is then 0.
+    pub regrid_every: u64,
+    /// Face velocities.
+    pub velocity: Vec<f64>,
+    /// Cell pressures.
+    pub pressure: Vec<f64>,
+}
+
+fn flow_boundary_code(b: FlowBoundary) -> u8 {
+    match b {
+        FlowBoundary::NoSlip => 0,
+        FlowBoundary::FreeSlip => 1,
+        FlowBoundary::SymmetryAxis => 2,
+        FlowBoundary::Periodic => 3,
+    }
+}
+
+fn flow_boundary_from(c: u8) -> Result<FlowBoundary, SolverError> {
+    match c {
+        0 => Ok(FlowBoundary::NoSlip),
+        1 => Ok(FlowBoundary::FreeSlip),
+        2 => Ok(FlowBoundary::SymmetryAxis),
+        3 => Ok(FlowBoundary::Periodic),
+        _ => Err(bad(format!("flow boundary code {c}"))),
+    }
+}
+
+const LIMITERS: [Limiter; 6] = [
+    Limiter::Upwind,
+    Limiter::Minmod,
+    Limiter::VanLeer,
+    Limiter::MonotonizedCentral,
+    Limiter::Koren,
+    Limiter::Superbee,
+];
+
+fn limiter_code(l: Limiter) -> u8 {
+    match l {
+        Limiter::Upwind => 0,
+        Limiter::Minmod => 1,
+        Limiter::VanLeer => 2,
+        Limiter::MonotonizedCentral => 3,
+        Limiter::Koren => 4,
+        Limiter::Superbee => 5,
+    }
+}
+
+fn forcing_code(f: ForcingForm) -> u8 {
+    match f {
+        ForcingForm::PhiGradMu => 0,
+        ForcingForm::MuGradPhi => 1,
+    }
+}
+
+impl Writer {
+    fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        for &x in v {
+            self.f64(x);
+        }
+    }
+
+    fn flow(&mut self, f: &FlowCheckpoint) {
+        for sides in &f.boundaries {
+            for &b in sides {
+                self.u8(flow_boundary_code(b));
+            }
+        }
+        self.u8(forcing_code(f.forcing));
+        self.f64(f.gravity[0]);
+        self.f64(f.gravity[1]);
+        self.u8(limiter_code(f.limiter));
+        self.f64(f.viscous_tolerance);
+        self.f64(f.pressure_tolerance);
+        self.u64(f.max_iterations);
+        self.f64(f.cfl);
+        self.f64(f.rho[0]);
+        self.f64(f.rho[1]);
+        self.opt_f64(f.surface_tension);
+        self.opt_f64(f.ceiling);
+        self.u64(f.regrid_every);
+        self.f64s(&f.velocity);
+        self.f64s(&f.pressure);
+    }
+}
+
+impl Reader<'_> {
+    fn f64s(&mut self) -> Result<Vec<f64>, SolverError> {
+        let n = self.u64()? as usize;
+        if n > (self.b.len() - self.at) / 8 {
+            return Err(bad("truncated"));
+        }
+        (0..n).map(|_| self.f64()).collect()
+    }
+
+    fn flow(&mut self) -> Result<FlowCheckpoint, SolverError> {
+        let mut boundaries = [[FlowBoundary::NoSlip; 2]; 2];
+        for sides in boundaries.iter_mut() {
+            for b in sides.iter_mut() {
+                *b = flow_boundary_from(self.u8()?)?;
+            }
+        }
+        let forcing = match self.u8()? {
+            0 => ForcingForm::PhiGradMu,
+            1 => ForcingForm::MuGradPhi,
+            c => return Err(bad(format!("forcing code {c}"))),
+        };
+        let gravity = [self.f64()?, self.f64()?];
+        let code = self.u8()?;
+        let limiter = *LIMITERS
+            .get(code as usize)
+            .ok_or_else(|| bad(format!("limiter code {code}")))?;
+        Ok(FlowCheckpoint {
+            boundaries,
+            forcing,
+            gravity,
+            limiter,
+            viscous_tolerance: self.f64()?,
+            pressure_tolerance: self.f64()?,
+            max_iterations: self.u64()?,
+            cfl: self.f64()?,
+            rho: [self.f64()?, self.f64()?],
+            surface_tension: self.opt_f64()?,
+            ceiling: self.opt_f64()?,
+            regrid_every: self.u64()?,
+            velocity: self.f64s()?,
+            pressure: self.f64s()?,
+        })
+    }
+}
 
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
@@ -110,8 +278,16 @@ fn boundary_from(c: u8) -> Result<Boundary, SolverError> {
     }
 }
 
-/// The checkpoint bytes of a run.
+/// The checkpoint bytes of a run without flow.
 pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> {
+    to_bytes_with(sim, None)
+}
+
+/// The checkpoint bytes of a run, with the flow's section of a coupled run.
+pub fn to_bytes_with<const D: usize, M: Model<D>>(
+    sim: &Simulation<D, M>,
+    flow: Option<&FlowCheckpoint>,
+) -> Vec<u8> {
     let mut w = Writer::default();
     w.0.extend_from_slice(MAGIC);
     w.u32(VERSION);
@@ -175,17 +351,36 @@ pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> 
             }
         }
     }
+    w.u8(flow.is_some() as u8);
+    if let Some(f) = flow {
+        w.flow(f);
+    }
     let sum = fnv1a(&w.0);
     w.u64(sum);
     w.0
 }
 
-/// Rebuild a run of `model` from checkpoint bytes; the model's name and field names
-/// must match. A source term is not stored: set it again after restoring.
+/// Rebuild a run of `model` without flow from checkpoint bytes; the model's name and
+/// field names must match. A source term is not stored: set it again after
+/// restoring. A checkpoint of a coupled run is refused.
 pub fn from_bytes<const D: usize, M: Model<D>>(
     model: M,
     bytes: &[u8],
 ) -> Result<Simulation<D, M>, SolverError> {
+    match from_bytes_with(model, bytes)? {
+        (sim, None) => Ok(sim),
+        (_, Some(_)) => Err(bad(
+            "written by a run with flow; resume it with its [flow] section",
+        )),
+    }
+}
+
+/// Rebuild a run of `model` from checkpoint bytes, with the flow's section if the
+/// checkpoint has one (version 2 files have none).
+pub fn from_bytes_with<const D: usize, M: Model<D>>(
+    model: M,
+    bytes: &[u8],
+) -> Result<(Simulation<D, M>, Option<FlowCheckpoint>), SolverError> {
     if bytes.len() < MAGIC.len() + 8 || &bytes[..8] != MAGIC {
         return Err(bad("not an onsager checkpoint"));
     }
@@ -195,8 +390,10 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
     }
     let mut r = Reader { b: body, at: 8 };
     let version = r.u32()?;
-    if version != VERSION {
-        return Err(bad(format!("version {version}, expected {VERSION}")));
+    if version != VERSION && version != VERSION_WITHOUT_FLOW {
+        return Err(bad(format!(
+            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_FLOW}, without flow)"
+        )));
     }
     let dim = r.u32()? as usize;
     if dim != D {
@@ -286,6 +483,11 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
         }
         blocks.push(b);
     }
+    let flow = if version == VERSION && r.u8()? != 0 {
+        Some(r.flow()?)
+    } else {
+        None
+    };
     if r.at != body.len() {
         return Err(bad("trailing bytes"));
     }
@@ -294,7 +496,7 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
     sim.regrid = has_regrid.then_some(policy);
     sim.set_clock(time, step, dt);
     sim.set_cached_dt(cached);
-    Ok(sim)
+    Ok((sim, flow))
 }
 
 /// Write a checkpoint file atomically.
@@ -305,11 +507,30 @@ pub fn write<const D: usize, M: Model<D>>(
     write_atomic(path, &to_bytes(sim))
 }
 
-/// Read a checkpoint file.
+/// Write a checkpoint file of a run, with the flow's section of a coupled run,
+/// atomically.
+pub fn write_with<const D: usize, M: Model<D>>(
+    path: &Path,
+    sim: &Simulation<D, M>,
+    flow: Option<&FlowCheckpoint>,
+) -> std::io::Result<()> {
+    write_atomic(path, &to_bytes_with(sim, flow))
+}
+
+/// Read a checkpoint file of a run without flow.
 pub fn read<const D: usize, M: Model<D>>(
     model: M,
     path: &Path,
 ) -> Result<Simulation<D, M>, SolverError> {
     let bytes = std::fs::read(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
     from_bytes(model, &bytes)
+}
+
+/// Read a checkpoint file, with the flow's section if it has one.
+pub fn read_with<const D: usize, M: Model<D>>(
+    model: M,
+    path: &Path,
+) -> Result<(Simulation<D, M>, Option<FlowCheckpoint>), SolverError> {
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+    from_bytes_with(model, &bytes)
 }

@@ -1,8 +1,10 @@
 //! VTK XML unstructured grids (`.vtu`, ASCII) of every leaf block's interior cells —
 //! quads in 2D, hexahedra in 3D, lines in 1D — in (block, cell) order, with cell data
 //! for every independent and dependent field, the refinement `level` and the `block`
-//! (leaf id in forest order), and a `.pvd` collection indexing the files by time for
-//! ParaView. Axisymmetric (r, z) is written as (x, y).
+//! (leaf id in forest order), optionally further cell arrays in the same order (the
+//! flow's cell-centred velocity `u` as a 3-component vector and pressure `p`), and a
+//! `.pvd` collection indexing the files by time for ParaView. Axisymmetric (r, z) is
+//! written as (x, y).
 
 use super::write_atomic;
 use crate::mesh::{BlockData, BlockId, Forest};
@@ -23,6 +25,18 @@ fn corner_offsets(d: usize) -> Vec<Vec<f64>> {
     }
 }
 
+/// A further cell array of a `.vtu` file: `components` values per leaf cell, cells in
+/// (block, interior cell) order, axis 0 fastest within a block.
+#[derive(Clone, Copy, Debug)]
+pub struct CellArray<'a> {
+    /// Array name.
+    pub name: &'a str,
+    /// Values per cell (1 for a scalar, 3 for a vector).
+    pub components: usize,
+    /// `components × cells` values, cell-major.
+    pub values: &'a [f64],
+}
+
 /// The `.vtu` document of one block of data per leaf (`n` components, the model's
 /// independent fields) at `time`.
 pub fn vtu_string<const D: usize>(
@@ -30,6 +44,18 @@ pub fn vtu_string<const D: usize>(
     blocks: &[BlockData<D>],
     info: &ModelInfo,
     time: f64,
+) -> String {
+    vtu_string_with(forest, blocks, info, time, &[])
+}
+
+/// [`vtu_string`] with the further cell arrays `extra` (each of the right length:
+/// checked, a mismatch panics as a caller bug).
+pub fn vtu_string_with<const D: usize>(
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
 ) -> String {
     let n = info.fields.len();
     let layout = forest.layout();
@@ -122,6 +148,36 @@ pub fn vtu_string<const D: usize>(
             }),
         );
     }
+    for x in extra {
+        assert_eq!(
+            x.values.len(),
+            x.components * ncells,
+            "cell array `{}` has the wrong length",
+            x.name
+        );
+        let _ = writeln!(
+            s,
+            "<DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"ascii\">",
+            x.name, x.components
+        );
+        for c in x.values.chunks(x.components) {
+            let line: Vec<String> = c.iter().map(|v| v.to_string()).collect();
+            s.push_str(&line.join(" "));
+            s.push('\n');
+        }
+        s.push_str("</DataArray>\n");
+    }
+    let mut array = |name: &str, ty: &str, values: &mut dyn Iterator<Item = String>| {
+        let _ = writeln!(
+            s,
+            "<DataArray type=\"{ty}\" Name=\"{name}\" format=\"ascii\">"
+        );
+        for v in values {
+            s.push_str(&v);
+            s.push('\n');
+        }
+        s.push_str("</DataArray>\n");
+    };
     array(
         "level",
         "Int32",
@@ -144,7 +200,22 @@ pub fn write_vtu<const D: usize>(
     info: &ModelInfo,
     time: f64,
 ) -> std::io::Result<()> {
-    write_atomic(path, vtu_string(forest, blocks, info, time).as_bytes())
+    write_vtu_with(path, forest, blocks, info, time, &[])
+}
+
+/// Write the `.vtu` file with further cell arrays atomically.
+pub fn write_vtu_with<const D: usize>(
+    path: &Path,
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
+) -> std::io::Result<()> {
+    write_atomic(
+        path,
+        vtu_string_with(forest, blocks, info, time, extra).as_bytes(),
+    )
 }
 
 /// Write a ParaView collection (`.pvd`) of `(time, file name relative to the .pvd)`.

@@ -6,12 +6,14 @@ use onsager::Model;
 
 pub mod allen_cahn;
 pub mod anisotropic;
+pub mod binary_fluid;
 pub mod cahn_hilliard;
 pub mod dissolutive_wetting;
 pub mod wbm;
 
 pub use allen_cahn::AllenCahn;
 pub use anisotropic::Anisotropic;
+pub use binary_fluid::BinaryFluid;
 pub use cahn_hilliard::CahnHilliard;
 pub use dissolutive_wetting::DissolutiveWetting;
 pub use wbm::Wbm;
@@ -62,7 +64,7 @@ fn boxed<M: Model<D> + Default + 'static, const D: usize>() -> Box<dyn Model<D>>
     Box::new(M::default())
 }
 
-static BUILTIN: [ModelEntry; 5] = [
+static BUILTIN: [ModelEntry; 6] = [
     ModelEntry {
         name: "dissolutive-wetting",
         new_1d: Some(boxed::<DissolutiveWetting, 1>),
@@ -93,6 +95,12 @@ static BUILTIN: [ModelEntry; 5] = [
         new_1d: None,
         new_2d: boxed::<Anisotropic, 2>,
         new_3d: Some(boxed::<Anisotropic, 3>),
+    },
+    ModelEntry {
+        name: "binary-fluid",
+        new_1d: Some(boxed::<BinaryFluid, 1>),
+        new_2d: boxed::<BinaryFluid, 2>,
+        new_3d: Some(boxed::<BinaryFluid, 3>),
     },
 ];
 

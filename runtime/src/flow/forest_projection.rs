@@ -209,6 +209,18 @@ pub struct ForestFlow {
     pressure: Option<Cached<CompositePressure>>,
     viscous_mg: Option<CompositeMultigrid>,
     pressure_mg: Option<CompositeMultigrid>,
+    /// Wall-clock seconds of the last step's viscous and pressure phases.
+    seconds: SolveSeconds,
+}
+
+/// Wall-clock seconds of the phases of the last [`ForestFlow::step`] (measured with
+/// `std::time::Instant`; reported, never compared).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SolveSeconds {
+    /// Momentum advection, assembly and solve of the implicit viscous step.
+    pub viscous: f64,
+    /// Assembly and solve of the pressure Poisson equation and the correction.
+    pub pressure: f64,
 }
 
 fn pressure_multigrid_options() -> MultigridOptions {
@@ -237,7 +249,13 @@ impl ForestFlow {
             pressure: None,
             viscous_mg: None,
             pressure_mg: None,
+            seconds: SolveSeconds::default(),
         }
+    }
+
+    /// Wall-clock seconds of the phases of the last [`ForestFlow::step`].
+    pub fn last_seconds(&self) -> SolveSeconds {
+        self.seconds
     }
 
     /// The grid.
@@ -419,6 +437,7 @@ impl ForestFlow {
             .fold(0.0f64, f64::max);
 
         // 1–2: advection and the implicit viscous step.
+        let started = std::time::Instant::now();
         let advection = self.momentum.rate(u);
         let grad_p = self.grid.gradient(p);
         self.prepare_viscous(input.rho, input.mu, dt);
@@ -446,6 +465,9 @@ impl ForestFlow {
                 time,
             });
         }
+
+        let viscous_seconds = started.elapsed().as_secs_f64();
+        let started = std::time::Instant::now();
 
         // 3: the pressure increment.
         self.prepare_pressure(input.rho);
@@ -480,6 +502,10 @@ impl ForestFlow {
         let divergence_after = weighted_norm(&self.grid.divergence(&u_star), &pop.cell_volumes);
         u.copy_from_slice(&u_star);
         p.iter_mut().zip(&phi).for_each(|(p, f)| *p += f);
+        self.seconds = SolveSeconds {
+            viscous: viscous_seconds,
+            pressure: started.elapsed().as_secs_f64(),
+        };
         Ok(ForestStepReport {
             viscous,
             pressure,

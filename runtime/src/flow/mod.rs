@@ -8,9 +8,10 @@
 //! forest's hierarchy ([`forest_multigrid`]), momentum advection on it
 //! ([`momentum`]) and one projection step on it ([`forest_projection`]); the
 //! validation problems with analytic answers on adapted and uniform forests
-//! ([`validation`]).
+//! ([`validation`]); a generated model coupled to the flow ([`coupled`]).
 
 pub mod advection;
+pub mod coupled;
 pub mod direct;
 pub mod forest_mac;
 pub mod forest_multigrid;

@@ -337,6 +337,13 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         &self.blocks
     }
 
+    /// Field data for an update by an outer operator (advection by a flow, in
+    /// place): the interiors are the state; the cached automatic Δt is cleared.
+    pub fn blocks_mut(&mut self) -> &mut [BlockData<D>] {
+        self.dt_auto = None;
+        &mut self.blocks
+    }
+
     /// Number of leaf cells.
     pub fn cell_count(&self) -> usize {
         self.forest.len() * self.forest.layout().interior_cells()

@@ -1,0 +1,808 @@
+//! A generated phase-field model coupled to variable-density, variable-viscosity
+//! incompressible flow on the composite MAC grid of an adaptive 2D forest (Cartesian
+//! or axisymmetric): every model field `ψ` obeys `∂ψ/∂t + ∇·(uψ) = R_ψ` (the model's
+//! Allen–Cahn / Cahn–Hilliard / Onsager rates `R_ψ`) and the velocity
+//! `ρ(∂u/∂t + u·∇u) = −∇p + ∇·[μ(∇u+∇uᵀ)] + F_cap + ρ g`, `∇·u = 0`, with `ρ`, `μ` and
+//! the capillary force `F_cap` from the model's own kernels.
+//!
+//! One step of `Δt = min(flow limits, the model's stable step)` (the binding one
+//! reported), split in this order (Lie splitting, first order in Δt between the
+//! parts):
+//! 1. advection of every model field by the face velocity `uⁿ` (conservative refluxed
+//!    TVD fluxes, [`super::advection`], with the phase simulation's SSP integrator):
+//!    `Σ V ψ` is conserved to round-off whatever `u`, and `uⁿ` is the velocity the
+//!    last projection made discretely divergence-free, which is what keeps bounded
+//!    fields bounded;
+//! 2. the model's own evolution over `Δt` by the phase simulation's step;
+//! 3. the flow step ([`ForestFlow::step`]: momentum advection, implicit viscous step,
+//!    pressure Poisson, correction) with `ρ`, `μ` and `F` evaluated on the state after
+//!    1–2.
+//!
+//! Why this order: the force and the coefficients that the projection balances are
+//! those of the fields the step returns, so at the end of every step `(ψ, u, p)` are
+//! consistent — at an equilibrium (uniform potentials) the force is a discrete
+//! gradient that `p` balances, `u` stays at rest to the solver tolerance and steps 1
+//! and 2 are then the identity; and the velocity that advects is always a projected
+//! one.
+//!
+//! The capillary force on every velocity unknown `f` (normal axis `a`, cells `−`/`+`)
+//! is the model's [`Model::capillary_forcing`] kernel at a point gathered on the face:
+//! values `ψ_f`, `μ_f` the means over the face control volume
+//! ([`CompositeGrid::face_mean`]), normal derivatives the two-point differences
+//! `(q₊ − q₋)/δ_f` of the MAC gradient `G`, tangential derivatives the mean of the two
+//! cells' central differences, potentials `μ_ψ` from the phase simulation
+//! ([`Simulation::current_potentials`]); plus gravity `ρ_f g_a` with `ρ_f` the same
+//! face mean as the projection's. Well-balancedness, at a state of uniform
+//! potentials `μ_ψ ≡ m_ψ`:
+//! - [`ForcingForm::PhiGradMu`]: `F_f = −Σ ψ_f (G μ_ψ)_f = 0` exactly (every
+//!   `(G μ_ψ)_f` is a difference of equal numbers);
+//! - [`ForcingForm::MuGradPhi`]: `F_f = Σ μ_f (G ψ)_f = (G Σ m_ψ ψ)_f`, a discrete
+//!   gradient, which the incremental pressure of the projection absorbs exactly (to
+//!   the solver tolerance); the face mean of a uniform `μ` is `m` to round-off.
+//!
+//! Both hold with the same accuracy; what differs between the forms is the pressure:
+//! with `MuGradPhi`, `p = P + f` with `P` the mechanical pressure and `f` the
+//! free-energy density, with `PhiGradMu`, `p = P + f − Σ ψ μ_ψ` (from
+//! `Σ μ_ψ ∇ψ = ∇·(f I − Σ ∇ψ ⊗ ∂f/∂∇ψ)` and `μ∇ψ = ∇(μψ) − ψ∇μ`);
+//! [`CoupledSimulation::mechanical_pressure`] returns `P`.
+//!
+//! Regridding (every `regrid_every` steps of the phase simulation's options, taken
+//! over by the coupled step): the phase simulation regrids (conservative transfer),
+//! the composite grid and the flow solver are rebuilt, the velocity is carried over
+//! face by face ([`CompositeGrid::velocity_form`] of the old grid at every new face:
+//! the old unknown itself, the area-weighted mean of finer old faces, or the bilinear
+//! interpolation of coarser ones), the pressure cell by cell (a new cell inside an old
+//! one takes its value, a new cell covering old ones their volume mean), and the
+//! velocity is projected once, `u ← u − β G φ` with `D β G φ = D u`, so that it is
+//! divergence-free to the solver tolerance on the new grid.
+
+use super::advection::{Advection, AdvectionError, AdvectionForm, Limiter};
+use super::forest_mac::{CompositeError, CompositeGrid, Slot};
+use super::forest_projection::{
+    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport,
+};
+use super::mac::FlowBoundary;
+use super::timestep::{stable_step, Limit, StableStep, TimestepError, TimestepOptions};
+use crate::mesh::{fill_ghosts, BlockData, FaceData, Forest, IVec};
+use crate::model::{ForcingForm, Model, Point};
+use crate::solver::integrate::{step as integrate_step, Stages};
+use crate::solver::operators::{even_components, MAX_FIELDS};
+use crate::solver::{Simulation, SolverError};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// How the coupled step runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoupledOptions {
+    /// The form of the capillary forcing.
+    pub forcing: ForcingForm,
+    /// Gravity `g`; the body force adds `ρ_f g`.
+    pub gravity: [f64; 2],
+    /// The flow boundaries, per axis, per side (low, high); they must match the mesh
+    /// boundaries of the forest.
+    pub boundary: [[FlowBoundary; 2]; 2],
+    /// Solver tolerances and the momentum limiter.
+    pub flow: ForestFlowOptions,
+    /// The flow limits of the step (CFL, capillary, ceiling); the model's own stable
+    /// step is added as [`Limit::PhaseField`].
+    pub timestep: TimestepOptions,
+    /// The limiter of the advected model fields.
+    pub limiter: Limiter,
+}
+
+impl CoupledOptions {
+    /// Default solver options, no gravity, `MuGradPhi`, monotonized-central limiter,
+    /// the default time-step options, with the flow boundaries `boundary`.
+    pub fn new(boundary: [[FlowBoundary; 2]; 2]) -> Self {
+        Self {
+            forcing: ForcingForm::MuGradPhi,
+            gravity: [0.0; 2],
+            boundary,
+            flow: ForestFlowOptions::default(),
+            timestep: TimestepOptions::default(),
+            limiter: Limiter::MonotonizedCentral,
+        }
+    }
+}
+
+/// Wall-clock seconds of the phases of one step (`std::time::Instant`; reported,
+/// never compared).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepSeconds {
+    /// The stable step (flow limits and the model's own).
+    pub timestep: f64,
+    /// Advection of the model fields.
+    pub advection: f64,
+    /// The model's own evolution (phase-field kernels).
+    pub model: f64,
+    /// Potentials, density, viscosity and the face force.
+    pub forcing: f64,
+    /// Momentum advection and the implicit viscous solve.
+    pub viscous: f64,
+    /// The pressure solve and the correction.
+    pub pressure: f64,
+    /// Regridding (mesh, transfer, flow rebuild and projection), 0 without.
+    pub regrid: f64,
+}
+
+/// What one coupled step did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoupledStepReport {
+    /// The step taken.
+    pub dt: f64,
+    /// The limit that bound it ([`Limit::Ceiling`] when clipped to an end time).
+    pub binding: Limit,
+    /// Every limit.
+    pub limits: StableStep,
+    /// The flow step (solver iterations, divergence, CFL).
+    pub flow: ForestStepReport,
+    /// Whether the mesh changed at the end of the step.
+    pub regridded: bool,
+    /// Timings per phase.
+    pub seconds: StepSeconds,
+}
+
+/// Why a coupled step failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CoupledError {
+    /// The phase simulation failed: a non-finite model field (field, cell, time), a
+    /// state outside the model's domain, a bad Δt.
+    Model(SolverError),
+    /// A non-finite advection rate.
+    Advection {
+        /// The model field.
+        field: String,
+        /// What the advection found.
+        error: AdvectionError,
+    },
+    /// The flow step failed (solver non-convergence, non-finite velocity, bad input).
+    Flow(ForestFlowError),
+    /// No stable step (bad option, non-finite velocity, no limit).
+    Timestep(TimestepError),
+    /// The flow boundaries do not match the mesh.
+    Grid(CompositeError),
+    /// Inconsistent input (a model without flow, wrong lengths, a bad parameter).
+    BadInput(String),
+}
+
+impl std::fmt::Display for CoupledError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CoupledError::Model(e) => write!(f, "model: {e}"),
+            CoupledError::Advection { field, error } => {
+                write!(f, "advection of `{field}`: {error}")
+            }
+            CoupledError::Flow(e) => write!(f, "flow: {e}"),
+            CoupledError::Timestep(e) => write!(f, "time step: {e}"),
+            CoupledError::Grid(e) => write!(f, "flow grid: {e}"),
+            CoupledError::BadInput(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::error::Error for CoupledError {}
+
+impl From<SolverError> for CoupledError {
+    fn from(e: SolverError) -> Self {
+        CoupledError::Model(e)
+    }
+}
+
+impl From<ForestFlowError> for CoupledError {
+    fn from(e: ForestFlowError) -> Self {
+        CoupledError::Flow(e)
+    }
+}
+
+impl From<TimestepError> for CoupledError {
+    fn from(e: TimestepError) -> Self {
+        CoupledError::Timestep(e)
+    }
+}
+
+impl From<CompositeError> for CoupledError {
+    fn from(e: CompositeError) -> Self {
+        CoupledError::Grid(e)
+    }
+}
+
+/// The composite-grid values of component `k` of per-leaf block data (interiors).
+fn cells_of(
+    grid: &CompositeGrid,
+    forest: &Forest<2>,
+    blocks: &[BlockData<2>],
+    k: usize,
+) -> Vec<f64> {
+    let mut out = vec![0.0; grid.cell_count()];
+    let interior = forest.layout().interior();
+    for (leaf, b) in blocks.iter().enumerate() {
+        for i in interior.iter() {
+            out[grid.block_cell(leaf, i)] = b.get(k, i);
+        }
+    }
+    out
+}
+
+/// Central differences `(q[i+e_a] − q[i−e_a])/(2h_a)` of component `k` at every
+/// composite cell (ghosts filled), `[axis][cell]`.
+fn cell_gradients(
+    grid: &CompositeGrid,
+    forest: &Forest<2>,
+    blocks: &[BlockData<2>],
+    k: usize,
+) -> [Vec<f64>; 2] {
+    let mut out = [vec![0.0; grid.cell_count()], vec![0.0; grid.cell_count()]];
+    let interior = forest.layout().interior();
+    for (leaf, (key, b)) in forest.leaves().iter().zip(blocks).enumerate() {
+        let h = forest.cell_size(key.level);
+        for i in interior.iter() {
+            let c = grid.block_cell(leaf, i);
+            for (a, g) in out.iter_mut().enumerate() {
+                let e = IVec::unit(a, 1);
+                g[c] = (b.get(k, i + e) - b.get(k, i - e)) / (2.0 * h[a]);
+            }
+        }
+    }
+    out
+}
+
+/// The cell and face state of the model fields and potentials on a composite grid,
+/// from which `ρ`, `μ` and the face force are evaluated.
+struct Gathered {
+    /// `value[k][cell]`.
+    value: Vec<Vec<f64>>,
+    /// `grad[k][axis][cell]`.
+    grad: Vec<[Vec<f64>; 2]>,
+    /// Potentials `μ_k` at cells.
+    potential: Vec<Vec<f64>>,
+    /// Their central differences.
+    grad_potential: Vec<[Vec<f64>; 2]>,
+}
+
+impl Gathered {
+    fn new<M: Model<2>>(phase: &mut Simulation<2, M>, grid: &CompositeGrid) -> Self {
+        let n = phase.n_fields();
+        // Fills the state's ghosts too.
+        let mut mu = phase.current_potentials();
+        fill_ghosts(phase.forest(), &mut mu, &even_components(n));
+        let forest = phase.forest();
+        let blocks = phase.blocks();
+        Gathered {
+            value: (0..n).map(|k| cells_of(grid, forest, blocks, k)).collect(),
+            grad: (0..n)
+                .map(|k| cell_gradients(grid, forest, blocks, k))
+                .collect(),
+            potential: (0..n).map(|k| cells_of(grid, forest, &mu, k)).collect(),
+            grad_potential: (0..n)
+                .map(|k| cell_gradients(grid, forest, &mu, k))
+                .collect(),
+        }
+    }
+
+    fn n(&self) -> usize {
+        self.value.len()
+    }
+
+    /// `(density, viscosity)` at every cell.
+    fn coefficients<M: Model<2>>(&self, model: &M, grid: &CompositeGrid) -> (Vec<f64>, Vec<f64>) {
+        let n = self.n();
+        (0..grid.cell_count())
+            .into_par_iter()
+            .map(|c| {
+                let mut value = [0.0; MAX_FIELDS];
+                let mut grad = [[0.0; 2]; MAX_FIELDS];
+                let mut potential = [0.0; MAX_FIELDS];
+                let mut grad_potential = [[0.0; 2]; MAX_FIELDS];
+                for k in 0..n {
+                    value[k] = self.value[k][c];
+                    potential[k] = self.potential[k][c];
+                    for a in 0..2 {
+                        grad[k][a] = self.grad[k][a][c];
+                        grad_potential[k][a] = self.grad_potential[k][a][c];
+                    }
+                }
+                let p = Point {
+                    value: &value[..n],
+                    grad: &grad[..n],
+                    potential: &potential[..n],
+                    grad_potential: &grad_potential[..n],
+                    coord: grid.cell_centre(c),
+                };
+                (model.density(&p), model.viscosity(&p))
+            })
+            .unzip()
+    }
+
+    /// The capillary force of the model's kernel at every velocity unknown (see the
+    /// module documentation for the gathered point).
+    fn capillary_force<M: Model<2>>(
+        &self,
+        model: &M,
+        grid: &CompositeGrid,
+        form: ForcingForm,
+    ) -> Vec<f64> {
+        let n = self.n();
+        let cells = grid.cells();
+        grid.faces()
+            .par_iter()
+            .map(|f| {
+                let (m, p, a) = (f.minus, f.plus, f.axis);
+                let hm = grid.cell_size(cells[m].depth)[a];
+                let hp = grid.cell_size(cells[p].depth)[a];
+                let (wm, wp) = (hm / (hm + hp), hp / (hm + hp));
+                let t = 1 - a;
+                let mut value = [0.0; MAX_FIELDS];
+                let mut grad = [[0.0; 2]; MAX_FIELDS];
+                let mut potential = [0.0; MAX_FIELDS];
+                let mut grad_potential = [[0.0; 2]; MAX_FIELDS];
+                for k in 0..n {
+                    let (v, mu) = (&self.value[k], &self.potential[k]);
+                    value[k] = wm * v[m] + wp * v[p];
+                    potential[k] = wm * mu[m] + wp * mu[p];
+                    grad[k][a] = (v[p] - v[m]) / f.distance;
+                    grad_potential[k][a] = (mu[p] - mu[m]) / f.distance;
+                    grad[k][t] = 0.5 * (self.grad[k][t][m] + self.grad[k][t][p]);
+                    grad_potential[k][t] =
+                        0.5 * (self.grad_potential[k][t][m] + self.grad_potential[k][t][p]);
+                }
+                let point = Point {
+                    value: &value[..n],
+                    grad: &grad[..n],
+                    potential: &potential[..n],
+                    grad_potential: &grad_potential[..n],
+                    coord: f.centre,
+                };
+                model.capillary_forcing(&point, form)[a]
+            })
+            .collect()
+    }
+}
+
+/// The forces and coefficients of one state.
+struct Forcing {
+    rho: Vec<f64>,
+    mu: Vec<f64>,
+    force: Vec<f64>,
+}
+
+/// A phase simulation coupled to the flow (see the module documentation).
+pub struct CoupledSimulation<M: Model<2>> {
+    phase: Simulation<2, M>,
+    options: CoupledOptions,
+    grid: CompositeGrid,
+    flow: ForestFlow,
+    advection: Advection<2>,
+    stages: Stages<2>,
+    u: Vec<f64>,
+    p: Vec<f64>,
+    regrid_every: u64,
+    steps: u64,
+}
+
+impl<M: Model<2>> CoupledSimulation<M> {
+    /// Couple `phase` (a model with density and viscosity) to the flow, at rest, with
+    /// the pressure that balances the initial force ([`ForestFlow::balance_pressure`]),
+    /// so that an equilibrium starts at rest. Regridding every
+    /// `phase.options.regrid_every` steps is taken over by the coupled step (the phase
+    /// simulation's own is switched off).
+    pub fn new(mut phase: Simulation<2, M>, options: CoupledOptions) -> Result<Self, CoupledError> {
+        let info = phase.model.info();
+        if !info.has_flow {
+            return Err(CoupledError::BadInput(format!(
+                "model `{}` declares no density and viscosity: it cannot be coupled to a flow",
+                info.name
+            )));
+        }
+        if let Some((axis, g)) = options
+            .gravity
+            .iter()
+            .enumerate()
+            .find(|(_, g)| !g.is_finite())
+        {
+            return Err(CoupledError::BadInput(format!(
+                "gravity component {axis} = {g} is not finite"
+            )));
+        }
+        let regrid_every = phase.options.regrid_every;
+        phase.options.regrid_every = 0;
+        let grid = CompositeGrid::from_forest(phase.forest(), options.boundary)?;
+        let flow = ForestFlow::new(&grid, options.flow);
+        let advection =
+            Advection::new(phase.forest(), options.limiter, AdvectionForm::Conservative);
+        let stages = Stages::like(phase.blocks());
+        let nu = grid.velocity_len();
+        let nc = grid.cell_count();
+        let mut s = Self {
+            phase,
+            options,
+            grid,
+            flow,
+            advection,
+            stages,
+            u: vec![0.0; nu],
+            p: vec![0.0; nc],
+            regrid_every,
+            steps: 0,
+        };
+        s.rebalance_pressure()?;
+        Ok(s)
+    }
+
+    /// Set `p` to the pressure that balances the force of the current state,
+    /// `D β (F − G p) = 0` (start of a run; after changing the fields by hand).
+    pub fn rebalance_pressure(&mut self) -> Result<(), CoupledError> {
+        let forcing = self.forcing()?;
+        let time = self.phase.time();
+        let (p, _) = self
+            .flow
+            .balance_pressure(&forcing.rho, &forcing.force, time)?;
+        self.p = p;
+        Ok(())
+    }
+
+    /// The phase simulation (forest, blocks, time, model fields).
+    pub fn phase(&self) -> &Simulation<2, M> {
+        &self.phase
+    }
+
+    /// The phase simulation, mutable (model parameters, stepping options). Changing
+    /// its forest or fields by hand leaves the flow on the old grid: use
+    /// [`CoupledSimulation::set_fields`] for the fields.
+    pub fn phase_mut(&mut self) -> &mut Simulation<2, M> {
+        &mut self.phase
+    }
+
+    /// The options.
+    pub fn options(&self) -> &CoupledOptions {
+        &self.options
+    }
+
+    /// The flow's composite grid of the forest.
+    pub fn grid(&self) -> &CompositeGrid {
+        &self.grid
+    }
+
+    /// The flow solver.
+    pub fn flow(&self) -> &ForestFlow {
+        &self.flow
+    }
+
+    /// Face velocities in `grid().faces()` order.
+    pub fn velocity(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// Face velocities, mutable (initial conditions).
+    pub fn velocity_mut(&mut self) -> &mut [f64] {
+        &mut self.u
+    }
+
+    /// Pressure (the projection's, see the module documentation) in `grid().cells()`
+    /// order.
+    pub fn pressure(&self) -> &[f64] {
+        &self.p
+    }
+
+    /// Pressure, mutable.
+    pub fn pressure_mut(&mut self) -> &mut [f64] {
+        &mut self.p
+    }
+
+    /// Independent model field `k` on `grid().cells()`.
+    pub fn cell_field(&self, k: usize) -> Vec<f64> {
+        cells_of(&self.grid, self.phase.forest(), self.phase.blocks(), k)
+    }
+
+    /// Density `ρ` on `grid().cells()`.
+    pub fn density(&mut self) -> Vec<f64> {
+        let g = Gathered::new(&mut self.phase, &self.grid);
+        g.coefficients(&self.phase.model, &self.grid).0
+    }
+
+    /// Viscosity `μ` on `grid().cells()`.
+    pub fn viscosity(&mut self) -> Vec<f64> {
+        let g = Gathered::new(&mut self.phase, &self.grid);
+        g.coefficients(&self.phase.model, &self.grid).1
+    }
+
+    /// The body force at every velocity unknown: the model's capillary force in the
+    /// options' form plus `ρ_f g`.
+    pub fn body_force(&mut self) -> Result<Vec<f64>, CoupledError> {
+        Ok(self.forcing()?.force)
+    }
+
+    /// The capillary force alone, in `form`, at every velocity unknown.
+    pub fn capillary_force(&mut self, form: ForcingForm) -> Vec<f64> {
+        let g = Gathered::new(&mut self.phase, &self.grid);
+        g.capillary_force(&self.phase.model, &self.grid, form)
+    }
+
+    /// The mechanical pressure `P` at every cell: `p − f` with `MuGradPhi`,
+    /// `p − f + Σ ψ μ_ψ` with `PhiGradMu` (`f` the model's energy density at the cell,
+    /// from central-difference gradients; see the module documentation).
+    pub fn mechanical_pressure(&mut self) -> Vec<f64> {
+        let g = Gathered::new(&mut self.phase, &self.grid);
+        let n = g.n();
+        let model = &self.phase.model;
+        (0..self.grid.cell_count())
+            .map(|c| {
+                let mut value = [0.0; MAX_FIELDS];
+                let mut grad = [[0.0; 2]; MAX_FIELDS];
+                let mut potential = [0.0; MAX_FIELDS];
+                let grad_potential = [[0.0; 2]; MAX_FIELDS];
+                for k in 0..n {
+                    value[k] = g.value[k][c];
+                    potential[k] = g.potential[k][c];
+                    grad[k] = [g.grad[k][0][c], g.grad[k][1][c]];
+                }
+                let p = Point {
+                    value: &value[..n],
+                    grad: &grad[..n],
+                    potential: &potential[..n],
+                    grad_potential: &grad_potential[..n],
+                    coord: self.grid.cell_centre(c),
+                };
+                let f = model.energy_density(&p);
+                let psi_mu: f64 = (0..n).map(|k| value[k] * potential[k]).sum();
+                match self.options.forcing {
+                    ForcingForm::MuGradPhi => self.p[c] - f,
+                    ForcingForm::PhiGradMu => self.p[c] - f + psi_mu,
+                }
+            })
+            .collect()
+    }
+
+    /// Time.
+    pub fn time(&self) -> f64 {
+        self.phase.time()
+    }
+
+    /// Coupled steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.steps
+    }
+
+    fn forcing(&mut self) -> Result<Forcing, CoupledError> {
+        let g = Gathered::new(&mut self.phase, &self.grid);
+        let model = &self.phase.model;
+        let (rho, mu) = g.coefficients(model, &self.grid);
+        if let Some(c) = rho.iter().position(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(CoupledError::BadInput(format!(
+                "density ρ = {} at cell {c} (centre {:?}) at t = {} is not positive and finite",
+                rho[c],
+                self.grid.cell_centre(c),
+                self.phase.time()
+            )));
+        }
+        if let Some(c) = mu.iter().position(|m| !(m.is_finite() && *m >= 0.0)) {
+            return Err(CoupledError::BadInput(format!(
+                "viscosity μ = {} at cell {c} (centre {:?}) at t = {} is not non-negative and \
+                 finite",
+                mu[c],
+                self.grid.cell_centre(c),
+                self.phase.time()
+            )));
+        }
+        let mut force = g.capillary_force(model, &self.grid, self.options.forcing);
+        let gravity = self.options.gravity;
+        if gravity != [0.0; 2] {
+            let rho_f = self.grid.face_mean(&rho);
+            for ((f, face), r) in force.iter_mut().zip(self.grid.faces()).zip(&rho_f) {
+                *f += r * gravity[face.axis];
+            }
+        }
+        Ok(Forcing { rho, mu, force })
+    }
+
+    /// The stable step now: the flow limits of the options and the model's own.
+    pub fn stable_step(&mut self) -> Result<StableStep, CoupledError> {
+        let model_dt = self.phase.next_dt()?;
+        let velocity = self.grid.faces_to_blocks(&self.u);
+        let options = TimestepOptions {
+            phase_field: Some(model_dt).filter(|dt| dt.is_finite()),
+            ..self.options.timestep
+        };
+        Ok(stable_step(self.phase.forest(), &velocity, &options)?)
+    }
+
+    /// Advect every model field by the face velocity `velocity` over `dt`.
+    fn advect(&mut self, velocity: &[FaceData<2>], dt: f64) -> Result<(), CoupledError> {
+        let n = self.phase.n_fields();
+        let parities = even_components(n);
+        let integrator = self.phase.options.integrator;
+        let time = self.phase.time();
+        let forest = self.phase.forest().clone();
+        let advection = &self.advection;
+        let stages = &mut self.stages;
+        let blocks = self.phase.blocks_mut();
+        integrate_step(integrator, time, dt, blocks, stages, |t, y, k| {
+            fill_ghosts(&forest, y, &parities);
+            advection.rate(&forest, y, velocity, t, k)
+        })
+        .map_err(|error| CoupledError::Advection {
+            field: self.phase.model.info().fields[error.component]
+                .name
+                .to_string(),
+            error,
+        })?;
+        self.phase.check_finite()?;
+        self.phase.check_domain()?;
+        Ok(())
+    }
+
+    /// Take one step (see the module documentation).
+    pub fn step(&mut self) -> Result<CoupledStepReport, CoupledError> {
+        self.step_limited(f64::INFINITY)
+    }
+
+    /// Take one step of at most `dt_limit` (which then binds as [`Limit::Ceiling`]).
+    pub fn step_limited(&mut self, dt_limit: f64) -> Result<CoupledStepReport, CoupledError> {
+        let mut seconds = StepSeconds::default();
+        let clock = Instant::now();
+        let limits = self.stable_step()?;
+        let (dt, binding) = if dt_limit < limits.dt {
+            (dt_limit, Limit::Ceiling)
+        } else {
+            (limits.dt, limits.binding)
+        };
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(CoupledError::Model(SolverError::BadTimeStep(dt)));
+        }
+        let time = self.phase.time();
+        seconds.timestep = clock.elapsed().as_secs_f64();
+
+        let clock = Instant::now();
+        let velocity = self.grid.faces_to_blocks(&self.u);
+        self.advect(&velocity, dt)?;
+        seconds.advection = clock.elapsed().as_secs_f64();
+
+        let clock = Instant::now();
+        let saved = self.phase.options;
+        self.phase.options.dt_fixed = Some(dt);
+        let advanced = self.phase.advance(dt);
+        self.phase.options = saved;
+        advanced?;
+        seconds.model = clock.elapsed().as_secs_f64();
+
+        let clock = Instant::now();
+        let forcing = self.forcing()?;
+        seconds.forcing = clock.elapsed().as_secs_f64();
+        let flow = self.flow.step(
+            &mut self.u,
+            &mut self.p,
+            ForestStepInput {
+                rho: &forcing.rho,
+                mu: &forcing.mu,
+                body_force: &forcing.force,
+                dt,
+                time,
+            },
+        )?;
+        let solve = self.flow.last_seconds();
+        seconds.viscous = solve.viscous;
+        seconds.pressure = solve.pressure;
+        self.steps += 1;
+
+        let mut regridded = false;
+        if self.regrid_every > 0 && self.steps.is_multiple_of(self.regrid_every) {
+            let clock = Instant::now();
+            regridded = self.regrid_now()?;
+            seconds.regrid = clock.elapsed().as_secs_f64();
+        }
+        Ok(CoupledStepReport {
+            dt,
+            binding,
+            limits,
+            flow,
+            regridded,
+            seconds,
+        })
+    }
+
+    /// Step until `t_end` (the last step clipped to land on it) or `max_steps` more
+    /// steps, calling `observe` after every step.
+    pub fn run_until(
+        &mut self,
+        t_end: f64,
+        max_steps: u64,
+        mut observe: impl FnMut(&Self, &CoupledStepReport) -> Result<(), CoupledError>,
+    ) -> Result<(), CoupledError> {
+        let mut taken = 0;
+        while self.time() < t_end && taken < max_steps {
+            let report = self.step_limited(t_end - self.time())?;
+            if (t_end - self.time()).abs() <= 1e-12 * t_end.abs() {
+                let (step, dt) = (self.phase.step_count(), self.phase.last_dt());
+                self.phase.set_clock(t_end, step, dt);
+            }
+            taken += 1;
+            observe(self, &report)?;
+        }
+        Ok(())
+    }
+
+    /// Regrid now by the phase simulation's policy and move the flow onto the new
+    /// grid (see the module documentation); whether the mesh changed.
+    pub fn regrid_now(&mut self) -> Result<bool, CoupledError> {
+        let old_forest = self.phase.forest().clone();
+        self.phase.regrid_now()?;
+        if *self.phase.forest() == old_forest {
+            return Ok(false);
+        }
+        let grid = CompositeGrid::from_forest(self.phase.forest(), self.options.boundary)?;
+        let mut u: Vec<f64> = grid
+            .faces()
+            .par_iter()
+            .map(|f| {
+                self.grid
+                    .velocity_form(f.axis, f.depth, f.index)
+                    .eval(&self.u)
+            })
+            .collect();
+        let p = carry_cells(&self.grid, &grid, &self.p);
+        self.grid = grid;
+        self.flow = ForestFlow::new(&self.grid, self.options.flow);
+        self.advection = Advection::new(
+            self.phase.forest(),
+            self.options.limiter,
+            AdvectionForm::Conservative,
+        );
+        self.stages = Stages::like(self.phase.blocks());
+        let forcing = self.forcing()?;
+        project(&mut self.flow, &forcing.rho, &mut u, self.phase.time())?;
+        self.u = u;
+        self.p = p;
+        Ok(true)
+    }
+}
+
+/// `u ← u − β G φ` with `D β G φ = D u` (`β = 1/ρ_f`): the divergence-free part of
+/// `u` in the `ρ_f`-weighted inner product, via [`ForestFlow::balance_pressure`] of
+/// the force `ρ_f u` (whose acceleration `β ρ_f u` is `u`).
+pub fn project(
+    flow: &mut ForestFlow,
+    rho: &[f64],
+    u: &mut [f64],
+    time: f64,
+) -> Result<(), CoupledError> {
+    let rho_f = flow.grid().face_mean(rho);
+    let force: Vec<f64> = u.iter().zip(&rho_f).map(|(u, r)| u * r).collect();
+    let (phi, _) = flow.balance_pressure(rho, &force, time)?;
+    let grad = flow.grid().gradient(&phi);
+    for ((u, g), r) in u.iter_mut().zip(&grad).zip(&rho_f) {
+        *u -= g / r;
+    }
+    Ok(())
+}
+
+/// Cell values carried from `old` to `new` (same domain): a new cell inside an old
+/// cell takes its value, a new cell covering old cells their volume mean.
+fn carry_cells(old: &CompositeGrid, new: &CompositeGrid, values: &[f64]) -> Vec<f64> {
+    fn covered(old: &CompositeGrid, values: &[f64], d: u8, c: [i64; 2]) -> (f64, f64) {
+        match old.slot(d, c) {
+            Slot::Same(k) | Slot::Coarser(k) => {
+                let (lo, hi) = old.cell_bounds(d, c);
+                let v = old.geometry.cell_volume(lo, hi);
+                (values[k] * v, v)
+            }
+            Slot::Finer => {
+                let mut sum = (0.0, 0.0);
+                for j in 0..2 {
+                    for i in 0..2 {
+                        let (a, b) = covered(old, values, d + 1, [2 * c[0] + i, 2 * c[1] + j]);
+                        sum.0 += a;
+                        sum.1 += b;
+                    }
+                }
+                sum
+            }
+            Slot::Outside => (0.0, 0.0),
+        }
+    }
+    new.cells()
+        .iter()
+        .map(|c| {
+            let (sum, volume) = covered(old, values, c.depth, c.index);
+            sum / volume
+        })
+        .collect()
+}

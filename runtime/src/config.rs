@@ -794,7 +794,10 @@ impl RunConfig {
     /// except `symmetry` at r = 0 in axisymmetric geometry).
     pub fn boundary_kinds(&self, dim: usize) -> Vec<[BoundaryKind; 2]> {
         let d = &self.domain;
-        let r0 = d.lo.as_ref().and_then(|l| l.first().copied()).unwrap_or(0.0);
+        let r0 =
+            d.lo.as_ref()
+                .and_then(|l| l.first().copied())
+                .unwrap_or(0.0);
         (0..dim)
             .map(|a| match &d.boundary {
                 Some(b) if a < b.len() => b[a],

@@ -1,20 +1,26 @@
-//! `onsager run [<model>] [--config FILE.toml] [--out DIR]`: a model on the
-//! adaptive mesh from a run configuration, with a progress bar; without a
-//! configuration the embedded default of the model (the reference drop on a
-//! dissolving substrate for `dissolutive-wetting`).
+//! `onsager run [<model>] [--config FILE.toml] [--out DIR] [--stats]`: a model on the
+//! adaptive mesh from a run configuration, coupled to incompressible flow when the
+//! configuration has a `[flow]` section, with a progress bar; without a
+//! configuration the embedded default of the model (the reference drop spreading on
+//! and dissolving a substrate, with flow, for `dissolutive-wetting`). `--stats`
+//! prints the wall time per step and its split, the multigrid iterations by finest
+//! level and the wall time projected to t/t_c = 100.
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use onsager_runtime::config::RunConfig;
+use onsager_runtime::config::{RunConfig, Shape};
+use onsager_runtime::interface::{interfaces_report, InterfaceOptions};
+use onsager_runtime::solver::run::{run_coupled, RunStats};
 use onsager_runtime::solver::{self, Progress};
 use onsager_runtime::Model;
+use std::fmt::Write;
 
 use super::{cli_error, find_model, CliError};
 
-/// The embedded default run of the reference model (spec §6, without flow).
-pub const DISSOLUTIVE_WETTING_DEFAULT: &str = include_str!("dissolutive_wetting_drop.toml");
+/// The embedded default run of the reference model (spec §6, with flow).
+pub const DISSOLUTIVE_WETTING_DEFAULT: &str = include_str!("dissolutive_wetting_flow.toml");
 
 /// Arguments of `onsager run`.
 #[derive(Args, Debug)]
@@ -37,6 +43,11 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// At the end, print the wall time per step and its split by phase, the mean
+    /// multigrid iterations per solve by finest level, and the wall time projected to
+    /// t/t_c = 100.
+    #[arg(long)]
+    pub stats: bool,
 }
 
 /// The embedded default configuration of a model, if it has one.
@@ -76,34 +87,186 @@ pub fn run(args: &RunArgs) -> Result<String, CliError> {
     let dim = config.domain.hi.len();
     let resume = args.resume.as_deref();
     let bar = progress_bar(args.quiet);
-    let summary = match dim {
-        1 => {
+    let t_end = config.time.t_end;
+    let report = |bar| reporter(bar, t_end);
+    let summary = match (dim, config.flow.is_some()) {
+        (2, true) => run_coupled((entry.new_2d)(), &config, &args.out, resume, report(&bar))
+            .map_err(|e| cli_error!("{e}")),
+        (_, true) => Err(cli_error!(
+            "{source}: flow: the coupled flow solver is 2D; domain.hi has {dim} entries"
+        )),
+        (1, false) => {
             let new = entry
                 .new_1d
                 .ok_or_else(|| cli_error!("model `{}` has no 1D form", entry.name))?;
-            drive(new(), &config, &args.out, resume, &bar)
+            drive(new(), &config, &args.out, resume, report(&bar))
         }
-        2 => drive((entry.new_2d)(), &config, &args.out, resume, &bar),
-        3 => {
+        (2, false) => drive((entry.new_2d)(), &config, &args.out, resume, report(&bar)),
+        (3, false) => {
             let new = entry
                 .new_3d
                 .ok_or_else(|| cli_error!("model `{}` has no 3D form", entry.name))?;
-            drive(new(), &config, &args.out, resume, &bar)
+            drive(new(), &config, &args.out, resume, report(&bar))
         }
-        n => Err(cli_error!(
+        (n, false) => Err(cli_error!(
             "{source}: domain.hi has {n} entries; a run is 1D, 2D or 3D"
         )),
     };
     bar.finish_and_clear();
     let summary = summary?;
-    Ok(format!(
+    let mut out = format!(
         "reached t = {:.6e} s after {} steps\nwrote {} VTK frames, {} and {}\n",
         summary.time,
         summary.steps,
         summary.vtk_files.len(),
         summary.csv.display(),
         summary.checkpoint.display()
-    ))
+    );
+    if args.stats {
+        out.push_str(&stats_report(
+            &summary.stats,
+            capillary_time(entry, &config),
+            summary.time,
+        ));
+    }
+    Ok(out)
+}
+
+/// `t_c = μ_L R0 / σ_LV` of the reference model's configured run, with `σ_LV` from
+/// the 1D equilibrium profile (`onsager interfaces`) and `R0` the radius of the last
+/// sphere of the initial conditions (the drop); why not, if it cannot be computed.
+pub fn capillary_time(
+    entry: &onsager_models::ModelEntry,
+    config: &RunConfig,
+) -> Result<(f64, f64, f64), String> {
+    let new_1d = entry.new_1d.ok_or_else(|| {
+        format!(
+            "model `{}` has no 1D form for the interface tool",
+            entry.name
+        )
+    })?;
+    let radius = config
+        .initial
+        .shapes
+        .iter()
+        .rev()
+        .find_map(|s| match s {
+            Shape::Sphere { radius, .. } => Some(*radius),
+            Shape::Background { .. } | Shape::HalfSpace { .. } => None,
+        })
+        .ok_or("the initial conditions have no sphere (the drop of radius R0)")?;
+    let mut model = new_1d();
+    for (name, &v) in &config.params {
+        model
+            .set_param(name, v)
+            .map_err(|e| format!("params.{name}: {e}"))?;
+    }
+    let options = InterfaceOptions {
+        drop_radius: radius,
+        ..InterfaceOptions::default()
+    };
+    let report = interfaces_report(model.as_ref(), &options).map_err(|e| e.to_string())?;
+    let t_c = report
+        .t_c
+        .ok_or("the interface tool found no liquid–vapor tension σ_LV")?;
+    let sigma = report
+        .sigma
+        .get("LV")
+        .copied()
+        .ok_or("the interface tool found no liquid–vapor tension σ_LV")?;
+    Ok((t_c, radius, sigma))
+}
+
+/// The `--stats` report of a run that reached `time`.
+pub fn stats_report(
+    stats: &RunStats,
+    capillary: Result<(f64, f64, f64), String>,
+    time: f64,
+) -> String {
+    let mut w = String::new();
+    let steps = stats.steps.max(1) as f64;
+    let _ = writeln!(
+        w,
+        "stats: {} steps in {:.3} s of wall time, {:.4} s per step; simulated {:.4e} s \
+         (mean Δt {:.4e} s)",
+        stats.steps,
+        stats.wall,
+        stats.wall / steps,
+        stats.simulated,
+        stats.simulated / steps
+    );
+    let _ = writeln!(w, "  split per step (s, % of the loop):");
+    let total = stats.wall.max(f64::MIN_POSITIVE);
+    for (name, s) in stats.seconds.named() {
+        let _ = writeln!(
+            w,
+            "    {name:<15} {:>10.5} {:>6.1} %",
+            s / steps,
+            100.0 * s / total
+        );
+    }
+    let rest = stats.wall - stats.seconds.total();
+    let _ = writeln!(
+        w,
+        "    {:<15} {:>10.5} {:>6.1} %",
+        "other",
+        rest / steps,
+        100.0 * rest / total
+    );
+    if !stats.solves.is_empty() {
+        let _ = writeln!(
+            w,
+            "  mean multigrid-preconditioned Krylov iterations per solve, by finest level present:"
+        );
+        for (level, s) in &stats.solves {
+            let n = s.steps.max(1) as f64;
+            let _ = writeln!(
+                w,
+                "    level {level}: {} steps, viscous {:.2}, pressure {:.2}",
+                s.steps,
+                s.viscous_iterations as f64 / n,
+                s.pressure_iterations as f64 / n
+            );
+        }
+    }
+    if !stats.binding.is_empty() {
+        let limits: Vec<String> = stats
+            .binding
+            .iter()
+            .map(|(name, n)| format!("{name} {n}"))
+            .collect();
+        let _ = writeln!(
+            w,
+            "  binding time-step limit (steps): {}",
+            limits.join(", ")
+        );
+    }
+    match capillary {
+        Ok((t_c, r0, sigma)) => {
+            let _ = writeln!(
+                w,
+                "  t_c = μ_L R0/σ_LV = {t_c:.4e} s (R0 = {r0:e} m, σ_LV = {sigma:.6} J/m² from \
+                 the 1D profile); reached t/t_c = {:.4}",
+                time / t_c
+            );
+            if stats.simulated > 0.0 {
+                let remaining = 100.0 * t_c;
+                let wall = stats.wall / stats.simulated * remaining;
+                let _ = writeln!(
+                    w,
+                    "  projected to t/t_c = 100 from t = 0 at this run's wall time per simulated \
+                     second: {:.4e} s of wall time ({:.1} min), {:.0} steps at the mean Δt",
+                    wall,
+                    wall / 60.0,
+                    remaining / (stats.simulated / steps)
+                );
+            }
+        }
+        Err(why) => {
+            let _ = writeln!(w, "  no t_c, so no projection to t/t_c = 100: {why}");
+        }
+    }
+    w
 }
 
 fn drive<const D: usize>(
@@ -111,18 +274,22 @@ fn drive<const D: usize>(
     config: &RunConfig,
     out: &Path,
     resume: Option<&Path>,
-    bar: &ProgressBar,
+    progress: impl FnMut(&Progress),
 ) -> Result<solver::RunSummary, CliError> {
-    let t_end = config.time.t_end;
-    solver::run(model, config, out, resume, |p: &Progress| {
-        // The bar counts in parts per million of t_end so the ETA follows simulated time.
+    solver::run(model, config, out, resume, progress).map_err(|e| cli_error!("{e}"))
+}
+
+/// The progress callback: the bar counts in parts per million of `t_end` so the ETA
+/// follows simulated time.
+fn reporter(bar: &ProgressBar, t_end: f64) -> impl FnMut(&Progress) + '_ {
+    move |p: &Progress| {
         bar.set_position((p.time / t_end * 1e6).round() as u64);
+        let limit = p.binding.map(|b| format!(" ({b})")).unwrap_or_default();
         bar.set_message(format!(
-            "t = {:.3e} s, step {}, Δt = {:.2e} s, {} cells",
+            "t = {:.3e} s, step {}, Δt = {:.2e} s{limit}, {} cells",
             p.time, p.step, p.dt, p.cells
         ));
-    })
-    .map_err(|e| cli_error!("{e}"))
+    }
 }
 
 fn progress_bar(quiet: bool) -> ProgressBar {

@@ -405,6 +405,9 @@ impl<M: Model<2>> CoupledSimulation<M> {
         }
         let regrid_every = phase.options.regrid_every;
         phase.options.regrid_every = 0;
+        // A restored phase simulation continues its step count, and the regrid
+        // schedule with it (one phase step per coupled step).
+        let steps = phase.step_count();
         let grid = CompositeGrid::from_forest(phase.forest(), options.boundary)?;
         let flow = ForestFlow::new(&grid, options.flow);
         let advection =
@@ -422,7 +425,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
             u: vec![0.0; nu],
             p: vec![0.0; nc],
             regrid_every,
-            steps: 0,
+            steps,
         };
         s.rebalance_pressure()?;
         Ok(s)

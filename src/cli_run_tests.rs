@@ -1,7 +1,12 @@
 //! `onsager interfaces` and `onsager run` end to end: the report's keys and
 //! consistency, the embedded drop configuration against the interface tool's
 //! equilibrium, a short configured run conserving the solutes, and bad
-//! configurations refused before anything is written.
+//! configurations refused before anything is written; with flow: a short coupled
+//! run (its files, the flow's columns, the solutes conserved by the conservative
+//! advection), its restart bit for bit, the same bytes on 1 and 2 threads, every
+//! bad `[flow]` value refused, checkpoints with and without flow kept apart (a
+//! version-2 file still resuming a run without flow), and the shipped
+//! configurations parsing and validating.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -249,4 +254,440 @@ fn bad_configurations_are_refused_before_anything_is_written() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--config"));
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A small coupled run of the reference model: an 8 nm drop of radius 3 nm on a
+/// substrate, axisymmetric, 16 × 16 nm.
+const SHORT_FLOW_RUN: &str = r#"
+[domain]
+geometry = "axisymmetric"
+hi = [16e-9, 16e-9]
+base_cells = [8, 8]
+
+[mesh]
+block_cells = 4
+max_level = 2
+regrid_every = 3
+
+[time]
+t_end = 1e-9
+max_steps = 8
+integrator = "ssp_rk2"
+
+[output]
+vtk_frames = 1
+csv_every = 1
+
+[flow]
+boundary = [["symmetry", "free_slip"], ["no_slip", "free_slip"]]
+surface_tension = 2.98
+
+[initial]
+width = 1.1e-9
+
+[[initial.shapes]]
+kind = "background"
+values = { phi_L = 0.0, phi_S = 0.0, x_A = 0.0347, x_B = 0.034 }
+
+[[initial.shapes]]
+kind = "half_space"
+below = 5e-9
+values = { phi_L = 0.0, phi_S = 1.0, x_A = 0.0677, x_B = 0.6877 }
+
+[[initial.shapes]]
+kind = "sphere"
+centre = [0.0, 7.9e-9]
+radius = 3e-9
+values = { phi_L = 1.0, phi_S = 0.0, x_A = 0.9, x_B = 0.05 }
+"#;
+
+fn run_config(dir: &std::path::Path, name: &str, text: &str, extra: &[&str]) -> Output {
+    let cfg = dir.join(format!("{name}.toml"));
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join(name);
+    let mut args = vec![
+        "run",
+        "dissolutive-wetting",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(extra);
+    onsager(&args)
+}
+
+fn csv_table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let csv = std::fs::read_to_string(path).unwrap();
+    let mut lines = csv.lines();
+    let header = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn a_short_coupled_run_writes_velocity_and_pressure_and_conserves_the_solutes() {
+    let dir = scratch("flow-short");
+    std::fs::create_dir_all(&dir).unwrap();
+    let o = run_config(&dir, "run", SHORT_FLOW_RUN, &["--stats"]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "coupled run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(stdout.contains("after 8 steps"), "{stdout}");
+    for needle in ["viscous solve", "pressure solve", "level 2:", "t/t_c = 100"] {
+        assert!(
+            stdout.contains(needle),
+            "--stats lacks `{needle}`: {stdout}"
+        );
+    }
+    let out = dir.join("run");
+    for f in [
+        "series.csv",
+        "checkpoint.bin",
+        "fields.pvd",
+        "fields_00000.vtu",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let vtu = std::fs::read_to_string(out.join("fields_00000.vtu")).unwrap();
+    assert!(
+        vtu.contains("Name=\"u\" NumberOfComponents=\"3\""),
+        "no velocity"
+    );
+    assert!(
+        vtu.contains("Name=\"p\" NumberOfComponents=\"1\""),
+        "no pressure"
+    );
+    let (header, rows) = csv_table(&out.join("series.csv"));
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| h == name)
+            .unwrap_or_else(|| panic!("no column {name}"))
+    };
+    assert_eq!(rows.len(), 9, "the initial row and one per step");
+    let (ke, umax, div) = (
+        col("kinetic_energy"),
+        col("max_velocity"),
+        col("divergence"),
+    );
+    let (vi, pi) = (col("viscous_iterations"), col("pressure_iterations"));
+    // The capillary forcing of the unequilibrated drop sets the fluid in motion.
+    let last = rows.last().unwrap();
+    assert!(last[umax] > 0.0 && last[ke] > 0.0, "no flow: {last:?}");
+    for r in &rows[1..] {
+        assert!(r[div].is_finite() && r[ke].is_finite());
+        assert!(r[vi] >= 1.0 && r[pi] >= 1.0, "no solver iterations: {r:?}");
+    }
+    // Conservative advection by the face velocities, conservative Onsager fluxes and
+    // conservative regridding (every 3 steps): the solute totals stay put.
+    for name in ["total_x_A", "total_x_B"] {
+        let i = col(name);
+        let first = rows[0][i];
+        for r in &rows {
+            assert!(
+                ((r[i] - first) / first).abs() <= 1e-12,
+                "{name}: {first} → {}",
+                r[i]
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_coupled_run_restarts_bit_for_bit_and_is_the_same_on_one_and_two_threads() {
+    let dir = scratch("flow-restart");
+    std::fs::create_dir_all(&dir).unwrap();
+    let straight = run_config(&dir, "straight", SHORT_FLOW_RUN, &[]);
+    assert!(
+        straight.status.success(),
+        "{}",
+        String::from_utf8_lossy(&straight.stderr)
+    );
+    // Half the steps, then resume for the other half (regridding at steps 3 and 6
+    // falls on both sides of the restart).
+    let half = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
+    let first = run_config(&dir, "split", &half, &[]);
+    assert!(first.status.success());
+    let ckpt = dir.join("split").join("checkpoint.bin");
+    let resumed = run_config(&dir, "split", &half, &["--resume", ckpt.to_str().unwrap()]);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let bytes = |name: &str| std::fs::read(dir.join(name).join("checkpoint.bin")).unwrap();
+    let whole = bytes("straight");
+    assert!(whole == bytes("split"), "the restarted run differs");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("straight").join("series.csv")).unwrap(),
+        std::fs::read_to_string(dir.join("split").join("series.csv")).unwrap(),
+        "the restarted series differs"
+    );
+    for threads in ["1", "2"] {
+        let cfg = dir.join("threads.toml");
+        std::fs::write(&cfg, SHORT_FLOW_RUN).unwrap();
+        let out = dir.join(format!("threads{threads}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_onsager"))
+            .env("RAYON_NUM_THREADS", threads)
+            .args([
+                "run",
+                "--config",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        assert!(
+            std::fs::read(out.join("checkpoint.bin")).unwrap() == whole,
+            "{threads} thread(s): different bytes"
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_flow_values_are_refused_before_anything_is_written() {
+    let dir = scratch("flow-bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let flow = "[flow]\nboundary = [[\"symmetry\", \"free_slip\"], [\"no_slip\", \"free_slip\"]]\nsurface_tension = 2.98\n";
+    let with = |line: &str| SHORT_FLOW_RUN.replace(flow, &format!("{flow}{line}\n"));
+    assert!(SHORT_FLOW_RUN.contains(flow));
+    let cases = [
+        (
+            "no-slip on the axis",
+            SHORT_FLOW_RUN.replace(
+                "[[\"symmetry\", \"free_slip\"]",
+                "[[\"no_slip\", \"free_slip\"]",
+            ),
+            "flow.boundary[0][0]",
+        ),
+        (
+            "symmetry on a wall",
+            SHORT_FLOW_RUN.replace(
+                "[\"no_slip\", \"free_slip\"]]",
+                "[\"symmetry\", \"free_slip\"]]",
+            ),
+            "flow.boundary[1][0]",
+        ),
+        ("unknown key", with("tolerance = 1e-8"), "tolerance"),
+        ("unknown forcing", with("forcing = \"grad_mu\""), "forcing"),
+        (
+            "non-finite gravity",
+            with("gravity = [0.0, nan]"),
+            "flow.gravity",
+        ),
+        (
+            "radial gravity",
+            with("gravity = [9.8, 0.0]"),
+            "flow.gravity[0]",
+        ),
+        ("zero cfl", with("cfl = 0.0"), "flow.cfl"),
+        ("cfl above one", with("cfl = 1.5"), "flow.cfl"),
+        (
+            "negative viscous tolerance",
+            with("viscous_tolerance = -1e-8"),
+            "flow.viscous_tolerance",
+        ),
+        (
+            "pressure tolerance of one",
+            with("pressure_tolerance = 1.0"),
+            "flow.pressure_tolerance",
+        ),
+        (
+            "no iterations",
+            with("max_iterations = 0"),
+            "flow.max_iterations",
+        ),
+        (
+            "negative surface tension",
+            SHORT_FLOW_RUN.replace("surface_tension = 2.98", "surface_tension = -1.0"),
+            "flow.surface_tension",
+        ),
+        (
+            "infinite initial velocity",
+            with("initial_velocity = [0.0, inf]"),
+            "flow.initial_velocity",
+        ),
+        (
+            "radial initial velocity on the axis",
+            with("initial_velocity = [1.0, 0.0]"),
+            "flow.initial_velocity[0]",
+        ),
+        ("unknown limiter", with("limiter = \"fancy\""), "limiter"),
+    ];
+    for (what, text, needle) in cases {
+        let o = run_config(&dir, "bad", &text, &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{what}: accepted");
+        assert!(
+            err.contains(needle),
+            "{what}: message `{err}` does not name `{needle}`"
+        );
+        assert!(o.stdout.is_empty(), "{what}: wrote to stdout");
+        assert!(
+            !dir.join("bad").exists(),
+            "{what}: created the output directory"
+        );
+    }
+    // A model without density and viscosity cannot take a [flow] section.
+    let cfg = dir.join("ch.toml");
+    std::fs::write(
+        &cfg,
+        "[domain]\nhi = [1.0, 1.0]\nbase_cells = [8, 8]\n[flow]\n[initial]\nwidth = 0.1\n\
+         [[initial.shapes]]\nkind = \"background\"\nvalues = { c = 0.5 }\n",
+    )
+    .unwrap();
+    let out = dir.join("ch");
+    let o = onsager(&[
+        "run",
+        "cahn-hilliard",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("declares no density and viscosity"), "{err}");
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The checkpoint with its version set to 2 and the version-3 flow flag (0) removed,
+/// checksum renewed: what the previous format wrote for a run without flow.
+fn as_version_2(v3: &[u8]) -> Vec<u8> {
+    let fnv = |bytes: &[u8]| {
+        bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+            (h ^ b as u64).wrapping_mul(0x100000001b3)
+        })
+    };
+    let body = &v3[..v3.len() - 8];
+    assert_eq!(&body[8..12], &3u32.to_le_bytes(), "a version-3 file");
+    assert_eq!(*body.last().unwrap(), 0, "no flow section");
+    let mut v2 = body[..body.len() - 1].to_vec();
+    v2[8..12].copy_from_slice(&2u32.to_le_bytes());
+    let sum = fnv(&v2);
+    v2.extend_from_slice(&sum.to_le_bytes());
+    v2
+}
+
+#[test]
+fn checkpoints_with_and_without_flow_are_kept_apart_and_version_2_still_resumes() {
+    let dir = scratch("flow-versions");
+    std::fs::create_dir_all(&dir).unwrap();
+    let no_flow = SHORT_RUN.replace("max_steps = 12", "max_steps = 4");
+    assert!(run_config(&dir, "plain", &no_flow, &[]).status.success());
+    let plain = dir.join("plain").join("checkpoint.bin");
+    let v2 = dir.join("v2.bin");
+    std::fs::write(&v2, as_version_2(&std::fs::read(&plain).unwrap())).unwrap();
+    // Resuming from the version-2 file continues exactly as from the version-3 one.
+    let from_v3 = run_config(
+        &dir,
+        "plain",
+        &no_flow,
+        &["--resume", plain.to_str().unwrap()],
+    );
+    assert!(from_v3.status.success());
+    let after_v3 = std::fs::read(&plain).unwrap();
+    assert!(run_config(&dir, "again", &no_flow, &[]).status.success());
+    let from_v2 = run_config(&dir, "again", &no_flow, &["--resume", v2.to_str().unwrap()]);
+    assert!(
+        from_v2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&from_v2.stderr)
+    );
+    assert!(std::fs::read(dir.join("again").join("checkpoint.bin")).unwrap() == after_v3);
+    // A coupled run refuses a checkpoint without flow, and the other way round.
+    let o = run_config(
+        &dir,
+        "flow",
+        SHORT_FLOW_RUN,
+        &["--resume", v2.to_str().unwrap()],
+    );
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("written by a run without flow"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let short_flow = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 1");
+    assert!(run_config(&dir, "flow", &short_flow, &[]).status.success());
+    let flow_ckpt = dir.join("flow").join("checkpoint.bin");
+    let o = run_config(
+        &dir,
+        "plain",
+        &no_flow,
+        &["--resume", flow_ckpt.to_str().unwrap()],
+    );
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("written by a run with flow"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn shipped_configurations_parse_and_validate() {
+    let model = (onsager_models::find("dissolutive-wetting").unwrap().new_2d)();
+    let info = model.info();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut texts = vec![(
+        "embedded default".to_string(),
+        ok_stdout(&["run", "--print-default-config"]),
+    )];
+    for name in [
+        "dissolutive_wetting_no_flow.toml",
+        "dissolutive_wetting_paper.toml",
+    ] {
+        let path = root.join("configs").join(name);
+        texts.push((
+            name.to_string(),
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{name}: {e}")),
+        ));
+    }
+    for (name, text) in &texts {
+        let config = RunConfig::from_toml_str(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        config
+            .validate(info, 2)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+    let config = |i: usize| RunConfig::from_toml_str(&texts[i].1).unwrap();
+    assert!(config(0).flow.is_some(), "the default runs with flow");
+    assert!(config(1).flow.is_none(), "the no-flow configuration");
+    // The paper's set-up (spec §6): 60 × 80 nm, flow, to t/t_c = 100 with
+    // t_c = μ_L R0/σ_LV from the interface tool, and every interface (the thinnest
+    // estimate δ, ≈ 1.05 nm) resolved by at least 4 finest cells.
+    let paper = config(2);
+    assert!(paper.flow.is_some());
+    assert_eq!(paper.domain.hi, vec![60e-9, 80e-9]);
+    let t_c = interfaces_json()["t_c"].as_f64().unwrap();
+    let reached = paper.time.t_end / t_c;
+    assert!((reached - 100.0).abs() <= 0.01, "t_end = {reached} t_c");
+    let h = 60e-9 / paper.domain.base_cells[0] as f64 / f64::from(1u32 << paper.mesh.max_level);
+    let delta = interfaces_json()["delta_estimate"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|d| d.as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(delta / h >= 4.0, "δ/h = {}", delta / h);
 }

@@ -691,3 +691,71 @@ fn shipped_configurations_parse_and_validate() {
         .fold(f64::INFINITY, f64::min);
     assert!(delta / h >= 4.0, "δ/h = {}", delta / h);
 }
+
+/// The values of the `.vtu` array `name` (every component, in file order).
+fn vtu_array(vtu: &str, name: &str) -> Vec<f64> {
+    let tag = if name == "Points" {
+        "<Points>".to_string()
+    } else {
+        format!("Name=\"{name}\"")
+    };
+    let start = vtu.find(&tag).unwrap_or_else(|| panic!("no array {name}"));
+    let body = &vtu[start + tag.len()..];
+    let open = body.find('>').unwrap() + 1;
+    let close = body.find("</DataArray>").unwrap();
+    body[open..close]
+        .split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_frames_velocity_gives_the_series_kinetic_energy() {
+    // Three or so capillary-limited steps to t_end, where a frame and a row are
+    // written together.
+    let dir = scratch("flow-energy");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = SHORT_FLOW_RUN
+        .replace("t_end = 1e-9", "t_end = 5e-13")
+        .replace("max_steps = 8", "max_steps = 20");
+    let o = run_config(&dir, "run", &text, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("run");
+    let vtu = std::fs::read_to_string(out.join("fields_00001.vtu")).unwrap();
+    let (header, rows) = csv_table(&out.join("series.csv"));
+    let last = rows.last().unwrap();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert_eq!(last[col("time")], 5e-13);
+    // Σ ½ ρ |u|² V from the frame alone: ρ from the phase fields and Table 1's
+    // densities (spec eq. 10), the volume per radian ½(r₁² − r₀²)(z₁ − z₀) from the
+    // cell corners, u the cell-centred velocity written.
+    let (rho_l, rho_v) = (8.9e3, 0.1 * 8.9e3);
+    let (phi_l, phi_s, phi_v) = (
+        vtu_array(&vtu, "phi_L"),
+        vtu_array(&vtu, "phi_S"),
+        vtu_array(&vtu, "phi_V"),
+    );
+    let (u, points) = (vtu_array(&vtu, "u"), vtu_array(&vtu, "Points"));
+    let mut energy = 0.0;
+    let mut max_u: f64 = 0.0;
+    for c in 0..phi_l.len() {
+        let rho = rho_l * phi_l[c] + rho_l * phi_s[c] + rho_v * phi_v[c];
+        let corner = |k: usize, a: usize| points[12 * c + 3 * k + a];
+        let (r0, r1, z0, z1) = (corner(0, 0), corner(2, 0), corner(0, 1), corner(2, 1));
+        let volume = 0.5 * (r1 * r1 - r0 * r0) * (z1 - z0);
+        let (ur, uz) = (u[3 * c], u[3 * c + 1]);
+        assert_eq!(u[3 * c + 2], 0.0);
+        energy += 0.5 * rho * (ur * ur + uz * uz) * volume;
+        max_u = max_u.max(ur.abs()).max(uz.abs());
+    }
+    let want = last[col("kinetic_energy")];
+    assert!(want > 0.0);
+    assert!(
+        ((energy - want) / want).abs() <= 1e-9,
+        "frame {energy:e} vs series {want:e}"
+    );
+    // A cell-centred component is the mean of two face values, so it never exceeds
+    // the largest face velocity.
+    assert!(max_u <= last[col("max_velocity")] * (1.0 + 1e-12));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

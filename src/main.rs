@@ -31,8 +31,9 @@ enum Command {
     /// The common-tangent equilibrium of the phases, σ of every pair from 1D
     /// equilibrium profiles, and the estimates, angles and time scales.
     Interfaces(cli::interfaces::InterfacesArgs),
-    /// Run a model on the adaptive mesh (embedded default: the reference drop on a
-    /// dissolving substrate, axisymmetric, without flow).
+    /// Run a model on the adaptive mesh, coupled to incompressible flow when the
+    /// configuration has a `[flow]` section (embedded default: the reference drop
+    /// spreading on a dissolving substrate, axisymmetric, with flow).
     Run(cli::run::RunArgs),
     /// Run validation cases against analytic solutions (`onsager verify flow`): each
     /// check's figure, criterion and pass/fail; non-zero exit if any check fails.

@@ -2,6 +2,10 @@
 //! time stepping, output, model parameters and initial conditions. Unknown keys are
 //! rejected; [`RunConfig::validate`] reports every bad value at once.
 //!
+//! A `[flow]` section couples the model (which must declare density and viscosity) to
+//! incompressible flow; its boundaries must agree with the domain's (see
+//! [`FlowConfig`]).
+//!
 //! Initial conditions are a list of shapes, each assigning values to named model
 //! fields; later shapes override earlier ones through a smoothed indicator
 //! `χ = ½ (1 − tanh(2 d / W))` of the signed distance `d` to the shape (negative
@@ -24,6 +28,11 @@
 //! centre = [0.0, 20e-9]
 //! radius = 10e-9
 //! values = { phi = 1.0 }
+//!
+//! [flow]                  # optional: couple the model to incompressible flow (2D)
+//! boundary = [["symmetry", "free_slip"], ["no_slip", "free_slip"]]
+//! forcing = "mu_grad_phi"
+//! surface_tension = 2.98  # the largest σ, for the capillary time-step limit
 //! ```
 
 use crate::flow::advection::Limiter;

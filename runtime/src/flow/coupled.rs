@@ -40,7 +40,12 @@
 //!   gradient, which the incremental pressure of the projection absorbs exactly (to
 //!   the solver tolerance); the face mean of a uniform `μ` is `m` to round-off.
 //!
-//! Both hold with the same accuracy; what differs between the forms is the pressure:
+//! Both hold with the same accuracy. Between cells of one depth the face means are
+//! arithmetic, and `c₊μ₊ − c₋μ₋ = ½(c₊+c₋)(μ₊−μ₋) + ½(μ₊+μ₋)(c₊−c₋)` makes the two
+//! forms differ by the exact discrete gradient `G(Σ ψ μ_ψ)`: on a uniform grid they
+//! give the same velocity to round-off whatever the state (measured in
+//! `tests/flow_coupled.rs`); only coarse–fine faces (length-weighted means) tell them
+//! apart. What differs between the forms is the pressure:
 //! with `MuGradPhi`, `p = P + f` with `P` the mechanical pressure and `f` the
 //! free-energy density, with `PhiGradMu`, `p = P + f − Σ ψ μ_ψ` (from
 //! `Σ μ_ψ ∇ψ = ∇·(f I − Σ ∇ψ ⊗ ∂f/∂∇ψ)` and `μ∇ψ = ∇(μψ) − ψ∇μ`);
@@ -550,6 +555,23 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 }
             })
             .collect()
+    }
+
+    /// Replace the velocity by its divergence-free part ([`project`]) with the
+    /// current density (after setting an initial velocity by hand).
+    pub fn project_velocity(&mut self) -> Result<(), CoupledError> {
+        let rho = self.forcing()?.rho;
+        let time = self.phase.time();
+        project(&mut self.flow, &rho, &mut self.u, time)
+    }
+
+    /// `‖V ⊙ D u‖₂`, the volume-weighted divergence of the velocity.
+    pub fn divergence_norm(&self) -> f64 {
+        let div = self.grid.divergence(&self.u);
+        (0..div.len())
+            .map(|k| (self.grid.cell_volume(k) * div[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// Time.

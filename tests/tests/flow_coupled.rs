@@ -1,0 +1,582 @@
+//! The BinaryFluid model coupled to the flow on adapted forests, each figure against
+//! something independent: a planar interface at rest stays at rest (its force is an
+//! exact discrete gradient) in both forcing forms; `Σ V c` is conserved by coupled
+//! steps with a nonzero flow and regridding; the Laplace pressure jump of a drop
+//! against `σ/R` (2D) and `2σ/R` (axisymmetric); the capillary face force of the
+//! generated kernel against the hand evaluation of `μ ∇c` and `−c ∇μ` on a smooth
+//! field; a passive drop translated across regrids keeps the uniform velocity
+//! exactly; identical bytes with 1 and 2 rayon threads; errors name field and cell.
+
+use onsager_models::{BinaryFluid, CahnHilliard};
+use onsager_runtime::flow::coupled::{CoupledError, CoupledOptions, CoupledSimulation};
+use onsager_runtime::flow::mac::FlowBoundary;
+use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
+use onsager_runtime::solver::{RegridPolicy, Simulation};
+use onsager_runtime::{ForcingForm, Model};
+use std::f64::consts::PI;
+
+const SIGMA: f64 = 1.0;
+
+/// The unit square: walls (or the axis at `r = 0`) unless `periodic_x`.
+fn domain(geometry: Geometry, periodic_x: bool) -> Domain<2> {
+    let x = if periodic_x {
+        [Boundary::Periodic; 2]
+    } else {
+        match geometry {
+            Geometry::Cartesian => [Boundary::Wall; 2],
+            Geometry::Axisymmetric => [Boundary::SymmetryAxis, Boundary::Wall],
+        }
+    };
+    Domain {
+        lo: [0.0, 0.0],
+        hi: [1.0, 1.0],
+        boundaries: [x, [Boundary::Wall; 2]],
+        geometry,
+    }
+}
+
+/// The flow boundaries of [`domain`], walls `wall`.
+fn flow_boundaries(d: &Domain<2>, wall: FlowBoundary) -> [[FlowBoundary; 2]; 2] {
+    d.boundaries.map(|sides| {
+        sides.map(|b| match b {
+            Boundary::Wall => wall,
+            Boundary::SymmetryAxis => FlowBoundary::SymmetryAxis,
+            Boundary::Periodic => FlowBoundary::Periodic,
+        })
+    })
+}
+
+fn binary_fluid(sigma: f64, ell: f64, mobility: f64, viscosity: f64) -> BinaryFluid {
+    let mut m = BinaryFluid::default();
+    for (name, v) in [
+        ("sigma", sigma),
+        ("ell", ell),
+        ("M", mobility),
+        ("rho_0", 1.0),
+        ("rho_1", 1.0),
+        ("eta_0", viscosity),
+        ("eta_1", viscosity),
+    ] {
+        Model::<2>::set_param(&mut m, name, v).unwrap();
+    }
+    m
+}
+
+/// The planar profile `½[1 + tanh(s/(2ℓ))]` at signed distance `s` into phase 1.
+fn profile(s: f64, ell: f64) -> f64 {
+    0.5 * (1.0 + (s / (2.0 * ell)).tanh())
+}
+
+/// Refine where `c` jumps by more than 1 % across a face, two cells of buffer.
+fn policy(max_level: u8) -> RegridPolicy {
+    RegridPolicy {
+        max_level,
+        band: [0.0, 1.0],
+        gradient_threshold: Some(0.01),
+        buffer: 2,
+    }
+}
+
+struct Setup {
+    domain: Domain<2>,
+    wall: FlowBoundary,
+    roots: [usize; 2],
+    n: usize,
+    max_level: u8,
+    model: BinaryFluid,
+    forcing: ForcingForm,
+}
+
+impl Setup {
+    fn build(
+        self,
+        initial: impl Fn([f64; 2]) -> f64,
+        regrid_every: u64,
+    ) -> CoupledSimulation<BinaryFluid> {
+        let base = Forest::uniform(self.domain, self.roots, BlockLayout::new(self.n), 0).unwrap();
+        let sigma = Model::<2>::param(&self.model, "sigma").unwrap();
+        let mut phase = Simulation::with_initial(
+            self.model,
+            base,
+            Some(policy(self.max_level)),
+            move |x, out| out[0] = initial(x),
+        )
+        .unwrap();
+        phase.options.regrid_every = regrid_every;
+        let mut options = CoupledOptions::new(flow_boundaries(&self.domain, self.wall));
+        options.forcing = self.forcing;
+        options.timestep.surface_tension = Some(sigma);
+        CoupledSimulation::new(phase, options).unwrap()
+    }
+}
+
+fn drop_at(centre: [f64; 2], radius: f64, ell: f64) -> impl Fn([f64; 2]) -> f64 {
+    move |x| {
+        let r = ((x[0] - centre[0]).powi(2) + (x[1] - centre[1]).powi(2)).sqrt();
+        profile(radius - r, ell)
+    }
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// `Σ V c` over the composite grid.
+fn total(sim: &CoupledSimulation<BinaryFluid>) -> f64 {
+    let c = sim.cell_field(0);
+    (0..c.len()).map(|k| sim.grid().cell_volume(k) * c[k]).sum()
+}
+
+fn finest_depth_cells(sim: &CoupledSimulation<BinaryFluid>) -> usize {
+    let g = sim.grid();
+    g.cells()
+        .iter()
+        .filter(|c| c.depth == g.max_depth())
+        .count()
+}
+
+#[test]
+fn planar_interface_at_rest_stays_at_rest_in_both_forms() {
+    // Periodic along x, the interface y = 1/2 in a refined band: the force depends on
+    // y alone, a discrete gradient that the balanced pressure absorbs exactly, across
+    // the coarse–fine faces (normal to y) too.
+    let ell = 1.0 / 64.0;
+    for forcing in [ForcingForm::PhiGradMu, ForcingForm::MuGradPhi] {
+        let d = domain(Geometry::Cartesian, true);
+        let mut sim = Setup {
+            domain: d,
+            wall: FlowBoundary::NoSlip,
+            roots: [8, 8],
+            n: 4,
+            max_level: 1,
+            model: binary_fluid(SIGMA, ell, 1e-4, 0.1),
+            forcing,
+        }
+        .build(move |x| profile(x[1] - 0.5, ell), 0);
+        assert!(
+            finest_depth_cells(&sim) < sim.grid().cell_count(),
+            "the forest is adapted"
+        );
+        let force = max_abs(&sim.body_force().unwrap());
+        assert!(force > 1.0, "a capillary force to balance ({force})");
+        let tol = sim.options().flow.pressure_tolerance;
+        let mut worst: f64 = 0.0;
+        for _ in 0..20 {
+            let r = sim.step().unwrap();
+            // The velocity an unbalanced force would give in one step is Δt F/ρ.
+            worst = worst.max(max_abs(sim.velocity()) / (r.dt * force));
+        }
+        assert!(
+            worst <= 10.0 * tol,
+            "{forcing:?}: max|u| / (Δt max|F|/ρ) = {worst:e} above 10 × the solver \
+             tolerance {tol:e}"
+        );
+    }
+}
+
+#[test]
+fn drop_spurious_velocity_in_both_forms_is_small_and_decays() {
+    // The initial tanh profile is not the discrete equilibrium (μ varies across the
+    // interface): spurious currents are driven by the non-gradient part of the
+    // discrete force and die out as Cahn–Hilliard makes μ uniform. Measured: both
+    // forms peak at capillary number 6.6e-4 and fall to 5.9e-5 after 120 steps,
+    // identically (on a uniform grid the forms differ by the discrete gradient
+    // G(cμ), see `flow::coupled`).
+    let (ell, radius, eta) = (1.0 / 32.0, 0.25, 0.1);
+    for forcing in [ForcingForm::PhiGradMu, ForcingForm::MuGradPhi] {
+        let mut sim = Setup {
+            domain: domain(Geometry::Cartesian, false),
+            wall: FlowBoundary::NoSlip,
+            roots: [8, 8],
+            n: 4,
+            max_level: 0,
+            model: binary_fluid(SIGMA, ell, 1e-4, eta),
+            forcing,
+        }
+        .build(drop_at([0.5, 0.5], radius, ell), 0);
+        let mut capillary_numbers = Vec::new();
+        for _ in 0..120 {
+            sim.step().unwrap();
+            capillary_numbers.push(eta * max_abs(sim.velocity()) / SIGMA);
+        }
+        let peak = capillary_numbers.iter().cloned().fold(0.0, f64::max);
+        let last = *capillary_numbers.last().unwrap();
+        println!(
+            "{forcing:?}: spurious capillary number peak {peak:.3e}, after 120 steps {last:.3e}"
+        );
+        assert!(peak < 1e-3, "{forcing:?}: peak {peak:e}");
+        assert!(
+            last < 0.5 * peak,
+            "{forcing:?}: {last:e} has not decayed from {peak:e}"
+        );
+    }
+}
+
+#[test]
+fn total_concentration_is_conserved_with_flow_and_regridding() {
+    let ell = 1.0 / 64.0;
+    let d = domain(Geometry::Cartesian, true);
+    let mut sim = Setup {
+        domain: d,
+        wall: FlowBoundary::NoSlip,
+        roots: [8, 8],
+        n: 4,
+        max_level: 1,
+        model: binary_fluid(SIGMA, ell, 1e-6, 0.1),
+        forcing: ForcingForm::MuGradPhi,
+    }
+    .build(drop_at([0.4, 0.45], 0.2, ell), 2);
+    // A shear with a vortex, made divergence-free by the projection.
+    let faces = sim.grid().faces().to_vec();
+    for (u, f) in sim.velocity_mut().iter_mut().zip(&faces) {
+        let [x, y] = f.centre;
+        *u = match f.axis {
+            0 => (PI * y).sin() + 0.5 * (2.0 * PI * x).cos() * y,
+            _ => 0.3 * (2.0 * PI * x).sin() * y * (1.0 - y),
+        };
+    }
+    sim.project_velocity().unwrap();
+    let u0 = max_abs(sim.velocity());
+    assert!(u0 > 1.0);
+    let m0 = total(&sim);
+    let mut regrids = 0;
+    for _ in 0..80 {
+        let r = sim.step().unwrap();
+        if r.regridded {
+            regrids += 1;
+            // Divergence-free on the new grid, relative to the flux scale Σ V |u|/h.
+            let h = sim.grid().cell_size(sim.grid().max_depth())[0];
+            let scale = max_abs(sim.velocity()) / h
+                * (0..sim.grid().cell_count())
+                    .map(|k| sim.grid().cell_volume(k).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+            let div = sim.divergence_norm();
+            assert!(
+                div <= 1e-9 * scale,
+                "divergence {div:e} after a regrid (scale {scale:e})"
+            );
+        }
+        let m = total(&sim);
+        assert!(
+            (m - m0).abs() <= 1e-12 * m0,
+            "Σ V c drifted by {:e} relative at t = {}",
+            (m - m0) / m0,
+            sim.time()
+        );
+    }
+    assert!(regrids > 0, "the drop moved across the mesh");
+    assert!(max_abs(sim.velocity()) > 0.1 * u0, "the flow was carried");
+}
+
+#[test]
+fn passive_drop_translated_across_regrids_keeps_the_uniform_velocity() {
+    // σ → 0: no force, c a passive scalar; a uniform u = (1, 0) between free-slip walls
+    // is an exact steady flow, which the velocity transfer (interpolation, area means)
+    // and the projection after each regrid must keep exactly.
+    let ell = 1.0 / 64.0;
+    let d = domain(Geometry::Cartesian, true);
+    let mut sim = Setup {
+        domain: d,
+        wall: FlowBoundary::FreeSlip,
+        roots: [8, 8],
+        n: 4,
+        max_level: 1,
+        model: binary_fluid(1e-12, ell, 1e-12, 0.1),
+        forcing: ForcingForm::MuGradPhi,
+    }
+    .build(drop_at([0.3, 0.5], 0.15, ell), 2);
+    let faces = sim.grid().faces().to_vec();
+    for (u, f) in sim.velocity_mut().iter_mut().zip(&faces) {
+        *u = if f.axis == 0 { 1.0 } else { 0.0 };
+    }
+    let m0 = total(&sim);
+    let first = sim.phase().forest().clone();
+    let mut regrids = 0;
+    for _ in 0..40 {
+        let r = sim.step().unwrap();
+        regrids += usize::from(r.regridded);
+        for (u, f) in sim.velocity().iter().zip(sim.grid().faces()) {
+            let want = if f.axis == 0 { 1.0 } else { 0.0 };
+            assert!(
+                (u - want).abs() <= 1e-9,
+                "u_{} = {u} at {:?}",
+                f.axis,
+                f.centre
+            );
+        }
+    }
+    assert!(
+        regrids > 0 && *sim.phase().forest() != first,
+        "the mesh followed the drop"
+    );
+    let m = total(&sim);
+    assert!((m - m0).abs() <= 1e-12 * m0);
+}
+
+/// Volume means of the mechanical pressure inside `r < R/2` and outside `r > 3R/2`.
+fn pressure_jump(sim: &mut CoupledSimulation<BinaryFluid>, centre: [f64; 2], radius: f64) -> f64 {
+    let p = sim.mechanical_pressure();
+    let (mut inside, mut v_in, mut outside, mut v_out) = (0.0, 0.0, 0.0, 0.0);
+    for (k, pk) in p.iter().enumerate() {
+        let x = sim.grid().cell_centre(k);
+        let v = sim.grid().cell_volume(k);
+        let r = ((x[0] - centre[0]).powi(2) + (x[1] - centre[1]).powi(2)).sqrt();
+        if r < 0.5 * radius {
+            inside += v * pk;
+            v_in += v;
+        } else if r > 1.5 * radius {
+            outside += v * pk;
+            v_out += v;
+        }
+    }
+    inside / v_in - outside / v_out
+}
+
+#[test]
+fn laplace_pressure_jump_of_a_drop_in_2d_and_axisymmetric() {
+    // ℓ = R/8 resolved by two cells (h = ℓ/2): measured at t = 0 in 2D, +0.65 %
+    // (−4.1 % with h = ℓ; +1.6 % with h = ℓ/4, the O((ℓ/R)²) of the diffuse drop).
+    let (ell, radius) = (1.0 / 32.0, 0.25);
+    for (geometry, centre, law) in [
+        (Geometry::Cartesian, [0.5, 0.5], SIGMA / radius),
+        (Geometry::Axisymmetric, [0.0, 0.5], 2.0 * SIGMA / radius),
+    ] {
+        for forcing in [ForcingForm::MuGradPhi, ForcingForm::PhiGradMu] {
+            let mut sim = Setup {
+                domain: domain(geometry, false),
+                wall: FlowBoundary::NoSlip,
+                roots: [8, 8],
+                n: 4,
+                max_level: 1,
+                model: binary_fluid(SIGMA, ell, 1e-4, 0.1),
+                forcing,
+            }
+            .build(drop_at(centre, radius, ell), 0);
+            assert!(finest_depth_cells(&sim) < sim.grid().cell_count());
+            for _ in 0..10 {
+                sim.step().unwrap();
+            }
+            let jump = pressure_jump(&mut sim, centre, radius);
+            println!("{geometry:?} {forcing:?}: jump {jump:.5} against {law:.5}");
+            assert!(
+                (jump - law).abs() <= 0.02 * law,
+                "{geometry:?} {forcing:?}: pressure jump {jump} against {law}"
+            );
+        }
+    }
+}
+
+/// `c = a + b cos(πx) cos(πy)` (zero normal derivative on every side of the unit
+/// square, and even about the axis), its gradient and Laplacian in `geometry`.
+fn smooth_field(geometry: Geometry, x: [f64; 2]) -> (f64, [f64; 2], f64) {
+    let (a, b) = (0.45, 0.3);
+    let (cx, sx, cy, sy) = (
+        (PI * x[0]).cos(),
+        (PI * x[0]).sin(),
+        (PI * x[1]).cos(),
+        (PI * x[1]).sin(),
+    );
+    let c = a + b * cx * cy;
+    let grad = [-b * PI * sx * cy, -b * PI * cx * sy];
+    let mut laplacian = -2.0 * PI * PI * b * cx * cy;
+    if geometry == Geometry::Axisymmetric {
+        // + (1/r) ∂c/∂r.
+        laplacian += grad[0] / x[0];
+    }
+    (c, grad, laplacian)
+}
+
+/// Set every cell to the mean of `f` over it in the metric's volume (3 × 3 Gauss
+/// points, weight `r` in the axisymmetric metric): the finite-volume operators act
+/// on cell means, and the centroid value differs from the mean of an `r`-weighted
+/// cell on the axis by `O(h²)` in `c`, an `O(1)` share of the two-point flux there.
+fn set_cell_averages(phase: &mut Simulation<2, BinaryFluid>, f: impl Fn([f64; 2]) -> f64) {
+    let (nodes, weights) = (
+        [-(0.6f64).sqrt(), 0.0, (0.6f64).sqrt()],
+        [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0],
+    );
+    let forest = phase.forest().clone();
+    let axisymmetric = forest.domain().geometry == Geometry::Axisymmetric;
+    let interior = forest.layout().interior();
+    for (id, block) in forest.ids().zip(phase.blocks_mut()) {
+        let geom = forest.geometry(id);
+        for c in interior.iter() {
+            let (lo, hi) = (geom.cell_lo(c), geom.cell_hi(c));
+            let (mut sum, mut volume) = (0.0, 0.0);
+            for (xi, wi) in nodes.iter().zip(weights) {
+                for (yj, wj) in nodes.iter().zip(weights) {
+                    let x = [
+                        0.5 * (lo[0] + hi[0]) + 0.5 * (hi[0] - lo[0]) * xi,
+                        0.5 * (lo[1] + hi[1]) + 0.5 * (hi[1] - lo[1]) * yj,
+                    ];
+                    let w = wi * wj * if axisymmetric { x[0] } else { 1.0 };
+                    sum += w * f(x);
+                    volume += w;
+                }
+            }
+            block.set(0, c, sum / volume);
+        }
+    }
+}
+
+#[test]
+fn capillary_face_force_matches_the_hand_evaluation_at_second_order() {
+    // μ = W(2c − 6c² + 4c³) − κ∇²c, ∇μ = [W(2 − 12c + 12c²)] ∇c − κ ∇∇²c; the
+    // face force of the generated kernel against μ∇c and −c∇μ at the face centres.
+    let (ell, sigma) = (0.1, 0.8);
+    let (w, kappa) = (3.0 * sigma / ell, 6.0 * sigma * ell);
+    for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
+        let mut errors = Vec::new();
+        for level in [1u8, 2] {
+            let d = domain(geometry, false);
+            let base = Forest::uniform(d, [2, 2], BlockLayout::new(8), level).unwrap();
+            let mut phase = Simulation::with_initial(
+                binary_fluid(sigma, ell, 1.0, 1.0),
+                base,
+                None,
+                |_, out| out[0] = 0.0,
+            )
+            .unwrap();
+            set_cell_averages(&mut phase, |x| smooth_field(geometry, x).0);
+            let mut sim = CoupledSimulation::new(
+                phase,
+                CoupledOptions::new(flow_boundaries(&d, FlowBoundary::NoSlip)),
+            )
+            .unwrap();
+            let faces = sim.grid().faces().to_vec();
+            let mut worst = [0.0f64; 2];
+            let mut scale = [0.0f64; 2];
+            for (k, form) in [ForcingForm::MuGradPhi, ForcingForm::PhiGradMu]
+                .into_iter()
+                .enumerate()
+            {
+                let force = sim.capillary_force(form);
+                for (f, got) in faces.iter().zip(&force) {
+                    let x = f.centre;
+                    // Faces within two coarse cells of a wall are left out: there the
+                    // runtime's potential is first order in the wall cell of the
+                    // axisymmetric metric (measured: its error at r = 1 − h/2 falls
+                    // only from 1.0e-2 to 3.6e-3 from 32 to 64 cells), so its
+                    // difference across the last face does not converge; the force
+                    // assembly is what this test checks.
+                    let margin = 2.0 / 32.0;
+                    if x.iter().any(|&xi| xi < margin || xi > 1.0 - margin) {
+                        continue;
+                    }
+                    let (c, grad, lap) = smooth_field(geometry, x);
+                    let mu = w * (2.0 * c - 6.0 * c * c + 4.0 * c.powi(3)) - kappa * lap;
+                    // ∇(∇²c) by central differences of the exact Laplacian (step 1e-5).
+                    let e = 1e-5;
+                    let mut xp = x;
+                    let mut xm = x;
+                    xp[f.axis] += e;
+                    xm[f.axis] -= e;
+                    let dlap =
+                        (smooth_field(geometry, xp).2 - smooth_field(geometry, xm).2) / (2.0 * e);
+                    let dmu = w * (2.0 - 12.0 * c + 12.0 * c * c) * grad[f.axis] - kappa * dlap;
+                    let want = match form {
+                        ForcingForm::MuGradPhi => mu * grad[f.axis],
+                        ForcingForm::PhiGradMu => -c * dmu,
+                    };
+                    worst[k] = worst[k].max((got - want).abs());
+                    scale[k] = scale[k].max(want.abs());
+                }
+            }
+            errors.push([worst[0] / scale[0], worst[1] / scale[1]]);
+        }
+        println!("{geometry:?}: relative max errors {errors:?}");
+        for (form, (coarse, fine)) in errors[0].iter().zip(&errors[1]).enumerate() {
+            assert!(*fine < 5e-3, "{geometry:?} form {form}: error {fine}");
+            // Second order: halving h divides the error by ≈ 4 (at least 3).
+            assert!(
+                coarse / fine > 3.0,
+                "{geometry:?} form {form}: {coarse} → {fine}"
+            );
+        }
+    }
+}
+
+fn run_in_pool(threads: usize) -> (Vec<u64>, Vec<u64>, Vec<u64>) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let ell = 1.0 / 64.0;
+        let mut sim = Setup {
+            domain: domain(Geometry::Axisymmetric, false),
+            wall: FlowBoundary::NoSlip,
+            roots: [8, 8],
+            n: 4,
+            max_level: 1,
+            model: binary_fluid(SIGMA, ell, 1e-4, 0.1),
+            forcing: ForcingForm::MuGradPhi,
+        }
+        .build(drop_at([0.0, 0.45], 0.2, ell), 2);
+        let faces = sim.grid().faces().to_vec();
+        for (u, f) in sim.velocity_mut().iter_mut().zip(&faces) {
+            *u = if f.axis == 1 {
+                1.0 - f.centre[0].powi(2)
+            } else {
+                0.0
+            };
+        }
+        sim.project_velocity().unwrap();
+        for _ in 0..6 {
+            sim.step().unwrap();
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (
+            bits(sim.velocity()),
+            bits(sim.pressure()),
+            bits(&sim.cell_field(0)),
+        )
+    })
+}
+
+#[test]
+fn coupled_steps_are_byte_identical_with_one_and_two_threads() {
+    assert_eq!(run_in_pool(1), run_in_pool(2));
+}
+
+#[test]
+fn a_non_finite_field_stops_the_run_naming_the_field() {
+    let ell = 1.0 / 32.0;
+    let mut sim = Setup {
+        domain: domain(Geometry::Cartesian, false),
+        wall: FlowBoundary::NoSlip,
+        roots: [2, 2],
+        n: 8,
+        max_level: 0,
+        model: binary_fluid(SIGMA, ell, 1e-4, 0.1),
+        forcing: ForcingForm::MuGradPhi,
+    }
+    .build(drop_at([0.5, 0.5], 0.25, ell), 0);
+    sim.step().unwrap();
+    sim.phase_mut().blocks_mut()[1].set(0, IVec([3, 4]), f64::NAN);
+    let e = sim.step().unwrap_err();
+    let text = e.to_string();
+    assert!(text.contains("`c`"), "{text}");
+    assert!(
+        matches!(e, CoupledError::Advection { .. } | CoupledError::Model(_)),
+        "{e:?}"
+    );
+}
+
+#[test]
+fn a_model_without_flow_is_rejected() {
+    let d = domain(Geometry::Cartesian, false);
+    let base = Forest::uniform(d, [2, 2], BlockLayout::new(8), 0).unwrap();
+    let phase =
+        Simulation::with_initial(CahnHilliard::default(), base, None, |_, out| out[0] = 0.5)
+            .unwrap();
+    let e = CoupledSimulation::new(
+        phase,
+        CoupledOptions::new(flow_boundaries(&d, FlowBoundary::NoSlip)),
+    )
+    .err()
+    .expect("an error");
+    assert!(matches!(e, CoupledError::BadInput(_)), "{e:?}");
+    assert!(e.to_string().contains("density"), "{e}");
+}

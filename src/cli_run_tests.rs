@@ -759,3 +759,49 @@ fn the_frames_velocity_gives_the_series_kinetic_energy() {
     assert!(max_u <= last[col("max_velocity")] * (1.0 + 1e-12));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_initial_velocity_is_projected_onto_the_divergence_free_fields() {
+    let dir = scratch("flow-initial");
+    std::fs::create_dir_all(&dir).unwrap();
+    let first_row = |name: &str, text: &str| {
+        let o = run_config(&dir, name, text, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let (header, rows) = csv_table(&dir.join(name).join("series.csv"));
+        let col = |c: &str| header.iter().position(|h| h == c).unwrap();
+        (rows[0][col("max_velocity")], rows[0][col("divergence")])
+    };
+    let start = |u: &str| {
+        SHORT_FLOW_RUN
+            .replace("max_steps = 8", "max_steps = 0")
+            .replace(
+                "surface_tension = 2.98",
+                &format!("surface_tension = 2.98\ninitial_velocity = {u}"),
+            )
+    };
+    // Periodic along z: a uniform u_z is divergence-free and stays whole.
+    let periodic = start("[0.0, 3.0]")
+        .replace("geometry = \"axisymmetric\"", "geometry = \"cartesian\"")
+        .replace(
+            "base_cells = [8, 8]",
+            "base_cells = [8, 8]\nboundary = [[\"wall\", \"wall\"], [\"periodic\", \"periodic\"]]",
+        )
+        .replace(
+            "boundary = [[\"symmetry\", \"free_slip\"], [\"no_slip\", \"free_slip\"]]\n",
+            "",
+        );
+    let (u, div) = first_row("periodic", &periodic);
+    assert!((u - 3.0).abs() <= 1e-12 * 3.0, "max |u| = {u}");
+    assert!(div <= 1e-12, "divergence {div}");
+    // Between impermeable bottom and top, a uniform u_z = ∇z is a discrete gradient
+    // on a uniform mesh (on an adapted one the composite gradient's tangential offset
+    // at coarse–fine faces breaks that): in a fluid of uniform density (the vapor
+    // made as dense as the rest) the projection, orthogonal in the ρ-weighted inner
+    // product, removes it to the pressure solver's tolerance.
+    let uniform = start("[0.0, 3.0]")
+        .replace("max_level = 2", "max_level = 0")
+        .replace("[initial]", "[params]\nrho_V = 8.9e3\n\n[initial]");
+    let (u, _) = first_row("walls", &uniform);
+    assert!(u <= 1e-6 * 3.0, "max |u| = {u} left of a gradient field");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -406,7 +406,8 @@ pub struct FlowConfig {
     #[serde(default)]
     pub surface_tension: Option<f64>,
     /// Uniform initial velocity `[u_r, u_z]` (or `[u_x, u_y]`) on every interior
-    /// face, m/s; the first projection makes it divergence-free. Default `[0, 0]`.
+    /// face, m/s, then projected onto the divergence-free fields (its normal
+    /// component vanishes on walls and the axis). Default `[0, 0]`.
     #[serde(default)]
     pub initial_velocity: [f64; 2],
 }

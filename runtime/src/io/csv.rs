@@ -2,7 +2,7 @@
 //! `total_<species>` for each conserved field, then `cells_level_<l>` for each level
 //! up to the deepest allowed; a coupled run adds the flow's `kinetic_energy`
 //! `Σ ½ ρ |u|² V` (per radian in axisymmetric geometry), `max_velocity` `max_f |u_f|`,
-//! `divergence` `‖V ⊙ D u‖₂` after the projection, and the last step's
+//! `divergence` `‖V ⊙ D u‖₂` of the projected velocity, and the last step's
 //! `viscous_iterations` and `pressure_iterations`. Each row is written whole and
 //! flushed.
 
@@ -27,7 +27,7 @@ pub struct FlowTotals {
     pub kinetic_energy: f64,
     /// `max_f |u_f|` over the velocity unknowns.
     pub max_velocity: f64,
-    /// `‖V ⊙ D u‖₂` after the last projection.
+    /// `‖V ⊙ D u‖₂` of the velocity (projected by the last step or regrid).
     pub divergence: f64,
     /// Iterations of the last viscous solve.
     pub viscous_iterations: usize,

@@ -420,8 +420,8 @@ pub fn cell_velocity<M: Model<2>>(sim: &CoupledSimulation<M>) -> Vec<f64> {
     out
 }
 
-/// The flow's CSV columns now (`divergence` and the iterations from the last step's
-/// report, zero before the first step).
+/// The flow's CSV columns now (the iterations from the last step's report, zero
+/// before the first step).
 fn flow_totals<M: Model<2>>(
     sim: &mut CoupledSimulation<M>,
     last: Option<&crate::flow::forest_projection::ForestStepReport>,
@@ -439,7 +439,7 @@ fn flow_totals<M: Model<2>>(
     FlowTotals {
         kinetic_energy,
         max_velocity,
-        divergence: last.map_or(0.0, |r| r.divergence_after),
+        divergence: sim.divergence_norm(),
         viscous_iterations: last.map_or(0, |r| r.viscous.iterations),
         pressure_iterations: last.map_or(0, |r| r.pressure.iterations),
     }
@@ -558,6 +558,7 @@ pub fn run_coupled<M: Model<2>>(
                 for (u, a) in sim.velocity_mut().iter_mut().zip(axes) {
                     *u = u0[a];
                 }
+                sim.project_velocity()?;
             }
             std::fs::create_dir_all(out_dir).map_err(io(out_dir))?;
             let csv =

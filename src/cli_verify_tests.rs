@@ -1,7 +1,8 @@
 //! `onsager verify flow` end to end at test size: the JSON report has exactly the
 //! documented structure, every check passes and its pass flag is its criterion
 //! applied to its figure (L2 error ≤ 1e-3, order within 2 ± 0.2, Couette error
-//! ≤ 1e-3, adapted-to-uniform Couette distance ≤ 1e-3 of the wall speed, Poiseuille
+//! ≤ 1e-3, static-drop pressure jump within 2 % and spurious capillary number ≤ 1e-4,
+//! adapted-to-uniform Couette distance ≤ 1e-3 of the wall speed, Poiseuille
 //! distance over the coarse discretisation error ≤ 1), `--case` selects a subset once per name, and an unknown case is refused
 //! with a message and a non-zero exit.
 
@@ -47,6 +48,10 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
             "poiseuille_pipe_l2",
             "poiseuille_pipe_order",
             "couette",
+            "static_drop_2d_jump",
+            "static_drop_2d_spurious",
+            "static_drop_axisymmetric_jump",
+            "static_drop_axisymmetric_spurious",
             "adapted_vs_uniform_couette",
             "adapted_vs_uniform_plane",
             "adapted_vs_uniform_pipe"
@@ -65,6 +70,12 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
         let pass = c["pass"].as_bool().expect("pass is a bool");
         let meets = if name.ends_with("_order") {
             (figure - 2.0).abs() <= 0.2
+        } else if name.starts_with("static_drop") && name.ends_with("_jump") {
+            // Relative error of the Laplace pressure jump.
+            (0.0..=0.02).contains(&figure)
+        } else if name.starts_with("static_drop") && name.ends_with("_spurious") {
+            // Spurious capillary number μ max|u| / σ.
+            (0.0..=1e-4).contains(&figure)
         } else if name == "adapted_vs_uniform_plane" || name == "adapted_vs_uniform_pipe" {
             // Distance to the uniform answer over the coarse discretisation error.
             (0.0..=1.0).contains(&figure)

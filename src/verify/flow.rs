@@ -51,6 +51,13 @@ pub const CASES: &[Case] = &[
         run: couette,
     },
     Case {
+        name: "static_drop",
+        summary: "BinaryFluid drop at rest, 2D and axisymmetric, on an adapted forest: \
+                  pressure jump within 2 % of σ/R and 2σ/R (σ from the 1D profile), spurious \
+                  μ max|u|/σ ≤ 1e-4 after 100 capillary times",
+        run: super::two_phase::static_drop,
+    },
+    Case {
         name: "adapted_vs_uniform",
         summary: "Couette and Poiseuille (standing in for the static drop until the coupled \
                   solver exists) on the adapted and the uniform forest agree to the \

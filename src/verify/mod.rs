@@ -7,6 +7,7 @@
 //! the command line lists, selects and runs exactly the registered cases.
 
 pub mod flow;
+pub mod two_phase;
 
 /// How large the resolutions of a case are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -62,13 +62,13 @@
 //! divergence-free to the solver tolerance on the new grid.
 
 use super::advection::{Advection, AdvectionError, AdvectionForm, Limiter};
-use super::forest_mac::{CompositeError, CompositeGrid, Slot};
+use super::forest_mac::{CompositeError, CompositeGrid, Form, Slot};
 use super::forest_projection::{
     ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport,
 };
 use super::mac::FlowBoundary;
 use super::timestep::{stable_step, Limit, StableStep, TimestepError, TimestepOptions};
-use crate::mesh::{fill_ghosts, BlockData, FaceData, Forest, IVec};
+use crate::mesh::{fill_ghosts, BlockData, BlockLayout, FaceData, Forest, IVec};
 use crate::model::{ForcingForm, Model, Point};
 use crate::solver::integrate::{step as integrate_step, Stages};
 use crate::solver::operators::{even_components, MAX_FIELDS};
@@ -363,6 +363,62 @@ impl Gathered {
     }
 }
 
+/// The per-leaf face velocities as fixed linear forms of the unknowns
+/// ([`CompositeGrid::faces_to_blocks`]'s values, built once per grid): every interior
+/// face of every leaf in (leaf, axis, face) order.
+struct FaceGather {
+    layout: BlockLayout<2>,
+    forms: Vec<Form>,
+}
+
+impl FaceGather {
+    fn new(grid: &CompositeGrid, forest: &Forest<2>) -> Self {
+        let layout = forest.layout();
+        let n = layout.n as i64;
+        let probe = FaceData::zeros(layout, 1);
+        let mut forms = Vec::new();
+        for key in forest.leaves() {
+            // The depth of a level-l leaf's cells, as in `CompositeGrid::from_forest`.
+            let depth = key.level + layout.n.trailing_zeros() as u8;
+            let first = [key.coords.0[0] * n, key.coords.0[1] * n];
+            for a in 0..2 {
+                for i in probe.interior_faces(a).iter() {
+                    forms.push(grid.velocity_form(
+                        a,
+                        depth,
+                        [first[0] + i.0[0], first[1] + i.0[1]],
+                    ));
+                }
+            }
+        }
+        Self { layout, forms }
+    }
+
+    /// One single-component [`FaceData`] per leaf of the velocity `u`.
+    fn blocks(&self, u: &[f64]) -> Vec<FaceData<2>> {
+        let per_leaf = self.forms.len() / self.leaves();
+        self.forms
+            .par_chunks(per_leaf)
+            .map(|forms| {
+                let mut fd = FaceData::zeros(self.layout, 1);
+                let mut k = 0;
+                for a in 0..2 {
+                    for i in fd.interior_faces(a).iter() {
+                        fd.set(0, a, i, forms[k].eval(u));
+                        k += 1;
+                    }
+                }
+                fd
+            })
+            .collect()
+    }
+
+    fn leaves(&self) -> usize {
+        let per_leaf = 2 * self.layout.n * (self.layout.n + 1);
+        self.forms.len() / per_leaf
+    }
+}
+
 /// The forces and coefficients of one state.
 struct Forcing {
     rho: Vec<f64>,
@@ -375,6 +431,7 @@ pub struct CoupledSimulation<M: Model<2>> {
     phase: Simulation<2, M>,
     options: CoupledOptions,
     grid: CompositeGrid,
+    gather: FaceGather,
     flow: ForestFlow,
     advection: Advection<2>,
     stages: Stages<2>,
@@ -412,6 +469,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
         phase.options.regrid_every = 0;
         let grid = CompositeGrid::from_forest(phase.forest(), options.boundary)?;
         let flow = ForestFlow::new(&grid, options.flow);
+        let gather = FaceGather::new(&grid, phase.forest());
         let advection =
             Advection::new(phase.forest(), options.limiter, AdvectionForm::Conservative);
         let stages = Stages::like(phase.blocks());
@@ -421,6 +479,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
             phase,
             options,
             grid,
+            gather,
             flow,
             advection,
             stages,
@@ -618,13 +677,17 @@ impl<M: Model<2>> CoupledSimulation<M> {
 
     /// The stable step now: the flow limits of the options and the model's own.
     pub fn stable_step(&mut self) -> Result<StableStep, CoupledError> {
+        let velocity = self.gather.blocks(&self.u);
+        self.stable_step_of(&velocity)
+    }
+
+    fn stable_step_of(&mut self, velocity: &[FaceData<2>]) -> Result<StableStep, CoupledError> {
         let model_dt = self.phase.next_dt()?;
-        let velocity = self.grid.faces_to_blocks(&self.u);
         let options = TimestepOptions {
             phase_field: Some(model_dt).filter(|dt| dt.is_finite()),
             ..self.options.timestep
         };
-        Ok(stable_step(self.phase.forest(), &velocity, &options)?)
+        Ok(stable_step(self.phase.forest(), velocity, &options)?)
     }
 
     /// Advect every model field by the face velocity `velocity` over `dt`.
@@ -661,7 +724,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
     pub fn step_limited(&mut self, dt_limit: f64) -> Result<CoupledStepReport, CoupledError> {
         let mut seconds = StepSeconds::default();
         let clock = Instant::now();
-        let limits = self.stable_step()?;
+        let velocity = self.gather.blocks(&self.u);
+        let limits = self.stable_step_of(&velocity)?;
         let (dt, binding) = if dt_limit < limits.dt {
             (dt_limit, Limit::Ceiling)
         } else {
@@ -674,7 +738,6 @@ impl<M: Model<2>> CoupledSimulation<M> {
         seconds.timestep = clock.elapsed().as_secs_f64();
 
         let clock = Instant::now();
-        let velocity = self.grid.faces_to_blocks(&self.u);
         self.advect(&velocity, dt)?;
         seconds.advection = clock.elapsed().as_secs_f64();
 
@@ -762,6 +825,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
             .collect();
         let p = carry_cells(&self.grid, &grid, &self.p);
         self.grid = grid;
+        self.gather = FaceGather::new(&self.grid, self.phase.forest());
         self.flow = ForestFlow::new(&self.grid, self.options.flow);
         self.advection = Advection::new(
             self.phase.forest(),
@@ -827,4 +891,57 @@ fn carry_cells(old: &CompositeGrid, new: &CompositeGrid, values: &[f64]) -> Vec<
             sum / volume
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{Boundary, Domain, Geometry, Mark};
+
+    #[test]
+    fn cached_face_gather_equals_faces_to_blocks_on_an_adapted_forest() {
+        for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
+            let domain = Domain {
+                lo: [0.0, 0.0],
+                hi: [1.0, 2.0],
+                boundaries: [
+                    match geometry {
+                        Geometry::Cartesian => [Boundary::Periodic; 2],
+                        Geometry::Axisymmetric => [Boundary::SymmetryAxis, Boundary::Wall],
+                    },
+                    [Boundary::Wall; 2],
+                ],
+                geometry,
+            };
+            let flow = [
+                match geometry {
+                    Geometry::Cartesian => [FlowBoundary::Periodic; 2],
+                    Geometry::Axisymmetric => [FlowBoundary::SymmetryAxis, FlowBoundary::NoSlip],
+                },
+                [FlowBoundary::NoSlip, FlowBoundary::FreeSlip],
+            ];
+            let mut forest = Forest::uniform(domain, [2, 4], BlockLayout::new(4), 0).unwrap();
+            for pick in [3usize, 5] {
+                let marks: Vec<Mark> = (0..forest.len())
+                    .map(|i| if i == pick { Mark::Refine } else { Mark::Keep })
+                    .collect();
+                forest = forest.adapt(&marks);
+            }
+            assert!(forest.max_level() == 2);
+            let grid = CompositeGrid::from_forest(&forest, flow).unwrap();
+            let u: Vec<f64> = (0..grid.velocity_len())
+                .map(|k| ((k * 7919) % 1013) as f64 / 1013.0 - 0.5)
+                .collect();
+            let fast = FaceGather::new(&grid, &forest).blocks(&u);
+            let slow = grid.faces_to_blocks(&u);
+            assert_eq!(fast.len(), slow.len());
+            for (f, s) in fast.iter().zip(&slow) {
+                for a in 0..2 {
+                    for i in f.interior_faces(a).iter() {
+                        assert_eq!(f.get(0, a, i).to_bits(), s.get(0, a, i).to_bits());
+                    }
+                }
+            }
+        }
+    }
 }

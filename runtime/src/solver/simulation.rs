@@ -338,9 +338,9 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
     }
 
     /// Field data for an update by an outer operator (advection by a flow, in
-    /// place): the interiors are the state; the cached automatic Δt is cleared.
+    /// place): the interiors are the state. Like a step of the model, this keeps the
+    /// cached automatic Δt for the rest of its `dt_every` steps.
     pub fn blocks_mut(&mut self) -> &mut [BlockData<D>] {
-        self.dt_auto = None;
         &mut self.blocks
     }
 

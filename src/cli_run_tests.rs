@@ -805,3 +805,85 @@ fn the_initial_velocity_is_projected_onto_the_divergence_free_fields() {
     assert!(u <= 1e-6 * 3.0, "max |u| = {u} left of a gradient field");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_generic_model_runs_coupled_and_its_heavy_drop_falls_straight_down() {
+    // The binary fluid (any model with density and viscosity runs coupled): a drop
+    // twice as dense as its surroundings, in a closed box under g = (0, −1).
+    let dir = scratch("flow-binary");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = r#"
+[domain]
+hi = [1.0, 1.0]
+base_cells = [16, 16]
+
+[time]
+t_end = 0.05
+
+[output]
+vtk_frames = 1
+
+[params]
+sigma = 0.1
+ell = 0.02
+M = 1e-3
+rho_1 = 2.0
+
+[flow]
+gravity = [0.0, -1.0]
+forcing = "phi_grad_mu"
+
+[initial]
+width = 0.08
+
+[[initial.shapes]]
+kind = "background"
+values = { c = 0.0 }
+
+[[initial.shapes]]
+kind = "sphere"
+centre = [0.5, 0.6]
+radius = 0.2
+values = { c = 1.0 }
+"#;
+    let cfg = dir.join("bf.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let o = onsager(&[
+        "run",
+        "binary-fluid",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let vtu = std::fs::read_to_string(out.join("fields_00001.vtu")).unwrap();
+    let (c, u, points) = (
+        vtu_array(&vtu, "c"),
+        vtu_array(&vtu, "u"),
+        vtu_array(&vtu, "Points"),
+    );
+    // The drop's momentum per unit density, Σ c u V (uniform cells: V drops out).
+    assert!(points.len() == 12 * c.len());
+    let (mut px, mut pz) = (0.0, 0.0);
+    for k in 0..c.len() {
+        px += c[k] * u[3 * k];
+        pz += c[k] * u[3 * k + 1];
+    }
+    assert!(pz < 0.0, "the heavy drop rises: Σ c u_z = {pz}");
+    // Mirror symmetry about x = ½ (set-up and mesh): no sideways drift.
+    assert!(
+        px.abs() <= 1e-8 * pz.abs(),
+        "Σ c u_x = {px} vs Σ c u_z = {pz}"
+    );
+    let (header, rows) = csv_table(&out.join("series.csv"));
+    let i = header.iter().position(|h| h == "total_c").unwrap();
+    let (first, last) = (rows[0][i], rows.last().unwrap()[i]);
+    assert!(
+        ((last - first) / first).abs() <= 1e-12,
+        "Σ c V: {first} → {last}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -54,7 +54,9 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
             "static_drop_axisymmetric_spurious",
             "adapted_vs_uniform_couette",
             "adapted_vs_uniform_plane",
-            "adapted_vs_uniform_pipe"
+            "adapted_vs_uniform_pipe",
+            "adapted_vs_uniform_drop_2d",
+            "adapted_vs_uniform_drop_axisymmetric"
         ]
     );
     for c in &cases {
@@ -76,7 +78,10 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
         } else if name.starts_with("static_drop") && name.ends_with("_spurious") {
             // Spurious capillary number μ max|u| / σ.
             (0.0..=1e-4).contains(&figure)
-        } else if name == "adapted_vs_uniform_plane" || name == "adapted_vs_uniform_pipe" {
+        } else if name == "adapted_vs_uniform_plane"
+            || name == "adapted_vs_uniform_pipe"
+            || name.starts_with("adapted_vs_uniform_drop")
+        {
             // Distance to the uniform answer over the coarse discretisation error.
             (0.0..=1.0).contains(&figure)
         } else {

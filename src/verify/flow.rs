@@ -20,11 +20,13 @@
 //! - `adapted_vs_uniform`: the same problem on the adapted forest and on the uniform
 //!   forest at the adapted forest's finest depth. Couette (strip layout, both layer
 //!   orders): `max |u_adapted − u_uniform| / U ≤ 1e-3` (`adapted_vs_uniform_couette`).
-//!   Poiseuille, plane and pipe, standing in for the static drop until the coupled
-//!   solver exists (patch layout, two levels): the relative L2 distance from the
+//!   Poiseuille, plane and pipe (patch layout, two levels): the relative L2 distance from the
 //!   adapted to the uniform answer is at most the discretisation error of the uniform
 //!   forest at the adapted forest's coarsest depth; the figure is their ratio, ≤ 1
-//!   (`adapted_vs_uniform_plane`, `adapted_vs_uniform_pipe`).
+//!   (`adapted_vs_uniform_plane`, `adapted_vs_uniform_pipe`). The static drop
+//!   ([`super::two_phase::adapted_vs_uniform_drop`]): the pressure jump on the adapted
+//!   forest against the uniform finest and coarsest (`adapted_vs_uniform_drop_2d`,
+//!   `adapted_vs_uniform_drop_axisymmetric`).
 
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::validation::{
@@ -59,9 +61,8 @@ pub const CASES: &[Case] = &[
     },
     Case {
         name: "adapted_vs_uniform",
-        summary: "Couette and Poiseuille (standing in for the static drop until the coupled \
-                  solver exists) on the adapted and the uniform forest agree to the \
-                  discretisation error",
+        summary: "Couette, Poiseuille and the static drop on the adapted and the uniform \
+                  forest agree to the discretisation error",
         run: adapted_vs_uniform,
     },
 ];
@@ -255,12 +256,13 @@ fn adapted_vs_uniform(size: Size) -> Result<CaseReport, String> {
             name: format!("adapted_vs_uniform_{label}"),
             figure: ratio,
             criterion: format!(
-                "Poiseuille {label} (stand-in for the static drop), patch layout n = {n}: \
+                "Poiseuille {label}, patch layout n = {n}: \
                  ‖u_adapted − u_uniform finest‖ / ‖u_uniform finest‖ ÷ (L2 error of the \
                  uniform coarsest) ≤ 1"
             ),
             pass: ratio <= 1.0,
         });
     }
+    super::two_phase::adapted_vs_uniform_drop(size, &mut report)?;
     Ok(report)
 }

@@ -181,22 +181,30 @@ impl DropSetup {
     }
 
     fn simulation(&self, mobility: f64) -> Result<CoupledSimulation<BinaryFluid>, String> {
+        self.simulation_on(mobility, None)
+    }
+
+    /// The drop on the adapted forest, or on the uniform forest of level `uniform`.
+    fn simulation_on(
+        &self,
+        mobility: f64,
+        uniform: Option<u8>,
+    ) -> Result<CoupledSimulation<BinaryFluid>, String> {
         let (domain, flow) = self.domain();
-        let base =
-            Forest::uniform(domain, [8, 8], BlockLayout::new(4), 0).map_err(|e| e.to_string())?;
-        let policy = RegridPolicy {
+        let base = Forest::uniform(domain, [8, 8], BlockLayout::new(4), uniform.unwrap_or(0))
+            .map_err(|e| e.to_string())?;
+        let policy = uniform.is_none().then_some(RegridPolicy {
             max_level: self.levels,
             band: [0.0, 1.0],
             gradient_threshold: Some(0.01),
             buffer: 2,
-        };
+        });
         let (centre, ell) = (self.centre(), self.ell);
-        let phase =
-            Simulation::with_initial(self.model(mobility)?, base, Some(policy), |x, out| {
-                let r = ((x[0] - centre[0]).powi(2) + (x[1] - centre[1]).powi(2)).sqrt();
-                out[0] = 0.5 * (1.0 + ((RADIUS - r) / (2.0 * ell)).tanh());
-            })
-            .map_err(|e| e.to_string())?;
+        let phase = Simulation::with_initial(self.model(mobility)?, base, policy, |x, out| {
+            let r = ((x[0] - centre[0]).powi(2) + (x[1] - centre[1]).powi(2)).sqrt();
+            out[0] = 0.5 * (1.0 + ((RADIUS - r) / (2.0 * ell)).tanh());
+        })
+        .map_err(|e| e.to_string())?;
         let mut options = CoupledOptions::new(flow);
         options.forcing = ForcingForm::MuGradPhi;
         options.timestep.surface_tension = Some(SIGMA);
@@ -277,15 +285,7 @@ struct DropFigures {
 
 fn run_drop(setup: &DropSetup, report: &mut CaseReport) -> Result<DropFigures, String> {
     let label = setup.label();
-    // The mobility whose Cahn–Hilliard limit equals the capillary one (Δt ∝ 1/M).
-    let mut probe = setup.simulation(1.0)?;
-    let limits: StableStep = probe.stable_step().map_err(|e| e.to_string())?;
-    let capillary = limits.limit(Limit::Capillary).ok_or("no capillary limit")?;
-    let phase_at_unit_mobility = limits
-        .limit(Limit::PhaseField)
-        .ok_or("no phase-field limit")?;
-    let mobility = phase_at_unit_mobility / capillary;
-    drop(probe);
+    let mobility = balanced_mobility(setup)?;
 
     let mut sim = setup.simulation(mobility)?;
     let model = &sim.phase().model;
@@ -379,6 +379,71 @@ fn run_drop(setup: &DropSetup, report: &mut CaseReport) -> Result<DropFigures, S
         jump_error,
         spurious,
     })
+}
+
+/// The mobility whose Cahn–Hilliard limit equals the capillary one (`Δt ∝ 1/M`).
+fn balanced_mobility(setup: &DropSetup) -> Result<f64, String> {
+    let mut probe = setup.simulation(1.0)?;
+    let limits: StableStep = probe.stable_step().map_err(|e| e.to_string())?;
+    let capillary = limits.limit(Limit::Capillary).ok_or("no capillary limit")?;
+    let phase_at_unit_mobility = limits
+        .limit(Limit::PhaseField)
+        .ok_or("no phase-field limit")?;
+    Ok(phase_at_unit_mobility / capillary)
+}
+
+/// The static drop on the adapted forest and on the uniform forests of its finest and
+/// of its coarsest level, 2D and axisymmetric, each run to the same time (20 steps of
+/// the adapted forest's first step): the pressure jump on the adapted forest must be
+/// closer to the uniform finest answer than the uniform coarsest one is (figure: the
+/// ratio of the two distances, ≤ 1). Adds its checks to `report`.
+pub fn adapted_vs_uniform_drop(size: Size, report: &mut CaseReport) -> Result<(), String> {
+    let (divisions, levels) = match size {
+        Size::Small => (8.0, 1),
+        Size::Full => (16.0, 2),
+    };
+    for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
+        let setup = DropSetup {
+            geometry,
+            ell: RADIUS / divisions,
+            levels,
+        };
+        let label = setup.label();
+        let mobility = balanced_mobility(&setup)?;
+        let t_end = 20.0
+            * setup
+                .simulation(mobility)?
+                .stable_step()
+                .map_err(|e| e.to_string())?
+                .dt;
+        let mut jumps = Vec::new();
+        for uniform in [None, Some(levels), Some(0)] {
+            let mut sim = setup.simulation_on(mobility, uniform)?;
+            sim.run_until(t_end, 1_000_000, |_, _| Ok(()))
+                .map_err(|e| e.to_string())?;
+            let p = sim.mechanical_pressure();
+            jumps.push((
+                pressure_jump(&sim, &p, setup.centre()),
+                sim.grid().cell_count(),
+            ));
+        }
+        let [(a, na), (f, nf), (c, nc)] = [jumps[0], jumps[1], jumps[2]];
+        let ratio = (a - f).abs() / (c - f).abs();
+        report.details.push(format!(
+            "static drop {label} at t = {t_end:.3e}: pressure jump adapted {a:.6} ({na} cells), \
+             uniform finest {f:.6} ({nf} cells), uniform coarsest {c:.6} ({nc} cells)"
+        ));
+        report.checks.push(Check {
+            name: format!("adapted_vs_uniform_drop_{label}"),
+            figure: ratio,
+            criterion: format!(
+                "static drop {label}, ℓ = R/{divisions}: |Δp_adapted − Δp_uniform finest| ÷ \
+                 |Δp_uniform coarsest − Δp_uniform finest| ≤ 1"
+            ),
+            pass: ratio <= 1.0,
+        });
+    }
+    Ok(())
 }
 
 /// The `static_drop` case (see the module documentation).

@@ -580,3 +580,31 @@ fn a_model_without_flow_is_rejected() {
     assert!(matches!(e, CoupledError::BadInput(_)), "{e:?}");
     assert!(e.to_string().contains("density"), "{e}");
 }
+
+#[test]
+fn density_and_viscosity_are_the_clipped_linear_laws_at_cells() {
+    let ell = 1.0 / 32.0;
+    let mut model = binary_fluid(SIGMA, ell, 1e-4, 0.1);
+    Model::<2>::set_param(&mut model, "rho_1", 3.0).unwrap();
+    Model::<2>::set_param(&mut model, "eta_1", 0.5).unwrap();
+    let mut sim = Setup {
+        domain: domain(Geometry::Axisymmetric, false),
+        wall: FlowBoundary::NoSlip,
+        roots: [2, 2],
+        n: 8,
+        max_level: 0,
+        model,
+        forcing: ForcingForm::MuGradPhi,
+    }
+    .build(drop_at([0.0, 0.5], 0.25, ell), 0);
+    for _ in 0..3 {
+        sim.step().unwrap();
+    }
+    let (c, rho, mu) = (sim.cell_field(0), sim.density(), sim.viscosity());
+    assert!(c.iter().any(|&c| c > 0.99) && c.iter().any(|&c| c < 0.01));
+    for k in 0..c.len() {
+        let clipped = c[k].clamp(0.0, 1.0);
+        assert!((rho[k] - (1.0 + 2.0 * clipped)).abs() <= 1e-14 * rho[k]);
+        assert!((mu[k] - (0.1 + 0.4 * clipped)).abs() <= 1e-14 * mu[k]);
+    }
+}

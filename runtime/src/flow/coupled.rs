@@ -557,16 +557,32 @@ impl<M: Model<2>> CoupledSimulation<M> {
         cells_of(&self.grid, self.phase.forest(), self.phase.blocks(), k)
     }
 
-    /// Density `ρ` on `grid().cells()`.
-    pub fn density(&mut self) -> Vec<f64> {
-        let g = Gathered::new(&mut self.phase, &self.grid);
-        g.coefficients(&self.phase.model, &self.grid).0
+    /// Density `ρ` on `grid().cells()` (the model's density reads field values only).
+    pub fn density(&self) -> Vec<f64> {
+        self.values_only()
+            .coefficients(&self.phase.model, &self.grid)
+            .0
     }
 
-    /// Viscosity `μ` on `grid().cells()`.
-    pub fn viscosity(&mut self) -> Vec<f64> {
-        let g = Gathered::new(&mut self.phase, &self.grid);
-        g.coefficients(&self.phase.model, &self.grid).1
+    /// Viscosity `μ` on `grid().cells()` (the model's viscosity reads field values
+    /// only).
+    pub fn viscosity(&self) -> Vec<f64> {
+        self.values_only()
+            .coefficients(&self.phase.model, &self.grid)
+            .1
+    }
+
+    /// The cell values of the fields, gradients and potentials zero: enough for the
+    /// density and viscosity, which the DSL forbids to read gradients.
+    fn values_only(&self) -> Gathered {
+        let n = self.phase.n_fields();
+        let zero = || vec![0.0; self.grid.cell_count()];
+        Gathered {
+            value: (0..n).map(|k| self.cell_field(k)).collect(),
+            grad: (0..n).map(|_| [zero(), zero()]).collect(),
+            potential: (0..n).map(|_| zero()).collect(),
+            grad_potential: (0..n).map(|_| [zero(), zero()]).collect(),
+        }
     }
 
     /// The body force at every velocity unknown: the model's capillary force in the

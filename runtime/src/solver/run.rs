@@ -423,7 +423,7 @@ pub fn cell_velocity<M: Model<2>>(sim: &CoupledSimulation<M>) -> Vec<f64> {
 /// The flow's CSV columns now (the iterations from the last step's report, zero
 /// before the first step).
 fn flow_totals<M: Model<2>>(
-    sim: &mut CoupledSimulation<M>,
+    sim: &CoupledSimulation<M>,
     last: Option<&crate::flow::forest_projection::ForestStepReport>,
 ) -> FlowTotals {
     let u = cell_velocity(sim);
@@ -622,7 +622,7 @@ pub fn run_coupled<M: Model<2>>(
         checkpoint::write_with(&ckpt_path, sim.phase(), Some(&flow)).map_err(io(&ckpt_path))
     };
     if resume.is_none() {
-        let row = flow_totals(&mut sim, None);
+        let row = flow_totals(&sim, None);
         csv.write_with(&sim.phase().totals(), &row)
             .map_err(io(&csv_path))?;
         if frames > 0 {
@@ -675,7 +675,7 @@ pub fn run_coupled<M: Model<2>>(
         let at_frame = frames > 0 && next_frame <= frames && sim.time() >= target;
         let every = config.output.csv_every;
         if at_frame || (every > 0 && step.is_multiple_of(every)) || sim.time() >= t_end {
-            let row = flow_totals(&mut sim, Some(&report.flow));
+            let row = flow_totals(&sim, Some(&report.flow));
             csv.write_with(&sim.phase().totals(), &row)
                 .map_err(io(&csv_path))?;
         }

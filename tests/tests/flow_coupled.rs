@@ -179,9 +179,8 @@ fn drop_spurious_velocity_in_both_forms_is_small_and_decays() {
     // The initial tanh profile is not the discrete equilibrium (μ varies across the
     // interface): spurious currents are driven by the non-gradient part of the
     // discrete force and die out as Cahn–Hilliard makes μ uniform. Measured: both
-    // forms peak at capillary number 6.6e-4 and fall to 5.9e-5 after 120 steps,
-    // identically (on a uniform grid the forms differ by the discrete gradient
-    // G(cμ), see `flow::coupled`).
+    // forms peak at capillary number 6.6e-4 and fall to 5.9e-5 after 120 steps (on a
+    // uniform grid the forms differ by the discrete gradient G(cμ), see below).
     let (ell, radius, eta) = (1.0 / 32.0, 0.25, 0.1);
     for forcing in [ForcingForm::PhiGradMu, ForcingForm::MuGradPhi] {
         let mut sim = Setup {
@@ -210,6 +209,46 @@ fn drop_spurious_velocity_in_both_forms_is_small_and_decays() {
             "{forcing:?}: {last:e} has not decayed from {peak:e}"
         );
     }
+}
+
+#[test]
+fn the_forms_agree_on_a_uniform_grid_up_to_the_pressure_lag() {
+    // Between cells of one depth, μ_f (G c)_f + c_f (G μ)_f = (G cμ)_f exactly (face
+    // means arithmetic): the forms differ by a discrete gradient. The incremental
+    // pressure absorbs it up to its change over one step, G((cμ)ⁿ − (cμ)ⁿ⁻¹), which
+    // the implicit viscous step sees before the projection: measured 9.0e-6 of
+    // max|u| after 15 steps, the same with solver tolerances 1e-7 and 1e-10.
+    let (ell, eta) = (1.0 / 32.0, 0.1);
+    let velocities: Vec<Vec<f64>> = [ForcingForm::PhiGradMu, ForcingForm::MuGradPhi]
+        .into_iter()
+        .map(|forcing| {
+            let mut sim = Setup {
+                domain: domain(Geometry::Cartesian, false),
+                wall: FlowBoundary::NoSlip,
+                roots: [8, 8],
+                n: 4,
+                max_level: 0,
+                model: binary_fluid(SIGMA, ell, 1e-5, eta),
+                forcing,
+            }
+            .build(drop_at([0.5, 0.5], 0.3, ell), 0);
+            for _ in 0..15 {
+                sim.step().unwrap();
+            }
+            sim.velocity().to_vec()
+        })
+        .collect();
+    let scale = max_abs(&velocities[1]);
+    let distance = velocities[0]
+        .iter()
+        .zip(&velocities[1])
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(eta * scale / SIGMA < 1e-3, "spurious capillary number");
+    assert!(
+        distance <= 1e-4 * scale,
+        "forms differ by {distance:e}, max|u| {scale:e}"
+    );
 }
 
 #[test]

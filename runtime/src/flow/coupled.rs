@@ -42,10 +42,12 @@
 //!
 //! Both hold with the same accuracy. Between cells of one depth the face means are
 //! arithmetic, and `c₊μ₊ − c₋μ₋ = ½(c₊+c₋)(μ₊−μ₋) + ½(μ₊+μ₋)(c₊−c₋)` makes the two
-//! forms differ by the exact discrete gradient `G(Σ ψ μ_ψ)`: on a uniform grid they
-//! give the same velocity to round-off whatever the state (measured in
-//! `tests/flow_coupled.rs`); only coarse–fine faces (length-weighted means) tell them
-//! apart. What differs between the forms is the pressure:
+//! forms differ by the exact discrete gradient `G(Σ ψ μ_ψ)` (coarse–fine faces, with
+//! length-weighted means, break the identity): on a uniform grid the pressure
+//! absorbs it, up to its change over one step, which the implicit viscous step sees
+//! before the projection (the forms' velocities differ by 9e-6 of `max|u|` after 15
+//! steps of a drop, `tests/flow_coupled.rs`). What differs between the forms is the
+//! pressure:
 //! with `MuGradPhi`, `p = P + f` with `P` the mechanical pressure and `f` the
 //! free-energy density, with `PhiGradMu`, `p = P + f − Σ ψ μ_ψ` (from
 //! `Σ μ_ψ ∇ψ = ∇·(f I − Σ ∇ψ ⊗ ∂f/∂∇ψ)` and `μ∇ψ = ∇(μψ) − ψ∇μ`);
@@ -89,7 +91,9 @@ pub struct CoupledOptions {
     /// Solver tolerances and the momentum limiter.
     pub flow: ForestFlowOptions,
     /// The flow limits of the step (CFL, capillary, ceiling); the model's own stable
-    /// step is added as [`Limit::PhaseField`].
+    /// step is added as [`Limit::PhaseField`]. The capillary limit needs the caller's
+    /// `surface_tension` and density range `rho` (they are the model's parameters, whose
+    /// names the coupling does not know).
     pub timestep: TimestepOptions,
     /// The limiter of the advected model fields.
     pub limiter: Limiter,

@@ -256,6 +256,15 @@ fn cases() -> Vec<ModelCase> {
             scales: double_well_scales,
         },
         ModelCase {
+            name: "binary-fluid",
+            hand: hand!(hand::binary_fluid::HandBinaryFluid),
+            sample: |rng| (vec![rng.gen_range(-0.2..1.2)], 3.0, 3.0, 3.0),
+            zero_default: 1.0,
+            // The clipped density and viscosity: both sides of c = 0 are sampled.
+            branch: Some(|v| v[0] >= 0.0),
+            scales: binary_fluid_scales,
+        },
+        ModelCase {
             name: "allen-cahn",
             hand: hand!(hand::allen_cahn::HandAllenCahn),
             sample: |rng| (vec![rng.gen_range(-0.2..1.2)], 3.0, 3.0, 3.0),
@@ -339,6 +348,19 @@ fn double_well_scales(p: &dyn Fn(&str) -> f64, v: &[f64], g: f64, gm: f64) -> Sc
         conserved_flux: p("M").abs() * gm * 4.0,
         density: 0.0,
         viscosity: 0.0,
+    }
+}
+
+fn binary_fluid_scales(p: &dyn Fn(&str) -> f64, v: &[f64], g: f64, gm: f64) -> Scales {
+    let (sigma, ell) = (p("sigma").abs(), p("ell").abs());
+    let (w, kappa) = (3.0 * sigma / ell, 6.0 * sigma * ell);
+    Scales {
+        energy: w * 10.0 * (1.0 + v[0].abs()).powi(4) + kappa * g * g * 4.0,
+        gradient_flux: kappa * g * 4.0,
+        onsager: p("M").abs(),
+        conserved_flux: p("M").abs() * gm * 4.0,
+        density: 2.0 * (p("rho_0").abs() + p("rho_1").abs()),
+        viscosity: 2.0 * (p("eta_0").abs() + p("eta_1").abs()),
     }
 }
 

@@ -10,6 +10,7 @@
 
 pub mod allen_cahn;
 pub mod anisotropic;
+pub mod binary_fluid;
 pub mod cahn_hilliard;
 pub mod dissolutive_wetting;
 pub mod wbm;

@@ -11,6 +11,7 @@
 //! ([`validation`]).
 
 pub mod advection;
+pub mod diagnostics;
 pub mod direct;
 pub mod forest_mac;
 pub mod forest_multigrid;

@@ -8,7 +8,7 @@
 //! damped cosine; the Rayleigh and Lamb frequencies against hand values.
 
 use onsager_runtime::flow::diagnostics::{
-    self as diag, centroid, half_contour, lamb_frequency, mean_velocity, period_from_crossings,
+    self as diag, centroid, half_contour, quadrupole, lamb_frequency, mean_velocity, period_from_crossings,
     period_from_extrema, phase_volume, rayleigh_frequency,
 };
 use onsager_runtime::flow::forest_mac::CompositeGrid;
@@ -428,4 +428,38 @@ fn diagnostics_are_deterministic() {
     assert_eq!(a, b);
     assert_eq!(a.circularity().to_bits(), b.circularity().to_bits());
     assert_eq!(centroid(&g, &c), centroid(&g, &c));
+}
+
+/// `∫₀^∞ ρ^k c dρ` of the tanh step at `ρ = 1` of width `λ` (in `ρ`):
+/// `1/(k + 1) + kπ²λ²/6 + O(λ⁴)` (the profile's odd first moment, as above).
+fn radial_moment(k: i32, lambda: f64) -> f64 {
+    1.0 / (k + 1) as f64 + k as f64 * PI * PI * lambda * lambda / 6.0
+}
+
+#[test]
+fn quadrupole_of_ellipse_and_spheroid() {
+    // In the coordinates x = aρ cos θ, y = bρ sin θ the field is c(ρ) of width
+    // λ = ℓ/min(a, b), so ∫ c(x² − y²) / ∫ c = ((a² − b²)/2) ∫cρ³/∫cρ.
+    let (a, b) = (ELLIPSE.a, ELLIPSE.b);
+    let lambda = ELL / a.min(b);
+    let exact = 0.5 * (a * a - b * b) * radial_moment(3, lambda) / radial_moment(1, lambda);
+    for (name, g) in grids(Geometry::Cartesian, ELLIPSE) {
+        let q = quadrupole(&g, &field(&g, ELLIPSE), ELLIPSE.centre);
+        assert!(rel(q, exact) < 2e-3, "{name}: {q} vs {exact}");
+        let qc = quadrupole(&g, &field(&g, CIRCLE), CIRCLE.centre);
+        assert!(qc.abs() < 2e-3 * exact, "{name}: circle {qc}");
+    }
+    // Spheroid (a on r, b on z): ⟨2z² − r²⟩ = (2b²/3 − 2a²/3) ∫cρ⁴/∫cρ².
+    let s = Ellipse {
+        centre: [0.0, 0.95],
+        a: 0.22,
+        b: 0.3,
+    };
+    let lambda = ELL / s.a;
+    let exact = 2.0 * (s.b * s.b - s.a * s.a) / 3.0 * radial_moment(4, lambda)
+        / radial_moment(2, lambda);
+    for (name, g) in grids(Geometry::Axisymmetric, s) {
+        let q = quadrupole(&g, &field(&g, s), s.centre);
+        assert!(rel(q, exact) < 2e-3, "{name}: {q} vs {exact}");
+    }
 }

@@ -37,6 +37,28 @@ pub fn centroid(grid: &CompositeGrid, c: &[f64]) -> [f64; 2] {
     [mx[0] / m, mx[1] / m]
 }
 
+/// The quadrupole deformation `∫ c q dV / ∫ c dV` about `centre`, `d = x − centre`:
+/// Cartesian `q = d₀² − d₁²` (for `r = R(1 + ε cos 2θ)`, `R²ε + O(ε²)`), axisymmetric
+/// `q = 2d_z² − d_r²` (`= 2ρ²P₂(cos θ)`; for `r = R(1 + ε P₂(cos θ))`,
+/// `(6/7)R²ε + O(ε²)`). Zero for a circle or a sphere; linear in a small mode-2
+/// amplitude, so its oscillation is the mode's.
+pub fn quadrupole(grid: &CompositeGrid, c: &[f64], centre: [f64; 2]) -> f64 {
+    assert_eq!(c.len(), grid.cell_count(), "one value per cell");
+    let (mut m, mut mq) = (0.0, 0.0);
+    for (k, &ck) in c.iter().enumerate() {
+        let w = ck * grid.cell_volume(k);
+        let x = grid.cell_centre(k);
+        let d = [x[0] - centre[0], x[1] - centre[1]];
+        let q = match grid.geometry {
+            Geometry::Cartesian => d[0] * d[0] - d[1] * d[1],
+            Geometry::Axisymmetric => 2.0 * d[1] * d[1] - d[0] * d[0],
+        };
+        m += w;
+        mq += w * q;
+    }
+    mq / m
+}
+
 /// The face velocities `u` (in `grid.faces()` order) at the cell centres: per axis
 /// the mean of the cell's low-side and high-side normal velocity, a side's value
 /// being the area-weighted mean of the faces on it (two fine faces on a coarse–fine

@@ -34,7 +34,21 @@ fn cases_json(args: &[&str]) -> Vec<serde_json::Value> {
 
 #[test]
 fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
-    let cases = cases_json(&["verify", "flow", "--size", "small", "--json"]);
+    // The steady cases; the dynamic ones (drop_oscillation, rising_bubble) are judged
+    // at full size and tested for convergence at test size in verify::dynamics.
+    let cases = cases_json(&[
+        "verify",
+        "flow",
+        "--size",
+        "small",
+        "--json",
+        "--case",
+        "poiseuille",
+        "--case",
+        "couette",
+        "--case",
+        "adapted_vs_uniform",
+    ]);
     let names: Vec<&str> = cases
         .iter()
         .map(|c| c["name"].as_str().expect("name is a string"))

@@ -8,8 +8,8 @@
 //! damped cosine; the Rayleigh and Lamb frequencies against hand values.
 
 use onsager_runtime::flow::diagnostics::{
-    self as diag, centroid, half_contour, quadrupole, lamb_frequency, mean_velocity, period_from_crossings,
-    period_from_extrema, phase_volume, rayleigh_frequency,
+    self as diag, centroid, half_contour, lamb_frequency, mean_velocity, period_from_crossings,
+    period_from_extrema, phase_volume, quadrupole, rayleigh_frequency,
 };
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::mac::FlowBoundary;
@@ -456,8 +456,8 @@ fn quadrupole_of_ellipse_and_spheroid() {
         b: 0.3,
     };
     let lambda = ELL / s.a;
-    let exact = 2.0 * (s.b * s.b - s.a * s.a) / 3.0 * radial_moment(4, lambda)
-        / radial_moment(2, lambda);
+    let exact =
+        2.0 * (s.b * s.b - s.a * s.a) / 3.0 * radial_moment(4, lambda) / radial_moment(2, lambda);
     for (name, g) in grids(Geometry::Axisymmetric, s) {
         let q = quadrupole(&g, &field(&g, s), s.centre);
         assert!(rel(q, exact) < 2e-3, "{name}: {q} vs {exact}");

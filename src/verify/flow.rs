@@ -57,6 +57,8 @@ pub const CASES: &[Case] = &[
                   discretisation error",
         run: adapted_vs_uniform,
     },
+    super::dynamics::DROP_OSCILLATION,
+    super::dynamics::RISING_BUBBLE,
 ];
 
 /// The composite grid of `channel` with `layout` and blocks of `n × n` cells.

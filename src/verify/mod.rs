@@ -6,6 +6,7 @@
 //! name, a one-line summary and a function from the [`Size`] to its [`CaseReport`];
 //! the command line lists, selects and runs exactly the registered cases.
 
+pub mod dynamics;
 pub mod flow;
 
 /// How large the resolutions of a case are.

@@ -547,13 +547,12 @@ fn parabola_vertex(t: [f64; 3], v: [f64; 3]) -> f64 {
     0.5 * (t[0] + t[1]) - f01 / (2.0 * f012)
 }
 
-/// The period from the spacing of the interior extrema of `values(times)`: an
-/// extremum is confirmed once the signal has moved `swing` away from it (hysteresis,
-/// so sampling noise below `swing` makes no extra extremum), its time refined by the
-/// parabola through the three samples around it; an extremum at the first or last
-/// sample is not used. The successive extrema of `m + A e^{−γt} cos(ωt + φ)` are
-/// exactly `π/ω` apart. `None` with fewer than three extrema (one period).
-pub fn period_from_extrema(times: &[f64], values: &[f64], swing: f64) -> Option<Period> {
+/// The times of the interior extrema of `values(times)`, in order: an extremum is
+/// confirmed once the signal has moved `swing` away from it (hysteresis, so sampling
+/// noise below `swing` makes no extra extremum), its time refined by the parabola
+/// through the three samples around it; an extremum at the first or last sample is
+/// left out.
+pub fn extremum_times(times: &[f64], values: &[f64], swing: f64) -> Vec<f64> {
     assert_eq!(times.len(), values.len(), "one value per time");
     #[derive(Clone, Copy, PartialEq)]
     enum Seek {
@@ -581,7 +580,7 @@ pub fn period_from_extrema(times: &[f64], values: &[f64], swing: f64) -> Option<
             imax = i;
         }
     }
-    let events: Vec<f64> = found
+    found
         .into_iter()
         .filter(|&i| i > 0 && i + 1 < values.len())
         .map(|i| {
@@ -590,8 +589,15 @@ pub fn period_from_extrema(times: &[f64], values: &[f64], swing: f64) -> Option<
                 [values[i - 1], values[i], values[i + 1]],
             )
         })
-        .collect();
-    spacing(events)
+        .collect()
+}
+
+/// The period from the spacing of the interior extrema of `values(times)`
+/// ([`extremum_times`], [`period_from_events`]). The successive extrema of
+/// `m + A e^{−γt} cos(ωt + φ)` are exactly `π/ω` apart. `None` with fewer than three
+/// extrema (one period).
+pub fn period_from_extrema(times: &[f64], values: &[f64], swing: f64) -> Option<Period> {
+    spacing(extremum_times(times, values, swing))
 }
 
 /// The period from the crossings of the time-weighted mean (trapezoid rule) of
@@ -614,6 +620,13 @@ pub fn period_from_crossings(times: &[f64], values: &[f64]) -> Option<Period> {
             events.push(times[i - 1] + a / (a - b) * (times[i] - times[i - 1]));
         }
     }
+    spacing(events)
+}
+
+/// The period from successive half-period events (extrema or crossings, in order):
+/// twice their mean spacing over an even number of half-periods (the last event
+/// dropped if needed); `None` with fewer than three.
+pub fn period_from_events(events: Vec<f64>) -> Option<Period> {
     spacing(events)
 }
 

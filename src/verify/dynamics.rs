@@ -1,0 +1,649 @@
+//! Capillary dynamics of the `BinaryFluid` model coupled to the flow
+//! (`flow::coupled`), against theory and a benchmark, with the body diagnostics of
+//! `flow::diagnostics`:
+//!
+//! - `drop_oscillation`: a drop of radius `R` perturbed in mode 2 at rest,
+//!   `r(θ) = R(1 + ε cos 2θ)` (2D) or `R(1 + ε P₂(cos θ))` (axisymmetric, `θ` from
+//!   the axis), oscillates with Rayleigh's `ω² = 6σ/((ρ_i + ρ_o)R³)` (2D, `n = 2`) or
+//!   Lamb's `ω² = 24σ/(R³(3ρ_i + 2ρ_o))` (3D), `R` the equal-volume radius. The signal
+//!   is the quadrupole moment of `c` (linear in the mode amplitude), the period the
+//!   mean spacing of its extrema over two periods. The drop sits at the corner of a
+//!   quarter (2D) or a half meridian (axisymmetric) domain whose sides through its
+//!   centre are free-slip walls, exact symmetry planes of the mode; the far walls
+//!   (free-slip) are at `4R`, where the outer flow of mode 2 (`∝ r^{−2}` in 2D,
+//!   `r^{−3}` in 3D) has decayed to `(1/4)⁴` resp. `(1/4)⁵` of its value at the
+//!   interface. One check per geometry: `T_measured / T_theory` within 1 ± 0.05.
+//! - `rising_bubble`: Hysing et al. (2009) test case 1, `c = 1` the bubble
+//!   (`ρ₁ = 100`, `μ₁ = 1`) in the liquid `c = 0` (`ρ₀ = 1000`, `μ₀ = 10`), `σ = 24.5`,
+//!   `g = 0.98`, `[0, 1] × [0, 2]`, no-slip top and bottom, free-slip sides, bubble
+//!   `R = 0.25` at `(0.5, 0.5)`, to `t = 3`. Three checks against the reference, each
+//!   within 2 %: the largest rise velocity `∫ c u_y / ∫ c`, the smallest circularity of
+//!   the `c = ½` contour, the centroid height `∫ c y / ∫ c` at `t = 3`.
+//!
+//! Choices (the reasons are in the constants' documentation): the interface length
+//! `ℓ` in cells, the Cahn–Hilliard mobility `M` from the diffusive relaxation time of
+//! the interface, viscosities of the drop small enough that viscous damping leaves
+//! the period unchanged to well under 1 %.
+
+use onsager_models::BinaryFluid;
+use onsager_runtime::flow::coupled::{CoupledOptions, CoupledSimulation, CoupledStepReport};
+use onsager_runtime::flow::diagnostics::{
+    self as diag, extremum_times, hysing, lamb_frequency, period_from_crossings,
+    period_from_events, rayleigh_frequency,
+};
+use onsager_runtime::flow::mac::FlowBoundary;
+use onsager_runtime::flow::timestep::Limit;
+use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
+use onsager_runtime::solver::Simulation;
+use onsager_runtime::Model;
+use std::collections::BTreeMap;
+use std::f64::consts::PI;
+
+use super::{Case, CaseReport, Check, Size};
+
+/// The `drop_oscillation` case for the flow registry.
+pub const DROP_OSCILLATION: Case = Case {
+    name: "drop_oscillation",
+    summary: "a BinaryFluid drop perturbed in mode 2 at rest, 2D and axisymmetric: its period \
+              against Rayleigh's and Lamb's within 5 %",
+    run: drop_oscillation,
+};
+
+/// The `rising_bubble` case for the flow registry.
+pub const RISING_BUBBLE: Case = Case {
+    name: "rising_bubble",
+    summary: "Hysing et al. (2009) test case 1 with BinaryFluid: largest rise velocity, \
+              smallest circularity and final centroid within 2 % of the reference",
+    run: rising_bubble,
+};
+
+/// What bound the steps of a run and where its time went.
+#[derive(Clone, Debug, Default)]
+pub struct RunStats {
+    /// Steps per binding limit, in [`Limit::ALL`] order.
+    pub binding: BTreeMap<Limit, u64>,
+    /// Wall-clock seconds: advection, model, forcing, viscous, pressure.
+    pub seconds: [f64; 5],
+    /// Viscous and pressure solver iterations, summed.
+    pub iterations: [usize; 2],
+}
+
+impl RunStats {
+    fn add(&mut self, r: &CoupledStepReport) {
+        *self.binding.entry(r.binding).or_default() += 1;
+        let s = &r.seconds;
+        for (t, v) in
+            self.seconds
+                .iter_mut()
+                .zip([s.advection, s.model, s.forcing, s.viscous, s.pressure])
+        {
+            *t += v;
+        }
+        self.iterations[0] += r.flow.viscous.iterations;
+        self.iterations[1] += r.flow.pressure.iterations;
+    }
+
+    /// One line: the binding limits and the split of the time.
+    pub fn summary(&self) -> String {
+        let binding: Vec<String> = self
+            .binding
+            .iter()
+            .map(|(l, n)| format!("{} {n}", l.name()))
+            .collect();
+        let s = self.seconds;
+        format!(
+            "binding: {}; seconds: advection {:.1}, model {:.1}, forcing {:.1}, viscous {:.1}, \
+             pressure {:.1}; iterations viscous {}, pressure {}",
+            binding.join(", "),
+            s[0],
+            s[1],
+            s[2],
+            s[3],
+            s[4],
+            self.iterations[0],
+            self.iterations[1]
+        )
+    }
+}
+
+/// Parameters of the binary fluid by name.
+fn binary_fluid(params: &[(&str, f64)]) -> Result<BinaryFluid, String> {
+    let mut m = BinaryFluid::default();
+    for &(name, v) in params {
+        Model::<2>::set_param(&mut m, name, v).map_err(|e| format!("{name}: {e}"))?;
+    }
+    Ok(m)
+}
+
+/// The tanh profile `c = ½[1 + tanh(d/(2ℓ))]` at signed distance `d` (inside > 0).
+fn profile(d: f64, ell: f64) -> f64 {
+    0.5 * (1.0 + (d / (2.0 * ell)).tanh())
+}
+
+// ---------------------------------------------------------------------------
+// drop_oscillation
+
+/// Drop radius (before the perturbation).
+const DROP_RADIUS: f64 = 0.3;
+/// Side of the square domain, `R/0.3`: the outer flow of mode 2 decays as `r^{−3}`
+/// (2D; `r^{−4}` in 3D), so the far walls change the outer fluid's kinetic energy by
+/// `≈ 0.3⁴ ≈ 1 %`, and the frequency by that times `ρ_o/(ρ_i + ρ_o) = 1/11`: 0.1 %.
+const DROP_DOMAIN: f64 = 1.0;
+/// Surface tension.
+const DROP_SIGMA: f64 = 1.0;
+/// Density of the drop (`c = 1`).
+const DROP_RHO: f64 = 1.0;
+/// Density of the surrounding fluid (`c = 0`): ten times lighter.
+const OUTER_RHO: f64 = 0.1;
+/// Kinematic viscosity `ν` of both fluids. Lamb's irrotational damping rate of
+/// mode 2 is `γ = 5ν/R²` (3D; `4ν/R²` in 2D), which shifts the frequency by
+/// `γ²/(2ω²) ≈ 1e-7`; the boundary-layer correction at the interface between two
+/// viscous fluids (Miller & Scriven 1968, Prosperetti 1980) is `O(√(ν/(ωR²)))`
+/// relative, `≈ 3e-3` here: the period is the inviscid one to well under 1 %.
+const DROP_NU: f64 = 2e-5;
+/// Initial mode-2 amplitude `ε` (the nonlinear frequency shift is `O(ε²)`).
+const DROP_EPSILON: f64 = 0.04;
+
+/// A drop-oscillation run.
+#[derive(Clone, Copy, Debug)]
+pub struct DropSetup {
+    /// 2D (Cartesian) or axisymmetric.
+    pub geometry: Geometry,
+    /// Cells per domain side (uniform).
+    pub cells: usize,
+    /// Interface length `ℓ` in cells.
+    pub ell_cells: f64,
+    /// Cahn–Hilliard mobility.
+    pub mobility: f64,
+    /// Periods (of the theory) to run.
+    pub periods: f64,
+    /// Largest step, if below the stable one.
+    pub dt_ceiling: Option<f64>,
+}
+
+/// What a drop-oscillation run measured.
+#[derive(Clone, Debug)]
+pub struct DropResult {
+    /// Theory's period.
+    pub period_theory: f64,
+    /// Period from the extrema of the quadrupole moment.
+    pub period_extrema: Option<f64>,
+    /// The times of the extrema (the start first).
+    pub extrema: Vec<f64>,
+    /// Period from its mean crossings.
+    pub period_crossings: Option<f64>,
+    /// Steps taken.
+    pub steps: u64,
+    /// The quadrupole moment at the start and at the end.
+    pub amplitude: [f64; 2],
+    /// Binding limits and time.
+    pub stats: RunStats,
+}
+
+/// The equal-volume radius of `r(θ)` (2D: `(1/2π)∮ r² dθ`; 3D: `½∫ r³ sin θ dθ`), by
+/// the midpoint rule on 20 000 points.
+fn equal_volume_radius(geometry: Geometry, r: impl Fn(f64) -> f64) -> f64 {
+    let n = 20_000;
+    match geometry {
+        Geometry::Cartesian => {
+            let h = 2.0 * PI / n as f64;
+            let m: f64 = (0..n).map(|i| r((i as f64 + 0.5) * h).powi(2)).sum::<f64>() * h;
+            (m / (2.0 * PI)).sqrt()
+        }
+        Geometry::Axisymmetric => {
+            let h = PI / n as f64;
+            let m: f64 = (0..n)
+                .map(|i| {
+                    let t = (i as f64 + 0.5) * h;
+                    r(t).powi(3) * t.sin()
+                })
+                .sum::<f64>()
+                * h;
+            (0.5 * m).cbrt()
+        }
+    }
+}
+
+/// Run one drop oscillation.
+pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
+    let geometry = setup.geometry;
+    let h = DROP_DOMAIN / setup.cells as f64;
+    let ell = setup.ell_cells * h;
+    let eps = DROP_EPSILON;
+    let shape = move |t: f64| match geometry {
+        Geometry::Cartesian => DROP_RADIUS * (1.0 + eps * (2.0 * t).cos()),
+        Geometry::Axisymmetric => DROP_RADIUS * (1.0 + eps * diag::legendre(2, t.cos())),
+    };
+    let radius = equal_volume_radius(geometry, shape);
+    let omega = match geometry {
+        Geometry::Cartesian => rayleigh_frequency(2, DROP_SIGMA, radius, DROP_RHO, OUTER_RHO),
+        Geometry::Axisymmetric => lamb_frequency(2, DROP_SIGMA, radius, DROP_RHO, OUTER_RHO),
+    };
+    let period_theory = 2.0 * PI / omega;
+
+    let (boundaries, flow) = match geometry {
+        Geometry::Cartesian => ([[Boundary::Wall; 2]; 2], [[FlowBoundary::FreeSlip; 2]; 2]),
+        Geometry::Axisymmetric => (
+            [
+                [Boundary::SymmetryAxis, Boundary::Wall],
+                [Boundary::Wall, Boundary::Wall],
+            ],
+            [
+                [FlowBoundary::SymmetryAxis, FlowBoundary::FreeSlip],
+                [FlowBoundary::FreeSlip, FlowBoundary::FreeSlip],
+            ],
+        ),
+    };
+    let domain = Domain {
+        lo: [0.0, 0.0],
+        hi: [DROP_DOMAIN; 2],
+        boundaries,
+        geometry,
+    };
+    let (roots, n) = blocks_for(setup.cells)?;
+    let forest =
+        Forest::uniform(domain, [roots; 2], BlockLayout::new(n), 0).map_err(|e| e.to_string())?;
+    let model = binary_fluid(&[
+        ("sigma", DROP_SIGMA),
+        ("ell", ell),
+        ("M", setup.mobility),
+        ("rho_0", OUTER_RHO),
+        ("rho_1", DROP_RHO),
+        ("eta_0", OUTER_RHO * DROP_NU),
+        ("eta_1", DROP_RHO * DROP_NU),
+    ])?;
+    let phase = Simulation::with_initial(model, forest, None, move |x, out| {
+        let rho = x[0].hypot(x[1]);
+        // θ from axis 0 (2D) or from the z axis (axisymmetric).
+        let t = match geometry {
+            Geometry::Cartesian => x[1].atan2(x[0]),
+            Geometry::Axisymmetric => x[0].atan2(x[1]),
+        };
+        out[0] = profile(shape(t) - rho, ell);
+    })
+    .map_err(|e| e.to_string())?;
+    let mut options = CoupledOptions::new(flow);
+    options.timestep.surface_tension = Some(DROP_SIGMA);
+    options.timestep.rho = [OUTER_RHO, DROP_RHO];
+    options.timestep.ceiling = setup.dt_ceiling;
+    let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
+
+    let centre = [0.0, 0.0];
+    let q0 = diag::quadrupole(sim.grid(), &sim.cell_field(0), centre);
+    let mut times = vec![0.0];
+    let mut signal = vec![q0];
+    let t_end = setup.periods * period_theory;
+    let mut stats = RunStats::default();
+    sim.run_until(t_end, u64::MAX, |s, r| {
+        stats.add(r);
+        times.push(s.time());
+        signal.push(diag::quadrupole(s.grid(), &s.cell_field(0), centre));
+        Ok(())
+    })
+    .map_err(|e| e.to_string())?;
+    // Extrema count once the signal has turned back by a fifth of its initial
+    // amplitude: far above the step-to-step noise, far below the damped amplitude.
+    // The start, at rest, is the first extremum; one detected within the first
+    // quarter period is the same one (the profile relaxes in the first steps).
+    let swing = 0.2 * q0.abs();
+    let events: Vec<f64> = std::iter::once(0.0)
+        .chain(
+            extremum_times(&times, &signal, swing)
+                .into_iter()
+                .filter(|&t| t > 0.25 * period_theory),
+        )
+        .collect();
+    Ok(DropResult {
+        period_theory,
+        period_extrema: period_from_events(events.clone()).map(|p| p.period),
+        extrema: events,
+        period_crossings: period_from_crossings(&times, &signal).map(|p| p.period),
+        steps: sim.step_count(),
+        amplitude: [q0, *signal.last().expect("the initial sample")],
+        stats,
+    })
+}
+
+/// Root blocks per side and cells per block for `cells` cells per side: blocks of
+/// 16 to 40 cells, an even count.
+fn blocks_for(cells: usize) -> Result<(usize, usize), String> {
+    (1..=cells)
+        .filter(|r| cells.is_multiple_of(*r))
+        .map(|r| (r, cells / r))
+        .find(|&(_, n)| n <= 40 && n.is_multiple_of(2))
+        .ok_or_else(|| format!("no block size for {cells} cells per side"))
+}
+
+/// Periods of the theory run: the start and four more extrema (two periods) for a
+/// measured period up to 8 % longer, with the swing that confirms the last one.
+const DROP_PERIODS: f64 = 2.4;
+
+/// Interface length of the drop in cells: `ℓ = h`, so the `tanh` profile spans
+/// `4.4ℓ ≈ 4.4` cells (10–90 %). The period error measured here falls with `h` at
+/// `ℓ = h` (2D: 22 %, 14 %, 9.4 %, 5.8 % at R/h = 4.8, 7.2, 9.6, 19.2), so it is
+/// dominated by `ℓ/R` and `h/R` together; at a fixed `h` a thinner `ℓ = 0.75 h` did
+/// not converge monotonically (7 % at R/h = 7.2, 13 % at 9.6).
+const DROP_ELL_CELLS: f64 = 1.0;
+
+/// The Cahn–Hilliard mobility of the drop runs at `cells` per side: the diffusive
+/// relaxation time of the interface `ℓ³/(3σM)` (from `W = 3σ/ℓ`, `κ = 6σℓ`) held at
+/// a fifth of the period (the period measured at R/h = 9.6 changes by 1 % for `M`
+/// from 1e-6 to 1e-4).
+fn drop_mobility(cells: usize) -> f64 {
+    let ell = DROP_ELL_CELLS * DROP_DOMAIN / cells as f64;
+    let period = 2.0 * PI / rayleigh_frequency(2, DROP_SIGMA, DROP_RADIUS, DROP_RHO, OUTER_RHO);
+    ell.powi(3) / (3.0 * DROP_SIGMA * 0.2 * period)
+}
+
+/// The `drop_oscillation` case.
+pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
+    // Full: R/h = 14.4; R/h = 19.2 (64 cells) measured 5.8 % in 2D but takes over
+    // 2 minutes per geometry here.
+    let cells = match size {
+        Size::Small => 24,
+        Size::Full => 48,
+    };
+    let mut report = CaseReport::default();
+    for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
+        let label = match geometry {
+            Geometry::Cartesian => "2d",
+            Geometry::Axisymmetric => "axisymmetric",
+        };
+        let setup = DropSetup {
+            geometry,
+            cells,
+            ell_cells: DROP_ELL_CELLS,
+            mobility: drop_mobility(cells),
+            periods: DROP_PERIODS,
+            dt_ceiling: None,
+        };
+        let r = drop_run(setup)?;
+        let measured = r.period_extrema.ok_or_else(|| {
+            format!("{label}: fewer than three extrema of the quadrupole moment in {DROP_PERIODS} periods")
+        })?;
+        let ratio = measured / r.period_theory;
+        report.details.push(format!(
+            "{label} h = R/{} ({} steps, ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from \
+             extrema (at {}), {} from crossings, theory {:.5}; quadrupole {:.3e} → {:.3e}; {}",
+            cells as f64 * DROP_RADIUS / DROP_DOMAIN,
+            r.steps,
+            setup.ell_cells,
+            setup.mobility,
+            r.extrema
+                .iter()
+                .map(|t| format!("{t:.4}"))
+                .collect::<Vec<_>>()
+                .join(", "),
+            r.period_crossings
+                .map_or("none".to_string(), |p| format!("{p:.5}")),
+            r.period_theory,
+            r.amplitude[0],
+            r.amplitude[1],
+            r.stats.summary(),
+        ));
+        report.checks.push(Check {
+            name: format!("drop_oscillation_{label}"),
+            figure: ratio,
+            criterion: format!(
+                "measured period over {}'s mode-2 period within 1 ± 0.05 (ε = {DROP_EPSILON}, \
+                 ρ_i/ρ_o = {}, ν = {DROP_NU:e})",
+                match geometry {
+                    Geometry::Cartesian => "Rayleigh",
+                    Geometry::Axisymmetric => "Lamb",
+                },
+                DROP_RHO / OUTER_RHO
+            ),
+            pass: (ratio - 1.0).abs() <= 0.05,
+        });
+    }
+    Ok(report)
+}
+
+// ---------------------------------------------------------------------------
+// rising_bubble
+
+/// A rising-bubble run.
+#[derive(Clone, Copy, Debug)]
+pub struct BubbleSetup {
+    /// Cells per unit length (uniform; the domain is `cells × 2 cells`).
+    pub cells: usize,
+    /// Interface length in cells.
+    pub ell_cells: f64,
+    /// Cahn–Hilliard mobility.
+    pub mobility: f64,
+    /// End time.
+    pub t_end: f64,
+}
+
+/// What a rising-bubble run measured.
+#[derive(Clone, Debug)]
+pub struct BubbleResult {
+    /// Largest rise velocity and its time.
+    pub max_rise_velocity: (f64, f64),
+    /// Smallest circularity and its time.
+    pub min_circularity: (f64, f64),
+    /// Centroid height at the end.
+    pub final_centroid: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Binding limits and time.
+    pub stats: RunStats,
+}
+
+/// Run the bubble.
+pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
+    let h = 1.0 / setup.cells as f64;
+    let ell = setup.ell_cells * h;
+    let domain = Domain {
+        lo: hysing::LO,
+        hi: hysing::HI,
+        boundaries: [[Boundary::Wall; 2]; 2],
+        geometry: Geometry::Cartesian,
+    };
+    let (roots, n) = blocks_for(setup.cells)?;
+    let forest = Forest::uniform(domain, [roots, 2 * roots], BlockLayout::new(n), 0)
+        .map_err(|e| e.to_string())?;
+    let model = binary_fluid(&[
+        ("sigma", hysing::SIGMA),
+        ("ell", ell),
+        ("M", setup.mobility),
+        ("rho_0", hysing::RHO_LIQUID),
+        ("rho_1", hysing::RHO_BUBBLE),
+        ("eta_0", hysing::MU_LIQUID),
+        ("eta_1", hysing::MU_BUBBLE),
+    ])?;
+    let phase = Simulation::with_initial(model, forest, None, move |x, out| {
+        let d = hysing::RADIUS - (x[0] - hysing::CENTRE[0]).hypot(x[1] - hysing::CENTRE[1]);
+        out[0] = profile(d, ell);
+    })
+    .map_err(|e| e.to_string())?;
+    let mut options = CoupledOptions::new([[FlowBoundary::FreeSlip; 2], [FlowBoundary::NoSlip; 2]]);
+    options.gravity = [0.0, -hysing::GRAVITY];
+    options.timestep.surface_tension = Some(hysing::SIGMA);
+    options.timestep.rho = [hysing::RHO_BUBBLE, hysing::RHO_LIQUID];
+    let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
+
+    let mut samples: Vec<(f64, f64, f64, f64)> = Vec::new();
+    let sample = |s: &CoupledSimulation<BinaryFluid>| {
+        let c = s.cell_field(0);
+        let g = s.grid();
+        (
+            s.time(),
+            diag::mean_velocity(g, &c, s.velocity())[1],
+            diag::circularity(g, &c),
+            diag::centroid(g, &c)[1],
+        )
+    };
+    samples.push(sample(&sim));
+    let mut stats = RunStats::default();
+    sim.run_until(setup.t_end, u64::MAX, |s, r| {
+        stats.add(r);
+        samples.push(sample(s));
+        Ok(())
+    })
+    .map_err(|e| e.to_string())?;
+    let max_v = samples
+        .iter()
+        .map(|s| (s.1, s.0))
+        .fold(
+            (f64::NEG_INFINITY, 0.0),
+            |a, b| if b.0 > a.0 { b } else { a },
+        );
+    let min_c = samples
+        .iter()
+        .map(|s| (s.2, s.0))
+        .fold((f64::INFINITY, 0.0), |a, b| if b.0 < a.0 { b } else { a });
+    Ok(BubbleResult {
+        max_rise_velocity: max_v,
+        min_circularity: min_c,
+        final_centroid: samples.last().expect("the initial sample").3,
+        steps: sim.step_count(),
+        stats,
+    })
+}
+
+/// Interface length of the bubble in cells (`ℓ = h`: the profile spans about four
+/// cells).
+const BUBBLE_ELL_CELLS: f64 = 1.0;
+
+/// The Cahn–Hilliard mobility of the bubble at `cells` per unit length: the
+/// largest for which the explicit Cahn–Hilliard step does not bind below Brackbill's
+/// capillary step `√(ρ̄h³/(2πσ))`. The model solver's stable step for `M κ ∇⁴`
+/// (`κ = 6σℓ`) measured here is `≈ 0.025 h⁴/(Mκ)` (h = 1/32, `M = 2e-6`: steps of
+/// 2.5e-3); 0.02 leaves a margin. More mobility relaxes the profile faster (at
+/// h = 1/32, `M = 2e-6` rises 5 % faster than `1e-7`) but then costs four times the
+/// steps.
+fn bubble_mobility(cells: usize) -> f64 {
+    let h = 1.0 / cells as f64;
+    let ell = BUBBLE_ELL_CELLS * h;
+    let kappa = 6.0 * hysing::SIGMA * ell;
+    let rho_mean = 0.5 * (hysing::RHO_BUBBLE + hysing::RHO_LIQUID);
+    let capillary = (rho_mean * h.powi(3) / (2.0 * PI * hysing::SIGMA)).sqrt();
+    0.02 * h.powi(4) / (kappa * capillary)
+}
+
+/// The `rising_bubble` case.
+pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
+    // Full: h = 1/48 (R/h = 12), what runs in about 2 minutes here.
+    let cells = match size {
+        Size::Small => 16,
+        Size::Full => 48,
+    };
+    let setup = BubbleSetup {
+        cells,
+        ell_cells: BUBBLE_ELL_CELLS,
+        mobility: bubble_mobility(cells),
+        t_end: hysing::T_END,
+    };
+    let r = bubble_run(setup)?;
+    let mut report = CaseReport::default();
+    report.details.push(format!(
+        "h = 1/{cells} ({} steps, ℓ = {} h, M = {:e}): max rise velocity {:.4} at t = {:.3}, \
+         min circularity {:.4} at t = {:.3}, centroid y(3) = {:.4}; {}",
+        r.steps,
+        setup.ell_cells,
+        setup.mobility,
+        r.max_rise_velocity.0,
+        r.max_rise_velocity.1,
+        r.min_circularity.0,
+        r.min_circularity.1,
+        r.final_centroid,
+        r.stats.summary()
+    ));
+    for (name, figure, reference, what) in [
+        (
+            "rising_bubble_velocity",
+            r.max_rise_velocity.0,
+            hysing::MAX_RISE_VELOCITY,
+            "largest rise velocity",
+        ),
+        (
+            "rising_bubble_circularity",
+            r.min_circularity.0,
+            hysing::MIN_CIRCULARITY,
+            "smallest circularity",
+        ),
+        (
+            "rising_bubble_centroid",
+            r.final_centroid,
+            hysing::FINAL_CENTROID_Y,
+            "centroid height at t = 3",
+        ),
+    ] {
+        report.checks.push(Check {
+            name: name.to_string(),
+            figure,
+            criterion: format!(
+                "{what} within 2 % of Hysing et al. (2009) test case 1, {reference}, at h = 1/{cells}"
+            ),
+            pass: (figure / reference - 1.0).abs() <= 0.02,
+        });
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    //! The cases at test size: what holds there is convergence toward the theory and
+    //! the benchmark from the smaller to the larger of two coarse resolutions (the
+    //! issue's criteria are judged at full size by `onsager verify flow`).
+    use super::*;
+
+    fn drop_error(geometry: Geometry, cells: usize) -> f64 {
+        let r = drop_run(DropSetup {
+            geometry,
+            cells,
+            ell_cells: DROP_ELL_CELLS,
+            mobility: drop_mobility(cells),
+            periods: DROP_PERIODS,
+            dt_ceiling: None,
+        })
+        .unwrap();
+        let p = r.period_extrema.expect("two periods of extrema");
+        // The crossings of the mean give the same period to the sampling and the
+        // drift of the mean.
+        let q = r.period_crossings.expect("crossings");
+        assert!((p / q - 1.0).abs() < 0.05, "extrema {p} vs crossings {q}");
+        (p / r.period_theory - 1.0).abs()
+    }
+
+    #[test]
+    fn drop_period_approaches_rayleigh_from_24_to_32_cells() {
+        let coarse = drop_error(Geometry::Cartesian, 24);
+        let fine = drop_error(Geometry::Cartesian, 32);
+        assert!(
+            fine < coarse,
+            "period error {fine} at 32 cells, {coarse} at 24"
+        );
+    }
+
+    #[test]
+    fn bubble_approaches_the_hysing_reference_from_16_to_32_cells() {
+        let run = |cells| {
+            bubble_run(BubbleSetup {
+                cells,
+                ell_cells: BUBBLE_ELL_CELLS,
+                mobility: bubble_mobility(cells),
+                t_end: hysing::T_END,
+            })
+            .unwrap()
+        };
+        let (coarse, fine) = (run(16), run(32));
+        let errors = |r: &BubbleResult| {
+            [
+                (r.max_rise_velocity.0 / hysing::MAX_RISE_VELOCITY - 1.0).abs(),
+                (r.min_circularity.0 / hysing::MIN_CIRCULARITY - 1.0).abs(),
+                (r.final_centroid / hysing::FINAL_CENTROID_Y - 1.0).abs(),
+            ]
+        };
+        let (ec, ef) = (errors(&coarse), errors(&fine));
+        for k in 0..3 {
+            assert!(
+                ef[k] < ec[k],
+                "figure {k}: error {} at 32 cells, {} at 16",
+                ef[k],
+                ec[k]
+            );
+        }
+    }
+}

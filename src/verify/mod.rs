@@ -8,6 +8,7 @@
 
 pub mod dynamics;
 pub mod flow;
+pub mod two_phase;
 
 /// How large the resolutions of a case are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -48,6 +48,8 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
         "--case",
         "couette",
         "--case",
+        "static_drop",
+        "--case",
         "adapted_vs_uniform",
     ]);
     let names: Vec<&str> = cases

@@ -363,7 +363,7 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
         })?;
         let ratio = measured / r.period_theory;
         report.details.push(format!(
-            "{label} h = R/{} ({} steps, ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from \
+            "{label} h = R/{:.1} ({} steps, ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from \
              extrema (at {}), {} from crossings, theory {:.5}; quadrupole {:.3e} → {:.3e}; {}",
             cells as f64 * DROP_RADIUS / DROP_DOMAIN,
             r.steps,
@@ -502,9 +502,12 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
     })
 }
 
-/// Interface length of the bubble in cells (`ℓ = h`: the profile spans about four
-/// cells).
-const BUBBLE_ELL_CELLS: f64 = 1.0;
+/// Interface length of the bubble in cells: `ℓ = h/2` (the profile spans about
+/// 2.2 cells, 10–90 %). The error against the reference is dominated by `ℓ/R`, not by
+/// `h`: at h = 1/32 the largest rise velocity is 0.188 with `ℓ = h` and 0.223 with
+/// `ℓ = h/2`; with `ℓ = h` it converges at first order in `ℓ = h` (0.143, 0.188,
+/// 0.207 at h = 1/16, 1/32, 1/48).
+const BUBBLE_ELL_CELLS: f64 = 0.5;
 
 /// The Cahn–Hilliard mobility of the bubble at `cells` per unit length: the
 /// largest for which the explicit Cahn–Hilliard step does not bind below Brackbill's
@@ -524,7 +527,7 @@ fn bubble_mobility(cells: usize) -> f64 {
 
 /// The `rising_bubble` case.
 pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
-    // Full: h = 1/48 (R/h = 12), what runs in about 2 minutes here.
+    // Full: h = 1/48 (R/h = 12), about a minute here.
     let cells = match size {
         Size::Small => 16,
         Size::Full => 48,
@@ -538,7 +541,7 @@ pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
     let r = bubble_run(setup)?;
     let mut report = CaseReport::default();
     report.details.push(format!(
-        "h = 1/{cells} ({} steps, ℓ = {} h, M = {:e}): max rise velocity {:.4} at t = {:.3}, \
+        "h = 1/{cells} ({} steps, ℓ = {} h, M = {:.3e}): max rise velocity {:.4} at t = {:.3}, \
          min circularity {:.4} at t = {:.3}, centroid y(3) = {:.4}; {}",
         r.steps,
         setup.ell_cells,

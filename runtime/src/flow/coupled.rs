@@ -42,10 +42,12 @@
 //!
 //! Both hold with the same accuracy. Between cells of one depth the face means are
 //! arithmetic, and `c₊μ₊ − c₋μ₋ = ½(c₊+c₋)(μ₊−μ₋) + ½(μ₊+μ₋)(c₊−c₋)` makes the two
-//! forms differ by the exact discrete gradient `G(Σ ψ μ_ψ)`: on a uniform grid they
-//! give the same velocity to round-off whatever the state (measured in
-//! `tests/flow_coupled.rs`); only coarse–fine faces (length-weighted means) tell them
-//! apart. What differs between the forms is the pressure:
+//! forms differ by the exact discrete gradient `G(Σ ψ μ_ψ)` (coarse–fine faces, with
+//! length-weighted means, break the identity): on a uniform grid the pressure
+//! absorbs it, up to its change over one step, which the implicit viscous step sees
+//! before the projection (the forms' velocities differ by 9e-6 of `max|u|` after 15
+//! steps of a drop, `tests/flow_coupled.rs`). What differs between the forms is the
+//! pressure:
 //! with `MuGradPhi`, `p = P + f` with `P` the mechanical pressure and `f` the
 //! free-energy density, with `PhiGradMu`, `p = P + f − Σ ψ μ_ψ` (from
 //! `Σ μ_ψ ∇ψ = ∇·(f I − Σ ∇ψ ⊗ ∂f/∂∇ψ)` and `μ∇ψ = ∇(μψ) − ψ∇μ`);
@@ -89,7 +91,9 @@ pub struct CoupledOptions {
     /// Solver tolerances and the momentum limiter.
     pub flow: ForestFlowOptions,
     /// The flow limits of the step (CFL, capillary, ceiling); the model's own stable
-    /// step is added as [`Limit::PhaseField`].
+    /// step is added as [`Limit::PhaseField`]. The capillary limit needs the caller's
+    /// `surface_tension` and density range `rho` (they are the model's parameters, whose
+    /// names the coupling does not know).
     pub timestep: TimestepOptions,
     /// The limiter of the advected model fields.
     pub limiter: Limiter,
@@ -557,16 +561,32 @@ impl<M: Model<2>> CoupledSimulation<M> {
         cells_of(&self.grid, self.phase.forest(), self.phase.blocks(), k)
     }
 
-    /// Density `ρ` on `grid().cells()`.
-    pub fn density(&mut self) -> Vec<f64> {
-        let g = Gathered::new(&mut self.phase, &self.grid);
-        g.coefficients(&self.phase.model, &self.grid).0
+    /// Density `ρ` on `grid().cells()` (the model's density reads field values only).
+    pub fn density(&self) -> Vec<f64> {
+        self.values_only()
+            .coefficients(&self.phase.model, &self.grid)
+            .0
     }
 
-    /// Viscosity `μ` on `grid().cells()`.
-    pub fn viscosity(&mut self) -> Vec<f64> {
-        let g = Gathered::new(&mut self.phase, &self.grid);
-        g.coefficients(&self.phase.model, &self.grid).1
+    /// Viscosity `μ` on `grid().cells()` (the model's viscosity reads field values
+    /// only).
+    pub fn viscosity(&self) -> Vec<f64> {
+        self.values_only()
+            .coefficients(&self.phase.model, &self.grid)
+            .1
+    }
+
+    /// The cell values of the fields, gradients and potentials zero: enough for the
+    /// density and viscosity, which the DSL forbids to read gradients.
+    fn values_only(&self) -> Gathered {
+        let n = self.phase.n_fields();
+        let zero = || vec![0.0; self.grid.cell_count()];
+        Gathered {
+            value: (0..n).map(|k| self.cell_field(k)).collect(),
+            grad: (0..n).map(|_| [zero(), zero()]).collect(),
+            potential: (0..n).map(|_| zero()).collect(),
+            grad_potential: (0..n).map(|_| [zero(), zero()]).collect(),
+        }
     }
 
     /// The body force at every velocity unknown: the model's capillary force in the

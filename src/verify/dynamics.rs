@@ -10,9 +10,10 @@
 //!   mean spacing of its extrema over two periods. The drop sits at the corner of a
 //!   quarter (2D) or a half meridian (axisymmetric) domain whose sides through its
 //!   centre are free-slip walls, exact symmetry planes of the mode; the far walls
-//!   (free-slip) are at `4R`, where the outer flow of mode 2 (`∝ r^{−2}` in 2D,
-//!   `r^{−3}` in 3D) has decayed to `(1/4)⁴` resp. `(1/4)⁵` of its value at the
-//!   interface. One check per geometry: `T_measured / T_theory` within 1 ± 0.05.
+//!   (free-slip) are at `R/0.3 ≈ 3.3R`, where the outer velocity of mode 2 (potential
+//!   `∝ r^{−2}` in 2D, `r^{−3}` in 3D) has decayed to `0.3³` resp. `0.3⁴` of its value
+//!   at the interface. One check per geometry: `T_measured / T_theory` within
+//!   1 ± 0.05.
 //! - `rising_bubble`: Hysing et al. (2009) test case 1, `c = 1` the bubble
 //!   (`ρ₁ = 100`, `μ₁ = 1`) in the liquid `c = 0` (`ρ₀ = 1000`, `μ₀ = 10`), `σ = 24.5`,
 //!   `g = 0.98`, `[0, 1] × [0, 2]`, no-slip top and bottom, free-slip sides, bubble
@@ -139,7 +140,7 @@ const OUTER_RHO: f64 = 0.1;
 /// mode 2 is `γ = 5ν/R²` (3D; `4ν/R²` in 2D), which shifts the frequency by
 /// `γ²/(2ω²) ≈ 1e-7`; the boundary-layer correction at the interface between two
 /// viscous fluids (Miller & Scriven 1968, Prosperetti 1980) is `O(√(ν/(ωR²)))`
-/// relative, `≈ 3e-3` here: the period is the inviscid one to well under 1 %.
+/// relative, `≈ 4e-3` here: the period is the inviscid one to well under 1 %.
 const DROP_NU: f64 = 2e-5;
 /// Initial mode-2 amplitude `ε` (the nonlinear frequency shift is `O(ε²)`).
 const DROP_EPSILON: f64 = 0.04;

@@ -668,8 +668,9 @@ pub fn lamb_frequency(n: u32, sigma: f64, radius: f64, rho_inner: f64, rho_outer
 /// bubble dynamics", Int. J. Numer. Meth. Fluids 60:1259–1288, test case 1. The
 /// set-up (domain, bubble, boundary conditions, the ratios 10 and the definitions of
 /// circularity, centroid and mean velocity) as on the FeatFlow benchmark pages
-/// (featflow.de/en/benchmarks/cfdbenchmarking/bubble); the reference figures are the
-/// paper's Table (group TP2D values quoted by the project's issue brief).
+/// (featflow.de/en/benchmarks/cfdbenchmarking/bubble, checked); the reference figures
+/// are those the project's task brief quotes from the paper (not found in the
+/// searchable sources here: re-check against the paper's table).
 pub mod hysing {
     /// Density of the liquid `ρ₁`.
     pub const RHO_LIQUID: f64 = 1000.0;

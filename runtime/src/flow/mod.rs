@@ -12,6 +12,7 @@
 
 pub mod advection;
 pub mod coupled;
+pub mod diagnostics;
 pub mod direct;
 pub mod forest_mac;
 pub mod forest_multigrid;

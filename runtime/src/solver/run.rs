@@ -181,6 +181,30 @@ pub const CHECKPOINT_NAME: &str = "checkpoint.bin";
 /// ParaView collection of the VTK frames.
 pub const PVD_NAME: &str = "fields.pvd";
 
+/// Frames at `t_end · k / frames`, `k = 0..=frames`: the interval, and on a resumed run
+/// the `.pvd` entries an earlier invocation wrote (times up to `now`) and the next frame.
+fn frame_schedule(
+    frames: u64,
+    t_end: f64,
+    resumed: bool,
+    now: f64,
+) -> (f64, Vec<(f64, String)>, u64) {
+    let interval = if frames > 0 {
+        t_end / frames as f64
+    } else {
+        f64::INFINITY
+    };
+    let mut pvd = Vec::new();
+    let mut next_frame = 0u64;
+    if frames > 0 && resumed {
+        while next_frame <= frames && (next_frame as f64) * interval <= now {
+            pvd.push((next_frame as f64 * interval, frame_name(next_frame)));
+            next_frame += 1;
+        }
+    }
+    (interval, pvd, next_frame)
+}
+
 fn frame_name(k: u64) -> String {
     format!("fields_{k:05}.vtu")
 }
@@ -231,20 +255,8 @@ pub fn run<const D: usize, M: Model<D>>(
         }
     };
     let frames = config.output.vtk_frames;
-    let interval = if frames > 0 {
-        t_end / frames as f64
-    } else {
-        f64::INFINITY
-    };
-    let mut pvd: Vec<(f64, String)> = Vec::new();
-    let mut next_frame = 0u64;
-    if frames > 0 && resume.is_some() {
-        // The frames an earlier invocation wrote: those at times up to now.
-        while next_frame <= frames && (next_frame as f64) * interval <= sim.time() {
-            pvd.push((next_frame as f64 * interval, frame_name(next_frame)));
-            next_frame += 1;
-        }
-    }
+    let (interval, mut pvd, mut next_frame) =
+        frame_schedule(frames, t_end, resume.is_some(), sim.time());
     let mut vtk_files = Vec::new();
     let write_frame =
         |sim: &Simulation<D, M>, k: u64, pvd: &mut Vec<(f64, String)>, files: &mut Vec<PathBuf>| {
@@ -567,20 +579,8 @@ pub fn run_coupled<M: Model<2>>(
         }
     };
     let frames = config.output.vtk_frames;
-    let interval = if frames > 0 {
-        t_end / frames as f64
-    } else {
-        f64::INFINITY
-    };
-    let mut pvd: Vec<(f64, String)> = Vec::new();
-    let mut next_frame = 0u64;
-    if frames > 0 && resume.is_some() {
-        // The frames an earlier invocation wrote: those at times up to now.
-        while next_frame <= frames && (next_frame as f64) * interval <= sim.time() {
-            pvd.push((next_frame as f64 * interval, frame_name(next_frame)));
-            next_frame += 1;
-        }
-    }
+    let (interval, mut pvd, mut next_frame) =
+        frame_schedule(frames, t_end, resume.is_some(), sim.time());
     let mut vtk_files = Vec::new();
     let write_frame = |sim: &CoupledSimulation<M>,
                        k: u64,

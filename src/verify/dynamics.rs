@@ -12,8 +12,10 @@
 //!   centre are free-slip walls, exact symmetry planes of the mode; the far walls
 //!   (free-slip) are at `R/0.3 ≈ 3.3R`, where the outer velocity of mode 2 (potential
 //!   `∝ r^{−2}` in 2D, `r^{−3}` in 3D) has decayed to `0.3³` resp. `0.3⁴` of its value
-//!   at the interface. One check per geometry: `T_measured / T_theory` within
-//!   1 ± 0.05.
+//!   at the interface. The interface band is refined two levels above the root
+//!   grid (`R/h = 24` there, `ℓ = h`): the period error is an `O(ℓ/R)` effect of
+//!   the diffuse interface (measurements in [`DROP_ELL_CELLS`]'s documentation). One
+//!   check per geometry: `T_measured / T_theory` within 1 ± 0.05.
 //! - `rising_bubble`: Hysing et al. (2009) test case 1, `c = 1` the bubble
 //!   (`ρ₁ = 100`, `μ₁ = 1`) in the liquid `c = 0` (`ρ₀ = 1000`, `μ₀ = 10`), `σ = 24.5`,
 //!   `g = 0.98`, `[0, 1] × [0, 2]`, no-slip top and bottom, free-slip sides, bubble
@@ -32,10 +34,11 @@ use onsager_runtime::flow::diagnostics::{
     self as diag, extremum_times, hysing, lamb_frequency, period_from_crossings,
     period_from_events, rayleigh_frequency,
 };
+use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
-use onsager_runtime::solver::Simulation;
+use onsager_runtime::solver::{RegridPolicy, Simulation};
 use onsager_runtime::Model;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -150,10 +153,14 @@ const DROP_EPSILON: f64 = 0.04;
 pub struct DropSetup {
     /// 2D (Cartesian) or axisymmetric.
     pub geometry: Geometry,
-    /// Cells per domain side (uniform).
+    /// Cells per domain side of the root level.
     pub cells: usize,
-    /// Interface length `ℓ` in cells.
+    /// Refinement levels of the interface band above the root level (0: uniform).
+    pub levels: u8,
+    /// Interface length `ℓ` in finest cells.
     pub ell_cells: f64,
+    /// Initial mode-2 amplitude.
+    pub epsilon: f64,
     /// Cahn–Hilliard mobility.
     pub mobility: f64,
     /// Periods (of the theory) to run.
@@ -173,6 +180,8 @@ pub struct DropResult {
     pub extrema: Vec<f64>,
     /// Period from its mean crossings.
     pub period_crossings: Option<f64>,
+    /// Period from the mean crossings of the mode-2 amplitude of the `c = ½` contour.
+    pub period_contour: Option<f64>,
     /// Steps taken.
     pub steps: u64,
     /// The quadrupole moment at the start and at the end.
@@ -208,9 +217,9 @@ fn equal_volume_radius(geometry: Geometry, r: impl Fn(f64) -> f64) -> f64 {
 /// Run one drop oscillation.
 pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
     let geometry = setup.geometry;
-    let h = DROP_DOMAIN / setup.cells as f64;
+    let h = DROP_DOMAIN / (setup.cells << setup.levels) as f64;
     let ell = setup.ell_cells * h;
-    let eps = DROP_EPSILON;
+    let eps = setup.epsilon;
     let shape = move |t: f64| match geometry {
         Geometry::Cartesian => DROP_RADIUS * (1.0 + eps * (2.0 * t).cos()),
         Geometry::Axisymmetric => DROP_RADIUS * (1.0 + eps * diag::legendre(2, t.cos())),
@@ -241,9 +250,15 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
         boundaries,
         geometry,
     };
-    let (roots, n) = blocks_for(setup.cells)?;
-    let forest =
-        Forest::uniform(domain, [roots; 2], BlockLayout::new(n), 0).map_err(|e| e.to_string())?;
+    if !setup.cells.is_multiple_of(DROP_BLOCK_CELLS) {
+        return Err(format!(
+            "{} root cells per side: not a whole number of {DROP_BLOCK_CELLS}-cell blocks",
+            setup.cells
+        ));
+    }
+    let roots = setup.cells / DROP_BLOCK_CELLS;
+    let forest = Forest::uniform(domain, [roots; 2], BlockLayout::new(DROP_BLOCK_CELLS), 0)
+        .map_err(|e| e.to_string())?;
     let model = binary_fluid(&[
         ("sigma", DROP_SIGMA),
         ("ell", ell),
@@ -253,7 +268,16 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
         ("eta_0", OUTER_RHO * DROP_NU),
         ("eta_1", DROP_RHO * DROP_NU),
     ])?;
-    let phase = Simulation::with_initial(model, forest, None, move |x, out| {
+    // The interface band: a jump of `c` above 1 % across a face (at the finest level,
+    // `h|∇c| = sech²(d/2ℓ)/4` at `ℓ = h`, so `|d| < 4.6ℓ`, 1–99 % of the profile), two
+    // cells of buffer.
+    let policy = (setup.levels > 0).then_some(RegridPolicy {
+        max_level: setup.levels,
+        band: [0.0, 1.0],
+        gradient_threshold: Some(0.01),
+        buffer: 2,
+    });
+    let mut phase = Simulation::with_initial(model, forest, policy, move |x, out| {
         let rho = x[0].hypot(x[1]);
         // θ from axis 0 (2D) or from the z axis (axisymmetric).
         let t = match geometry {
@@ -263,6 +287,11 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
         out[0] = profile(shape(t) - rho, ell);
     })
     .map_err(|e| e.to_string())?;
+    if setup.levels > 0 {
+        // The interface moves at most `εRω ≈ 0.17` per unit time, under a tenth of a
+        // finest cell in 10 capillary steps: it stays inside the buffer between regrids.
+        phase.options.regrid_every = 10;
+    }
     let mut options = CoupledOptions::new(flow);
     options.timestep.surface_tension = Some(DROP_SIGMA);
     options.timestep.rho = [OUTER_RHO, DROP_RHO];
@@ -271,14 +300,24 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
 
     let centre = [0.0, 0.0];
     let q0 = diag::quadrupole(sim.grid(), &sim.cell_field(0), centre);
+    let contour_mode = |g: &CompositeGrid, c: &[f64]| {
+        let contour = diag::half_contour(g, c);
+        match geometry {
+            Geometry::Cartesian => contour.fourier_mode(centre, 2),
+            Geometry::Axisymmetric => contour.legendre_mode(centre, 2),
+        }
+    };
     let mut times = vec![0.0];
     let mut signal = vec![q0];
+    let mut modes = vec![contour_mode(sim.grid(), &sim.cell_field(0))];
     let t_end = setup.periods * period_theory;
     let mut stats = RunStats::default();
     sim.run_until(t_end, u64::MAX, |s, r| {
         stats.add(r);
         times.push(s.time());
-        signal.push(diag::quadrupole(s.grid(), &s.cell_field(0), centre));
+        let c = s.cell_field(0);
+        signal.push(diag::quadrupole(s.grid(), &c, centre));
+        modes.push(contour_mode(s.grid(), &c));
         Ok(())
     })
     .map_err(|e| e.to_string())?;
@@ -299,6 +338,7 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
         period_extrema: period_from_events(events.clone()).map(|p| p.period),
         extrema: events,
         period_crossings: period_from_crossings(&times, &signal).map(|p| p.period),
+        period_contour: period_from_crossings(&times, &modes).map(|p| p.period),
         steps: sim.step_count(),
         amplitude: [q0, *signal.last().expect("the initial sample")],
         stats,
@@ -319,30 +359,68 @@ fn blocks_for(cells: usize) -> Result<(usize, usize), String> {
 /// measured period up to 8 % longer, with the swing that confirms the last one.
 const DROP_PERIODS: f64 = 2.4;
 
-/// Interface length of the drop in cells: `ℓ = h`, so the `tanh` profile spans
-/// `4.4ℓ ≈ 4.4` cells (10–90 %). The period error measured here falls with `h` at
-/// `ℓ = h` (2D: 22 %, 14 %, 9.4 %, 5.8 % at R/h = 4.8, 7.2, 9.6, 19.2), so it is
-/// dominated by `ℓ/R` and `h/R` together; at a fixed `h` a thinner `ℓ = 0.75 h` did
-/// not converge monotonically (7 % at R/h = 7.2, 13 % at 9.6).
+/// Cells per block side of the drop's forests: the refined band follows the interface
+/// block by block, so small blocks keep it narrow (a step at `R/h = 24` on blocks of
+/// 4 cost what one at `R/h = 19.2` on blocks of 8 did: 53 against 51 ms, 2D, two runs
+/// side by side on the shared machine).
+const DROP_BLOCK_CELLS: usize = 4;
+
+/// Root cells per domain side (`R/h₀ = 6`): the far field, potential flow smooth on
+/// the scale of `R`, is resolved at the root level; the interface band is refined.
+const DROP_ROOT_CELLS: usize = 20;
+
+/// Interface length of the drop in finest cells: `ℓ = h`, so the `tanh` profile spans
+/// `4.4ℓ ≈ 4.4` cells (10–90 %).
+///
+/// What sets the period error (2D, measured): it is an `O(ℓ/R)` effect of the diffuse
+/// interface itself, not of `h`, `Δt`, `ε` or the diagnostic, and `M` moves it by
+/// under 1 %. At `h = R/7.2` (uniform, `ℓ = h`, period from the crossings of the
+/// quadrupole's mean): `Δt` capped at half the stable step 10.66 % → 10.66 %; `ε`
+/// 0.04 → 0.02 10.66 % → 10.48 %; `M` a tenth 11.2 %; `ℓ` 0.7, 1, 1.5 `h` 5.0 %,
+/// 10.7 %, 14.2 % (`M` at 0.3 of [`drop_mobility`] for 0.7 and 1.5); the same
+/// `ℓ = R/7.2` at half the `h` 12.3 % (`M` an eighth); the contour's mode-2 amplitude
+/// gives the quadrupole's period to 1 %; with equal densities (`ρ_o = ρ_i`, `M` at
+/// 0.3) the error is 26 %. At `ℓ = h` on refined bands (`M` at 0.3 of [`drop_mobility`])
+/// the error is 5.4 %, 3.7 %, 1.84 % at `R/ℓ = 14.4, 19.2, 38.4`, i.e. `0.78, 0.71,
+/// 0.71 × ℓ/R` (the first on the uniform 48² grid and on 24² refined once, equal to
+/// 4 digits). The capillary step `Δt ∝ h^{3/2}` makes the cost grow as `(R/h)^{5/2}`
+/// along the band: `R/h = 38.4` took 3.8 times the wall time of `R/h = 19.2` (574 s
+/// against 151 s on the shared machine), beyond the two minutes per geometry allowed.
+/// With [`drop_mobility`] itself the error is 5.0 % (2D) and 4.9 % (axisymmetric) at
+/// `R/h = 19.2` (16 root cells, blocks of 8), 3.6 % and 3.5 % at `R/h = 24` (the full
+/// case).
 const DROP_ELL_CELLS: f64 = 1.0;
 
-/// The Cahn–Hilliard mobility of the drop runs at `cells` per side: the diffusive
-/// relaxation time of the interface `ℓ³/(3σM)` (from `W = 3σ/ℓ`, `κ = 6σℓ`) held at
-/// a fifth of the period (the period measured at R/h = 9.6 changes by 1 % for `M`
-/// from 1e-6 to 1e-4).
-fn drop_mobility(cells: usize) -> f64 {
-    let ell = DROP_ELL_CELLS * DROP_DOMAIN / cells as f64;
+/// The Cahn–Hilliard mobility of the drop runs at interface length `ell`: the
+/// diffusive relaxation time of the interface `ℓ³/(3σM)` (from `W = 3σ/ℓ`,
+/// `κ = 6σℓ`) held at a fifth of the period (the period changes by under 1 % for `M`
+/// from a tenth to once this, at `h = R/7.2` and `R/14.4`).
+fn drop_mobility(ell: f64) -> f64 {
     let period = 2.0 * PI / rayleigh_frequency(2, DROP_SIGMA, DROP_RADIUS, DROP_RHO, OUTER_RHO);
     ell.powi(3) / (3.0 * DROP_SIGMA * 0.2 * period)
 }
 
+/// The drop set-up at `levels` refinement levels of the interface band.
+fn drop_setup(geometry: Geometry, levels: u8) -> DropSetup {
+    let h = DROP_DOMAIN / (DROP_ROOT_CELLS << levels) as f64;
+    DropSetup {
+        geometry,
+        cells: DROP_ROOT_CELLS,
+        levels,
+        ell_cells: DROP_ELL_CELLS,
+        epsilon: DROP_EPSILON,
+        mobility: drop_mobility(DROP_ELL_CELLS * h),
+        periods: DROP_PERIODS,
+        dt_ceiling: None,
+    }
+}
+
 /// The `drop_oscillation` case.
 pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
-    // Full: R/h = 14.4; R/h = 19.2 (64 cells) measured 5.8 % in 2D but takes over
-    // 2 minutes per geometry here.
-    let cells = match size {
-        Size::Small => 24,
-        Size::Full => 48,
+    // Full: the band at R/h = 24 (two levels); small: R/h = 12 (one level).
+    let levels = match size {
+        Size::Small => 1,
+        Size::Full => 2,
     };
     let mut report = CaseReport::default();
     for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
@@ -350,23 +428,20 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
             Geometry::Cartesian => "2d",
             Geometry::Axisymmetric => "axisymmetric",
         };
-        let setup = DropSetup {
-            geometry,
-            cells,
-            ell_cells: DROP_ELL_CELLS,
-            mobility: drop_mobility(cells),
-            periods: DROP_PERIODS,
-            dt_ceiling: None,
-        };
+        let setup = drop_setup(geometry, levels);
         let r = drop_run(setup)?;
         let measured = r.period_extrema.ok_or_else(|| {
             format!("{label}: fewer than three extrema of the quadrupole moment in {DROP_PERIODS} periods")
         })?;
         let ratio = measured / r.period_theory;
         report.details.push(format!(
-            "{label} h = R/{:.1} ({} steps, ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from \
-             extrema (at {}), {} from crossings, theory {:.5}; quadrupole {:.3e} → {:.3e}; {}",
-            cells as f64 * DROP_RADIUS / DROP_DOMAIN,
+            "{label} h = R/{:.1} at the interface, {} levels above R/{:.1} ({} steps, \
+             ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from extrema (at {}), {} from \
+             crossings, {} from the contour's mode 2, theory {:.5}; quadrupole {:.3e} → \
+             {:.3e}; {}",
+            (setup.cells << setup.levels) as f64 * DROP_RADIUS / DROP_DOMAIN,
+            setup.levels,
+            setup.cells as f64 * DROP_RADIUS / DROP_DOMAIN,
             r.steps,
             setup.ell_cells,
             setup.mobility,
@@ -376,6 +451,8 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
                 .collect::<Vec<_>>()
                 .join(", "),
             r.period_crossings
+                .map_or("none".to_string(), |p| format!("{p:.5}")),
+            r.period_contour
                 .map_or("none".to_string(), |p| format!("{p:.5}")),
             r.period_theory,
             r.amplitude[0],
@@ -593,31 +670,29 @@ mod tests {
     //! issue's criteria are judged at full size by `onsager verify flow`).
     use super::*;
 
-    fn drop_error(geometry: Geometry, cells: usize) -> f64 {
-        let r = drop_run(DropSetup {
-            geometry,
-            cells,
-            ell_cells: DROP_ELL_CELLS,
-            mobility: drop_mobility(cells),
-            periods: DROP_PERIODS,
-            dt_ceiling: None,
-        })
-        .unwrap();
+    fn drop_error(geometry: Geometry, levels: u8) -> f64 {
+        let r = drop_run(drop_setup(geometry, levels)).unwrap();
         let p = r.period_extrema.expect("two periods of extrema");
-        // The crossings of the mean give the same period to the sampling and the
-        // drift of the mean.
-        let q = r.period_crossings.expect("crossings");
-        assert!((p / q - 1.0).abs() < 0.05, "extrema {p} vs crossings {q}");
+        // The crossings of the mean and the contour's mode-2 amplitude give the same
+        // period to the sampling and the drift of the mean.
+        for (what, q) in [
+            ("crossings", r.period_crossings),
+            ("contour", r.period_contour),
+        ] {
+            let q = q.expect(what);
+            assert!((p / q - 1.0).abs() < 0.05, "extrema {p} vs {what} {q}");
+        }
         (p / r.period_theory - 1.0).abs()
     }
 
     #[test]
-    fn drop_period_approaches_rayleigh_from_24_to_32_cells() {
-        let coarse = drop_error(Geometry::Cartesian, 24);
-        let fine = drop_error(Geometry::Cartesian, 32);
+    fn drop_period_approaches_rayleigh_from_uniform_to_refined_band() {
+        // R/h = 6 uniform, then R/h = 12 in the band refined once.
+        let coarse = drop_error(Geometry::Cartesian, 0);
+        let fine = drop_error(Geometry::Cartesian, 1);
         assert!(
             fine < coarse,
-            "period error {fine} at 32 cells, {coarse} at 24"
+            "period error {fine} at R/h = 12, {coarse} at R/h = 6"
         );
     }
 

@@ -435,7 +435,7 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
         })?;
         let ratio = measured / r.period_theory;
         report.details.push(format!(
-            "{label} h = R/{:.1} at the interface, {} levels above R/{:.1} ({} steps, \
+            "{label} h = R/{:.1} at the interface, refined {} times from R/{:.1} ({} steps, \
              ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from extrema (at {}), {} from \
              crossings, {} from the contour's mode 2, theory {:.5}; quadrupole {:.3e} → \
              {:.3e}; {}",

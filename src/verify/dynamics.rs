@@ -35,7 +35,7 @@ use onsager_runtime::flow::diagnostics::{
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
-use onsager_runtime::solver::Simulation;
+use onsager_runtime::solver::{RegridPolicy, Simulation};
 use onsager_runtime::Model;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -406,12 +406,18 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
 /// A rising-bubble run.
 #[derive(Clone, Copy, Debug)]
 pub struct BubbleSetup {
-    /// Cells per unit length (uniform; the domain is `cells × 2 cells`).
+    /// Cells per unit length at the finest level (the interface band; the domain is
+    /// `cells × 2 cells` there).
     pub cells: usize,
-    /// Interface length in cells.
+    /// Refinement levels above the base mesh of `cells / 2^levels` per unit length
+    /// (0: uniform).
+    pub levels: u8,
+    /// Interface length in finest cells.
     pub ell_cells: f64,
     /// Cahn–Hilliard mobility.
     pub mobility: f64,
+    /// The most model sub-steps per coupled step (`None`: the model's step binds).
+    pub model_substeps: Option<u32>,
     /// End time.
     pub t_end: f64,
 }
@@ -427,9 +433,22 @@ pub struct BubbleResult {
     pub final_centroid: f64,
     /// Steps taken.
     pub steps: u64,
+    /// Model sub-steps, in all and the most in one step.
+    pub substeps: (u64, u32),
+    /// Finest cells at the end, and all cells.
+    pub cells: (usize, usize),
     /// Binding limits and time.
     pub stats: RunStats,
 }
+
+/// Leaf blocks of the bubble's base mesh: `BUBBLE_BLOCK²` cells (small blocks keep
+/// the refined band narrow).
+const BUBBLE_BLOCK: usize = 8;
+
+/// Regrid the bubble every this many steps: the interface moves at most
+/// `0.25 Δt_cap / h ≈ 0.06` finest cells per step (`Δt_cap` the capillary step at
+/// h = 1/64), so 10 steps stay well inside the two-cell buffer.
+const BUBBLE_REGRID_EVERY: u64 = 10;
 
 /// Run the bubble.
 pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
@@ -441,9 +460,32 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
         boundaries: [[Boundary::Wall; 2]; 2],
         geometry: Geometry::Cartesian,
     };
-    let (roots, n) = blocks_for(setup.cells)?;
-    let forest = Forest::uniform(domain, [roots, 2 * roots], BlockLayout::new(n), 0)
-        .map_err(|e| e.to_string())?;
+    let base = setup.cells >> setup.levels;
+    if base << setup.levels != setup.cells || !base.is_multiple_of(BUBBLE_BLOCK) {
+        return Err(format!(
+            "{} cells per unit length over {} levels: the base mesh needs a multiple of \
+             {BUBBLE_BLOCK}",
+            setup.cells, setup.levels
+        ));
+    }
+    let roots = base / BUBBLE_BLOCK;
+    let forest = Forest::uniform(
+        domain,
+        [roots, 2 * roots],
+        BlockLayout::new(BUBBLE_BLOCK),
+        0,
+    )
+    .map_err(|e| e.to_string())?;
+    // Refine where `c` jumps by more than 0.01 across a face (`c` is a conserved
+    // field, which the phase band does not watch): on the finest level of
+    // `ℓ = h/2` the jump `≈ h c(1−c)/ℓ` exceeds it for 0.005 < c < 0.995, ±2.6 ℓ about
+    // the `c = ½` contour; two cells of buffer.
+    let policy = (setup.levels > 0).then_some(RegridPolicy {
+        max_level: setup.levels,
+        band: [0.0, 1.0],
+        gradient_threshold: Some(0.01),
+        buffer: 2,
+    });
     let model = binary_fluid(&[
         ("sigma", hysing::SIGMA),
         ("ell", ell),
@@ -453,15 +495,19 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
         ("eta_0", hysing::MU_LIQUID),
         ("eta_1", hysing::MU_BUBBLE),
     ])?;
-    let phase = Simulation::with_initial(model, forest, None, move |x, out| {
+    let mut phase = Simulation::with_initial(model, forest, policy, move |x, out| {
         let d = hysing::RADIUS - (x[0] - hysing::CENTRE[0]).hypot(x[1] - hysing::CENTRE[1]);
         out[0] = profile(d, ell);
     })
     .map_err(|e| e.to_string())?;
+    if setup.levels > 0 {
+        phase.options.regrid_every = BUBBLE_REGRID_EVERY;
+    }
     let mut options = CoupledOptions::new([[FlowBoundary::FreeSlip; 2], [FlowBoundary::NoSlip; 2]]);
     options.gravity = [0.0, -hysing::GRAVITY];
     options.timestep.surface_tension = Some(hysing::SIGMA);
     options.timestep.rho = [hysing::RHO_BUBBLE, hysing::RHO_LIQUID];
+    options.model_substeps = setup.model_substeps;
     let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
 
     let mut samples: Vec<(f64, f64, f64, f64)> = Vec::new();
@@ -477,8 +523,11 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
     };
     samples.push(sample(&sim));
     let mut stats = RunStats::default();
+    let mut substeps = (0u64, 0u32);
     sim.run_until(setup.t_end, u64::MAX, |s, r| {
         stats.add(r);
+        substeps.0 += u64::from(r.model_substeps);
+        substeps.1 = substeps.1.max(r.model_substeps);
         samples.push(sample(s));
         Ok(())
     })
@@ -499,54 +548,90 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
         min_circularity: min_c,
         final_centroid: samples.last().expect("the initial sample").3,
         steps: sim.step_count(),
+        substeps,
+        cells: (
+            sim.grid()
+                .cells()
+                .iter()
+                .filter(|c| c.depth == sim.grid().max_depth())
+                .count(),
+            sim.grid().cell_count(),
+        ),
         stats,
     })
 }
 
-/// Interface length of the bubble in cells: `ℓ = h/2` (the profile spans about
-/// 2.2 cells, 10–90 %). The error against the reference is dominated by `ℓ/R`, not by
-/// `h`: at h = 1/32 the largest rise velocity is 0.188 with `ℓ = h` and 0.223 with
-/// `ℓ = h/2`; with `ℓ = h` it converges at first order in `ℓ = h` (0.143, 0.188,
-/// 0.207 at h = 1/16, 1/32, 1/48).
+/// Interface length of the bubble in finest cells: `ℓ = h/2` (the profile spans
+/// about 2.2 cells, 10–90 %). On uniform meshes without model sub-steps the error
+/// against the reference was dominated by `ℓ/R`, not by `h`: at h = 1/32 the largest
+/// rise velocity was 0.188 with `ℓ = h` and 0.223 with `ℓ = h/2`; with `ℓ = h` it
+/// converged at first order in `ℓ = h` (0.143, 0.188, 0.207 at h = 1/16, 1/32, 1/48),
+/// and at h = 1/48, `ℓ = h/2` it reached 0.2289 (−5.3 %), centroid 1.0391 (−3.9 %).
 const BUBBLE_ELL_CELLS: f64 = 0.5;
 
-/// The Cahn–Hilliard mobility of the bubble at `cells` per unit length: the
-/// largest for which the explicit Cahn–Hilliard step does not bind below Brackbill's
-/// capillary step `√(ρ̄h³/(2πσ))`. The model solver's stable step for `M κ ∇⁴`
-/// (`κ = 6σℓ`) measured here is `≈ 0.025 h⁴/(Mκ)` (h = 1/32, `M = 2e-6`: steps of
-/// 2.5e-3); 0.02 leaves a margin. More mobility relaxes the profile faster (at
-/// h = 1/32, `M = 2e-6` rises 5 % faster than `1e-7`) but then costs four times the
-/// steps.
-fn bubble_mobility(cells: usize) -> f64 {
-    let h = 1.0 / cells as f64;
-    let ell = BUBBLE_ELL_CELLS * h;
-    let kappa = 6.0 * hysing::SIGMA * ell;
-    let rho_mean = 0.5 * (hysing::RHO_BUBBLE + hysing::RHO_LIQUID);
-    let capillary = (rho_mean * h.powi(3) / (2.0 * PI * hysing::SIGMA)).sqrt();
-    0.02 * h.powi(4) / (kappa * capillary)
-}
+/// Refinement levels of the interface band above the base mesh (`h_base = 4h`):
+/// the band of width `≈ 2.6ℓ` plus buffer holds the finest cells, the bulk (where
+/// only the smooth outer flow lives) is four times coarser. At h = 1/64 the finest
+/// level holds 3072 of 3968 cells (8192 uniform).
+const BUBBLE_LEVELS: u8 = 2;
+
+/// The Cahn–Hilliard mobility of the bubble, fixed (model sub-steps free it from the
+/// explicit limit `Δt ≲ 0.025 h⁴/(Mκ)`, `κ = 6σℓ`, which at these `M` lies 8–40 ×
+/// below Brackbill's capillary step). Measured (release, `bubble_run`) against
+/// Hysing's 0.2417, 0.9013, 1.0813, two levels, `ℓ = h/2` unless stated:
+///
+/// | h at the interface, M | v_max            | circularity      | y(3)             | sub-steps/step |
+/// |-----------------------|------------------|------------------|------------------|----------------|
+/// | 1/16 (uniform), 5e-6  | 0.1953 (−19.2 %) | 0.9346 (+3.69 %) | 0.9710 (−10.2 %) | 3  |
+/// | 1/32, 5e-6            | 0.2245 (−7.11 %) | 0.9146 (+1.47 %) | 1.0311 (−4.64 %) | 7  |
+/// | 1/64, 2e-6            | 0.2380 (−1.54 %) | 0.9081 (+0.75 %) | 1.0568 (−2.27 %) | 8  |
+/// | 1/64, 5e-6            | 0.2371 (−1.88 %) | 0.9094 (+0.89 %) | 1.0597 (−2.00 %) | 20 |
+/// | 1/64, 1e-5            | 0.2358 (−2.44 %) | 0.9146 (+1.47 %) | 1.0648 (−1.53 %) | 39 |
+/// | 1/64, 5e-6, `ℓ = 0.4h` | 0.1380 (−42.9 %) | 0.9281 (+2.97 %) | 0.8348 (−22.8 %) | 20 |
+/// | 1/96, 3e-6            | 0.2478 (+2.54 %) | 0.9130 (+1.30 %) | 1.0692 (−1.12 %) | 22 |
+///
+/// More mobility relaxes the profile faster (the centroid rises further) but slows
+/// the largest rise velocity and keeps the bubble rounder: at h = 1/64 no `M` puts
+/// both velocity and centroid well inside 2 %; `M = 5e-6` puts all three inside, the
+/// centroid at the edge (−1.998 %). A profile thinner than `ℓ = h/2` is not resolved
+/// (the bubble stalls), and h = 1/96 (10 minutes here) overshoots the velocity,
+/// whose maximum then comes late (t = 1.6 against Hysing's 0.92).
+const BUBBLE_MOBILITY: f64 = 5e-6;
+
+/// The most model sub-steps per coupled step the bubble allows (at `M = 1e-5`,
+/// h = 1/64 it takes 39).
+const BUBBLE_MAX_SUBSTEPS: u32 = 1000;
 
 /// The `rising_bubble` case.
 pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
-    // Full: h = 1/48 (R/h = 12), about a minute here.
+    // Full: h = 1/64 at the interface (R/h = 16), about 3 minutes here under load.
     let cells = match size {
-        Size::Small => 16,
-        Size::Full => 48,
+        Size::Small => 32,
+        Size::Full => 64,
     };
     let setup = BubbleSetup {
         cells,
+        levels: BUBBLE_LEVELS,
         ell_cells: BUBBLE_ELL_CELLS,
-        mobility: bubble_mobility(cells),
+        mobility: BUBBLE_MOBILITY,
+        model_substeps: Some(BUBBLE_MAX_SUBSTEPS),
         t_end: hysing::T_END,
     };
     let r = bubble_run(setup)?;
     let mut report = CaseReport::default();
     report.details.push(format!(
-        "h = 1/{cells} ({} steps, ℓ = {} h, M = {:.3e}): max rise velocity {:.4} at t = {:.3}, \
-         min circularity {:.4} at t = {:.3}, centroid y(3) = {:.4}; {}",
+        "h = 1/{cells} at the interface ({} levels; {} of {} cells finest at the end), {} \
+         steps, ℓ = {} h, M = {:.3e}, {} model sub-steps (at most {} per step): max rise \
+         velocity {:.4} at t = {:.3}, min circularity {:.4} at t = {:.3}, centroid y(3) = \
+         {:.4}; {}",
+        setup.levels,
+        r.cells.0,
+        r.cells.1,
         r.steps,
         setup.ell_cells,
         setup.mobility,
+        r.substeps.0,
+        r.substeps.1,
         r.max_rise_velocity.0,
         r.max_rise_velocity.1,
         r.min_circularity.0,
@@ -623,16 +708,20 @@ mod tests {
 
     #[test]
     fn bubble_approaches_the_hysing_reference_from_16_to_32_cells() {
-        let run = |cells| {
+        // One base mesh of h = 1/8 refined once (h = 1/16 at the interface; the band
+        // covers it all) and twice (h = 1/32), as the full case refines h = 1/16.
+        let run = |cells, levels| {
             bubble_run(BubbleSetup {
                 cells,
+                levels,
                 ell_cells: BUBBLE_ELL_CELLS,
-                mobility: bubble_mobility(cells),
+                mobility: BUBBLE_MOBILITY,
+                model_substeps: Some(BUBBLE_MAX_SUBSTEPS),
                 t_end: hysing::T_END,
             })
             .unwrap()
         };
-        let (coarse, fine) = (run(16), run(32));
+        let (coarse, fine) = (run(16, 1), run(32, 2));
         let errors = |r: &BubbleResult| {
             [
                 (r.max_rise_velocity.0 / hysing::MAX_RISE_VELOCITY - 1.0).abs(),

@@ -5,13 +5,16 @@
 //! against `σ/R` (2D) and `2σ/R` (axisymmetric); the capillary face force of the
 //! generated kernel against the hand evaluation of `μ ∇c` and `−c ∇μ` on a smooth
 //! field; a passive drop translated across regrids keeps the uniform velocity
-//! exactly; identical bytes with 1 and 2 rayon threads; errors name field and cell.
+//! exactly; identical bytes with 1 and 2 rayon threads; errors name field and cell;
+//! model sub-steps at rest equal the phase simulation's own steps bit for bit and
+//! conserve `Σ V c`.
 
 use onsager_models::{BinaryFluid, CahnHilliard};
 use onsager_runtime::flow::coupled::{CoupledError, CoupledOptions, CoupledSimulation};
 use onsager_runtime::flow::mac::FlowBoundary;
+use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
-use onsager_runtime::solver::{RegridPolicy, Simulation};
+use onsager_runtime::solver::{Integrator, RegridPolicy, Simulation};
 use onsager_runtime::{ForcingForm, Model};
 use std::f64::consts::PI;
 
@@ -646,4 +649,127 @@ fn density_and_viscosity_are_the_clipped_linear_laws_at_cells() {
         assert!((rho[k] - (1.0 + 2.0 * clipped)).abs() <= 1e-14 * rho[k]);
         assert!((mu[k] - (0.1 + 0.4 * clipped)).abs() <= 1e-14 * mu[k]);
     }
+}
+
+/// A drop whose Cahn–Hilliard step (mobility `mobility`) binds far below the
+/// capillary step, on an adapted forest, forward Euler (with `u ≡ 0` an advection
+/// step is then the identity bit for bit: `c + Δt·0 = c`).
+fn substep_phase(mobility: f64) -> Simulation<2, BinaryFluid> {
+    let ell = 1.0 / 64.0;
+    let d = domain(Geometry::Cartesian, false);
+    let base = Forest::uniform(d, [8, 8], BlockLayout::new(4), 0).unwrap();
+    let init = drop_at([0.5, 0.5], 0.25, ell);
+    let mut phase = Simulation::with_initial(
+        binary_fluid(SIGMA, ell, mobility, 0.1),
+        base,
+        Some(policy(1)),
+        move |x, out| out[0] = init(x),
+    )
+    .unwrap();
+    phase.options.integrator = Integrator::ForwardEuler;
+    phase
+}
+
+/// [`substep_phase`] coupled at rest, no-slip walls, model sub-steps of at most `max`.
+fn substep_drop(mobility: f64, max: Option<u32>) -> CoupledSimulation<BinaryFluid> {
+    let phase = substep_phase(mobility);
+    let d = *phase.forest().domain();
+    let mut options = CoupledOptions::new(flow_boundaries(&d, FlowBoundary::NoSlip));
+    options.timestep.surface_tension = Some(SIGMA);
+    options.model_substeps = max;
+    CoupledSimulation::new(phase, options).unwrap()
+}
+
+/// Component 0 of every interior cell, leaf by leaf.
+fn interior_values(phase: &Simulation<2, BinaryFluid>) -> Vec<f64> {
+    let interior = phase.forest().layout().interior();
+    phase
+        .blocks()
+        .iter()
+        .flat_map(|b| interior.iter().map(move |i| b.get(0, i)))
+        .collect()
+}
+
+#[test]
+fn model_substeps_at_rest_equal_phase_only_steps_bit_for_bit() {
+    // At `u ≡ 0` (the state at construction) step 1 is the identity and step 3 does
+    // not touch `c`: the coupled step is the model's `n` sub-steps of `Δt/n`, which a
+    // phase simulation alone, from the same state, takes as `n` steps of `Δt/n`.
+    let mobility = 1e-3;
+    let mut sim = substep_drop(mobility, Some(1000));
+    assert!(
+        finest_depth_cells(&sim) < sim.grid().cell_count(),
+        "the forest is adapted"
+    );
+    let start = interior_values(sim.phase());
+    let flow_only = sim.stable_step().unwrap();
+    assert_eq!(flow_only.binding, Limit::Capillary);
+    assert_eq!(flow_only.limit(Limit::PhaseField), None);
+    let r = sim.step().unwrap();
+    assert_eq!(r.dt, flow_only.dt);
+    let n = r.model_substeps;
+    assert!(
+        n > 1,
+        "the model's step {:e} binds below Δt = {:e}",
+        r.model_dt,
+        r.dt
+    );
+    assert_eq!(f64::from(n), (r.dt / r.model_dt).ceil());
+    assert!(r.dt / f64::from(n) <= r.model_dt);
+    let mut alone = substep_phase(mobility);
+    assert_eq!(interior_values(&alone), start);
+    alone.options.dt_fixed = Some(r.dt / f64::from(n));
+    for _ in 0..n {
+        alone.advance(f64::INFINITY).unwrap();
+    }
+    let (coupled, phase_only) = (interior_values(sim.phase()), interior_values(&alone));
+    assert_eq!(coupled.len(), phase_only.len());
+    for (k, (a, b)) in coupled.iter().zip(&phase_only).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "cell {k}: {a} vs {b}");
+    }
+    let moved = coupled
+        .iter()
+        .zip(&start)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(moved > 1e-6, "the model moved c by {moved:e}");
+    // One phase step per coupled step, ending at Δt.
+    assert_eq!(sim.phase().step_count(), 1);
+    assert_eq!(sim.time(), r.dt);
+    // Without sub-steps the model's step binds the coupled one instead.
+    let mut bound = substep_drop(mobility, None);
+    let r1 = bound.step().unwrap();
+    assert_eq!(r1.binding, Limit::PhaseField);
+    assert_eq!(r1.model_substeps, 1);
+    assert_eq!(r1.dt, r.model_dt);
+}
+
+#[test]
+fn model_substeps_conserve_total_concentration_and_respect_the_maximum() {
+    let mobility = 1e-3;
+    let mut sim = substep_drop(mobility, Some(1000));
+    sim.phase_mut().options.integrator = Integrator::SspRk3;
+    let m0 = total(&sim);
+    let mut substeps = 0;
+    for _ in 0..10 {
+        let r = sim.step().unwrap();
+        substeps += r.model_substeps;
+        let m = total(&sim);
+        assert!(
+            (m - m0).abs() <= 1e-12 * m0,
+            "Σ V c drifted by {:e} relative at t = {}",
+            (m - m0) / m0,
+            sim.time()
+        );
+    }
+    assert!(substeps > 10, "{substeps} sub-steps in 10 steps");
+    // A maximum below ⌈Δt/Δt_model⌉ stops the step before it changes anything.
+    let mut capped = substep_drop(mobility, Some(1));
+    let before = capped.cell_field(0);
+    let e = capped.step().unwrap_err();
+    assert!(
+        matches!(e, CoupledError::Substeps { max: 1, needed, .. } if needed > 1.0),
+        "{e:?}"
+    );
+    assert_eq!(capped.cell_field(0), before);
+    assert_eq!(capped.time(), 0.0);
 }

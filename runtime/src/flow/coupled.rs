@@ -6,14 +6,15 @@
 //! the capillary force `F_cap` from the model's own kernels.
 //!
 //! One step of `Δt = min(flow limits, the model's stable step)` (the binding one
-//! reported), split in this order (Lie splitting, first order in Δt between the
-//! parts):
+//! reported; with model sub-steps, see below, the flow limits only), split in this
+//! order (Lie splitting, first order in Δt between the parts):
 //! 1. advection of every model field by the face velocity `uⁿ` (conservative refluxed
 //!    TVD fluxes, [`super::advection`], with the phase simulation's SSP integrator):
 //!    `Σ V ψ` is conserved to round-off whatever `u`, and `uⁿ` is the velocity the
 //!    last projection made discretely divergence-free, which is what keeps bounded
 //!    fields bounded;
-//! 2. the model's own evolution over `Δt` by the phase simulation's step;
+//! 2. the model's own evolution over `Δt` by the phase simulation's step (or `n`
+//!    equal sub-steps of it, below);
 //! 3. the flow step ([`ForestFlow::step`]: momentum advection, implicit viscous step,
 //!    pressure Poisson, correction) with `ρ`, `μ` and `F` evaluated on the state after
 //!    1–2.
@@ -24,6 +25,16 @@
 //! gradient that `p` balances, `u` stays at rest to the solver tolerance and steps 1
 //! and 2 are then the identity; and the velocity that advects is always a projected
 //! one.
+//!
+//! Model sub-steps ([`CoupledOptions::model_substeps`]): an explicit Cahn–Hilliard
+//! step is stable only for `Δt ≲ C h⁴/(Mκ)`, which at a useful mobility `M` lies far
+//! below the flow's own limits (capillary `√(ρ̄h³/(2πσ))`, advective `Ch/|u|`). With
+//! sub-steps on, `Δt` is the flow limits' alone and step 2 integrates
+//! `∂ψ/∂t = R_ψ(ψ)` over `[tⁿ, tⁿ + Δt]` by `n = ⌈Δt/Δt_model⌉` equal steps of
+//! `Δt/n ≤ Δt_model` (`Δt_model` the model solver's stable step at the start of the
+//! step). The splitting is unchanged: the sub-steps resolve only the model's own
+//! stiffness, the coupling between advection, model and flow stays first order in
+//! `Δt`. `Σ V ψ` of a conserved field is conserved by every sub-step as by one step.
 //!
 //! The capillary force on every velocity unknown `f` (normal axis `a`, cells `−`/`+`)
 //! is the model's [`Model::capillary_forcing`] kernel at a point gathered on the face:
@@ -97,11 +108,17 @@ pub struct CoupledOptions {
     pub timestep: TimestepOptions,
     /// The limiter of the advected model fields.
     pub limiter: Limiter,
+    /// Model sub-steps (see the module documentation): `None`, `Δt` is bound by the
+    /// model's stable step too and the model takes one step of `Δt`; `Some(max)`, `Δt`
+    /// is bound by the flow limits only and the model takes `n = ⌈Δt/Δt_model⌉ ≤ max`
+    /// equal sub-steps ([`CoupledError::Substeps`] beyond `max`).
+    pub model_substeps: Option<u32>,
 }
 
 impl CoupledOptions {
     /// Default solver options, no gravity, `MuGradPhi`, monotonized-central limiter,
-    /// the default time-step options, with the flow boundaries `boundary`.
+    /// the default time-step options, no model sub-steps, with the flow boundaries
+    /// `boundary`.
     pub fn new(boundary: [[FlowBoundary; 2]; 2]) -> Self {
         Self {
             forcing: ForcingForm::MuGradPhi,
@@ -110,6 +127,7 @@ impl CoupledOptions {
             flow: ForestFlowOptions::default(),
             timestep: TimestepOptions::default(),
             limiter: Limiter::MonotonizedCentral,
+            model_substeps: None,
         }
     }
 }
@@ -141,8 +159,12 @@ pub struct CoupledStepReport {
     pub dt: f64,
     /// The limit that bound it ([`Limit::Ceiling`] when clipped to an end time).
     pub binding: Limit,
-    /// Every limit.
+    /// Every limit (without [`Limit::PhaseField`] with model sub-steps).
     pub limits: StableStep,
+    /// The model's stable step at the start of the step.
+    pub model_dt: f64,
+    /// The model's sub-steps of `dt / model_substeps` each (1 without sub-steps).
+    pub model_substeps: u32,
     /// The flow step (solver iterations, divergence, CFL).
     pub flow: ForestStepReport,
     /// Whether the mesh changed at the end of the step.
@@ -172,6 +194,17 @@ pub enum CoupledError {
     Grid(CompositeError),
     /// Inconsistent input (a model without flow, wrong lengths, a bad parameter).
     BadInput(String),
+    /// The model would need more sub-steps than allowed.
+    Substeps {
+        /// `⌈Δt/Δt_model⌉`.
+        needed: f64,
+        /// The options' maximum.
+        max: u32,
+        /// The coupled step.
+        dt: f64,
+        /// The model's stable step.
+        model_dt: f64,
+    },
 }
 
 impl std::fmt::Display for CoupledError {
@@ -185,6 +218,16 @@ impl std::fmt::Display for CoupledError {
             CoupledError::Timestep(e) => write!(f, "time step: {e}"),
             CoupledError::Grid(e) => write!(f, "flow grid: {e}"),
             CoupledError::BadInput(m) => write!(f, "{m}"),
+            CoupledError::Substeps {
+                needed,
+                max,
+                dt,
+                model_dt,
+            } => write!(
+                f,
+                "the step {dt:e} needs {needed} model sub-steps of at most {model_dt:e}, more \
+                 than the {max} allowed"
+            ),
         }
     }
 }
@@ -698,19 +741,64 @@ impl<M: Model<2>> CoupledSimulation<M> {
         Ok(Forcing { rho, mu, force })
     }
 
-    /// The stable step now: the flow limits of the options and the model's own.
+    /// The stable step now: the flow limits of the options and, without model
+    /// sub-steps, the model's own.
     pub fn stable_step(&mut self) -> Result<StableStep, CoupledError> {
         let velocity = self.gather.blocks(&self.u);
-        self.stable_step_of(&velocity)
+        Ok(self.stable_step_of(&velocity)?.0)
     }
 
-    fn stable_step_of(&mut self, velocity: &[FaceData<2>]) -> Result<StableStep, CoupledError> {
+    /// The limits of the step and the model's stable step.
+    fn stable_step_of(
+        &mut self,
+        velocity: &[FaceData<2>],
+    ) -> Result<(StableStep, f64), CoupledError> {
         let model_dt = self.phase.next_dt()?;
+        let phase_field = match self.options.model_substeps {
+            None => Some(model_dt).filter(|dt| dt.is_finite()),
+            Some(_) => None,
+        };
         let options = TimestepOptions {
-            phase_field: Some(model_dt).filter(|dt| dt.is_finite()),
+            phase_field,
             ..self.options.timestep
         };
-        Ok(stable_step(self.phase.forest(), velocity, &options)?)
+        Ok((
+            stable_step(self.phase.forest(), velocity, &options)?,
+            model_dt,
+        ))
+    }
+
+    /// The number of equal model sub-steps of `dt`, each at most `model_dt`.
+    fn substeps_of(&self, dt: f64, model_dt: f64) -> Result<u32, CoupledError> {
+        let Some(max) = self.options.model_substeps else {
+            return Ok(1);
+        };
+        if !model_dt.is_finite() {
+            return Ok(1);
+        }
+        let needed = (dt / model_dt).ceil().max(1.0);
+        if needed > f64::from(max) {
+            return Err(CoupledError::Substeps {
+                needed,
+                max,
+                dt,
+                model_dt,
+            });
+        }
+        let mut n = needed as u32;
+        // `dt/n` may round above `model_dt`.
+        while dt / f64::from(n) > model_dt {
+            if n == max {
+                return Err(CoupledError::Substeps {
+                    needed: f64::from(n) + 1.0,
+                    max,
+                    dt,
+                    model_dt,
+                });
+            }
+            n += 1;
+        }
+        Ok(n)
     }
 
     /// Advect every model field by the face velocity `velocity` over `dt`.
@@ -748,7 +836,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
         let mut seconds = StepSeconds::default();
         let clock = Instant::now();
         let velocity = self.gather.blocks(&self.u);
-        let limits = self.stable_step_of(&velocity)?;
+        let (limits, model_dt) = self.stable_step_of(&velocity)?;
         let (dt, binding) = if dt_limit < limits.dt {
             (dt_limit, Limit::Ceiling)
         } else {
@@ -757,6 +845,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(CoupledError::Model(SolverError::BadTimeStep(dt)));
         }
+        let substeps = self.substeps_of(dt, model_dt)?;
         let time = self.phase.time();
         seconds.timestep = clock.elapsed().as_secs_f64();
 
@@ -766,8 +855,19 @@ impl<M: Model<2>> CoupledSimulation<M> {
 
         let clock = Instant::now();
         let saved = self.phase.options;
-        self.phase.options.dt_fixed = Some(dt);
-        let advanced = self.phase.advance(dt);
+        let advanced = if substeps == 1 {
+            self.phase.options.dt_fixed = Some(dt);
+            self.phase.advance(dt).map(|_| ())
+        } else {
+            let step = self.phase.step_count();
+            let dt_sub = dt / f64::from(substeps);
+            self.phase.options.dt_fixed = Some(dt_sub);
+            let advanced = (0..substeps).try_for_each(|_| self.phase.advance(dt_sub).map(|_| ()));
+            // One phase step per coupled step (the regrid schedule and restarts count
+            // them), ending at `tⁿ + Δt` as a single step would.
+            self.phase.set_clock(time + dt, step + 1, dt);
+            advanced
+        };
         self.phase.options = saved;
         advanced?;
         seconds.model = clock.elapsed().as_secs_f64();
@@ -801,6 +901,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
             dt,
             binding,
             limits,
+            model_dt,
+            model_substeps: substeps,
             flow,
             regridded,
             seconds,

@@ -387,6 +387,8 @@ fn coupled_options(f: &FlowCheckpoint) -> CoupledOptions {
             ceiling: f.ceiling,
         },
         limiter: f.limiter,
+        // The CLI's `[flow]` has no sub-step option: the model's step binds.
+        model_substeps: None,
     }
 }
 
@@ -562,6 +564,7 @@ pub fn run_coupled<M: Model<2>>(
                     ceiling: config.time.dt_max,
                 },
                 limiter: f.limiter,
+                model_substeps: None,
             };
             let mut sim = CoupledSimulation::new(phase, options)?;
             let u0 = f.initial_velocity;

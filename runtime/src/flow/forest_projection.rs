@@ -23,9 +23,11 @@
 //! - Because `D` and `G` are adjoint on the composite grid,
 //!   `‖V ⊙ D u‖ = Δt ‖b − A φ‖ ≤ tol ‖V ⊙ D u*‖`: the corrected velocity is
 //!   divergence-free to the pressure solver's tolerance, across coarse–fine faces too.
-//! - The multigrid prolongations are built once per grid; new `ρ`, `μ`, `Δt` only
-//!   re-assemble the fine operators and recompute the Galerkin products, and an
-//!   operator whose coefficients did not change (byte for byte) is kept.
+//! - The multigrid prolongations, the viscous operator's pattern and term lists
+//!   ([`ViscousAssembly`]) and the Galerkin product patterns are built once per
+//!   grid; new `ρ`, `μ`, `Δt` only refill the viscous operator's values, re-assemble
+//!   the pressure operator and refill the Galerkin products, and an operator whose
+//!   coefficients did not change (byte for byte) is kept.
 //!
 //! Measured in `tests/flow_forest_projection.rs` (default options, tolerances 1e-10):
 //! 8–14 viscous and 6–8 pressure iterations per step on random adapted forests with
@@ -44,7 +46,7 @@ use super::advection::Limiter;
 use super::forest_mac::CompositeGrid;
 use super::forest_multigrid::CompositeMultigrid;
 use super::forest_pressure::CompositePressure;
-use super::forest_viscous::CompositeViscous;
+use super::forest_viscous::ViscousAssembly;
 use super::momentum::MomentumAdvection;
 use super::multigrid::{MultigridOptions, SolveStats, Unknowns};
 
@@ -205,7 +207,7 @@ pub struct ForestFlow {
     grid: CompositeGrid,
     options: ForestFlowOptions,
     momentum: MomentumAdvection,
-    viscous: Option<Cached<CompositeViscous>>,
+    viscous: Option<Cached<ViscousAssembly>>,
     pressure: Option<Cached<CompositePressure>>,
     viscous_mg: Option<CompositeMultigrid>,
     pressure_mg: Option<CompositeMultigrid>,
@@ -325,19 +327,25 @@ impl ForestFlow {
         if self.viscous.as_ref().is_some_and(|c| c.key == k) {
             return;
         }
-        let op = CompositeViscous::new(&self.grid, mu, Some((rho, dt)));
+        let grid = &self.grid;
+        // The symbolic operator once per grid, its numbers per coefficient field.
+        let cached = self.viscous.get_or_insert_with(|| Cached {
+            key: Vec::new(),
+            value: ViscousAssembly::new(grid),
+        });
+        let op = cached.value.refill(grid, mu, Some((rho, dt)));
         match &mut self.viscous_mg {
             Some(mg) => mg.update(&op.matrix),
             None => {
                 self.viscous_mg = Some(CompositeMultigrid::new(
-                    &self.grid,
+                    grid,
                     &op.matrix,
                     Unknowns::FaceVelocity,
                     MultigridOptions::default(),
                 ))
             }
         }
-        self.viscous = Some(Cached { key: k, value: op });
+        cached.key = k;
     }
 
     /// The pressure `p` (zero volume mean) that balances the face force `f` in the
@@ -441,7 +449,7 @@ impl ForestFlow {
         let advection = self.momentum.rate(u);
         let grad_p = self.grid.gradient(p);
         self.prepare_viscous(input.rho, input.mu, dt);
-        let vop = &self.viscous.as_ref().expect("prepared").value;
+        let vop = self.viscous.as_ref().expect("prepared").value.operator();
         // ρ_f/Δt is the operator's mass term.
         let source: Vec<f64> = (0..nu)
             .map(|k| {

@@ -37,6 +37,7 @@ use super::forest_mac::{CompositeGrid, Form};
 use super::mac::FlowBoundary;
 use super::sparse::CsrMatrix;
 use crate::mesh::Geometry;
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// The assembled composite viscous operator.
@@ -56,24 +57,7 @@ impl CompositeViscous {
     /// Assemble for the cell viscosities `mu` and, if given, the cell densities and the
     /// time step of the mass term `ρ/Δt` (`None`: the steady operator).
     pub fn new(grid: &CompositeGrid, mu: &[f64], mass: Option<(&[f64], f64)>) -> Self {
-        assert_eq!(mu.len(), grid.cell_count());
-        for (name, field) in [("viscosity μ", Some(mu)), ("density ρ", mass.map(|m| m.0))] {
-            let Some(field) = field else { continue };
-            if let Some(k) = field.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-                panic!(
-                    "{name} = {} at cell {k} (centre {:?}) is not positive and finite",
-                    field[k],
-                    grid.cell_centre(k)
-                );
-            }
-        }
-        if let Some((rho, dt)) = mass {
-            assert_eq!(rho.len(), grid.cell_count());
-            assert!(
-                dt.is_finite() && dt > 0.0,
-                "time step Δt = {dt} is not positive and finite"
-            );
-        }
+        check_coefficients(grid, mu, mass);
         let nu = grid.velocity_len();
         let face_volumes = grid.face_volumes();
         let face_mass = match mass {
@@ -107,8 +91,8 @@ impl CompositeViscous {
             }
         }
         // Shear strains on the links of both families.
-        for (w, gamma) in shear_terms(grid, mu) {
-            add(w, &gamma);
+        for term in shear_terms(grid, mu) {
+            add(term.weight * term.mu, &term.gamma);
         }
         // Hoop strain u_r/r on r-faces and the mass term, both diagonal.
         let mu_face = grid.face_mean(mu);
@@ -140,6 +124,280 @@ impl CompositeViscous {
     }
 }
 
+/// Panics unless `mu` (and `ρ`, `Δt` of the mass term) are positive and finite and
+/// sized for `grid`.
+fn check_coefficients(grid: &CompositeGrid, mu: &[f64], mass: Option<(&[f64], f64)>) {
+    assert_eq!(mu.len(), grid.cell_count());
+    for (name, field) in [("viscosity μ", Some(mu)), ("density ρ", mass.map(|m| m.0))] {
+        let Some(field) = field else { continue };
+        if let Some(k) = field.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            panic!(
+                "{name} = {} at cell {k} (centre {:?}) is not positive and finite",
+                field[k],
+                grid.cell_centre(k)
+            );
+        }
+    }
+    if let Some((rho, dt)) = mass {
+        assert_eq!(rho.len(), grid.cell_count());
+        assert!(
+            dt.is_finite() && dt > 0.0,
+            "time step Δt = {dt} is not positive and finite"
+        );
+    }
+}
+
+/// Rayon tasks of the refills take at least this many values.
+const MIN_TASK: usize = 1024;
+
+/// Index of the weight of a quadratic term in [`ViscousAssembly`].
+type TermIndex = u32;
+
+/// The geometry of a face that its diagonal entry (mass, hoop strain) needs.
+#[derive(Clone, Copy, Debug)]
+struct FaceCoefficients {
+    minus: usize,
+    plus: usize,
+    /// Cell sizes along the normal of the two cells, the weights of
+    /// [`CompositeGrid::face_mean`].
+    h_minus: f64,
+    h_plus: f64,
+    volume: f64,
+    /// The face radius of an axisymmetric r-face (the hoop strain `u_r/r`).
+    hoop_radius: Option<f64>,
+}
+
+/// The composite viscous operator of one grid, split into a symbolic part built once
+/// (the CSR pattern and, for every stored entry, the quadratic terms it sums) and a
+/// numeric refill per coefficient field ([`ViscousAssembly::refill`]).
+///
+/// The matrix is `Σ_t w_t (∇_u s_t)(∇_u s_t)ᵀ + diag(W (ρ_f/Δt + 2μ_f/r²))` over the
+/// strains `s_t` of the dissipation; each weight `w_t` is one coefficient times the
+/// viscosity of its term: `2 V_c μ_c` for the normal strains of cell `c`, `w_l μ_l`
+/// for a shear link with `μ_l` the series mean of [`LinkMean`]. An entry is therefore
+/// `Σ w_t a_t b_t` over its (term, coefficient pair) list, summed in the order
+/// [`CompositeViscous::new`] (the twin) adds them, so a refill reproduces it.
+#[derive(Clone, Debug)]
+pub struct ViscousAssembly {
+    operator: CompositeViscous,
+    /// Volume of every cell (the normal-strain weights `2 V_c μ_c`, indices `0..n_c`).
+    cell_volumes: Vec<f64>,
+    /// Weight coefficient and viscosity mean of every shear term (indices after the
+    /// cells).
+    shear: Vec<(f64, LinkMean)>,
+    /// Every face (diagonal weights, indices after the shear terms).
+    faces: Vec<FaceCoefficients>,
+    /// `w_t` of every term for the current coefficients.
+    weights: Vec<f64>,
+    /// `entries[entry_ptr[s]..entry_ptr[s + 1]]`: `(term, a, b)` of value slot `s`.
+    entry_ptr: Vec<usize>,
+    entries: Vec<(TermIndex, f64, f64)>,
+    /// `rhs_terms[rhs_ptr[i]..rhs_ptr[i + 1]]`: `(term, constant, a)` of the
+    /// moving-wall right-hand side of row `i`, `−Σ w_t c_t a`.
+    rhs_ptr: Vec<usize>,
+    rhs_terms: Vec<(TermIndex, f64, f64)>,
+}
+
+impl ViscousAssembly {
+    /// The symbolic operator of `grid` (the numbers of the unit viscosity, steady).
+    pub fn new(grid: &CompositeGrid) -> Self {
+        let nc = grid.cell_count();
+        let nu = grid.velocity_len();
+        let unit = vec![1.0; nc];
+        let shear = shear_terms(grid, &unit);
+        assert!(
+            nc + shear.len() + nu <= TermIndex::MAX as usize,
+            "too many terms for 32-bit term indices"
+        );
+        // (row, column, term, a, b) in the order of CompositeViscous::new.
+        let mut triplets: Vec<(usize, usize, TermIndex, f64, f64)> = Vec::new();
+        let mut rhs: Vec<(usize, TermIndex, f64, f64)> = Vec::new();
+        let mut add = |t: usize, form: &Form| {
+            for &(a, va) in &form.terms {
+                for &(b, vb) in &form.terms {
+                    triplets.push((a, b, t as TermIndex, va, vb));
+                }
+                // A zero constant subtracts a zero from the twin's right-hand side.
+                if form.constant != 0.0 {
+                    rhs.push((a, t as TermIndex, form.constant, va));
+                }
+            }
+        };
+        let mut cell_volumes = Vec::with_capacity(nc);
+        for (k, cell) in grid.cells().iter().enumerate() {
+            let (d, g) = (cell.depth, cell.index);
+            let h = grid.cell_size(d);
+            cell_volumes.push(grid.cell_volume(k));
+            for c in 0..2 {
+                let mut up = g;
+                up[c] += 1;
+                let e = Form::combine(&[
+                    (1.0 / h[c], grid.velocity_form(c, d, up)),
+                    (-1.0 / h[c], grid.velocity_form(c, d, g)),
+                ]);
+                add(k, &e);
+            }
+        }
+        for (i, term) in shear.iter().enumerate() {
+            add(nc + i, &term.gamma);
+        }
+        let axisym = grid.geometry == Geometry::Axisymmetric;
+        let face_volumes = grid.face_volumes();
+        let mut faces = Vec::with_capacity(nu);
+        for (k, f) in grid.faces().iter().enumerate() {
+            triplets.push((k, k, (nc + shear.len() + k) as TermIndex, 1.0, 1.0));
+            faces.push(FaceCoefficients {
+                minus: f.minus,
+                plus: f.plus,
+                h_minus: grid.cell_size(grid.cells()[f.minus].depth)[f.axis],
+                h_plus: grid.cell_size(grid.cells()[f.plus].depth)[f.axis],
+                volume: face_volumes[k],
+                hoop_radius: (f.axis == 0 && axisym).then_some(f.centre[0]),
+            });
+        }
+        // Stable: the terms of one entry keep the twin's summation order.
+        triplets.sort_by_key(|t| (t.0, t.1));
+        rhs.sort_by_key(|t| t.0);
+        let mut row_triplets = Vec::with_capacity(nu);
+        let mut entry_ptr = vec![0];
+        let mut entries = Vec::with_capacity(triplets.len());
+        let mut last = None;
+        for &(i, j, t, a, b) in &triplets {
+            if last != Some((i, j)) {
+                if last.is_some() {
+                    entry_ptr.push(entries.len());
+                }
+                row_triplets.push((i, j, 0.0));
+                last = Some((i, j));
+            }
+            entries.push((t, a, b));
+        }
+        entry_ptr.push(entries.len());
+        let mut rhs_ptr = vec![0usize; nu + 1];
+        for &(i, ..) in &rhs {
+            rhs_ptr[i + 1] += 1;
+        }
+        for i in 0..nu {
+            rhs_ptr[i + 1] += rhs_ptr[i];
+        }
+        let rhs_terms = rhs.iter().map(|&(_, t, c, a)| (t, c, a)).collect();
+        let weights = vec![0.0; nc + shear.len() + nu];
+        let mut assembly = Self {
+            operator: CompositeViscous {
+                matrix: CsrMatrix::from_triplets(nu, nu, row_triplets),
+                boundary_rhs: vec![0.0; nu],
+                face_volumes,
+                face_mass: vec![0.0; nu],
+            },
+            cell_volumes,
+            shear: shear.iter().map(|t| (t.weight, t.mean)).collect(),
+            faces,
+            weights,
+            entry_ptr,
+            entries,
+            rhs_ptr,
+            rhs_terms,
+        };
+        assert_eq!(
+            assembly.entry_ptr.len(),
+            assembly.operator.matrix.nnz() + 1,
+            "one entry list per stored value"
+        );
+        assembly.refill(grid, &unit, None);
+        assembly
+    }
+
+    /// The operator for the cell viscosities `mu` and, if given, the cell densities
+    /// and time step of the mass term (as [`CompositeViscous::new`]), refilling the
+    /// values in place.
+    pub fn refill(
+        &mut self,
+        grid: &CompositeGrid,
+        mu: &[f64],
+        mass: Option<(&[f64], f64)>,
+    ) -> &CompositeViscous {
+        check_coefficients(grid, mu, mass);
+        assert_eq!(
+            mu.len(),
+            self.cell_volumes.len(),
+            "the grid of this assembly"
+        );
+        let faces = &self.faces;
+        let face_mean = |f: &FaceCoefficients, q: &[f64]| {
+            (f.h_minus * q[f.minus] + f.h_plus * q[f.plus]) / (f.h_minus + f.h_plus)
+        };
+        let op = &mut self.operator;
+        match mass {
+            Some((rho, dt)) => op
+                .face_mass
+                .par_iter_mut()
+                .with_min_len(MIN_TASK)
+                .zip(faces.par_iter())
+                .for_each(|(m, f)| *m = face_mean(f, rho) / dt),
+            None => op.face_mass.iter_mut().for_each(|m| *m = 0.0),
+        }
+        let nc = self.cell_volumes.len();
+        let (normal, rest) = self.weights.split_at_mut(nc);
+        let (shear, diagonal) = rest.split_at_mut(self.shear.len());
+        normal
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(self.cell_volumes.par_iter())
+            .enumerate()
+            .for_each(|(k, (w, v))| *w = 2.0 * mu[k] * v);
+        shear
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(self.shear.par_iter())
+            .for_each(|(w, (weight, mean))| *w = weight * mean.eval(mu));
+        let face_mass = &op.face_mass;
+        diagonal
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .zip(faces.par_iter())
+            .enumerate()
+            .for_each(|(k, (w, f))| {
+                let mut dg = f.volume * face_mass[k];
+                if let Some(r) = f.hoop_radius {
+                    dg += f.volume * 2.0 * face_mean(f, mu) / (r * r);
+                }
+                *w = dg;
+            });
+        let weights = &self.weights;
+        let (entry_ptr, entries) = (&self.entry_ptr, &self.entries);
+        op.matrix
+            .values_mut()
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .enumerate()
+            .for_each(|(s, v)| {
+                let mut sum = 0.0;
+                for &(t, a, b) in &entries[entry_ptr[s]..entry_ptr[s + 1]] {
+                    sum += weights[t as usize] * a * b;
+                }
+                *v = sum;
+            });
+        let (rhs_ptr, rhs_terms) = (&self.rhs_ptr, &self.rhs_terms);
+        op.boundary_rhs
+            .par_iter_mut()
+            .with_min_len(MIN_TASK)
+            .enumerate()
+            .for_each(|(i, r)| {
+                let mut sum = 0.0;
+                for &(t, c, a) in &rhs_terms[rhs_ptr[i]..rhs_ptr[i + 1]] {
+                    sum -= weights[t as usize] * c * a;
+                }
+                *r = sum;
+            });
+        &self.operator
+    }
+
+    /// The operator of the last refill.
+    pub fn operator(&self) -> &CompositeViscous {
+        &self.operator
+    }
+}
+
 /// A face control volume of the velocity component `a` in half-finest-cell units:
 /// along `a` from the centre of the cell below to the centre of the cell above the
 /// face (the wall for a wall face), along `o = 1 − a` the face's extent.
@@ -161,6 +419,48 @@ struct Link {
     strain: Form,
     volume: f64,
     mu: f64,
+    /// How `mu` follows from the cell viscosities.
+    mean: LinkMean,
+}
+
+/// The cells (at most two) of one face volume over part of its along-range, with
+/// their widths: the harmonic mean `Σ w / Σ (w/μ_c)` of [`part_viscosity`].
+#[derive(Clone, Copy, Debug)]
+struct PartMean {
+    cells: [Option<(usize, f64)>; 2],
+}
+
+impl PartMean {
+    fn eval(&self, mu: &[f64]) -> f64 {
+        let (mut w, mut inv) = (0.0, 0.0);
+        for &(c, width) in self.cells.iter().flatten() {
+            w += width;
+            inv += width / mu[c];
+        }
+        w / inv
+    }
+}
+
+/// The viscosity of a link: one part (a mirror link) or the series mean
+/// `(l_p + l_q)/(l_p/μ_p + l_q/μ_q)` of the parts of its two face volumes.
+#[derive(Clone, Copy, Debug)]
+enum LinkMean {
+    Part(PartMean),
+    Series {
+        lp: f64,
+        lq: f64,
+        p: PartMean,
+        q: PartMean,
+    },
+}
+
+impl LinkMean {
+    fn eval(&self, mu: &[f64]) -> f64 {
+        match self {
+            LinkMean::Part(part) => part.eval(mu),
+            LinkMean::Series { lp, lq, p, q } => (lp + lq) / (lp / p.eval(mu) + lq / q.eval(mu)),
+        }
+    }
 }
 
 struct Units {
@@ -242,6 +542,19 @@ fn value_form(v: &FaceVolume) -> Form {
         },
         None => Form::default(),
     }
+}
+
+/// The cells of `v` over the along-range `[lo, hi]` with their widths.
+fn part_mean(v: &FaceVolume, lo: i64, hi: i64) -> PartMean {
+    let mut cells = [None; 2];
+    for (side, cell) in v.cells.iter().enumerate() {
+        if let Some(c) = cell {
+            let (a, b) = (v.along[side], v.along[side + 1]);
+            let width = (hi.min(b) - lo.max(a)).max(0) as f64;
+            cells[side] = Some((*c, width));
+        }
+    }
+    PartMean { cells }
 }
 
 /// Width-weighted harmonic mean of the viscosity of the cells of `v` over the
@@ -331,6 +644,7 @@ fn links(grid: &CompositeGrid, units: &Units, a: usize, mu: &[f64]) -> Vec<Link>
                 strain,
                 volume: width * 0.5 * dist * radius,
                 mu: part_viscosity(v, v.along[0], v.along[2], mu),
+                mean: LinkMean::Part(part_mean(v, v.along[0], v.along[2])),
             });
         }
         let Some(above) = by_low.get(&top) else {
@@ -373,6 +687,12 @@ fn links(grid: &CompositeGrid, units: &Units, a: usize, mu: &[f64]) -> Vec<Link>
                     strain,
                     volume: (hi - lo) as f64 * units.unit[a] * dist * radius,
                     mu: mu_link,
+                    mean: LinkMean::Series {
+                        lp: lp as f64,
+                        lq: lq as f64,
+                        p: part_mean(v, lo, hi),
+                        q: part_mean(&qs, lo, hi),
+                    },
                 });
             }
         }
@@ -395,11 +715,22 @@ fn overlap(grid: &CompositeGrid, units: &Units, r: &[[i64; 2]; 2], s: &[[i64; 2]
     total
 }
 
-/// The shear dissipation `½ Σ w μ γ²` as `(weight, γ)` pairs: links of `u_0` along
+/// One term `½ w μ γ²` of the shear dissipation.
+struct ShearTerm {
+    /// `w`: the link volume times `1 − c/2`.
+    weight: f64,
+    /// The link viscosity for the `mu` given to [`shear_terms`].
+    mu: f64,
+    /// How the link viscosity follows from the cell viscosities.
+    mean: LinkMean,
+    gamma: Form,
+}
+
+/// The shear dissipation `½ Σ w μ γ²` ([`ShearTerm`]s): links of `u_0` along
 /// axis 1 (`∂_1 u_0`) and of `u_1` along axis 0 (`∂_0 u_1`), each completed by the
 /// other family's strain averaged over its region, each family weighted
 /// `1 − c/2` with `c` the fraction of its region the other family covers.
-fn shear_terms(grid: &CompositeGrid, mu: &[f64]) -> Vec<(f64, Form)> {
+fn shear_terms(grid: &CompositeGrid, mu: &[f64]) -> Vec<ShearTerm> {
     let units = Units::new(grid);
     let families = [links(grid, &units, 0, mu), links(grid, &units, 1, mu)];
     // Buckets of the second family's regions.
@@ -476,10 +807,12 @@ fn shear_terms(grid: &CompositeGrid, mu: &[f64]) -> Vec<(f64, Form)> {
             if gamma.terms.is_empty() || link.volume == 0.0 {
                 continue;
             }
-            out.push((
-                (1.0 - 0.5 * coverage[fam][i]) * link.volume * link.mu,
+            out.push(ShearTerm {
+                weight: (1.0 - 0.5 * coverage[fam][i]) * link.volume,
+                mu: link.mu,
+                mean: link.mean,
                 gamma,
-            ));
+            });
         }
     }
     out

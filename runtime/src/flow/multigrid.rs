@@ -23,7 +23,7 @@
 //! Each solve returns its iteration count ([`SolveStats`]).
 
 use super::mac::MacGrid;
-use super::sparse::CsrMatrix;
+use super::sparse::{CsrMatrix, ProductPattern};
 
 /// Which unknowns a hierarchy acts on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -251,6 +251,24 @@ pub struct Multigrid {
     restrictions: Vec<CsrMatrix>,
     coarse: DenseCholesky,
     options: MultigridOptions,
+    /// The symbolic Galerkin products (`None` for caller-supplied operators).
+    galerkin: Option<GalerkinPatterns>,
+}
+
+/// The symbolic products `A_l P_l` and `R_l (A_l P_l)` of every level for the
+/// pattern of the fine operator `operators[0]`: a new fine operator of that pattern
+/// refills the coarse operators' values only (no sorting, no allocation), bit for
+/// bit as [`CsrMatrix::matmul`] computes them.
+#[derive(Clone, Debug)]
+struct GalerkinPatterns {
+    levels: Vec<GalerkinLevel>,
+}
+
+#[derive(Clone, Debug)]
+struct GalerkinLevel {
+    a_p: ProductPattern,
+    a_p_values: CsrMatrix,
+    r_a_p: ProductPattern,
 }
 
 impl Multigrid {
@@ -292,6 +310,7 @@ impl Multigrid {
                 l: Vec::new(),
             },
             options,
+            galerkin: None,
         };
         mg.update(a);
         mg
@@ -313,6 +332,8 @@ impl Multigrid {
             options.constant_null_space,
         );
         mg.operators = operators;
+        // Not Galerkin: a later update starts from scratch.
+        mg.galerkin = None;
         mg
     }
 
@@ -338,8 +359,53 @@ impl Multigrid {
         grids
     }
 
-    /// Recompute the Galerkin operators for a new fine operator on the same grid.
+    /// Recompute the Galerkin operators for a new fine operator on the same grid:
+    /// numerically only if `a` has the pattern of the previous fine operator
+    /// ([`Multigrid::update_slow`] otherwise, which also records the patterns).
     pub fn update(&mut self, a: &CsrMatrix) {
+        // operators[0] is the previous fine operator.
+        let reusable = self.galerkin.is_some() && self.operators[0].same_pattern(a);
+        if !reusable {
+            self.update_slow(a);
+            let mut levels = Vec::new();
+            for ((p, r), op) in self
+                .prolongations
+                .iter()
+                .zip(&self.restrictions)
+                .zip(&self.operators)
+            {
+                let a_p = op.product_pattern(p);
+                let a_p_values = a_p.pattern().clone();
+                let r_a_p = r.product_pattern(&a_p_values);
+                levels.push(GalerkinLevel {
+                    a_p,
+                    a_p_values,
+                    r_a_p,
+                });
+            }
+            self.galerkin = Some(GalerkinPatterns { levels });
+            return;
+        }
+        let galerkin = self.galerkin.as_mut().expect("checked above");
+        self.operators[0].values_mut().copy_from_slice(a.values());
+        for (l, level) in galerkin.levels.iter_mut().enumerate() {
+            let (finer, coarser) = self.operators.split_at_mut(l + 1);
+            level
+                .a_p
+                .refill(&finer[l], &self.prolongations[l], &mut level.a_p_values);
+            level
+                .r_a_p
+                .refill(&self.restrictions[l], &level.a_p_values, &mut coarser[0]);
+        }
+        self.coarse = DenseCholesky::new(
+            self.operators.last().expect("coarsest level"),
+            self.options.constant_null_space,
+        );
+    }
+
+    /// Recompute the Galerkin operators from scratch with [`CsrMatrix::matmul`] (the
+    /// twin of the numeric refill of [`Multigrid::update`]).
+    pub fn update_slow(&mut self, a: &CsrMatrix) {
         let mut ops = vec![a.clone()];
         for (p, r) in self.prolongations.iter().zip(&self.restrictions) {
             let last = ops.last().expect("finest level");
@@ -360,6 +426,11 @@ impl Multigrid {
     /// Unknowns per level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.operators.iter().map(CsrMatrix::nrows).collect()
+    }
+
+    /// The operators of every level, finest first.
+    pub fn operators(&self) -> &[CsrMatrix] {
+        &self.operators
     }
 
     fn vcycle(&self, level: usize, b: &[f64], x: &mut [f64]) {

@@ -1,5 +1,17 @@
 //! Compressed sparse row matrices: the assembled form of the flow operators, with the
-//! products a Galerkin hierarchy needs (`A x`, `Pᵀ`, `A P`, `Pᵀ A P`).
+//! products a Galerkin hierarchy needs (`A x`, `Pᵀ`, `A P`, `Pᵀ A P`), and the
+//! symbolic form of a product ([`ProductPattern`]) whose values are refilled when the
+//! factors' values change but not their patterns.
+//!
+//! Threads: `A x` and the refills are row/slot parallel, every output value computed
+//! by one task in a fixed summation order, so the result is the same for any thread
+//! count (and the same as the serial products, which sum in the same order).
+
+use rayon::prelude::*;
+
+/// Rows below this count are multiplied serially (a rayon task costs about as much
+/// as a few thousand multiply–adds).
+const PARALLEL_ROWS: usize = 4096;
 
 /// A real sparse matrix in compressed sparse row form, columns sorted within a row,
 /// duplicates summed.
@@ -48,6 +60,37 @@ impl CsrMatrix {
             cols,
             vals,
         }
+    }
+
+    /// A matrix with the pattern (rows, columns, sorted column indices) of `self`
+    /// and the values `vals`.
+    pub fn with_values(&self, vals: Vec<f64>) -> Self {
+        assert_eq!(vals.len(), self.cols.len());
+        Self {
+            nrows: self.nrows,
+            ncols: self.ncols,
+            row_ptr: self.row_ptr.clone(),
+            cols: self.cols.clone(),
+            vals,
+        }
+    }
+
+    /// The stored values in row-major order (the pattern fixed).
+    pub fn values(&self) -> &[f64] {
+        &self.vals
+    }
+
+    /// The stored values, to refill in place (the pattern fixed).
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        &mut self.vals
+    }
+
+    /// Whether `self` and `other` store the same entries (values aside).
+    pub fn same_pattern(&self, other: &Self) -> bool {
+        self.nrows == other.nrows
+            && self.ncols == other.ncols
+            && self.row_ptr == other.row_ptr
+            && self.cols == other.cols
     }
 
     /// Number of rows.
@@ -99,8 +142,13 @@ impl CsrMatrix {
     pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
         assert_eq!(x.len(), self.ncols);
         assert_eq!(y.len(), self.nrows);
-        for (i, yi) in y.iter_mut().enumerate() {
+        let row = |(i, yi): (usize, &mut f64)| {
             *yi = self.row(i).map(|(j, v)| v * x[j]).sum();
+        };
+        if self.nrows < PARALLEL_ROWS {
+            y.iter_mut().enumerate().for_each(row);
+        } else {
+            y.par_iter_mut().enumerate().for_each(row);
         }
     }
 
@@ -141,6 +189,11 @@ impl CsrMatrix {
         Self::from_triplets(self.nrows, b.ncols, triplets)
     }
 
+    /// The symbolic product `self · b` ([`ProductPattern`]).
+    pub fn product_pattern(&self, b: &Self) -> ProductPattern {
+        ProductPattern::new(self, b)
+    }
+
     /// The Galerkin coarse operator `Pᵀ A P`.
     pub fn galerkin(&self, p: &Self) -> Self {
         p.transpose().matmul(&self.matmul(p))
@@ -163,6 +216,108 @@ impl CsrMatrix {
             worst / scale
         } else {
             0.0
+        }
+    }
+}
+
+/// The product `C = A B` of two matrices of fixed patterns: the pattern of `C` (that
+/// of [`CsrMatrix::matmul`], structural zeros kept) and, for every stored entry
+/// `C_ij`, the pairs of value slots `(A_ik, B_kj)` it sums, in the order `matmul`
+/// adds them (`k` along row `i` of `A`), so a refill reproduces `matmul` bit for bit.
+#[derive(Clone, Debug)]
+pub struct ProductPattern {
+    /// `C` with zero values.
+    product: CsrMatrix,
+    /// `pairs[pair_ptr[s]..pair_ptr[s + 1]]`: the `(A slot, B slot)` pairs of slot `s`.
+    pair_ptr: Vec<usize>,
+    pairs: Vec<(u32, u32)>,
+    a_nnz: usize,
+    b_nnz: usize,
+}
+
+impl ProductPattern {
+    fn new(a: &CsrMatrix, b: &CsrMatrix) -> Self {
+        assert_eq!(a.ncols, b.nrows);
+        assert!(
+            a.nnz() <= u32::MAX as usize && b.nnz() <= u32::MAX as usize,
+            "too many entries for 32-bit slots"
+        );
+        // Per row of C: the columns touched (sorted) and each (A slot, B slot, column).
+        let mut seen = vec![usize::MAX; b.ncols];
+        let mut touched = Vec::new();
+        let mut row_pairs: Vec<(usize, u32, u32)> = Vec::new();
+        let mut row_ptr = vec![0usize; a.nrows + 1];
+        let mut cols = Vec::new();
+        let mut pair_ptr = vec![0usize];
+        let mut pairs = Vec::new();
+        for i in 0..a.nrows {
+            touched.clear();
+            row_pairs.clear();
+            for sa in a.row_ptr[i]..a.row_ptr[i + 1] {
+                let k = a.cols[sa];
+                for sb in b.row_ptr[k]..b.row_ptr[k + 1] {
+                    let j = b.cols[sb];
+                    if seen[j] != i {
+                        seen[j] = i;
+                        touched.push(j);
+                    }
+                    row_pairs.push((j, sa as u32, sb as u32));
+                }
+            }
+            touched.sort_unstable();
+            // Stable: the pairs of one column keep their accumulation order.
+            row_pairs.sort_by_key(|p| p.0);
+            let mut at = 0;
+            for &j in &touched {
+                cols.push(j);
+                while at < row_pairs.len() && row_pairs[at].0 == j {
+                    pairs.push((row_pairs[at].1, row_pairs[at].2));
+                    at += 1;
+                }
+                pair_ptr.push(pairs.len());
+            }
+            row_ptr[i + 1] = cols.len();
+        }
+        let nnz = cols.len();
+        Self {
+            product: CsrMatrix {
+                nrows: a.nrows,
+                ncols: b.ncols,
+                row_ptr,
+                cols,
+                vals: vec![0.0; nnz],
+            },
+            pair_ptr,
+            pairs,
+            a_nnz: a.nnz(),
+            b_nnz: b.nnz(),
+        }
+    }
+
+    /// The product with zero values (its pattern).
+    pub fn pattern(&self) -> &CsrMatrix {
+        &self.product
+    }
+
+    /// `c = a b` for factors with the patterns this was built from; `c` must have the
+    /// product's pattern (e.g. a clone of [`ProductPattern::pattern`]).
+    pub fn refill(&self, a: &CsrMatrix, b: &CsrMatrix, c: &mut CsrMatrix) {
+        assert!(
+            a.nnz() == self.a_nnz && b.nnz() == self.b_nnz && c.nnz() == self.product.nnz(),
+            "factors or product do not have the pattern of the symbolic product"
+        );
+        let (av, bv) = (&a.vals, &b.vals);
+        let slot = |(s, c): (usize, &mut f64)| {
+            let mut acc = 0.0;
+            for &(sa, sb) in &self.pairs[self.pair_ptr[s]..self.pair_ptr[s + 1]] {
+                acc += av[sa as usize] * bv[sb as usize];
+            }
+            *c = acc;
+        };
+        if c.nrows < PARALLEL_ROWS {
+            c.vals.iter_mut().enumerate().for_each(slot);
+        } else {
+            c.vals.par_iter_mut().enumerate().for_each(slot);
         }
     }
 }

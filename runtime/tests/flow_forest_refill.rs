@@ -1,6 +1,7 @@
 //! The per-step numeric refills against their slow twins: the viscous operator's
 //! symbolic assembly refilled for new μ, ρ, Δt ([`ViscousAssembly`]) against
-//! [`CompositeViscous::new`] entry by entry, and the Galerkin hierarchy refilled for
+//! [`CompositeViscous::new`] entry by entry, the pressure operator refilled for a new
+//! ρ against [`CompositePressure::new`], and the Galerkin hierarchy refilled for
 //! a new fine operator against one built from scratch, on uniform and adapted
 //! composite grids, Cartesian and axisymmetric, with a 1e5 viscosity contrast; and a
 //! projection step on a grid large enough for the row-parallel products, byte for
@@ -11,7 +12,7 @@ mod flow_forest_common;
 use flow_forest_common::{cases, grid, random_forest, random_vec};
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
-use onsager_runtime::flow::forest_pressure::CompositePressure;
+use onsager_runtime::flow::forest_pressure::{CompositePressure, PressureAssembly};
 use onsager_runtime::flow::forest_projection::{ForestFlow, ForestFlowOptions, ForestStepInput};
 use onsager_runtime::flow::forest_viscous::{CompositeViscous, ViscousAssembly};
 use onsager_runtime::flow::mac::FlowBoundary;
@@ -109,6 +110,22 @@ fn viscous_refill_matches_the_assembly_from_scratch() {
                 nonzero_rhs,
                 "{name}: the moving wall enters the right-hand side"
             );
+        }
+    }
+}
+
+#[test]
+fn pressure_refill_matches_the_assembly_from_scratch() {
+    for (name, g) in grids() {
+        let mut assembly = PressureAssembly::new(&g);
+        for round in 0..3 {
+            let (_, rho) = coefficients(g.cell_count(), 80 + round);
+            let want = CompositePressure::new(&g, &rho);
+            let got = assembly.refill(&g, &rho);
+            let what = format!("{name}: round {round}");
+            assert_same_matrix(&got.matrix, &want.matrix, &what);
+            assert_same_vec(&got.face_beta, &want.face_beta, &what);
+            assert_same_vec(&got.cell_volumes, &want.cell_volumes, &what);
         }
     }
 }

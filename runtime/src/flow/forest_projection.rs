@@ -24,10 +24,10 @@
 //!   `‖V ⊙ D u‖ = Δt ‖b − A φ‖ ≤ tol ‖V ⊙ D u*‖`: the corrected velocity is
 //!   divergence-free to the pressure solver's tolerance, across coarse–fine faces too.
 //! - The multigrid prolongations, the viscous operator's pattern and term lists
-//!   ([`ViscousAssembly`]) and the Galerkin product patterns are built once per
-//!   grid; new `ρ`, `μ`, `Δt` only refill the viscous operator's values, re-assemble
-//!   the pressure operator and refill the Galerkin products, and an operator whose
-//!   coefficients did not change (byte for byte) is kept.
+//!   ([`ViscousAssembly`]), the pressure operator's pattern ([`PressureAssembly`])
+//!   and the Galerkin product patterns are built once per grid; new `ρ`, `μ`, `Δt`
+//!   only refill the operators' values and the Galerkin products, and an operator
+//!   whose coefficients did not change (byte for byte) is kept.
 //!
 //! Measured in `tests/flow_forest_projection.rs` (default options, tolerances 1e-10):
 //! 8–14 viscous and 6–8 pressure iterations per step on random adapted forests with
@@ -45,7 +45,7 @@
 use super::advection::Limiter;
 use super::forest_mac::CompositeGrid;
 use super::forest_multigrid::CompositeMultigrid;
-use super::forest_pressure::CompositePressure;
+use super::forest_pressure::PressureAssembly;
 use super::forest_viscous::ViscousAssembly;
 use super::momentum::MomentumAdvection;
 use super::multigrid::{MultigridOptions, SolveStats, Unknowns};
@@ -208,7 +208,7 @@ pub struct ForestFlow {
     options: ForestFlowOptions,
     momentum: MomentumAdvection,
     viscous: Option<Cached<ViscousAssembly>>,
-    pressure: Option<Cached<CompositePressure>>,
+    pressure: Option<Cached<PressureAssembly>>,
     viscous_mg: Option<CompositeMultigrid>,
     pressure_mg: Option<CompositeMultigrid>,
     /// Wall-clock seconds of the last step's viscous and pressure phases.
@@ -307,19 +307,25 @@ impl ForestFlow {
         if self.pressure.as_ref().is_some_and(|c| c.key == k) {
             return;
         }
-        let op = CompositePressure::new(&self.grid, rho);
+        let grid = &self.grid;
+        // The pattern once per grid, the values per density field.
+        let cached = self.pressure.get_or_insert_with(|| Cached {
+            key: Vec::new(),
+            value: PressureAssembly::new(grid),
+        });
+        let op = cached.value.refill(grid, rho);
         match &mut self.pressure_mg {
             Some(mg) => mg.update(&op.matrix),
             None => {
                 self.pressure_mg = Some(CompositeMultigrid::new(
-                    &self.grid,
+                    grid,
                     &op.matrix,
                     Unknowns::Cells,
                     pressure_multigrid_options(),
                 ))
             }
         }
-        self.pressure = Some(Cached { key: k, value: op });
+        cached.key = k;
     }
 
     fn prepare_viscous(&mut self, rho: &[f64], mu: &[f64], dt: f64) {
@@ -361,7 +367,7 @@ impl ForestFlow {
     ) -> Result<(Vec<f64>, SolveStats), ForestFlowError> {
         self.check_lengths(rho, None, force)?;
         self.prepare_pressure(rho);
-        let op = &self.pressure.as_ref().expect("prepared").value;
+        let op = &self.pressure.as_ref().expect("prepared").value.operator();
         let accel: Vec<f64> = force
             .iter()
             .zip(&op.face_beta)
@@ -479,7 +485,7 @@ impl ForestFlow {
 
         // 3: the pressure increment.
         self.prepare_pressure(input.rho);
-        let pop = &self.pressure.as_ref().expect("prepared").value;
+        let pop = &self.pressure.as_ref().expect("prepared").value.operator();
         let div_star = self.grid.divergence(&u_star);
         let divergence_before = weighted_norm(&div_star, &pop.cell_volumes);
         let s: Vec<f64> = div_star.iter().map(|d| d / dt).collect();

@@ -62,19 +62,6 @@ impl CsrMatrix {
         }
     }
 
-    /// A matrix with the pattern (rows, columns, sorted column indices) of `self`
-    /// and the values `vals`.
-    pub fn with_values(&self, vals: Vec<f64>) -> Self {
-        assert_eq!(vals.len(), self.cols.len());
-        Self {
-            nrows: self.nrows,
-            ncols: self.ncols,
-            row_ptr: self.row_ptr.clone(),
-            cols: self.cols.clone(),
-            vals,
-        }
-    }
-
     /// The stored values in row-major order (the pattern fixed).
     pub fn values(&self) -> &[f64] {
         &self.vals

@@ -345,16 +345,6 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
     })
 }
 
-/// Root blocks per side and cells per block for `cells` cells per side: blocks of
-/// 16 to 40 cells, an even count.
-fn blocks_for(cells: usize) -> Result<(usize, usize), String> {
-    (1..=cells)
-        .filter(|r| cells.is_multiple_of(*r))
-        .map(|r| (r, cells / r))
-        .find(|&(_, n)| n <= 40 && n.is_multiple_of(2))
-        .ok_or_else(|| format!("no block size for {cells} cells per side"))
-}
-
 /// Periods of the theory run: the start and four more extrema (two periods) for a
 /// measured period up to 8 % longer, with the swing that confirms the last one.
 const DROP_PERIODS: f64 = 2.4;

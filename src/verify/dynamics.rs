@@ -21,12 +21,15 @@
 //!   `g = 0.98`, `[0, 1] × [0, 2]`, no-slip top and bottom, free-slip sides, bubble
 //!   `R = 0.25` at `(0.5, 0.5)`, to `t = 3`. Three checks against the reference, each
 //!   within 2 %: the largest rise velocity `∫ c u_y / ∫ c`, the smallest circularity of
-//!   the `c = ½` contour, the centroid height `∫ c y / ∫ c` at `t = 3`.
+//!   the `c = ½` contour, the centroid height `∫ c y / ∫ c` at `t = 3`. The interface
+//!   band is refined two levels above an `h = 1/16` base (`h = 1/64` there), and the
+//!   explicit Cahn–Hilliard step runs in model sub-steps of the coupled step.
 //!
-//! Choices (the reasons are in the constants' documentation): the interface length
-//! `ℓ` in cells, the Cahn–Hilliard mobility `M` from the diffusive relaxation time of
-//! the interface, viscosities of the drop small enough that viscous damping leaves
-//! the period unchanged to well under 1 %.
+//! Choices (the reasons and the measurements are in the constants' documentation):
+//! the interface length `ℓ` in finest cells; the Cahn–Hilliard mobility `M` of the
+//! drop from the diffusive relaxation time of the interface, that of the bubble fixed
+//! by a measured sweep; viscosities of the drop small enough that viscous damping
+//! leaves the period unchanged to well under 1 %.
 
 use onsager_models::BinaryFluid;
 use onsager_runtime::flow::coupled::{CoupledOptions, CoupledSimulation, CoupledStepReport};

@@ -32,6 +32,7 @@
 
 use super::mac::FlowBoundary;
 use crate::mesh::{BlockData, Boundary, FaceData, Forest, Geometry, IVec};
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// A leaf cell: its depth and its global index at that depth.
@@ -474,15 +475,25 @@ impl CompositeGrid {
     /// normal, `(h₋ q₋ + h₊ q₊)/(h₋ + h₊)`: the mean over the face control volume
     /// (the arithmetic mean between cells of one depth).
     pub fn face_mean(&self, cell_values: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.faces.len()];
+        self.face_mean_into(cell_values, &mut out);
+        out
+    }
+
+    /// [`CompositeGrid::face_mean`] into `out` (one value per face), without
+    /// allocating; face-parallel, each value computed alone, so the same for any
+    /// thread count.
+    pub fn face_mean_into(&self, cell_values: &[f64], out: &mut [f64]) {
         assert_eq!(cell_values.len(), self.cells.len());
-        self.faces
-            .iter()
-            .map(|f| {
+        assert_eq!(out.len(), self.faces.len());
+        out.par_iter_mut()
+            .with_min_len(1024)
+            .zip(self.faces.par_iter())
+            .for_each(|(m, f)| {
                 let hm = self.cell_size(self.cells[f.minus].depth)[f.axis];
                 let hp = self.cell_size(self.cells[f.plus].depth)[f.axis];
-                (hm * cell_values[f.minus] + hp * cell_values[f.plus]) / (hm + hp)
-            })
-            .collect()
+                *m = (hm * cell_values[f.minus] + hp * cell_values[f.plus]) / (hm + hp);
+            });
     }
 
     /// Discrete divergence `(D u)_c = (1/V_c) Σ_f ±A_f u_f`.

@@ -103,9 +103,8 @@ const MIN_TASK: usize = 1024;
 #[derive(Clone, Debug)]
 pub struct PressureAssembly {
     operator: CompositePressure,
-    /// `A_f`, `δ_f`, the cells `−`, `+` of every face and their sizes along its
-    /// normal (the weights of [`CompositeGrid::face_mean`]).
-    faces: Vec<(f64, f64, usize, usize, f64, f64)>,
+    /// `A_f` and `δ_f` of every face.
+    faces: Vec<(f64, f64)>,
     /// `terms[term_ptr[s]..term_ptr[s + 1]]`: `(face, ±1)` of value slot `s`.
     term_ptr: Vec<usize>,
     terms: Vec<(u32, f64)>,
@@ -119,17 +118,10 @@ impl PressureAssembly {
             grid.velocity_len() <= u32::MAX as usize,
             "too many faces for 32-bit face indices"
         );
-        let faces: Vec<_> = grid
-            .faces()
-            .iter()
-            .map(|f| {
-                let h = |c: usize| grid.cell_size(grid.cells()[c].depth)[f.axis];
-                (f.area, f.distance, f.minus, f.plus, h(f.minus), h(f.plus))
-            })
-            .collect();
+        let faces: Vec<_> = grid.faces().iter().map(|f| (f.area, f.distance)).collect();
         let mut triplets = Vec::with_capacity(4 * faces.len());
-        for (k, &(_, _, m, p, ..)) in faces.iter().enumerate() {
-            let k = k as u32;
+        for (k, f) in grid.faces().iter().enumerate() {
+            let (k, m, p) = (k as u32, f.minus, f.plus);
             triplets.extend([
                 (m, m, k, 1.0),
                 (p, p, k, 1.0),
@@ -180,14 +172,13 @@ impl PressureAssembly {
             );
         }
         let faces = &self.faces;
+        // β_f = 1/ρ_f with ρ_f the face mean.
+        grid.face_mean_into(rho, &mut self.operator.face_beta);
         self.operator
             .face_beta
             .par_iter_mut()
             .with_min_len(MIN_TASK)
-            .zip(faces.par_iter())
-            .for_each(|(b, &(_, _, m, p, hm, hp))| {
-                *b = 1.0 / ((hm * rho[m] + hp * rho[p]) / (hm + hp));
-            });
+            .for_each(|b| *b = 1.0 / *b);
         let beta = &self.operator.face_beta;
         let (term_ptr, terms) = (&self.term_ptr, &self.terms);
         self.operator
@@ -201,7 +192,7 @@ impl PressureAssembly {
                 for &(f, sign) in &terms[term_ptr[s]..term_ptr[s + 1]] {
                     let f = f as usize;
                     // W_f β_f (G p)² with (G p) = (p₊ − p₋)/δ: coefficient A_f β_f / δ.
-                    let (area, distance, ..) = faces[f];
+                    let (area, distance) = faces[f];
                     sum += sign * (area * beta[f] / distance);
                 }
                 *v = sum;

@@ -76,18 +76,10 @@ impl CompositeViscous {
         };
         let axisym = grid.geometry == Geometry::Axisymmetric;
         // Normal strains at cell centres, weight 2μ V.
-        for (k, cell) in grid.cells().iter().enumerate() {
-            let (d, g) = (cell.depth, cell.index);
-            let h = grid.cell_size(d);
-            let w = 2.0 * mu[k] * grid.cell_volume(k);
+        for (k, m) in mu.iter().enumerate() {
+            let w = 2.0 * m * grid.cell_volume(k);
             for c in 0..2 {
-                let mut up = g;
-                up[c] += 1;
-                let e = Form::combine(&[
-                    (1.0 / h[c], grid.velocity_form(c, d, up)),
-                    (-1.0 / h[c], grid.velocity_form(c, d, g)),
-                ]);
-                add(w, &e);
+                add(w, &normal_strain(grid, k, c));
             }
         }
         // Shear strains on the links of both families.
@@ -124,6 +116,20 @@ impl CompositeViscous {
     }
 }
 
+/// The normal strain `∂_c u_c = (u(high face) − u(low face))/h_c` of cell `k` as a
+/// form of the velocity unknowns.
+fn normal_strain(grid: &CompositeGrid, k: usize, c: usize) -> Form {
+    let cell = &grid.cells()[k];
+    let (d, g) = (cell.depth, cell.index);
+    let h = grid.cell_size(d);
+    let mut up = g;
+    up[c] += 1;
+    Form::combine(&[
+        (1.0 / h[c], grid.velocity_form(c, d, up)),
+        (-1.0 / h[c], grid.velocity_form(c, d, g)),
+    ])
+}
+
 /// Panics unless `mu` (and `ρ`, `Δt` of the mass term) are positive and finite and
 /// sized for `grid`.
 fn check_coefficients(grid: &CompositeGrid, mu: &[f64], mass: Option<(&[f64], f64)>) {
@@ -156,12 +162,6 @@ type TermIndex = u32;
 /// The geometry of a face that its diagonal entry (mass, hoop strain) needs.
 #[derive(Clone, Copy, Debug)]
 struct FaceCoefficients {
-    minus: usize,
-    plus: usize,
-    /// Cell sizes along the normal of the two cells, the weights of
-    /// [`CompositeGrid::face_mean`].
-    h_minus: f64,
-    h_plus: f64,
     volume: f64,
     /// The face radius of an axisymmetric r-face (the hoop strain `u_r/r`).
     hoop_radius: Option<f64>,
@@ -189,6 +189,8 @@ pub struct ViscousAssembly {
     faces: Vec<FaceCoefficients>,
     /// `w_t` of every term for the current coefficients.
     weights: Vec<f64>,
+    /// The face means of `μ` of the last refill (the hoop strain's `μ_f`).
+    face_mu: Vec<f64>,
     /// `entries[entry_ptr[s]..entry_ptr[s + 1]]`: `(term, a, b)` of value slot `s`.
     entry_ptr: Vec<usize>,
     entries: Vec<(TermIndex, f64, f64)>,
@@ -224,18 +226,10 @@ impl ViscousAssembly {
             }
         };
         let mut cell_volumes = Vec::with_capacity(nc);
-        for (k, cell) in grid.cells().iter().enumerate() {
-            let (d, g) = (cell.depth, cell.index);
-            let h = grid.cell_size(d);
+        for k in 0..nc {
             cell_volumes.push(grid.cell_volume(k));
             for c in 0..2 {
-                let mut up = g;
-                up[c] += 1;
-                let e = Form::combine(&[
-                    (1.0 / h[c], grid.velocity_form(c, d, up)),
-                    (-1.0 / h[c], grid.velocity_form(c, d, g)),
-                ]);
-                add(k, &e);
+                add(k, &normal_strain(grid, k, c));
             }
         }
         for (i, term) in shear.iter().enumerate() {
@@ -247,10 +241,6 @@ impl ViscousAssembly {
         for (k, f) in grid.faces().iter().enumerate() {
             triplets.push((k, k, (nc + shear.len() + k) as TermIndex, 1.0, 1.0));
             faces.push(FaceCoefficients {
-                minus: f.minus,
-                plus: f.plus,
-                h_minus: grid.cell_size(grid.cells()[f.minus].depth)[f.axis],
-                h_plus: grid.cell_size(grid.cells()[f.plus].depth)[f.axis],
                 volume: face_volumes[k],
                 hoop_radius: (f.axis == 0 && axisym).then_some(f.centre[0]),
             });
@@ -293,6 +283,7 @@ impl ViscousAssembly {
             shear: shear.iter().map(|t| (t.weight, t.mean)).collect(),
             faces,
             weights,
+            face_mu: vec![0.0; nu],
             entry_ptr,
             entries,
             rhs_ptr,
@@ -323,19 +314,21 @@ impl ViscousAssembly {
             "the grid of this assembly"
         );
         let faces = &self.faces;
-        let face_mean = |f: &FaceCoefficients, q: &[f64]| {
-            (f.h_minus * q[f.minus] + f.h_plus * q[f.plus]) / (f.h_minus + f.h_plus)
-        };
         let op = &mut self.operator;
         match mass {
-            Some((rho, dt)) => op
-                .face_mass
-                .par_iter_mut()
-                .with_min_len(MIN_TASK)
-                .zip(faces.par_iter())
-                .for_each(|(m, f)| *m = face_mean(f, rho) / dt),
+            Some((rho, dt)) => {
+                grid.face_mean_into(rho, &mut op.face_mass);
+                op.face_mass
+                    .par_iter_mut()
+                    .with_min_len(MIN_TASK)
+                    .for_each(|m| *m /= dt);
+            }
             None => op.face_mass.iter_mut().for_each(|m| *m = 0.0),
         }
+        if grid.geometry == Geometry::Axisymmetric {
+            grid.face_mean_into(mu, &mut self.face_mu);
+        }
+        let face_mu = &self.face_mu;
         let nc = self.cell_volumes.len();
         let (normal, rest) = self.weights.split_at_mut(nc);
         let (shear, diagonal) = rest.split_at_mut(self.shear.len());
@@ -359,7 +352,7 @@ impl ViscousAssembly {
             .for_each(|(k, (w, f))| {
                 let mut dg = f.volume * face_mass[k];
                 if let Some(r) = f.hoop_radius {
-                    dg += f.volume * 2.0 * face_mean(f, mu) / (r * r);
+                    dg += f.volume * 2.0 * face_mu[k] / (r * r);
                 }
                 *w = dg;
             });

@@ -10,7 +10,7 @@
 
 mod flow_forest_common;
 
-use flow_forest_common::{cases, grid, random_forest, random_vec};
+use flow_forest_common::{bits, cases, grid, in_pools, random_forest, random_vec};
 use onsager_runtime::flow::advection::Limiter;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_projection::{
@@ -484,19 +484,9 @@ fn steps_are_byte_identical_for_one_two_and_four_threads() {
             };
             flow.step(&mut u, &mut p, input).expect("step");
         }
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
         (bits(&u), bits(&p))
     };
-    let results: Vec<_> = [1, 2, 4]
-        .iter()
-        .map(|&threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("pool")
-                .install(run)
-        })
-        .collect();
+    let results = in_pools(&[1, 2, 4], run);
     assert_eq!(results[0], results[1]);
     assert_eq!(results[0], results[2]);
 }

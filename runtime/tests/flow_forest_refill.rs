@@ -9,7 +9,7 @@
 
 mod flow_forest_common;
 
-use flow_forest_common::{cases, grid, random_forest, random_vec};
+use flow_forest_common::{bits, cases, grid, in_pools, random_forest, random_vec};
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
 use onsager_runtime::flow::forest_pressure::{CompositePressure, PressureAssembly};
@@ -206,18 +206,8 @@ fn steps_on_a_large_grid_are_byte_identical_for_one_and_two_threads() {
             let r = flow.step(&mut u, &mut p, input).expect("step");
             iterations.push((r.viscous.iterations, r.pressure.iterations));
         }
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
         (bits(&u), bits(&p), iterations)
     };
-    let results: Vec<_> = [1, 2]
-        .iter()
-        .map(|&threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("pool")
-                .install(run)
-        })
-        .collect();
+    let results = in_pools(&[1, 2], run);
     assert_eq!(results[0], results[1]);
 }

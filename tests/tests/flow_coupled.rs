@@ -130,6 +130,17 @@ fn total(sim: &CoupledSimulation<BinaryFluid>) -> f64 {
     (0..c.len()).map(|k| sim.grid().cell_volume(k) * c[k]).sum()
 }
 
+/// `Σ V c` equals `m0` to 1e-12 relative.
+fn assert_conserved(sim: &CoupledSimulation<BinaryFluid>, m0: f64) {
+    let m = total(sim);
+    assert!(
+        (m - m0).abs() <= 1e-12 * m0,
+        "Σ V c drifted by {:e} relative at t = {}",
+        (m - m0) / m0,
+        sim.time()
+    );
+}
+
 fn finest_depth_cells(sim: &CoupledSimulation<BinaryFluid>) -> usize {
     let g = sim.grid();
     g.cells()
@@ -299,13 +310,7 @@ fn total_concentration_is_conserved_with_flow_and_regridding() {
                 "divergence {div:e} after a regrid (scale {scale:e})"
             );
         }
-        let m = total(&sim);
-        assert!(
-            (m - m0).abs() <= 1e-12 * m0,
-            "Σ V c drifted by {:e} relative at t = {}",
-            (m - m0) / m0,
-            sim.time()
-        );
+        assert_conserved(&sim, m0);
     }
     assert!(regrids > 0, "the drop moved across the mesh");
     assert!(max_abs(sim.velocity()) > 0.1 * u0, "the flow was carried");
@@ -753,13 +758,7 @@ fn model_substeps_conserve_total_concentration_and_respect_the_maximum() {
     for _ in 0..10 {
         let r = sim.step().unwrap();
         substeps += r.model_substeps;
-        let m = total(&sim);
-        assert!(
-            (m - m0).abs() <= 1e-12 * m0,
-            "Σ V c drifted by {:e} relative at t = {}",
-            (m - m0) / m0,
-            sim.time()
-        );
+        assert_conserved(&sim, m0);
     }
     assert!(substeps > 10, "{substeps} sub-steps in 10 steps");
     // A maximum below ⌈Δt/Δt_model⌉ stops the step before it changes anything.

@@ -110,3 +110,22 @@ pub fn random_vec(n: usize, seed: u64) -> Vec<f64> {
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(a, b)| a * b).sum()
 }
+
+/// `run` in a fresh rayon pool of each thread count, its results in that order.
+pub fn in_pools<T: Send>(threads: &[usize], run: impl Fn() -> T + Send + Sync) -> Vec<T> {
+    threads
+        .iter()
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("pool")
+                .install(&run)
+        })
+        .collect()
+}
+
+/// The bits of every value, for byte-for-byte comparisons.
+pub fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}

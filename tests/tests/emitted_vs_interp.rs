@@ -6,19 +6,23 @@
 //!   multiply–add, `powi`/`powf`/`min`/`max`/`atan2` are the same `f64` methods);
 //! - within a rounding bound against the *derived* expressions, which the e-graph
 //!   rewrote by identities of real arithmetic (reassociation, factoring,
-//!   reciprocals) that change the last bits; the bound is relative to the largest
-//!   intermediate value of the derived kernel, the scale at which cancellation
-//!   loses digits.
+//!   reciprocals) that change the last bits. Both are equal over the reals, so their
+//!   f64 values differ by at most the sum of their running error bounds
+//!   (`rounding::eval_bounded`; first order, the second-order terms are O(u²)
+//!   relative; measured: the largest error is 0.49 of its bound). The bound is built from the values each expression
+//!   combines, so an output far smaller than the kernel's intermediates (the
+//!   wetting Onsager matrix, ~1e-14, beside O(1) fractions) is held to its own
+//!   precision, not to the largest intermediate's.
 //!
 //! Re-running the pipeline here, in another process, must give the same program as
 //! the build script did (determinism).
 
-use onsager_codegen::cse::straight_line;
 use onsager_codegen::cse::{leaf_value, Leaf};
 use onsager_codegen::examples::dissolutive_wetting;
 use onsager_codegen::expr::Var;
-use onsager_codegen::interp::{eval, Env};
+use onsager_codegen::interp::Env;
 use onsager_codegen::pipeline::compile;
+use onsager_codegen::rounding::eval_bounded;
 use onsager_codegen::simplify::Limits;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -91,6 +95,11 @@ fn leaf_text(l: &Leaf) -> String {
 fn emitted_kernels_agree_with_the_interpreter() {
     let suites = emitted_suites::suites();
     let mut checked_kernels = 0;
+    let mut checked_outputs = 0usize;
+    // Largest |simplified − derived| / (sum of rounding bounds) seen.
+    let mut worst = 0.0_f64;
+    // Outputs whose first-order bound does not exist (a divisor within its own error of 0).
+    let mut unbounded = 0usize;
     for (suite, kernels) in &suites {
         let compiled = compile(kernels, &Limits::default()).expect("compiles");
         let mut rng = ChaCha8Rng::seed_from_u64(0x0a5a_9e12 ^ suite.len() as u64);
@@ -109,7 +118,6 @@ fn emitted_kernels_agree_with_the_interpreter() {
             let leaves = program.leaves();
 
             let simplified: Vec<_> = (0..derived.len()).map(|i| program.output_expr(i)).collect();
-            let derived_program = straight_line(derived);
             let mut x = vec![0.0; leaves.len()];
             let mut out = vec![f64::NAN; derived.len()];
             for point in 0..1000 {
@@ -119,38 +127,64 @@ fn emitted_kernels_agree_with_the_interpreter() {
                         .unwrap_or_else(|_| panic!("{suite}: no value for {}", leaf_text(l)));
                 }
                 kernel(&x, &mut out);
-                let scale = derived_program
-                    .stmt_values(&|l| leaf_value(&env, l).unwrap())
-                    .iter()
-                    .chain(x.iter())
-                    .fold(
-                        0.0_f64,
-                        |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
-                    );
                 for (i, got) in out.iter().enumerate() {
-                    let want = eval(&simplified[i], &env).unwrap();
+                    let want = eval_bounded(&simplified[i], &env).unwrap();
                     assert_eq!(
                         got.to_bits(),
-                        want.to_bits(),
-                        "{suite}/{name}[{i}] at point {point}: emitted {got} vs interpreter {want}"
+                        want.value.to_bits(),
+                        "{suite}/{name}[{i}] at point {point}: emitted {got} vs interpreter {}",
+                        want.value
                     );
-                    let orig = eval(&derived[i], &env).unwrap();
-                    if orig.is_infinite() {
-                        assert_eq!(got.to_bits(), orig.to_bits(), "{suite}/{name}[{i}]");
+                    let orig = eval_bounded(&derived[i], &env).unwrap();
+                    if orig.value.is_infinite() {
+                        assert_eq!(got.to_bits(), orig.value.to_bits(), "{suite}/{name}[{i}]");
                         continue;
                     }
-                    if orig.is_nan() {
+                    if orig.value.is_nan() {
                         assert!(got.is_nan(), "{suite}/{name}[{i}]: NaN became {got}");
                         continue;
                     }
+                    let bound = want.bound + orig.bound;
+                    if bound.is_infinite() {
+                        unbounded += 1;
+                        continue;
+                    }
+                    let error = (got - orig.value).abs();
                     assert!(
-                        (got - orig).abs() <= 1e-12 * scale,
-                        "{suite}/{name}[{i}] at point {point}: simplified {got} vs derived {orig} (scale {scale})"
+                        error <= bound,
+                        "{suite}/{name}[{i}] at point {point}: simplified {got} vs derived {} \
+                         (error {error:e}, rounding bounds {:e} + {:e})",
+                        orig.value,
+                        want.bound,
+                        orig.bound
                     );
+                    if error > 0.0 {
+                        worst = worst.max(error / bound);
+                    }
+                    // The outputs the old largest-intermediate scale could not hold
+                    // (Onsager matrix ~1e-14 beside O(1) fractions, conserved fluxes
+                    // ~1e-4 beside ∇μ ~1e15): a simplification that moved them by
+                    // 1e-10 of their value would fail here.
+                    if suite.starts_with("wetting")
+                        && matches!(name.as_str(), "onsager_matrix" | "conserved_flux")
+                        && orig.value != 0.0
+                    {
+                        assert!(
+                            bound < 1e-10 * orig.value.abs(),
+                            "{suite}/{name}[{i}] at point {point}: bound {bound:e} against \
+                             the value {}",
+                            orig.value
+                        );
+                    }
+                    checked_outputs += 1;
                 }
             }
             checked_kernels += 1;
         }
     }
     assert_eq!(checked_kernels, emitted::EMITTED.len());
+    eprintln!(
+        "{checked_outputs} outputs: worst error / rounding bound {worst:.3e}; {unbounded} unbounded"
+    );
+    assert_eq!(unbounded, 0, "outputs without a first-order rounding bound");
 }

@@ -419,15 +419,36 @@ fn rayleigh_and_lamb_frequencies_by_hand() {
     assert!(rel(ratio, 8.0) < 1e-14);
 }
 
+/// The diagnostics of one field are the same bits in a rayon pool of 1, 2 and 4
+/// threads (the run's thread count must not reach its outputs).
 #[test]
-fn diagnostics_are_deterministic() {
+fn diagnostics_do_not_depend_on_the_thread_count() {
     let g = grid(Geometry::Cartesian, ELLIPSE, 0, &[0.05, 0.05], false);
     let c = field(&g, ELLIPSE);
-    let a = half_contour(&g, &c);
-    let b = half_contour(&g, &c);
-    assert_eq!(a, b);
-    assert_eq!(a.circularity().to_bits(), b.circularity().to_bits());
-    assert_eq!(centroid(&g, &c), centroid(&g, &c));
+    let figures = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool")
+            .install(|| {
+                let contour = half_contour(&g, &c);
+                let x = centroid(&g, &c);
+                let q = quadrupole(&g, &c, ELLIPSE.centre);
+                let figures = [
+                    contour.circularity().to_bits(),
+                    x[0].to_bits(),
+                    x[1].to_bits(),
+                    q.to_bits(),
+                ];
+                (contour, figures)
+            })
+    };
+    let (one, one_bits) = figures(1);
+    for threads in [2, 4] {
+        let (other, other_bits) = figures(threads);
+        assert_eq!(one, other, "{threads} threads: contour");
+        assert_eq!(one_bits, other_bits, "{threads} threads");
+    }
 }
 
 /// `∫₀^∞ ρ^k c dρ` of the tanh step at `ρ = 1` of width `λ` (in `ρ`):

@@ -3,8 +3,8 @@
 //! plane channel and a pipe (steady viscous solve under a body force against the
 //! analytic parabola: L2 error ≤ 1e-3 relative at the finest size, observed order
 //! 2 ± 0.2 over block sizes 4, 8, 16 with the same tree), two-layer Couette flow with
-//! a 1e5 viscosity ratio against the piecewise-linear profile (≤ 1e-3 of the wall
-//! velocity) on forests whose refinement crosses the layer interface,
+//! a 1e5 viscosity ratio against the piecewise-linear profile (within
+//! `COUETTE_TOLERANCE` of the wall velocity: exact up to the solve) on forests whose refinement crosses the layer interface,
 //! `adapted_vs_uniform`: the adapted answer equals the uniform answer at the finest
 //! resolution to the discretisation error, and the order of the pressure Poisson
 //! solve on the same forests.
@@ -19,7 +19,7 @@ use onsager_runtime::flow::multigrid::{MultigridOptions, Unknowns};
 use onsager_runtime::flow::validation as v;
 use onsager_runtime::flow::validation::{
     couette, grid, max_distance, observed_orders, poiseuille, relative_l2_distance, uniform_forest,
-    Channel, Layout, COUETTE_WALL_SPEED,
+    Channel, Layout, COUETTE_TOLERANCE, COUETTE_WALL_SPEED,
 };
 use onsager_runtime::mesh::{Boundary, Domain, Geometry};
 
@@ -77,7 +77,7 @@ fn two_layer_couette_on_adapted_forests() {
                 let mut g = layout_grid(Channel::Plane, layout, n);
                 let err = couette(&mut g, lo, hi).unwrap().max_error;
                 println!("couette {name} n = {n}, μ = ({lo:e}, {hi:e}): max error {err:.2e}");
-                assert!(err <= 1e-3, "{name} n = {n}: {err:e}");
+                assert!(err <= COUETTE_TOLERANCE, "{name} n = {n}: {err:e}");
             }
         }
     }
@@ -86,8 +86,8 @@ fn two_layer_couette_on_adapted_forests() {
 /// The adapted answer equals the uniform answer at the adapted forest's finest
 /// resolution to the discretisation error: closer to it than the uniform answer at
 /// the coarsest resolution is to the exact solution (Poiseuille, patch layout with
-/// two levels and corners), and within 1e-3 of the wall velocity for Couette (strip
-/// layout, μ ratio 1e5).
+/// two levels and corners), and within `COUETTE_TOLERANCE` of the wall velocity for
+/// Couette (strip layout, μ ratio 1e5: both answers are exact up to the solve).
 #[test]
 fn adapted_vs_uniform() {
     let n = 8;
@@ -126,7 +126,7 @@ fn adapted_vs_uniform() {
         let uf = couette(&mut fine, lo, hi).unwrap().velocity;
         let max = max_distance(&adapted, &ua, &fine, &uf).unwrap() / COUETTE_WALL_SPEED;
         println!("couette μ = ({lo:e}, {hi:e}): adapted vs uniform max {max:.2e} of U");
-        assert!(max <= 1e-3, "{max:e}");
+        assert!(max <= COUETTE_TOLERANCE, "{max:e}");
     }
 }
 
@@ -177,7 +177,10 @@ fn pressure_error(g: &CompositeGrid) -> f64 {
 /// 2 ± 0.2), first order in the flux otherwise. Measured here: Cartesian band
 /// (horizontal interfaces, `∂_x p ≠ 0` along them) orders 0.72, 0.76; Cartesian patch
 /// 1.40, 1.16; axisymmetric strip, band, patch 2.01/2.00, 2.01/2.00, 1.97/1.89.
-/// Every layout must converge at least at order 0.6.
+/// Asserted: order 2 ± 0.2 on the Cartesian strip and on every axisymmetric layout
+/// (there the along-interface gradient of this `p` is small where the interfaces
+/// lie); at least 0.6 on the Cartesian band and patch, whose first-order flux error
+/// along the interfaces has not reached its asymptotic order 1 at these sizes.
 #[test]
 fn pressure_poisson_on_adapted_forests() {
     let walls = |geometry| Case {
@@ -230,7 +233,7 @@ fn pressure_poisson_on_adapted_forests() {
             println!("pressure {geometry:?} {name}: errors {errors:?}, orders {orders:?}");
             for &o in &orders {
                 assert!(o >= 0.6, "{geometry:?} {name}: order {o}");
-                if geometry == Geometry::Cartesian && name == "strip" {
+                if geometry == Geometry::Axisymmetric || name == "strip" {
                     assert!((o - 2.0).abs() <= 0.2, "{name}: order {o}");
                 }
             }

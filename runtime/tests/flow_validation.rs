@@ -3,10 +3,11 @@
 //! a plane channel and a pipe (steady state of the viscous step under a body force
 //! against the analytic parabola; L2 error ≤ 1e-3 relative, observed order 2 ± 0.2
 //! over 16, 32, 64 cells across, transverse velocity zero to 1e-10), and two-layer
-//! Couette flow with a 1e5 viscosity ratio against the piecewise-linear profile.
+//! Couette flow with a 1e5 viscosity ratio against the piecewise-linear profile (exact
+//! in the discrete space: within `COUETTE_TOLERANCE`, the solve's residual).
 
 use onsager_runtime::flow::validation::{
-    couette, forest, grid, observed_orders, poiseuille, Channel, Layout,
+    couette, forest, grid, observed_orders, poiseuille, Channel, Layout, COUETTE_TOLERANCE,
 };
 
 /// The unrefined grid of `channel` with blocks of `n × n` cells (`4n` across).
@@ -57,7 +58,7 @@ fn two_layer_couette_viscosity_ratio_1e5() {
                 "couette {} cells across, μ = ({lo:e}, {hi:e}): max error {err:.2e} of U",
                 4 * n
             );
-            assert!(err <= 1e-3, "{err:e}");
+            assert!(err <= COUETTE_TOLERANCE, "{err:e}");
         }
     }
 }

@@ -32,7 +32,7 @@ use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::validation::{
     couette as couette_flow, forest, grid, max_distance, observed_orders,
     poiseuille as poiseuille_flow, relative_l2_distance, uniform_forest, Channel, Layout,
-    COUETTE_WALL_SPEED,
+    COUETTE_TOLERANCE, COUETTE_WALL_SPEED,
 };
 
 use super::{Case, CaseReport, Check, Size};
@@ -185,12 +185,12 @@ fn couette(size: Size) -> Result<CaseReport, String> {
         name: "couette".to_string(),
         figure: worst,
         criterion: format!(
-            "max |u − u_exact| / U ≤ 1e-3, viscosity ratio 1e5 either way up, layouts {}, \
-             n = {}",
+            "max |u − u_exact| / U ≤ {COUETTE_TOLERANCE:e} (exact in the discrete space up \
+             to the solve), viscosity ratio 1e5 either way up, layouts {}, n = {}",
             layouts.join(", "),
             join(&sizes)
         ),
-        pass: worst <= 1e-3,
+        pass: worst <= COUETTE_TOLERANCE,
     });
     Ok(report)
 }
@@ -227,10 +227,10 @@ fn adapted_vs_uniform(size: Size) -> Result<CaseReport, String> {
         figure: worst,
         criterion: format!(
             "Couette, viscosity ratio 1e5 either way up, strip layout n = {n}: max |u_adapted \
-             − u_uniform| / U ≤ 1e-3 (the Couette criterion), uniform forest at the adapted \
-             finest depth"
+             − u_uniform| / U ≤ {COUETTE_TOLERANCE:e} (the Couette criterion), uniform forest \
+             at the adapted finest depth"
         ),
-        pass: worst <= 1e-3,
+        pass: worst <= COUETTE_TOLERANCE,
     });
 
     let layout = Layout::Patch;

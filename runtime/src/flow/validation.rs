@@ -53,6 +53,15 @@ pub const COUETTE_INTERFACE: f64 = 0.5;
 /// Speed `U` of the moving Couette wall (`y = 1`).
 pub const COUETTE_WALL_SPEED: f64 = 1.0;
 
+/// The two-layer Couette criterion, `max |u − u_exact| / U`: the piecewise-linear
+/// profile with the layer interface on a face lies in the discrete space (each
+/// layer's linear profile is reproduced by the MAC stencil, the harmonic face
+/// viscosity carries the stress across the interface exactly), so what remains is
+/// the multigrid-PCG solve stopped at its relative residual, amplified by the 1e5
+/// viscosity contrast. Measured on adapted and uniform forests, either way up:
+/// ≤ 9.3e-10 (the adapted answer against the uniform one: ≤ 2.9e-10).
+pub const COUETTE_TOLERANCE: f64 = 1e-8;
+
 /// The geometry of a Poiseuille problem (the plane channel also hosts Couette flow).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Channel {

@@ -1,8 +1,8 @@
 //! `onsager verify flow` end to end at test size: the JSON report has exactly the
 //! documented structure, every check passes and its pass flag is its criterion
 //! applied to its figure (L2 error ≤ 1e-3, order within 2 ± 0.2, Couette error
-//! ≤ 1e-3, static-drop pressure jump within 2 % and spurious capillary number ≤ 1e-4,
-//! adapted-to-uniform Couette distance ≤ 1e-3 of the wall speed, Poiseuille
+//! ≤ 1e-8, static-drop pressure jump within 2 % and spurious capillary number ≤ 1e-4,
+//! adapted-to-uniform Couette distance ≤ 1e-8 of the wall speed, Poiseuille
 //! distance over the coarse discretisation error ≤ 1), `--case` selects a subset once per name, and an unknown case is refused
 //! with a message and a non-zero exit.
 
@@ -100,6 +100,9 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
         {
             // Distance to the uniform answer over the coarse discretisation error.
             (0.0..=1.0).contains(&figure)
+        } else if name == "couette" || name == "adapted_vs_uniform_couette" {
+            // Exact in the discrete space up to the solve.
+            (0.0..=1e-8).contains(&figure)
         } else {
             (0.0..=1e-3).contains(&figure)
         };

@@ -1,6 +1,7 @@
 //! onsager's adaptive-mesh runtime.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod config;
 pub mod flow;
 pub mod interface;

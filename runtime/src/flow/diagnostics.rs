@@ -121,21 +121,22 @@ const LEVEL: f64 = 0.5;
 /// value where the leaf is that fine, inside a coarser leaf its value plus its
 /// central-difference gradient times the offset from its centre (so the contour is
 /// second-order accurate in coarse cells too).
-struct Lattice {
+#[derive(Clone, Debug)]
+pub(crate) struct Lattice {
     /// Finest cell size.
-    h: [f64; 2],
+    pub(crate) h: [f64; 2],
     /// Finest cells per axis.
-    n: [i64; 2],
+    pub(crate) n: [i64; 2],
     /// Low corner of the domain.
-    lo: [f64; 2],
+    pub(crate) lo: [f64; 2],
     /// Whether a side is a symmetry axis (mirrored), `[axis][side]`.
-    mirror: [[bool; 2]; 2],
+    pub(crate) mirror: [[bool; 2]; 2],
     /// Values at `(i, j)`, `0 ≤ i < n₀`, `0 ≤ j < n₁`, axis 0 fastest.
-    values: Vec<f64>,
+    pub(crate) values: Vec<f64>,
 }
 
 impl Lattice {
-    fn new(grid: &CompositeGrid, c: &[f64]) -> Self {
+    pub(crate) fn new(grid: &CompositeGrid, c: &[f64]) -> Self {
         let depth = grid.max_depth();
         let n = grid.cells_per_axis(depth);
         let h = grid.cell_size(depth);

@@ -35,6 +35,11 @@ enum Command {
     /// configuration has a `[flow]` section (embedded default: the reference drop
     /// spreading on a dissolving substrate, axisymmetric, with flow).
     Run(cli::run::RunArgs),
+    /// The wetting diagnostics (triple junction, angles, base radius, contact-line
+    /// speed, compositions, volumes) recomputed from a run's VTU frames.
+    Analyze(cli::analyze::AnalyzeArgs),
+    /// Sharp-interface theories: Cox's dynamic angle, Huh–Scriven creeping flow.
+    Theory(cli::theory::TheoryArgs),
     /// Run validation cases against analytic solutions (`onsager verify flow`): each
     /// check's figure, criterion and pass/fail; non-zero exit if any check fails.
     Verify(cli::verify::VerifyArgs),
@@ -48,6 +53,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => cli::eval::run(&args),
         Command::Interfaces(args) => cli::interfaces::run(&args),
         Command::Run(args) => cli::run::run(&args),
+        Command::Analyze(args) => cli::analyze::run(&args),
+        Command::Theory(args) => cli::theory::run(&args),
         Command::Verify(args) => return cli::verify::print_report(&args),
     };
     match result {

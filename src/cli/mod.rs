@@ -2,11 +2,13 @@
 //! a string (printed only on success, so an error never leaves half an output)
 //! or a [`CliError`].
 
+pub mod analyze;
 pub mod derive;
 pub mod eval;
 pub mod interfaces;
 pub mod models;
 pub mod run;
+pub mod theory;
 pub mod verify;
 
 use onsager_models::ModelEntry;

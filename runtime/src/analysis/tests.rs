@@ -62,7 +62,10 @@ fn forest(geometry: Geometry, distance: &dyn Fn([f64; 2]) -> f64) -> Forest<2> {
 }
 
 /// Cell values of `fields` at the cell centres, in (leaf, cell) order.
-fn sample(f: &Forest<2>, fields: &[(&str, &dyn Fn([f64; 2]) -> f64)]) -> CellFields {
+/// A named analytic field.
+type NamedField<'a> = (&'a str, &'a dyn Fn([f64; 2]) -> f64);
+
+fn sample(f: &Forest<2>, fields: &[NamedField<'_>]) -> CellFields {
     let layout = f.layout();
     let named = fields
         .iter()
@@ -231,11 +234,8 @@ fn wedge_junction_and_angles_on_adapted_forests() {
             "{geometry:?} {deg:?}: probe at {w}"
         );
         let x = linear_species(p.point);
-        for k in 0..3 {
-            assert!(
-                (p.composition[k] - x[k]).abs() <= 1e-12,
-                "probe composition"
-            );
+        for (got, want) in p.composition.iter().zip(x) {
+            assert!((got - want).abs() <= 1e-12, "probe composition");
         }
     }
 }

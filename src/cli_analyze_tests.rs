@@ -1,0 +1,366 @@
+//! `onsager analyze` and `onsager theory` end to end: the binary on frames written
+//! by the runtime's VTU writer from a constructed drop on a substrate with an
+//! analytic triple junction, Cox and Huh–Scriven against the library and their
+//! hand-checkable cases, and a non-zero exit with a message (and no output) for
+//! every class of bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use onsager_runtime::analysis::theory::{cox_g, cox_theta_d};
+use onsager_runtime::io::vtk::write_vtu;
+use onsager_runtime::mesh::{
+    BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, IVec, Mark,
+};
+use onsager_runtime::model::{DependentInfo, FieldInfo, FieldKind, ModelInfo};
+
+fn onsager(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_onsager"))
+        .args(args)
+        .output()
+        .expect("running the onsager binary")
+}
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let o = onsager(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+fn fails_with(args: &[&str], message: &str) {
+    let o = onsager(args);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{args:?} succeeded");
+    assert!(o.stdout.is_empty(), "{args:?} printed output");
+    assert!(err.contains(message), "{args:?}: `{err}` lacks `{message}`");
+}
+
+static FIELDS: [FieldInfo; 4] = [
+    FieldInfo {
+        name: "phi_L",
+        kind: FieldKind::Phase,
+        has_gradient_energy: true,
+    },
+    FieldInfo {
+        name: "phi_S",
+        kind: FieldKind::Phase,
+        has_gradient_energy: true,
+    },
+    FieldInfo {
+        name: "x_A",
+        kind: FieldKind::Species,
+        has_gradient_energy: false,
+    },
+    FieldInfo {
+        name: "x_B",
+        kind: FieldKind::Species,
+        has_gradient_energy: false,
+    },
+];
+static FIELDS_SPECIES: [FieldInfo; 2] = [
+    FieldInfo {
+        name: "x_A",
+        kind: FieldKind::Species,
+        has_gradient_energy: false,
+    },
+    FieldInfo {
+        name: "x_B",
+        kind: FieldKind::Species,
+        has_gradient_energy: false,
+    },
+];
+static DEPENDENT: [DependentInfo; 2] = [
+    DependentInfo {
+        name: "phi_V",
+        kind: FieldKind::Phase,
+        constant: 1.0,
+        terms: &[(-1.0, 0), (-1.0, 1)],
+    },
+    DependentInfo {
+        name: "x_C",
+        kind: FieldKind::Species,
+        constant: 1.0,
+        terms: &[(-1.0, 2), (-1.0, 3)],
+    },
+];
+static DEPENDENT_C: [DependentInfo; 1] = [DependentInfo {
+    name: "x_C",
+    kind: FieldKind::Species,
+    constant: 1.0,
+    terms: &[(-1.0, 0), (-1.0, 1)],
+}];
+
+/// Nanometres.
+const NM: f64 = 1e-9;
+/// tanh width of the constructed state.
+const W: f64 = 0.5 * NM;
+
+/// The drop of radius 8 nm about (0, 14 nm) on a substrate below 10 nm (see
+/// `cap_state` of the runtime's analysis tests): `φ_S = ½(1 − tanh((z − zs)/w))`,
+/// `D = ½(1 − tanh((|x − c| − R)/w))`, `φ_L = D(1 − φ_S)`; its junction is at
+/// `z_T = zs + w artanh(1/3)` on the sphere. `lift` raises the drop.
+fn phases(p: [f64; 2], lift: f64) -> [f64; 2] {
+    let (zc, r, zs) = (14.0 * NM + lift, 8.0 * NM, 10.0 * NM);
+    let s = 0.5 * (1.0 - ((p[1] - zs) / W).tanh());
+    let d = 0.5 * (1.0 - ((p[0].hypot(p[1] - zc) - r) / W).tanh());
+    [d * (1.0 - s), s]
+}
+
+/// A 32 × 32 nm axisymmetric forest (2 × 2 roots of 8² cells), refined three times
+/// (0.5 nm) within 3 nm of the interfaces.
+fn forest() -> Forest<2> {
+    let domain = Domain {
+        lo: [0.0, 0.0],
+        hi: [32.0 * NM, 32.0 * NM],
+        boundaries: [
+            [Boundary::SymmetryAxis, Boundary::Wall],
+            [Boundary::Wall, Boundary::Wall],
+        ],
+        geometry: Geometry::Axisymmetric,
+    };
+    let mut f = Forest::uniform(domain, [2, 2], BlockLayout::new(8), 0).unwrap();
+    for _ in 0..3 {
+        let marks: Vec<Mark> = f
+            .ids()
+            .map(|id| {
+                let g = f.geometry(id);
+                let (lo, hi) = (g.cell_lo(IVec([0, 0])), g.cell_hi(IVec([7, 7])));
+                let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+                let reach = 3.0 * NM + 0.5 * (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
+                let near = (c[0].hypot(c[1] - 14.0 * NM) - 8.0 * NM).abs() <= reach
+                    || (c[1] - 10.0 * NM).abs() <= reach;
+                if near {
+                    Mark::Refine
+                } else {
+                    Mark::Keep
+                }
+            })
+            .collect();
+        f = f.adapt(&marks);
+    }
+    f
+}
+
+/// Write frames of the phases and a uniform composition (`x_A` = 0.8, `x_B` =
+/// 0.1), or with `species` of a model with `x_A`, `x_B` only, at `(time, lift)`.
+fn write_frames(dir: &Path, lifts: &[(f64, f64)], species: bool) {
+    std::fs::create_dir_all(dir).unwrap();
+    let f = forest();
+    let layout = f.layout();
+    let leak = |info: ModelInfo| -> &'static ModelInfo { Box::leak(Box::new(info)) };
+    let info = leak(ModelInfo {
+        name: "three-phase",
+        description: "",
+        fields: if species { &FIELDS_SPECIES } else { &FIELDS },
+        dependent: if species { &DEPENDENT_C } else { &DEPENDENT },
+        params: &[],
+        has_flow: false,
+        equations: &[],
+        stats: &[],
+        derive_seconds: 0.0,
+    });
+    for (k, &(time, lift)) in lifts.iter().enumerate() {
+        let blocks: Vec<BlockData<2>> = f
+            .ids()
+            .map(|id| {
+                let g = f.geometry(id);
+                let mut b = BlockData::zeros(layout, info.fields.len());
+                for c in layout.interior().iter() {
+                    let v = phases(g.cell_centre(c), lift);
+                    b.set(0, c, v[0]);
+                    b.set(1, c, v[1]);
+                    if !species {
+                        b.set(2, c, 0.8);
+                        b.set(3, c, 0.1);
+                    }
+                }
+                b
+            })
+            .collect();
+        write_vtu(
+            &dir.join(format!("fields_{k:05}.vtu")),
+            &f,
+            &blocks,
+            info,
+            time,
+        )
+        .unwrap();
+    }
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("onsager_analyze_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn analyze_finds_the_analytic_junction_in_written_frames() {
+    // Two frames of the same drop (t = 0 and 1e-11 s) and one lifted off the
+    // substrate: junction within 0.05 δ of (√(R² − (z_T − z_c)²), z_T), θ₂ within
+    // 0.5° of the angle down to the substrate plane, zero
+    // contact-line speed between identical frames, null without contact.
+    let dir = temp_dir("cap");
+    write_frames(&dir, &[(0.0, 0.0), (1e-11, 0.0), (2e-11, 6.0 * NM)], false);
+    let v = json_of(&[
+        "analyze",
+        dir.to_str().unwrap(),
+        "--json",
+        "--delta",
+        "1e-9",
+    ]);
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 3);
+    let zt = 10.0 * NM + W * (1.0f64 / 3.0).atanh();
+    let rt = ((8.0 * NM).powi(2) - (zt - 14.0 * NM).powi(2)).sqrt();
+    for f in &frames[..2] {
+        let tj = f["tj"].as_array().unwrap();
+        let (r, z) = (tj[0].as_f64().unwrap(), tj[1].as_f64().unwrap());
+        assert!(
+            (r - rt).hypot(z - zt) <= 0.05e-9,
+            "tj ({r:e}, {z:e}) against ({rt:e}, {zt:e})"
+        );
+        assert_eq!(f["base_radius"].as_f64().unwrap(), r);
+        // The junction sits w artanh(1/3) above the flat LS interface: θ₂ is the
+        // angle down to it from 2δ away.
+        let below = ((zt - 10.0 * NM) / 2e-9).asin().to_degrees();
+        let theta_2 = f["theta_2"].as_f64().unwrap();
+        assert!(
+            (theta_2 - below).abs() <= 0.5,
+            "θ₂ {theta_2} against {below}"
+        );
+    }
+    assert_eq!(frames[1]["contact_line_speed"].as_f64().unwrap(), 0.0);
+    assert!(frames[0]["contact_line_speed"].is_null());
+    for key in [
+        "tj",
+        "theta_1",
+        "theta_L",
+        "base_radius",
+        "x_centre",
+        "contact_line_speed",
+    ] {
+        assert!(
+            frames[2][key].is_null(),
+            "{key} before contact: {}",
+            frames[2][key]
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn analyze_refuses_bad_input() {
+    let empty = temp_dir("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    fails_with(&["analyze", empty.to_str().unwrap()], "no .vtu frames");
+    fails_with(
+        &["analyze", "/nonexistent/onsager/out"],
+        "cannot read the output directory",
+    );
+    // Frames without three phases (a species-only model).
+    let two = temp_dir("species");
+    write_frames(&two, &[(0.0, 0.0)], true);
+    fails_with(&["analyze", two.to_str().unwrap()], "no field `phi_L`");
+    // A circle of 1000 δ about the junction leaves the 32 nm domain.
+    let cap = temp_dir("radius");
+    write_frames(&cap, &[(0.0, 0.0)], false);
+    fails_with(
+        &["analyze", cap.to_str().unwrap(), "--radius-factor", "1000"],
+        "leaves the domain",
+    );
+    fails_with(
+        &["analyze", cap.to_str().unwrap(), "--radius-factor", "-1"],
+        "must be > 0",
+    );
+    for d in [empty, two, cap] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn theory_cox_prints_the_library_values() {
+    let v = json_of(&[
+        "theory",
+        "cox",
+        "--lambda",
+        "1",
+        "--theta",
+        "30,90,150",
+        "--theta-e",
+        "47",
+        "--xi",
+        "0.01",
+        "--ca",
+        "0.01,-100",
+        "--json",
+    ]);
+    assert_eq!(v["lambda"], 1.0);
+    for (k, deg) in [30.0f64, 90.0, 150.0].iter().enumerate() {
+        let want = cox_g(deg.to_radians(), 1.0).unwrap();
+        assert_eq!(v["g"][k].as_f64().unwrap(), want);
+    }
+    let want = cox_theta_d(0.01, 47f64.to_radians(), 1.0, 0.01)
+        .unwrap()
+        .to_degrees();
+    assert_eq!(v["theta_d"][0].as_f64().unwrap(), want);
+    assert!(v["theta_d"][1].is_null(), "no receding angle at Ca = −100");
+    fails_with(
+        &["theory", "cox", "--lambda", "1", "--theta", "190"],
+        "[0, 180]",
+    );
+    fails_with(&["theory", "cox", "--lambda", "-1", "--theta", "90"], "λ");
+    fails_with(
+        &[
+            "theory", "cox", "--lambda", "1", "--theta", "90", "--xi", "0.1",
+        ],
+        "go together",
+    );
+}
+
+#[test]
+fn theory_huh_scriven_symmetric_wedges_do_not_move_the_interface() {
+    // Equal viscosities and right angles: the reflection across the interface maps
+    // the flow to minus itself, so the interface's radial speed is zero, and the
+    // moving-frame sign change at β = 0 is at 90°.
+    let v = json_of(&[
+        "theory",
+        "huh-scriven",
+        "--alpha1",
+        "90",
+        "--alpha2",
+        "90",
+        "--beta",
+        "0",
+        "--lambda",
+        "1",
+        "--json",
+    ]);
+    assert!(v["interface_speed"]["moving"].as_f64().unwrap().abs() < 1e-14);
+    let roots = v["sign_change_alpha1"]["moving"].as_array().unwrap();
+    assert!(
+        roots
+            .iter()
+            .any(|r| (r.as_f64().unwrap() - 90.0).abs() < 1e-9),
+        "{roots:?}"
+    );
+    fails_with(
+        &[
+            "theory",
+            "huh-scriven",
+            "--alpha1",
+            "190",
+            "--alpha2",
+            "90",
+            "--beta",
+            "0",
+            "--lambda",
+            "1",
+        ],
+        "α₁",
+    );
+}

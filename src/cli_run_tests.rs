@@ -11,7 +11,7 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-use onsager_runtime::config::RunConfig;
+use onsager_runtime::driver::RunConfig;
 
 fn onsager(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_onsager"))

@@ -1,6 +1,6 @@
 //! Finite-volume throughput: a STREAM triad `a = b + s c` against (1) a hand-written
 //! 5-point diffusion update on a flat array, (2) the runtime's structured per-block
-//! diffusion kernel (`solver::operators::diffusion_block`) over every ghosted block of
+//! diffusion kernel (`solver::bandwidth::diffusion_block`) over every ghosted block of
 //! a uniform forest, for several block sizes, (3) the ghost fill alone and (4) the
 //! generic model-driven right-hand side (`solver::operators::rates`, ghost fills
 //! included) with a linear-diffusion model; and cell updates per second of the FV
@@ -23,9 +23,8 @@ use criterion::{black_box, BenchmarkId, Criterion, Throughput};
 use onsager_runtime::mesh::{
     fill_ghosts, BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, Mark,
 };
-use onsager_runtime::solver::operators::{
-    diffusion_block, diffusion_blocks, even_components, rates, Workspace,
-};
+use onsager_runtime::solver::bandwidth::{diffusion_block, diffusion_blocks};
+use onsager_runtime::solver::operators::{even_components, rates, Workspace};
 use solver_models::{AllenCahn, Diffusion};
 use std::time::Instant;
 

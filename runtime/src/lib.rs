@@ -1,7 +1,19 @@
-//! onsager's adaptive-mesh runtime.
+//! onsager's adaptive-mesh runtime, in layers whose imports point one way (checked by
+//! `tests/layers.rs`):
+//!
+//! 1. [`mesh`]: index algebra, blocks, the block forest, ghosts, conservative
+//!    transfer, regridding;
+//! 2. [`model`]: the [`Model`] trait that generated kernels implement;
+//! 3. [`solver`]: the finite-volume phase-field [`solver::Simulation`]; and
+//!    [`interface`], the 1D equilibrium tool;
+//! 4. [`flow`]: incompressible flow on the forest and a model coupled to it
+//!    ([`flow::coupled`]);
+//! 5. [`io`]: VTU frames, CSV series, checkpoints;
+//! 6. [`driver`]: the run configuration, the [`driver::Stepper`] trait and the one
+//!    schedule loop behind [`driver::run`].
 #![warn(missing_docs)]
 
-pub mod config;
+pub mod driver;
 pub mod flow;
 pub mod interface;
 pub mod io;

@@ -6,7 +6,8 @@
 #[path = "solver_models/mod.rs"]
 mod solver_models;
 
-use onsager_runtime::io::{csv::CsvSeries, vtk};
+use onsager_runtime::io::csv::{totals_columns, totals_values, CsvSeries};
+use onsager_runtime::io::vtk;
 use onsager_runtime::mesh::{BlockData, Forest, Geometry};
 use onsager_runtime::solver::Simulation;
 use onsager_runtime::Model;
@@ -172,19 +173,24 @@ fn csv_rows_match_the_header() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("series.csv");
     let info = Model::<2>::info(&sim.model);
-    let mut csv = CsvSeries::create(&path, info, 2).unwrap();
+    let columns = totals_columns(info, 2);
+    let mut csv = CsvSeries::create(&path, &columns).unwrap();
     let mut totals = Vec::new();
     for _ in 0..3 {
         let t = sim.totals();
-        csv.write(&t).unwrap();
+        csv.write(&totals_values(&t, 3)).unwrap();
         totals.push(t);
         sim.advance(f64::INFINITY).unwrap();
     }
     drop(csv);
-    let mut again = CsvSeries::append(&path, info, 2).unwrap();
-    again.write(&sim.totals()).unwrap();
+    let mut again = CsvSeries::append(&path, &columns).unwrap();
     assert!(
-        CsvSeries::append(&path, info, 3).is_err(),
+        again.write(&totals_values(&sim.totals(), 2)).is_err(),
+        "a row of the wrong length must be refused"
+    );
+    again.write(&totals_values(&sim.totals(), 3)).unwrap();
+    assert!(
+        CsvSeries::append(&path, &totals_columns(info, 3)).is_err(),
         "header mismatch must be refused"
     );
     let text = std::fs::read_to_string(&path).unwrap();

@@ -12,7 +12,8 @@
 mod solver_models;
 
 use onsager_runtime::mesh::{BlockData, BlockKey, Composite, Forest, Geometry, IVec, Mark, Parity};
-use onsager_runtime::solver::operators::{diffusion_block, even_components, rates, Workspace};
+use onsager_runtime::solver::bandwidth::diffusion_block;
+use onsager_runtime::solver::operators::{even_components, rates, Workspace};
 use onsager_runtime::{Model, Point};
 use rand::{Rng, SeedableRng};
 use solver_models::{base_forest, unit_square, AllenCahn, CahnHilliard, Diffusion};
@@ -361,34 +362,64 @@ fn structured_diffusion_kernel_matches_the_generic_path() {
 }
 
 #[test]
-fn compiled_ghost_plan_equals_the_mesh_fill_bit_for_bit() {
-    use onsager_runtime::solver::ghosts::GhostPlan;
+fn compiled_ghost_plan_equals_the_cellwise_fill_bit_for_bit_for_every_parity() {
+    use onsager_runtime::mesh::{fill_ghosts_cellwise, GhostPlan};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
         let forest = random_forest(geometry, &mut rng);
-        let mut data: Vec<BlockData<2>> = forest
+        let data: Vec<BlockData<2>> = forest
             .ids()
             .map(|_| {
-                let mut b = BlockData::zeros(forest.layout(), 2);
+                let mut b = BlockData::zeros(forest.layout(), 3);
                 for c in forest.layout().interior().iter() {
                     b.set(0, c, rng.gen_range(0.0..1.0));
                     b.set(1, c, rng.gen_range(-3.0..3.0));
+                    b.set(2, c, rng.gen_range(-3.0..3.0));
                 }
                 b
             })
             .collect();
-        let mut slow = data.clone();
-        onsager_runtime::mesh::fill_ghosts(&forest, &mut slow, &even_components(2));
-        GhostPlan::new(&forest).fill(&mut data, 2, &mut Vec::new());
         let bits = |d: &[BlockData<2>]| -> Vec<u64> {
             d.iter()
                 .flat_map(|b| b.as_slice().iter().map(|x| x.to_bits()))
                 .collect()
         };
-        assert!(
-            bits(&data) == bits(&slow),
-            "{geometry:?}: ghost values differ from mesh::fill_ghosts"
-        );
+        // Scalars, then a vector's components (odd across their own axis), in an
+        // order that is not the components' own.
+        let sets = [
+            even_components(3),
+            vec![
+                (2, Parity::odd_across(1)),
+                (0, Parity::EVEN),
+                (1, Parity::odd_across(0)),
+            ],
+        ];
+        for comps in sets {
+            let mut slow = data.clone();
+            fill_ghosts_cellwise(&forest, &mut slow, &comps);
+            let mut fast = data.clone();
+            GhostPlan::new(&forest).fill(&mut fast, &comps, &mut Vec::new());
+            assert!(
+                bits(&fast) == bits(&slow),
+                "{geometry:?} {comps:?}: planned ghost values differ from the cellwise ones"
+            );
+            let mut via = data.clone();
+            onsager_runtime::mesh::fill_ghosts(&forest, &mut via, &comps);
+            assert!(
+                bits(&via) == bits(&slow),
+                "{geometry:?}: fill_ghosts is the plan"
+            );
+            // An odd component's mirror ghost is minus its image: not the even fill
+            // (the axisymmetric forest has the axis and walls, a mirror on every side).
+            if geometry == Geometry::Axisymmetric && comps[0].1 != Parity::EVEN {
+                let mut even = data.clone();
+                fill_ghosts_cellwise(&forest, &mut even, &even_components(3));
+                assert!(
+                    bits(&even) != bits(&slow),
+                    "the parities made no difference"
+                );
+            }
+        }
     }
 }
 

@@ -1,13 +1,14 @@
 //! Run configuration: TOML parsing with unknown keys rejected, validation messages for
 //! bad values and unknown names, the tanh shape indicators and their override order,
-//! and a whole configured run (frames, CSV, checkpoint) that resumes bit for bit.
+//! a whole configured run (frames, CSV, checkpoint) that resumes bit for bit, and an
+//! extra CSV column provider plugged into the run.
 
 #[path = "solver_models/mod.rs"]
 mod solver_models;
 
-use onsager_runtime::config::{RunConfig, Shape};
+use onsager_runtime::driver::{run, run_with, Columns, FieldState, RunConfig, Shape};
 use onsager_runtime::io::checkpoint;
-use onsager_runtime::solver::run;
+use onsager_runtime::io::csv::Value;
 use onsager_runtime::Model;
 use solver_models::AllenCahn;
 
@@ -216,4 +217,44 @@ fn configured_run_writes_outputs_and_resumes_bit_for_bit() {
     assert_eq!(sa.step_count(), sb.step_count());
     assert!(a == b, "resumed run differs from the straight one");
     std::fs::remove_dir_all(&base).unwrap();
+}
+
+/// A column provider reporting the state it is handed: its step and time must be
+/// the row's own `step` and `time`.
+struct StateEcho;
+
+impl<const D: usize> Columns<D> for StateEcho {
+    fn names(&self, _info: &onsager_runtime::ModelInfo) -> Vec<String> {
+        vec!["echo_step".into(), "echo_time".into()]
+    }
+    fn values(&mut self, state: &FieldState<'_, D>) -> Vec<Value> {
+        vec![Value::Count(state.step), Value::Real(state.time)]
+    }
+}
+
+#[test]
+fn extra_column_providers_see_the_state_of_their_row() {
+    let cfg = RunConfig::from_toml_str(DROP).unwrap();
+    let dir = std::env::temp_dir().join(format!("onsager-columns-{}", std::process::id()));
+    let mut echo = StateEcho;
+    run_with::<2, _>(model(), &cfg, &dir, None, |_| {}, &mut [&mut echo]).unwrap();
+    let csv = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    assert_eq!(
+        header.len(),
+        col("echo_time") + 1,
+        "the provider's columns come last"
+    );
+    let mut rows = 0;
+    for line in lines {
+        let row: Vec<&str> = line.split(',').collect();
+        assert_eq!(row.len(), header.len());
+        assert_eq!(row[col("echo_step")], row[col("step")], "{line}");
+        assert_eq!(row[col("echo_time")], row[col("time")], "{line}");
+        rows += 1;
+    }
+    assert!(rows >= 5, "{rows} rows: the initial one and one per frame at least");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

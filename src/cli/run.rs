@@ -10,10 +10,8 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use onsager_runtime::config::{RunConfig, Shape};
+use onsager_runtime::driver::{self, Coupling, Dim, Progress, RunConfig, RunStats, Shape};
 use onsager_runtime::interface::{interfaces_report, InterfaceOptions};
-use onsager_runtime::solver::run::{run_coupled, RunStats};
-use onsager_runtime::solver::{self, Progress};
 use onsager_runtime::Model;
 use std::fmt::Write;
 
@@ -89,26 +87,23 @@ pub fn run(args: &RunArgs) -> Result<String, CliError> {
     let bar = progress_bar(args.quiet);
     let t_end = config.time.t_end;
     let report = |bar| reporter(bar, t_end);
-    let summary = match (dim, config.flow.is_some()) {
-        (2, true) => run_coupled((entry.new_2d)(), &config, &args.out, resume, report(&bar))
-            .map_err(|e| cli_error!("{e}")),
-        (_, true) => Err(cli_error!(
-            "{source}: flow: the coupled flow solver is 2D; domain.hi has {dim} entries"
-        )),
-        (1, false) => {
+    // The dimension picks the model's form; the configuration (a `[flow]` section or
+    // not) picks the stepper inside `driver::run`.
+    let summary = match dim {
+        1 => {
             let new = entry
                 .new_1d
                 .ok_or_else(|| cli_error!("model `{}` has no 1D form", entry.name))?;
             drive(new(), &config, &args.out, resume, report(&bar))
         }
-        (2, false) => drive((entry.new_2d)(), &config, &args.out, resume, report(&bar)),
-        (3, false) => {
+        2 => drive((entry.new_2d)(), &config, &args.out, resume, report(&bar)),
+        3 => {
             let new = entry
                 .new_3d
                 .ok_or_else(|| cli_error!("model `{}` has no 3D form", entry.name))?;
             drive(new(), &config, &args.out, resume, report(&bar))
         }
-        (n, false) => Err(cli_error!(
+        n => Err(cli_error!(
             "{source}: domain.hi has {n} entries; a run is 1D, 2D or 3D"
         )),
     };
@@ -156,11 +151,9 @@ pub fn capillary_time(
         })
         .ok_or("the initial conditions have no sphere (the drop of radius R0)")?;
     let mut model = new_1d();
-    for (name, &v) in &config.params {
-        model
-            .set_param(name, v)
-            .map_err(|e| format!("params.{name}: {e}"))?;
-    }
+    config
+        .apply_params::<1, _>(&mut *model)
+        .map_err(|e| e.0.join("; "))?;
     let options = InterfaceOptions {
         drop_radius: radius,
         ..InterfaceOptions::default()
@@ -275,8 +268,11 @@ fn drive<const D: usize>(
     out: &Path,
     resume: Option<&Path>,
     progress: impl FnMut(&Progress),
-) -> Result<solver::RunSummary, CliError> {
-    solver::run(model, config, out, resume, progress).map_err(|e| cli_error!("{e}"))
+) -> Result<driver::RunSummary, CliError>
+where
+    Dim<D>: Coupling<D>,
+{
+    driver::run(model, config, out, resume, progress).map_err(|e| cli_error!("{e}"))
 }
 
 /// The progress callback: the bar counts in parts per million of `t_end` so the ETA

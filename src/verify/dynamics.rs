@@ -32,7 +32,7 @@
 //! leaves the period unchanged to well under 1 %.
 
 use onsager_models::BinaryFluid;
-use onsager_runtime::flow::coupled::{CoupledOptions, CoupledSimulation, CoupledStepReport};
+use onsager_runtime::flow::coupled::{CoupledSettings, CoupledSimulation, CoupledStepReport};
 use onsager_runtime::flow::diagnostics::{
     self as diag, extremum_times, hysing, lamb_frequency, period_from_crossings,
     period_from_events, rayleigh_frequency,
@@ -290,16 +290,16 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
         out[0] = profile(shape(t) - rho, ell);
     })
     .map_err(|e| e.to_string())?;
+    let mut settings = CoupledSettings::new(flow);
     if setup.levels > 0 {
         // The interface moves at most `εRω ≈ 0.17` per unit time, under a tenth of a
         // finest cell in 10 capillary steps: it stays inside the buffer between regrids.
-        phase.options.regrid_every = 10;
+        settings.regrid_every = 10;
     }
-    let mut options = CoupledOptions::new(flow);
-    options.timestep.surface_tension = Some(DROP_SIGMA);
-    options.timestep.rho = [OUTER_RHO, DROP_RHO];
-    options.timestep.ceiling = setup.dt_ceiling;
-    let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
+    settings.surface_tension = Some(DROP_SIGMA);
+    settings.rho = [OUTER_RHO, DROP_RHO];
+    settings.ceiling = setup.dt_ceiling;
+    let mut sim = CoupledSimulation::new(phase, settings).map_err(|e| e.to_string())?;
 
     let centre = [0.0, 0.0];
     let q0 = diag::quadrupole(sim.grid(), &sim.cell_field(0), centre);
@@ -570,15 +570,16 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
         out[0] = profile(d, ell);
     })
     .map_err(|e| e.to_string())?;
+    let mut settings =
+        CoupledSettings::new([[FlowBoundary::FreeSlip; 2], [FlowBoundary::NoSlip; 2]]);
     if setup.levels > 0 {
-        phase.options.regrid_every = BUBBLE_REGRID_EVERY;
+        settings.regrid_every = BUBBLE_REGRID_EVERY;
     }
-    let mut options = CoupledOptions::new([[FlowBoundary::FreeSlip; 2], [FlowBoundary::NoSlip; 2]]);
-    options.gravity = [0.0, -hysing::GRAVITY];
-    options.timestep.surface_tension = Some(hysing::SIGMA);
-    options.timestep.rho = [hysing::RHO_BUBBLE, hysing::RHO_LIQUID];
-    options.model_substeps = setup.model_substeps;
-    let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
+    settings.gravity = [0.0, -hysing::GRAVITY];
+    settings.surface_tension = Some(hysing::SIGMA);
+    settings.rho = [hysing::RHO_BUBBLE, hysing::RHO_LIQUID];
+    settings.model_substeps = setup.model_substeps;
+    let mut sim = CoupledSimulation::new(phase, settings).map_err(|e| e.to_string())?;
 
     let mut samples: Vec<(f64, f64, f64, f64)> = Vec::new();
     let sample = |s: &CoupledSimulation<BinaryFluid>| {

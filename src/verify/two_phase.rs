@@ -34,7 +34,7 @@
 //!   reported in capillary times.
 
 use onsager_models::BinaryFluid;
-use onsager_runtime::flow::coupled::{CoupledOptions, CoupledSimulation};
+use onsager_runtime::flow::coupled::{CoupledSettings, CoupledSimulation};
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::{Limit, StableStep};
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
@@ -205,10 +205,10 @@ impl DropSetup {
             out[0] = 0.5 * (1.0 + ((RADIUS - r) / (2.0 * ell)).tanh());
         })
         .map_err(|e| e.to_string())?;
-        let mut options = CoupledOptions::new(flow);
+        let mut options = CoupledSettings::new(flow);
         options.forcing = ForcingForm::MuGradPhi;
-        options.timestep.surface_tension = Some(SIGMA);
-        options.timestep.rho = [DENSITY, DENSITY];
+        options.surface_tension = Some(SIGMA);
+        options.rho = [DENSITY, DENSITY];
         let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
         // The model's stable step, a finite-difference linearisation at every cell,
         // changes slowly with the nearly static field: every 10 steps.

@@ -10,7 +10,7 @@
 //! conserve `Σ V c`.
 
 use onsager_models::{BinaryFluid, CahnHilliard};
-use onsager_runtime::flow::coupled::{CoupledError, CoupledOptions, CoupledSimulation};
+use onsager_runtime::flow::coupled::{CoupledError, CoupledSettings, CoupledSimulation};
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
@@ -105,10 +105,10 @@ impl Setup {
             move |x, out| out[0] = initial(x),
         )
         .unwrap();
-        phase.options.regrid_every = regrid_every;
-        let mut options = CoupledOptions::new(flow_boundaries(&self.domain, self.wall));
+        let mut options = CoupledSettings::new(flow_boundaries(&self.domain, self.wall));
+        options.regrid_every = regrid_every;
         options.forcing = self.forcing;
-        options.timestep.surface_tension = Some(sigma);
+        options.surface_tension = Some(sigma);
         CoupledSimulation::new(phase, options).unwrap()
     }
 }
@@ -173,7 +173,7 @@ fn planar_interface_at_rest_stays_at_rest_in_both_forms() {
         );
         let force = max_abs(&sim.body_force().unwrap());
         assert!(force > 1.0, "a capillary force to balance ({force})");
-        let tol = sim.options().flow.pressure_tolerance;
+        let tol = sim.settings().pressure_tolerance;
         let mut worst: f64 = 0.0;
         for _ in 0..20 {
             let r = sim.step().unwrap();
@@ -488,7 +488,7 @@ fn capillary_face_force_matches_the_hand_evaluation_at_second_order() {
             set_cell_averages(&mut phase, |x| smooth_field(geometry, x).0);
             let mut sim = CoupledSimulation::new(
                 phase,
-                CoupledOptions::new(flow_boundaries(&d, FlowBoundary::NoSlip)),
+                CoupledSettings::new(flow_boundaries(&d, FlowBoundary::NoSlip)),
             )
             .unwrap();
             let faces = sim.grid().faces().to_vec();
@@ -620,7 +620,7 @@ fn a_model_without_flow_is_rejected() {
             .unwrap();
     let e = CoupledSimulation::new(
         phase,
-        CoupledOptions::new(flow_boundaries(&d, FlowBoundary::NoSlip)),
+        CoupledSettings::new(flow_boundaries(&d, FlowBoundary::NoSlip)),
     )
     .err()
     .expect("an error");
@@ -679,8 +679,8 @@ fn substep_phase(mobility: f64) -> Simulation<2, BinaryFluid> {
 fn substep_drop(mobility: f64, max: Option<u32>) -> CoupledSimulation<BinaryFluid> {
     let phase = substep_phase(mobility);
     let d = *phase.forest().domain();
-    let mut options = CoupledOptions::new(flow_boundaries(&d, FlowBoundary::NoSlip));
-    options.timestep.surface_tension = Some(SIGMA);
+    let mut options = CoupledSettings::new(flow_boundaries(&d, FlowBoundary::NoSlip));
+    options.surface_tension = Some(SIGMA);
     options.model_substeps = max;
     CoupledSimulation::new(phase, options).unwrap()
 }

@@ -13,8 +13,9 @@
 //!    `Σ V ψ` is conserved to round-off whatever `u`, and `uⁿ` is the velocity the
 //!    last projection made discretely divergence-free, which is what keeps bounded
 //!    fields bounded;
-//! 2. the model's own evolution over `Δt` by the phase simulation's step (or `n`
-//!    equal sub-steps of it, below);
+//! 2. the model's own evolution over `Δt` by the phase simulation's explicit step of a
+//!    given Δt ([`Simulation::advance_by`]: one step of `Δt`, or `n` equal sub-steps,
+//!    below), which neither picks its own Δt nor regrids;
 //! 3. the flow step ([`ForestFlow::step`]: momentum advection, implicit viscous step,
 //!    pressure Poisson, correction) with `ρ`, `μ` and `F` evaluated on the state after
 //!    1–2.
@@ -26,7 +27,7 @@
 //! and 2 are then the identity; and the velocity that advects is always a projected
 //! one.
 //!
-//! Model sub-steps ([`CoupledOptions::model_substeps`]): an explicit Cahn–Hilliard
+//! Model sub-steps ([`CoupledSettings::model_substeps`]): an explicit Cahn–Hilliard
 //! step is stable only for `Δt ≲ C h⁴/(Mκ)`, which at a useful mobility `M` lies far
 //! below the flow's own limits (capillary `√(ρ̄h³/(2πσ))`, advective `Ch/|u|`). With
 //! sub-steps on, `Δt` is the flow limits' alone and step 2 integrates
@@ -64,8 +65,8 @@
 //! `Σ μ_ψ ∇ψ = ∇·(f I − Σ ∇ψ ⊗ ∂f/∂∇ψ)` and `μ∇ψ = ∇(μψ) − ψ∇μ`);
 //! [`CoupledSimulation::mechanical_pressure`] returns `P`.
 //!
-//! Regridding (every `regrid_every` steps of the phase simulation's options, taken
-//! over by the coupled step): the phase simulation regrids (conservative transfer),
+//! Regridding (every [`CoupledSettings::regrid_every`] coupled steps): the phase
+//! simulation regrids (conservative transfer),
 //! the composite grid and the flow solver are rebuilt, the velocity is carried over
 //! face by face ([`CompositeGrid::velocity_form`] of the old grid at every new face:
 //! the old unknown itself, the area-weighted mean of finer old faces, or the bilinear
@@ -89,45 +90,96 @@ use crate::solver::{Simulation, SolverError};
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// How the coupled step runs.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CoupledOptions {
+/// How the coupled step runs: the one settings type of the coupling, built from a
+/// run configuration's `[flow]` section (`driver::RunConfig::coupled_settings`),
+/// held by [`CoupledSimulation`] and stored as it is in checkpoints
+/// (`io::checkpoint`), so that a restart continues with the same settings.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CoupledSettings {
+    /// The flow boundaries, per axis, per side (low, high); they must match the mesh
+    /// boundaries of the forest.
+    pub boundary: [[FlowBoundary; 2]; 2],
     /// The form of the capillary forcing.
     pub forcing: ForcingForm,
     /// Gravity `g`; the body force adds `ρ_f g`.
     pub gravity: [f64; 2],
-    /// The flow boundaries, per axis, per side (low, high); they must match the mesh
-    /// boundaries of the forest.
-    pub boundary: [[FlowBoundary; 2]; 2],
-    /// Solver tolerances and the momentum limiter.
-    pub flow: ForestFlowOptions,
-    /// The flow limits of the step (CFL, capillary, ceiling); the model's own stable
-    /// step is added as [`Limit::PhaseField`]. The capillary limit needs the caller's
-    /// `surface_tension` and density range `rho` (they are the model's parameters, whose
-    /// names the coupling does not know).
-    pub timestep: TimestepOptions,
-    /// The limiter of the advected model fields.
+    /// The limiter of the advected model fields and of the carried momentum.
     pub limiter: Limiter,
+    /// Relative residual of the implicit viscous solve.
+    pub viscous_tolerance: f64,
+    /// Relative residual of the pressure solve.
+    pub pressure_tolerance: f64,
+    /// Iteration cap of each Krylov solve.
+    pub max_iterations: usize,
+    /// Advective Courant number `C`, `Δt ≤ C h/|u|`.
+    pub cfl: f64,
+    /// Smallest and largest density of the capillary limit `√(ρ̄h³/(2πσ))`: the
+    /// caller's (they come from the model's parameters, whose names the coupling does
+    /// not know).
+    pub rho: [f64; 2],
+    /// Surface tension `σ` of the capillary limit (`None`: no capillary limit).
+    pub surface_tension: Option<f64>,
+    /// The largest step the caller allows.
+    pub ceiling: Option<f64>,
+    /// Regrid every this many coupled steps (0: never), by the phase simulation's
+    /// policy; the coupled step regrids the fields and the flow together, so the
+    /// phase simulation's own schedule is off (see [`CoupledSimulation::new`]).
+    pub regrid_every: u64,
     /// Model sub-steps (see the module documentation): `None`, `Δt` is bound by the
     /// model's stable step too and the model takes one step of `Δt`; `Some(max)`, `Δt`
     /// is bound by the flow limits only and the model takes `n = ⌈Δt/Δt_model⌉ ≤ max`
-    /// equal sub-steps ([`CoupledError::Substeps`] beyond `max`).
+    /// equal sub-steps ([`CoupledError::Substeps`] beyond `max`). Not stored in
+    /// checkpoints (their version-3 layout has no slot for it; a run configuration
+    /// cannot set it): a restored coupled run has none.
+    #[serde(skip)]
     pub model_substeps: Option<u32>,
 }
 
-impl CoupledOptions {
-    /// Default solver options, no gravity, `MuGradPhi`, monotonized-central limiter,
-    /// the default time-step options, no model sub-steps, with the flow boundaries
-    /// `boundary`.
+impl CoupledSettings {
+    /// Default solver settings ([`ForestFlowOptions::default`]), no gravity,
+    /// `MuGradPhi`, monotonized-central limiter, the default time-step limits
+    /// ([`TimestepOptions::default`]), no regridding, no model sub-steps, with the
+    /// flow boundaries `boundary`.
     pub fn new(boundary: [[FlowBoundary; 2]; 2]) -> Self {
+        let flow = ForestFlowOptions::default();
+        let timestep = TimestepOptions::default();
         Self {
+            boundary,
             forcing: ForcingForm::MuGradPhi,
             gravity: [0.0; 2],
-            boundary,
-            flow: ForestFlowOptions::default(),
-            timestep: TimestepOptions::default(),
             limiter: Limiter::MonotonizedCentral,
+            viscous_tolerance: flow.viscous_tolerance,
+            pressure_tolerance: flow.pressure_tolerance,
+            max_iterations: flow.max_iterations,
+            cfl: timestep.cfl,
+            rho: timestep.rho,
+            surface_tension: timestep.surface_tension,
+            ceiling: timestep.ceiling,
+            regrid_every: 0,
             model_substeps: None,
+        }
+    }
+
+    /// The flow solver's options.
+    pub fn flow_options(&self) -> ForestFlowOptions {
+        ForestFlowOptions {
+            viscous_tolerance: self.viscous_tolerance,
+            pressure_tolerance: self.pressure_tolerance,
+            max_iterations: self.max_iterations,
+            limiter: self.limiter,
+        }
+    }
+
+    /// The flow limits of the step, with the model's phase-field limit `phase_field`.
+    pub fn timestep_options(&self, phase_field: Option<f64>) -> TimestepOptions {
+        TimestepOptions {
+            cfl: self.cfl,
+            rho: self.rho,
+            surface_tension: self.surface_tension,
+            viscous: None,
+            phase_field,
+            diffusion: None,
+            ceiling: self.ceiling,
         }
     }
 }
@@ -194,6 +246,19 @@ pub enum CoupledError {
     Grid(CompositeError),
     /// Inconsistent input (a model without flow, wrong lengths, a bad parameter).
     BadInput(String),
+    /// The pressure became NaN or infinite.
+    NonFinitePressure {
+        /// The value found.
+        value: f64,
+        /// The composite grid's cell.
+        cell: usize,
+        /// Its centre.
+        centre: [f64; 2],
+        /// Time at the end of the step that produced it.
+        time: f64,
+        /// That step's number.
+        step: u64,
+    },
     /// The model would need more sub-steps than allowed.
     Substeps {
         /// `⌈Δt/Δt_model⌉`.
@@ -218,6 +283,17 @@ impl std::fmt::Display for CoupledError {
             CoupledError::Timestep(e) => write!(f, "time step: {e}"),
             CoupledError::Grid(e) => write!(f, "flow grid: {e}"),
             CoupledError::BadInput(m) => write!(f, "{m}"),
+            CoupledError::NonFinitePressure {
+                value,
+                cell,
+                centre,
+                time,
+                step,
+            } => write!(
+                f,
+                "non-finite value {value} of field `p` (pressure) in cell {cell} at \
+                 coordinates {centre:?}, time {time:e} s (step {step})"
+            ),
             CoupledError::Substeps {
                 needed,
                 max,
@@ -476,7 +552,7 @@ struct Forcing {
 /// A phase simulation coupled to the flow (see the module documentation).
 pub struct CoupledSimulation<M: Model<2>> {
     phase: Simulation<2, M>,
-    options: CoupledOptions,
+    settings: CoupledSettings,
     grid: CompositeGrid,
     gather: FaceGather,
     flow: ForestFlow,
@@ -484,17 +560,21 @@ pub struct CoupledSimulation<M: Model<2>> {
     stages: Stages<2>,
     u: Vec<f64>,
     p: Vec<f64>,
-    regrid_every: u64,
     steps: u64,
 }
 
 impl<M: Model<2>> CoupledSimulation<M> {
     /// Couple `phase` (a model with density and viscosity) to the flow, at rest, with
     /// the pressure that balances the initial force ([`ForestFlow::balance_pressure`]),
-    /// so that an equilibrium starts at rest. Regridding every
-    /// `phase.options.regrid_every` steps is taken over by the coupled step (the phase
-    /// simulation's own is switched off).
-    pub fn new(mut phase: Simulation<2, M>, options: CoupledOptions) -> Result<Self, CoupledError> {
+    /// so that an equilibrium starts at rest. The coupled step regrids every
+    /// `settings.regrid_every` steps, the fields and the flow together: the phase
+    /// simulation's own schedule (`phase.options.regrid_every`) must be off or the
+    /// same, and is switched off, since its step is composed here through
+    /// [`Simulation::advance_by`], which never regrids.
+    pub fn new(
+        mut phase: Simulation<2, M>,
+        settings: CoupledSettings,
+    ) -> Result<Self, CoupledError> {
         let info = phase.model.info();
         if !info.has_flow {
             return Err(CoupledError::BadInput(format!(
@@ -502,7 +582,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 info.name
             )));
         }
-        if let Some((axis, g)) = options
+        if let Some((axis, g)) = settings
             .gravity
             .iter()
             .enumerate()
@@ -512,22 +592,32 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 "gravity component {axis} = {g} is not finite"
             )));
         }
-        let regrid_every = phase.options.regrid_every;
+        let own = phase.options.regrid_every;
+        if own != 0 && own != settings.regrid_every {
+            return Err(CoupledError::BadInput(format!(
+                "the phase simulation regrids every {own} steps, the coupling's settings every \
+                 {}: the coupled step regrids by its settings",
+                settings.regrid_every
+            )));
+        }
         phase.options.regrid_every = 0;
         // A restored phase simulation continues its step count, and the regrid
         // schedule with it (one phase step per coupled step).
         let steps = phase.step_count();
-        let grid = CompositeGrid::from_forest(phase.forest(), options.boundary)?;
-        let flow = ForestFlow::new(&grid, options.flow);
+        let grid = CompositeGrid::from_forest(phase.forest(), settings.boundary)?;
+        let flow = ForestFlow::new(&grid, settings.flow_options());
         let gather = FaceGather::new(&grid, phase.forest());
-        let advection =
-            Advection::new(phase.forest(), options.limiter, AdvectionForm::Conservative);
+        let advection = Advection::new(
+            phase.forest(),
+            settings.limiter,
+            AdvectionForm::Conservative,
+        );
         let stages = Stages::like(phase.blocks());
         let nu = grid.velocity_len();
         let nc = grid.cell_count();
         let mut s = Self {
             phase,
-            options,
+            settings,
             grid,
             gather,
             flow,
@@ -535,7 +625,6 @@ impl<M: Model<2>> CoupledSimulation<M> {
             stages,
             u: vec![0.0; nu],
             p: vec![0.0; nc],
-            regrid_every,
             steps,
         };
         s.rebalance_pressure()?;
@@ -566,9 +655,32 @@ impl<M: Model<2>> CoupledSimulation<M> {
         &mut self.phase
     }
 
-    /// The options.
-    pub fn options(&self) -> &CoupledOptions {
-        &self.options
+    /// The settings.
+    pub fn settings(&self) -> &CoupledSettings {
+        &self.settings
+    }
+
+    /// A coupled run restored from a checkpoint: `phase` and `settings` as
+    /// [`CoupledSimulation::new`] couples them, then the stored face velocities and
+    /// cell pressures, whose lengths must be the grid's.
+    pub fn restore(
+        phase: Simulation<2, M>,
+        settings: CoupledSettings,
+        velocity: &[f64],
+        pressure: &[f64],
+    ) -> Result<Self, CoupledError> {
+        let mut sim = Self::new(phase, settings)?;
+        let (nu, nc) = (sim.grid.velocity_len(), sim.grid.cell_count());
+        if velocity.len() != nu || pressure.len() != nc {
+            return Err(CoupledError::BadInput(format!(
+                "{} velocities and {} pressures for a grid of {nu} faces and {nc} cells",
+                velocity.len(),
+                pressure.len()
+            )));
+        }
+        sim.u.copy_from_slice(velocity);
+        sim.p.copy_from_slice(pressure);
+        Ok(sim)
     }
 
     /// The flow's composite grid of the forest.
@@ -674,7 +786,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 };
                 let f = model.energy_density(&p);
                 let psi_mu: f64 = (0..n).map(|k| value[k] * potential[k]).sum();
-                match self.options.forcing {
+                match self.settings.forcing {
                     ForcingForm::MuGradPhi => self.p[c] - f,
                     ForcingForm::PhiGradMu => self.p[c] - f + psi_mu,
                 }
@@ -697,6 +809,58 @@ impl<M: Model<2>> CoupledSimulation<M> {
             .map(|k| (self.grid.cell_volume(k) * div[k]).powi(2))
             .sum::<f64>()
             .sqrt()
+    }
+
+    /// The cell-centred velocity `[u_0, u_1, 0]` of every leaf cell (VTU order), each
+    /// component the mean of the cell's two faces normal to it (a coarse face on a
+    /// coarse–fine interface holds the area-weighted mean of the fine ones; wall and
+    /// axis faces hold zero).
+    pub fn cell_velocity(&self) -> Vec<f64> {
+        let faces = self.grid.faces_to_blocks(&self.u);
+        let layout = self.phase.forest().layout();
+        let mut out = vec![0.0; 3 * self.grid.cell_count()];
+        for (leaf, fd) in faces.iter().enumerate() {
+            for i in layout.interior().iter() {
+                let c = self.grid.block_cell(leaf, i);
+                for a in 0..2 {
+                    let hi = i + IVec::unit(a, 1);
+                    out[3 * c + a] = 0.5 * (fd.get(0, a, i) + fd.get(0, a, hi));
+                }
+            }
+        }
+        out
+    }
+
+    /// `Σ ½ ρ |u|² V` over the cells (per radian in axisymmetric geometry), `u` the
+    /// cell-centred velocity ([`CoupledSimulation::cell_velocity`]).
+    pub fn kinetic_energy(&self) -> f64 {
+        let u = self.cell_velocity();
+        let rho = self.density();
+        (0..self.grid.cell_count())
+            .map(|c| {
+                let u2 = u[3 * c] * u[3 * c] + u[3 * c + 1] * u[3 * c + 1];
+                0.5 * rho[c] * u2 * self.grid.cell_volume(c)
+            })
+            .sum()
+    }
+
+    /// `max_f |u_f|` over the velocity unknowns.
+    pub fn max_velocity(&self) -> f64 {
+        self.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    }
+
+    /// The first non-finite pressure, as an error naming the cell and the time.
+    pub fn check_pressure(&self) -> Result<(), CoupledError> {
+        match self.p.iter().position(|p| !p.is_finite()) {
+            None => Ok(()),
+            Some(cell) => Err(CoupledError::NonFinitePressure {
+                value: self.p[cell],
+                cell,
+                centre: self.grid.cell_centre(cell),
+                time: self.time(),
+                step: self.phase.step_count(),
+            }),
+        }
     }
 
     /// Time.
@@ -730,8 +894,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 self.phase.time()
             )));
         }
-        let mut force = g.capillary_force(model, &self.grid, self.options.forcing);
-        let gravity = self.options.gravity;
+        let mut force = g.capillary_force(model, &self.grid, self.settings.forcing);
+        let gravity = self.settings.gravity;
         if gravity != [0.0; 2] {
             let rho_f = self.grid.face_mean(&rho);
             for ((f, face), r) in force.iter_mut().zip(self.grid.faces()).zip(&rho_f) {
@@ -754,14 +918,11 @@ impl<M: Model<2>> CoupledSimulation<M> {
         velocity: &[FaceData<2>],
     ) -> Result<(StableStep, f64), CoupledError> {
         let model_dt = self.phase.next_dt()?;
-        let phase_field = match self.options.model_substeps {
+        let phase_field = match self.settings.model_substeps {
             None => Some(model_dt).filter(|dt| dt.is_finite()),
             Some(_) => None,
         };
-        let options = TimestepOptions {
-            phase_field,
-            ..self.options.timestep
-        };
+        let options = self.settings.timestep_options(phase_field);
         Ok((
             stable_step(self.phase.forest(), velocity, &options)?,
             model_dt,
@@ -770,7 +931,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
 
     /// The number of equal model sub-steps of `dt`, each at most `model_dt`.
     fn substeps_of(&self, dt: f64, model_dt: f64) -> Result<u32, CoupledError> {
-        let Some(max) = self.options.model_substeps else {
+        let Some(max) = self.settings.model_substeps else {
             return Ok(1);
         };
         if !model_dt.is_finite() {
@@ -854,22 +1015,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
         seconds.advection = clock.elapsed().as_secs_f64();
 
         let clock = Instant::now();
-        let saved = self.phase.options;
-        let advanced = if substeps == 1 {
-            self.phase.options.dt_fixed = Some(dt);
-            self.phase.advance(dt).map(|_| ())
-        } else {
-            let step = self.phase.step_count();
-            let dt_sub = dt / f64::from(substeps);
-            self.phase.options.dt_fixed = Some(dt_sub);
-            let advanced = (0..substeps).try_for_each(|_| self.phase.advance(dt_sub).map(|_| ()));
-            // One phase step per coupled step (the regrid schedule and restarts count
-            // them), ending at `tⁿ + Δt` as a single step would.
-            self.phase.set_clock(time + dt, step + 1, dt);
-            advanced
-        };
-        self.phase.options = saved;
-        advanced?;
+        self.phase.advance_by(dt, substeps)?;
         seconds.model = clock.elapsed().as_secs_f64();
 
         let clock = Instant::now();
@@ -892,7 +1038,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
         self.steps += 1;
 
         let mut regridded = false;
-        if self.regrid_every > 0 && self.steps.is_multiple_of(self.regrid_every) {
+        let every = self.settings.regrid_every;
+        if every > 0 && self.steps.is_multiple_of(every) {
             let clock = Instant::now();
             regridded = self.regrid_now()?;
             seconds.regrid = clock.elapsed().as_secs_f64();
@@ -938,7 +1085,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
         if *self.phase.forest() == old_forest {
             return Ok(false);
         }
-        let grid = CompositeGrid::from_forest(self.phase.forest(), self.options.boundary)?;
+        let grid = CompositeGrid::from_forest(self.phase.forest(), self.settings.boundary)?;
         let mut u: Vec<f64> = grid
             .faces()
             .par_iter()
@@ -951,10 +1098,10 @@ impl<M: Model<2>> CoupledSimulation<M> {
         let p = carry_cells(&self.grid, &grid, &self.p);
         self.grid = grid;
         self.gather = FaceGather::new(&self.grid, self.phase.forest());
-        self.flow = ForestFlow::new(&self.grid, self.options.flow);
+        self.flow = ForestFlow::new(&self.grid, self.settings.flow_options());
         self.advection = Advection::new(
             self.phase.forest(),
-            self.options.limiter,
+            self.settings.limiter,
             AdvectionForm::Conservative,
         );
         self.stages = Stages::like(self.phase.blocks());
@@ -964,6 +1111,36 @@ impl<M: Model<2>> CoupledSimulation<M> {
         self.p = p;
         Ok(true)
     }
+}
+
+/// The smallest and largest density `ρ(ψ)` of the model over the interior cells of
+/// `phase` (the capillary limit's `ρ̄`, [`CoupledSettings::rho`]); density depends on
+/// the field values only.
+pub fn density_range<M: Model<2>>(phase: &Simulation<2, M>) -> [f64; 2] {
+    let n = phase.n_fields();
+    let zero_grad = vec![[0.0; 2]; n];
+    let zeros = vec![0.0; n];
+    let mut value = vec![0.0; n];
+    let mut range = [f64::INFINITY, f64::NEG_INFINITY];
+    let forest = phase.forest();
+    for (id, b) in forest.ids().zip(phase.blocks()) {
+        let geom = forest.geometry(id);
+        for c in forest.layout().interior().iter() {
+            for (k, v) in value.iter_mut().enumerate() {
+                *v = b.get(k, c);
+            }
+            let p = Point {
+                value: &value,
+                grad: &zero_grad,
+                potential: &zeros,
+                grad_potential: &zero_grad,
+                coord: geom.cell_centroid(c),
+            };
+            let rho = phase.model.density(&p);
+            range = [range[0].min(rho), range[1].max(rho)];
+        }
+    }
+    range
 }
 
 /// `u ← u − β G φ` with `D β G φ = D u` (`β = 1/ρ_f`): the divergence-free part of

@@ -25,8 +25,10 @@
 
 use crate::mesh::geometry::Geometry;
 
-/// Flow boundary condition of one side of the block.
+/// Flow boundary condition of one side of the block; serialised (run configurations) as
+/// `no_slip`, `free_slip`, `symmetry` and `periodic`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum FlowBoundary {
     /// Impermeable wall with `u = U_wall` (tangential velocity from
     /// [`MacGrid::wall_velocity`]); `n·∇p = 0` for the pressure.
@@ -35,6 +37,7 @@ pub enum FlowBoundary {
     FreeSlip,
     /// The symmetry axis `r = 0` (axis 0 of the axisymmetric metric): `u_r = 0`,
     /// `∂_r u_z = 0`, `∂_r p = 0`.
+    #[serde(rename = "symmetry")]
     SymmetryAxis,
     /// Wraps to the opposite side (must be set on both sides).
     Periodic,

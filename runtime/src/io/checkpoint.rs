@@ -1,8 +1,8 @@
 //! Binary checkpoints: the exact f64 bits of the domain, the forest (roots, block
 //! size, leaves in forest order), every leaf's interior cell data, the clock (time,
 //! step, last and cached automatic Δt) and the stepping and regridding options, then
-//! (version 3) a flag and, for a coupled run, the flow's section: its options, the
-//! face velocities and the cell pressures; followed by an FNV-1a 64 checksum.
+//! (version 3) a flag and, for a coupled run, the flow's section: the coupling's
+//! [`CoupledSettings`] field by field, the face velocities and the cell pressures; followed by an FNV-1a 64 checksum.
 //! Restoring rebuilds the same forest (checked by [`Forest::from_leaves`]) and the
 //! ghosts are refilled from the interiors before any use, so a restarted run
 //! continues bit for bit.
@@ -12,6 +12,7 @@
 
 use super::write_atomic;
 use crate::flow::advection::Limiter;
+use crate::flow::coupled::{CoupledSettings, CoupledSimulation};
 use crate::flow::mac::FlowBoundary;
 use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
 use crate::model::{ForcingForm, Model};
@@ -23,36 +24,14 @@ const VERSION: u32 = 3;
 /// The last version without a flow section, still read.
 const VERSION_WITHOUT_FLOW: u32 = 2;
 
-/// The flow's part of a coupled run: every option the coupled step depends on, the
-/// normal velocity on every velocity unknown (the composite grid's face order) and
-/// the pressure on every leaf cell (its cell order).
+/// The flow's section of a coupled run's checkpoint: the coupling's settings as they
+/// are, the normal velocity on every velocity unknown (the composite grid's face
+/// order) and the pressure on every leaf cell (its cell order).
 #[derive(Clone, Debug, PartialEq)]
-pub struct FlowCheckpoint {
-    /// `[axis][side]`.
-    pub boundaries: [[FlowBoundary; 2]; 2],
-    /// Form of the capillary forcing.
-    pub forcing: ForcingForm,
-    /// Gravitational acceleration, m/s².
-    pub gravity: [f64; 2],
-    /// Limiter of the advection.
-    pub limiter: Limiter,
-    /// Relative residual of the viscous solve.
-    pub viscous_tolerance: f64,
-    /// Relative residual of the pressure solve.
-    pub pressure_tolerance: f64,
-    /// Iteration cap of each solve.
-    pub max_iterations: u64,
-    /// Advective Courant number.
-    pub cfl: f64,
-    /// Smallest and largest density of the capillary limit, kg/m³.
-    pub rho: [f64; 2],
-    /// Surface tension of the capillary limit, J/m².
-    pub surface_tension: Option<f64>,
-    /// Largest step, s.
-    pub ceiling: Option<f64>,
-    /// Regrid every this many coupled steps (0 never): the coupled step takes the
-    /// regridding over from the phase simulation, whose own stored option is then 0.
-    pub regrid_every: u64,
+pub struct FlowSection {
+    /// The coupling's settings ([`CoupledSettings::model_substeps`] is not stored and
+    /// reads as `None`).
+    pub settings: CoupledSettings,
     /// Face velocities.
     pub velocity: Vec<f64>,
     /// Cell pressures.
@@ -113,8 +92,10 @@ impl Writer {
         }
     }
 
-    fn flow(&mut self, f: &FlowCheckpoint) {
-        for sides in &f.boundaries {
+    /// The flow section: the settings field by field, then the velocities and
+    /// pressures.
+    fn flow(&mut self, f: &CoupledSettings, velocity: &[f64], pressure: &[f64]) {
+        for sides in &f.boundary {
             for &b in sides {
                 self.u8(flow_boundary_code(b));
             }
@@ -125,15 +106,15 @@ impl Writer {
         self.u8(limiter_code(f.limiter));
         self.f64(f.viscous_tolerance);
         self.f64(f.pressure_tolerance);
-        self.u64(f.max_iterations);
+        self.u64(f.max_iterations as u64);
         self.f64(f.cfl);
         self.f64(f.rho[0]);
         self.f64(f.rho[1]);
         self.opt_f64(f.surface_tension);
         self.opt_f64(f.ceiling);
         self.u64(f.regrid_every);
-        self.f64s(&f.velocity);
-        self.f64s(&f.pressure);
+        self.f64s(velocity);
+        self.f64s(pressure);
     }
 }
 
@@ -146,7 +127,7 @@ impl Reader<'_> {
         (0..n).map(|_| self.f64()).collect()
     }
 
-    fn flow(&mut self) -> Result<FlowCheckpoint, SolverError> {
+    fn flow(&mut self) -> Result<FlowSection, SolverError> {
         let mut boundaries = [[FlowBoundary::NoSlip; 2]; 2];
         for sides in boundaries.iter_mut() {
             for b in sides.iter_mut() {
@@ -163,19 +144,23 @@ impl Reader<'_> {
         let limiter = *LIMITERS
             .get(code as usize)
             .ok_or_else(|| bad(format!("limiter code {code}")))?;
-        Ok(FlowCheckpoint {
-            boundaries,
+        let settings = CoupledSettings {
+            boundary: boundaries,
             forcing,
             gravity,
             limiter,
             viscous_tolerance: self.f64()?,
             pressure_tolerance: self.f64()?,
-            max_iterations: self.u64()?,
+            max_iterations: self.u64()? as usize,
             cfl: self.f64()?,
             rho: [self.f64()?, self.f64()?],
             surface_tension: self.opt_f64()?,
             ceiling: self.opt_f64()?,
             regrid_every: self.u64()?,
+            model_substeps: None,
+        };
+        Ok(FlowSection {
+            settings,
             velocity: self.f64s()?,
             pressure: self.f64s()?,
         })
@@ -280,13 +265,23 @@ fn boundary_from(c: u8) -> Result<Boundary, SolverError> {
 
 /// The checkpoint bytes of a run without flow.
 pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> {
-    to_bytes_with(sim, None)
+    encode(sim, None::<fn(&mut Writer)>)
 }
 
-/// The checkpoint bytes of a run, with the flow's section of a coupled run.
-pub fn to_bytes_with<const D: usize, M: Model<D>>(
+/// The checkpoint bytes of a coupled run: the phase simulation's, then the flow's
+/// section ([`FlowSection`]).
+pub fn to_bytes_coupled<M: Model<2>>(sim: &CoupledSimulation<M>) -> Vec<u8> {
+    encode(
+        sim.phase(),
+        Some(|w: &mut Writer| w.flow(sim.settings(), sim.velocity(), sim.pressure())),
+    )
+}
+
+/// The phase simulation's bytes, the flow flag and the flow's section (written by
+/// `flow`), the checksum.
+fn encode<const D: usize, M: Model<D>>(
     sim: &Simulation<D, M>,
-    flow: Option<&FlowCheckpoint>,
+    flow: Option<impl FnOnce(&mut Writer)>,
 ) -> Vec<u8> {
     let mut w = Writer::default();
     w.0.extend_from_slice(MAGIC);
@@ -352,8 +347,8 @@ pub fn to_bytes_with<const D: usize, M: Model<D>>(
         }
     }
     w.u8(flow.is_some() as u8);
-    if let Some(f) = flow {
-        w.flow(f);
+    if let Some(section) = flow {
+        section(&mut w);
     }
     let sum = fnv1a(&w.0);
     w.u64(sum);
@@ -380,7 +375,7 @@ pub fn from_bytes<const D: usize, M: Model<D>>(
 pub fn from_bytes_with<const D: usize, M: Model<D>>(
     model: M,
     bytes: &[u8],
-) -> Result<(Simulation<D, M>, Option<FlowCheckpoint>), SolverError> {
+) -> Result<(Simulation<D, M>, Option<FlowSection>), SolverError> {
     if bytes.len() < MAGIC.len() + 8 || &bytes[..8] != MAGIC {
         return Err(bad("not an onsager checkpoint"));
     }
@@ -507,14 +502,9 @@ pub fn write<const D: usize, M: Model<D>>(
     write_atomic(path, &to_bytes(sim))
 }
 
-/// Write a checkpoint file of a run, with the flow's section of a coupled run,
-/// atomically.
-pub fn write_with<const D: usize, M: Model<D>>(
-    path: &Path,
-    sim: &Simulation<D, M>,
-    flow: Option<&FlowCheckpoint>,
-) -> std::io::Result<()> {
-    write_atomic(path, &to_bytes_with(sim, flow))
+/// Write a checkpoint file of a coupled run atomically.
+pub fn write_coupled<M: Model<2>>(path: &Path, sim: &CoupledSimulation<M>) -> std::io::Result<()> {
+    write_atomic(path, &to_bytes_coupled(sim))
 }
 
 /// Read a checkpoint file of a run without flow.
@@ -530,7 +520,7 @@ pub fn read<const D: usize, M: Model<D>>(
 pub fn read_with<const D: usize, M: Model<D>>(
     model: M,
     path: &Path,
-) -> Result<(Simulation<D, M>, Option<FlowCheckpoint>), SolverError> {
+) -> Result<(Simulation<D, M>, Option<FlowSection>), SolverError> {
     let bytes = std::fs::read(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
     from_bytes_with(model, &bytes)
 }

@@ -1,10 +1,12 @@
-//! CSV time series of the run's totals: `time,step,dt,free_energy`, then
+//! CSV time series: a header of column names, then one row of [`Value`]s per call,
+//! each row written whole and flushed. The columns of a run are the phase
+//! simulation's totals ([`totals_columns`]: `time,step,dt,free_energy`, then
 //! `total_<species>` for each conserved field, then `cells_level_<l>` for each level
-//! up to the deepest allowed; a coupled run adds the flow's `kinetic_energy`
-//! `Σ ½ ρ |u|² V` (per radian in axisymmetric geometry), `max_velocity` `max_f |u_f|`,
-//! `divergence` `‖V ⊙ D u‖₂` of the projected velocity, and the last step's
-//! `viscous_iterations` and `pressure_iterations`. Each row is written whole and
-//! flushed.
+//! up to the deepest allowed), then whatever the driver's column providers add (a
+//! coupled run: [`FLOW_COLUMNS`], the flow's `kinetic_energy` `Σ ½ ρ |u|² V` (per
+//! radian in axisymmetric geometry), `max_velocity` `max_f |u_f|`, `divergence`
+//! `‖V ⊙ D u‖₂` of the projected velocity, and the last step's `viscous_iterations`
+//! and `pressure_iterations`).
 
 use crate::model::{FieldKind, ModelInfo};
 use crate::solver::Totals;
@@ -12,27 +14,28 @@ use std::fs::File;
 use std::io::Write;
 use std::path::Path;
 
+/// One entry of a row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    /// A real number, written in shortest round-trip exponent form (`{:e}`).
+    Real(f64),
+    /// A count (steps, cells, iterations), written as an integer.
+    Count(u64),
+}
+
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Value::Real(v) => write!(f, "{v:e}"),
+            Value::Count(n) => write!(f, "{n}"),
+        }
+    }
+}
+
 /// An open time series.
 pub struct CsvSeries {
     file: File,
-    species: usize,
-    levels: usize,
-    flow: bool,
-}
-
-/// The flow's columns of one row.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FlowTotals {
-    /// `Σ ½ ρ |u|² V` over the cells, `u` the cell-centred velocity.
-    pub kinetic_energy: f64,
-    /// `max_f |u_f|` over the velocity unknowns.
-    pub max_velocity: f64,
-    /// `‖V ⊙ D u‖₂` of the velocity (projected by the last step or regrid).
-    pub divergence: f64,
-    /// Iterations of the last viscous solve.
-    pub viscous_iterations: usize,
-    /// Iterations of the last pressure solve.
-    pub pressure_iterations: usize,
+    columns: usize,
 }
 
 /// The flow's column names, in order.
@@ -44,20 +47,8 @@ pub const FLOW_COLUMNS: [&str; 5] = [
     "pressure_iterations",
 ];
 
-/// The header line (without newline); `flow` adds [`FLOW_COLUMNS`].
-pub fn header_with(info: &ModelInfo, max_level: u8, flow: bool) -> String {
-    let mut h = header(info, max_level);
-    if flow {
-        for c in FLOW_COLUMNS {
-            h.push(',');
-            h.push_str(c);
-        }
-    }
-    h
-}
-
-/// The header line of a run without flow (without newline).
-pub fn header(info: &ModelInfo, max_level: u8) -> String {
+/// The totals' column names of a model whose mesh refines up to `max_level`.
+pub fn totals_columns(info: &ModelInfo, max_level: u8) -> Vec<String> {
     let mut cols = vec![
         "time".to_string(),
         "step".into(),
@@ -71,70 +62,41 @@ pub fn header(info: &ModelInfo, max_level: u8) -> String {
             .map(|f| format!("total_{}", f.name)),
     );
     cols.extend((0..=max_level).map(|l| format!("cells_level_{l}")));
-    cols.join(",")
+    cols
 }
 
-/// One row (without newline); floats in shortest round-trip form.
-pub fn row(t: &Totals, levels: usize) -> String {
-    let mut cols = vec![
-        format!("{:e}", t.time),
-        t.step.to_string(),
-        format!("{:e}", t.dt),
-        format!("{:e}", t.free_energy),
+/// The totals' values in [`totals_columns`] order, `levels` cell counts.
+pub fn totals_values(t: &Totals, levels: usize) -> Vec<Value> {
+    let mut row = vec![
+        Value::Real(t.time),
+        Value::Count(t.step),
+        Value::Real(t.dt),
+        Value::Real(t.free_energy),
     ];
-    cols.extend(t.species.iter().map(|(_, v)| format!("{v:e}")));
-    cols.extend((0..levels).map(|l| t.cells_per_level.get(l).copied().unwrap_or(0).to_string()));
-    cols.join(",")
-}
-
-/// A row with the flow's columns (without newline).
-pub fn row_with(t: &Totals, levels: usize, flow: &FlowTotals) -> String {
-    format!(
-        "{},{:e},{:e},{:e},{},{}",
-        row(t, levels),
-        flow.kinetic_energy,
-        flow.max_velocity,
-        flow.divergence,
-        flow.viscous_iterations,
-        flow.pressure_iterations
-    )
+    row.extend(t.species.iter().map(|(_, v)| Value::Real(*v)));
+    row.extend(
+        (0..levels).map(|l| Value::Count(t.cells_per_level.get(l).copied().unwrap_or(0) as u64)),
+    );
+    row
 }
 
 impl CsvSeries {
-    /// Create (truncate) `path` and write the header; `max_level` fixes the columns.
-    pub fn create(path: &Path, info: &ModelInfo, max_level: u8) -> std::io::Result<Self> {
-        Self::create_with(path, info, max_level, false)
-    }
-
-    /// Create (truncate) `path` and write the header, with the flow's columns if
-    /// `flow`.
-    pub fn create_with(
-        path: &Path,
-        info: &ModelInfo,
-        max_level: u8,
-        flow: bool,
-    ) -> std::io::Result<Self> {
+    /// Create (truncate) `path` and write the header `columns`.
+    pub fn create(path: &Path, columns: &[String]) -> std::io::Result<Self> {
         let mut file = File::create(path)?;
-        writeln!(file, "{}", header_with(info, max_level, flow))?;
+        writeln!(file, "{}", columns.join(","))?;
         file.flush()?;
-        Ok(Self::from_file(file, info, max_level, flow))
+        Ok(CsvSeries {
+            file,
+            columns: columns.len(),
+        })
     }
 
-    /// Open an existing series for appending (restart), checking its header.
-    pub fn append(path: &Path, info: &ModelInfo, max_level: u8) -> std::io::Result<Self> {
-        Self::append_with(path, info, max_level, false)
-    }
-
-    /// Open an existing series for appending (restart), checking its header, with
-    /// the flow's columns if `flow`.
-    pub fn append_with(
-        path: &Path,
-        info: &ModelInfo,
-        max_level: u8,
-        flow: bool,
-    ) -> std::io::Result<Self> {
+    /// Open an existing series for appending (restart), checking that its header is
+    /// `columns`.
+    pub fn append(path: &Path, columns: &[String]) -> std::io::Result<Self> {
         let text = std::fs::read_to_string(path)?;
-        let want = header_with(info, max_level, flow);
+        let want = columns.join(",");
         if text.lines().next() != Some(want.as_str()) {
             return Err(std::io::Error::other(format!(
                 "{}: header does not match `{want}`",
@@ -142,37 +104,26 @@ impl CsvSeries {
             )));
         }
         let file = std::fs::OpenOptions::new().append(true).open(path)?;
-        Ok(Self::from_file(file, info, max_level, flow))
-    }
-
-    fn from_file(file: File, info: &ModelInfo, max_level: u8, flow: bool) -> Self {
-        CsvSeries {
+        Ok(CsvSeries {
             file,
-            species: info
-                .fields
-                .iter()
-                .filter(|f| f.kind == FieldKind::Species)
-                .count(),
-            levels: max_level as usize + 1,
-            flow,
+            columns: columns.len(),
+        })
+    }
+
+    /// Append one row; it must have one value per column.
+    pub fn write(&mut self, row: &[Value]) -> std::io::Result<()> {
+        if row.len() != self.columns {
+            return Err(std::io::Error::other(format!(
+                "a row of {} values for {} columns",
+                row.len(),
+                self.columns
+            )));
         }
-    }
-
-    /// Append one row (of a series without flow columns).
-    pub fn write(&mut self, t: &Totals) -> std::io::Result<()> {
-        debug_assert_eq!(t.species.len(), self.species);
-        debug_assert!(!self.flow, "a flow series needs its flow columns");
-        let mut line = row(t, self.levels);
-        line.push('\n');
-        self.file.write_all(line.as_bytes())?;
-        self.file.flush()
-    }
-
-    /// Append one row with the flow's columns (of a series created with them).
-    pub fn write_with(&mut self, t: &Totals, flow: &FlowTotals) -> std::io::Result<()> {
-        debug_assert_eq!(t.species.len(), self.species);
-        debug_assert!(self.flow, "a series without flow columns");
-        let mut line = row_with(t, self.levels, flow);
+        let mut line = row
+            .iter()
+            .map(Value::to_string)
+            .collect::<Vec<_>>()
+            .join(",");
         line.push('\n');
         self.file.write_all(line.as_bytes())?;
         self.file.flush()

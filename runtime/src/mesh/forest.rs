@@ -14,12 +14,15 @@ use std::fmt;
 use std::ops::Range;
 
 /// What lies beyond one side of the domain.
+/// Serialised (run configurations) as `wall`, `symmetry` and `periodic`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Boundary {
     /// An impermeable wall: zero normal flux, `n·∇u = 0` (even mirror ghosts).
     Wall,
     /// The axis `r = 0` of an axisymmetric domain: even mirror ghosts for scalars,
     /// odd for the radial vector component.
+    #[serde(rename = "symmetry")]
     SymmetryAxis,
     /// Wraps to the opposite side (must be set on both sides of the axis).
     Periodic,

@@ -6,8 +6,10 @@
 
 use super::index::IVec;
 
-/// The metric of the coordinates.
+/// The metric of the coordinates; serialised (run configurations) as `cartesian` and
+/// `axisymmetric`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Geometry {
     /// Cartesian: `V = Π Δx_a`, `A_a = Π_{b≠a} Δx_b`.
     Cartesian,

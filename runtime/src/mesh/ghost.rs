@@ -6,10 +6,15 @@
 //! symmetry axis (`u(−x) = ±u(x)`, the sign set per component by its [`Parity`]) or
 //! wrapped images across periodic boundaries. Ghost values depend on interior values
 //! only, so the fill has no ordering between blocks and is deterministic.
+//!
+//! [`fill_ghosts`] compiles a [`GhostPlan`] of the forest and fills from it;
+//! [`fill_ghosts_cellwise`] evaluates every ghost cell through [`Composite`], its slow
+//! twin (equal bit for bit). Both find images by [`mirror_image`].
 
 use super::block::{BlockData, BlockLayout, GHOSTS};
 use super::forest::{BlockKey, Boundary, Forest, Touching};
 use super::geometry::BlockGeometry;
+use super::ghost_plan::GhostPlan;
 use super::index::{neighbour_offsets, IBox, IVec};
 use super::transfer::{restrict_conservative, LinearReconstruction};
 use rayon::prelude::*;
@@ -34,6 +39,53 @@ impl Parity {
     pub fn is_odd_across(self, axis: usize) -> bool {
         (self.0 >> axis) & 1 == 1
     }
+}
+
+/// The axes (bit `a` for axis `a`) across whose walls or symmetry axis an image was
+/// mirrored: a component of parity `p` takes the sign `(−1)^{|mirrors ∩ p|}` there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct Mirrors(pub u8);
+
+impl Mirrors {
+    /// `±1`, the sign of a component of `parity` at the image.
+    pub fn sign(self, parity: Parity) -> f64 {
+        if (self.0 & parity.0).count_ones() % 2 == 1 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Maps global cell `g` of `level` into the domain: wrapped across periodic
+/// boundaries, mirrored (`g ↦ −1 − g`, `g ↦ 2N − 1 − g`) across walls and the
+/// symmetry axis; returns the image and the axes mirrored across.
+pub fn mirror_image<const D: usize>(
+    forest: &Forest<D>,
+    level: u8,
+    g: IVec<D>,
+) -> (IVec<D>, Mirrors) {
+    let extent = forest.cells_per_axis(level);
+    let mut out = g;
+    let mut mirrors = 0u8;
+    for a in 0..D {
+        let (x, e) = (g.0[a], extent.0[a]);
+        let side = if x < 0 {
+            0
+        } else if x >= e {
+            1
+        } else {
+            continue;
+        };
+        match forest.domain().boundaries[a][side] {
+            Boundary::Periodic => out.0[a] = x.rem_euclid(e),
+            Boundary::Wall | Boundary::SymmetryAxis => {
+                out.0[a] = if side == 0 { -1 - x } else { 2 * e - 1 - x };
+                mirrors |= 1 << a;
+            }
+        }
+    }
+    (out, Mirrors(mirrors))
 }
 
 /// Read access to the composite field of a forest and its per-leaf data.
@@ -68,29 +120,8 @@ impl<'a, const D: usize> Composite<'a, D> {
     /// boundaries, mirrored (`g ↦ −1 − g`, `g ↦ 2N − 1 − g`) across walls and the
     /// symmetry axis; returns the image and the sign of the component's value there.
     pub fn resolve(&self, level: u8, g: IVec<D>, parity: Parity) -> (IVec<D>, f64) {
-        let extent = self.forest.cells_per_axis(level);
-        let mut out = g;
-        let mut sign = 1.0;
-        for a in 0..D {
-            let (x, e) = (g.0[a], extent.0[a]);
-            let side = if x < 0 {
-                0
-            } else if x >= e {
-                1
-            } else {
-                continue;
-            };
-            match self.forest.domain().boundaries[a][side] {
-                Boundary::Periodic => out.0[a] = x.rem_euclid(e),
-                Boundary::Wall | Boundary::SymmetryAxis => {
-                    out.0[a] = if side == 0 { -1 - x } else { 2 * e - 1 - x };
-                    if parity.is_odd_across(a) {
-                        sign = -sign;
-                    }
-                }
-            }
-        }
-        (out, sign)
+        let (image, mirrors) = mirror_image(self.forest, level, g);
+        (image, mirrors.sign(parity))
     }
 
     /// The composite average of component `comp` over global cell `g` of `level`
@@ -257,12 +288,26 @@ fn block_ghosts<const D: usize>(
 }
 
 /// Fills the ghost cells of every leaf for components `comps` (index, parity) from
-/// the interiors (see the module documentation). Parallel over blocks; the result
-/// does not depend on the thread count.
+/// the interiors (see the module documentation) by a [`GhostPlan`] of `forest`.
+/// Parallel over blocks; the result does not depend on the thread count.
 ///
 /// # Panics
 /// If `data.len() != forest.len()`.
 pub fn fill_ghosts<const D: usize>(
+    forest: &Forest<D>,
+    data: &mut [BlockData<D>],
+    comps: &[(usize, Parity)],
+) {
+    assert_eq!(data.len(), forest.len(), "one BlockData per leaf");
+    GhostPlan::new(forest).fill(data, comps, &mut Vec::new());
+}
+
+/// [`fill_ghosts`] evaluated cell by cell through [`Composite::ghost_value_memo`]:
+/// its slow twin.
+///
+/// # Panics
+/// If `data.len() != forest.len()`.
+pub fn fill_ghosts_cellwise<const D: usize>(
     forest: &Forest<D>,
     data: &mut [BlockData<D>],
     comps: &[(usize, Parity)],

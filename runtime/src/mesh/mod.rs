@@ -1,8 +1,8 @@
 //! The adaptive mesh in layers (as in AMReX and p4est): integer index algebra
 //! ([`index`]), the metric of cells ([`geometry`]), one block with ghost layers and
 //! its views ([`block`]), the 2^D-tree forest in Morton order ([`forest`]), ghost
-//! filling ([`ghost`]), conservative transfer between levels ([`transfer`]),
-//! refinement indicators and regridding ([`adapt`]), and plain slow twins of the
+//! filling ([`ghost`], from a plan compiled once per forest, [`ghost_plan`]),
+//! conservative transfer between levels ([`transfer`]), refinement indicators and regridding ([`adapt`]), and plain slow twins of the
 //! optimised operations for testing ([`reference`]).
 //!
 //! The forest owns no field data: the caller keeps one [`BlockData`] per leaf, in
@@ -57,6 +57,7 @@ pub mod block;
 pub mod forest;
 pub mod geometry;
 pub mod ghost;
+pub mod ghost_plan;
 pub mod index;
 pub mod reference;
 pub mod transfer;
@@ -70,7 +71,8 @@ pub use forest::{
     Touching,
 };
 pub use geometry::{BlockGeometry, Geometry};
-pub use ghost::{fill_ghosts, Composite, Parity};
+pub use ghost::{fill_ghosts, fill_ghosts_cellwise, mirror_image, Composite, Mirrors, Parity};
+pub use ghost_plan::GhostPlan;
 pub use index::{Face, IBox, IVec, Side, MAX_LEVEL};
 pub use transfer::{
     prolong_conservative, restrict_conservative, restrict_faces_conservative, LinearReconstruction,

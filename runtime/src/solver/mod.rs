@@ -1,13 +1,11 @@
 //! The finite-volume solver on the block forest of [`crate::mesh`]: the model-driven
-//! block operators, explicit time integration with automatic Δt, regridding and the
-//! driver.
+//! block operators, explicit time integration with automatic Δt and regridding
+//! ([`Simulation`]). A whole configured run is the [`crate::driver`]'s.
 
-pub mod ghosts;
+pub mod bandwidth;
 pub mod integrate;
 pub mod operators;
-pub mod run;
 pub mod simulation;
 
 pub use integrate::Integrator;
-pub use run::{run, Progress, RunError, RunSummary};
 pub use simulation::{RegridPolicy, Simulation, SolverError, StepOptions, Totals};

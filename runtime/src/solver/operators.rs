@@ -8,7 +8,7 @@
 //! the face).
 //!
 //! Every block is swept with structured loops over its interior, reading its ghost
-//! layers ([`GhostPlan`], the values of [`crate::mesh::fill_ghosts`] with every field
+//! layers ([`GhostPlan`] of [`crate::mesh`], the values of [`crate::mesh::fill_ghosts`] with every field
 //! even across walls and the axis); centre
 //! gradients are taken on the interior and its first ghost ring, and the potentials'
 //! ghosts are filled before `∇μ`. Walls and the symmetry axis have zero normal flux
@@ -18,10 +18,9 @@
 //! conserved flux alike, so `Σ V ∂ψ/∂t` telescopes to round-off. Each block's result
 //! is computed by one task, so nothing depends on the thread count.
 
-use super::ghosts::GhostPlan;
 use crate::mesh::{
-    BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, IBox, IVec, Neighbour, Parity,
-    Side,
+    BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, GhostPlan, IBox, IVec,
+    Neighbour, Parity, Side,
 };
 use crate::model::{FieldKind, Model, Point};
 use rayon::prelude::*;
@@ -253,7 +252,11 @@ fn centre_gradients<const D: usize>(
 /// Calls `row(offset, len)` for every run of cells of `b` along axis 0, in
 /// [`IBox::iter`] order.
 #[inline]
-fn for_rows<const D: usize>(layout: BlockLayout<D>, b: IBox<D>, mut row: impl FnMut(usize, usize)) {
+pub(super) fn for_rows<const D: usize>(
+    layout: BlockLayout<D>,
+    b: IBox<D>,
+    mut row: impl FnMut(usize, usize),
+) {
     let mut rows = b;
     rows.hi.0[0] = rows.lo.0[0] + 1;
     let len = (b.hi.0[0] - b.lo.0[0]).max(0) as usize;
@@ -578,7 +581,8 @@ pub fn potentials<const D: usize, M: Model<D>>(
     let nf = faces_per_axis(layout);
     let (gradient_energy, _) = needs(model);
     debug_assert_eq!(u.len(), forest.len());
-    ws.ghosts.fill(u, n, &mut ws.ghost_scratch);
+    ws.ghosts
+        .fill(u, &even_components(n), &mut ws.ghost_scratch);
     let u: &[BlockData<D>] = u;
     ws.potential
         .par_iter_mut()
@@ -739,7 +743,11 @@ pub fn rates<const D: usize, M: Model<D>>(
             });
         return;
     }
-    ws.ghosts.fill(&mut ws.potential, n, &mut ws.ghost_scratch);
+    ws.ghosts.fill(
+        &mut ws.potential,
+        &even_components(n),
+        &mut ws.ghost_scratch,
+    );
     let mu = &ws.potential;
     rate.par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
@@ -903,259 +911,4 @@ pub fn total_energy<const D: usize, M: Model<D>>(
         })
         .collect();
     partial.iter().sum()
-}
-
-/// The plain structured kernel of constant-coefficient Cartesian diffusion on one
-/// ghosted block, `r = d Σ_a (u_{i+e_a} − 2u_i + u_{i−e_a})/Δx_a²` on the interior,
-/// evaluated as `(−2 Σ_a w_a) u_i + Σ_a w_a (u_{i+e_a} + u_{i−e_a})` with
-/// `w_a = d/Δx_a²`, the terms added in axis order (the bandwidth reference of the
-/// generic path: equal to [`rates`] with `f = c²/2`, `J = −d∇μ` on a uniform
-/// Cartesian block away from walls). Ghosts of `r` are untouched. Each interior row
-/// along axis 0 is one branch-free pass over `2D + 1` contiguous input slices and one
-/// output slice of the row's length, so the loop carries no bounds check and
-/// vectorises; every cell is read and written once per row.
-///
-/// # Panics
-/// If `u` or `r` is shorter than one component of `layout`.
-pub fn diffusion_block<const D: usize>(
-    layout: BlockLayout<D>,
-    dx: [f64; D],
-    d: f64,
-    u: &[f64],
-    r: &mut [f64],
-) {
-    diffusion_block_prefetching(layout, dx, d, u, r, None);
-}
-
-/// [`diffusion_block`] on component `k` of every block of `u` into `r`, all blocks of
-/// cell size `dx`, in slice order. While one block is swept, the lines of the `u` and
-/// `r` of the block about [`PREFETCH_BYTES`] further on are requested ahead, spread
-/// over the rows: the blocks are separate allocations, and without the hint each
-/// block's streams start cold (a single core's bandwidth is bounded by the misses it
-/// has in flight).
-///
-/// # Panics
-/// If `u` and `r` differ in length or a block has fewer than `k + 1` components.
-pub fn diffusion_blocks<const D: usize>(
-    layout: BlockLayout<D>,
-    dx: [f64; D],
-    d: f64,
-    u: &[BlockData<D>],
-    r: &mut [BlockData<D>],
-    k: usize,
-) {
-    assert_eq!(u.len(), r.len(), "one output block per input block");
-    let block_bytes = 2 * layout.cells_with_ghosts() * std::mem::size_of::<f64>();
-    let by = (PREFETCH_BYTES / block_bytes).clamp(1, 8);
-    for (i, ub) in u.iter().enumerate() {
-        let (done, rest) = r.split_at_mut(i + 1);
-        let ahead = u
-            .get(i + by)
-            .zip(rest.get(by - 1))
-            .map(|(un, rn)| (un.component(k).as_ptr(), rn.component(k).as_ptr()));
-        let rb = done[i].component_mut(k);
-        diffusion_block_prefetching(layout, dx, d, ub.component(k), rb, ahead);
-    }
-}
-
-/// [`diffusion_block`], requesting the component arrays at `ahead` (each
-/// `layout.cells_with_ghosts()` values long) into the cache along the way.
-fn diffusion_block_prefetching<const D: usize>(
-    layout: BlockLayout<D>,
-    dx: [f64; D],
-    d: f64,
-    u: &[f64],
-    r: &mut [f64],
-    ahead: Option<(*const f64, *const f64)>,
-) {
-    let cells = layout.cells_with_ghosts();
-    let (u, r) = (&u[..cells], &mut r[..cells]);
-    let strides: [usize; D] = std::array::from_fn(|a| layout.stride(a));
-    let w: [f64; D] = std::array::from_fn(|a| d / (dx[a] * dx[a]));
-    let centre: f64 = -2.0 * w.iter().sum::<f64>();
-    // The spans the sweep touches, in bytes: `r` from the first to the last interior
-    // cell, `u` one outermost stride beyond on either side (not the outer ghost layers).
-    let interior = layout.interior();
-    let (first, last) = (
-        layout.offset(interior.lo),
-        layout.offset(interior.hi - IVec::splat(1)),
-    );
-    let reach = strides[D - 1];
-    let bytes = |o: usize| o * std::mem::size_of::<f64>();
-    let r_lines = bytes(first) / CACHE_LINE..bytes(last) / CACHE_LINE + 1;
-    let u_lines = bytes(first - reach) / CACHE_LINE..bytes(last + reach) / CACHE_LINE + 1;
-    let rows = layout.n.pow(D as u32 - 1);
-    let (r_per_row, u_per_row) = (r_lines.len().div_ceil(rows), u_lines.len().div_ceil(rows));
-    let mut row = 0;
-    for_rows(layout, interior, |o, len| {
-        if let Some((nu, nr)) = ahead {
-            let spread = |lines: &std::ops::Range<usize>, per_row: usize| {
-                let start = lines.start + row * per_row;
-                start.min(lines.end)..(start + per_row).min(lines.end)
-            };
-            for l in spread(&u_lines, u_per_row) {
-                prefetch(nu, l * CACHE_LINE);
-            }
-            for l in spread(&r_lines, r_per_row) {
-                prefetch(nr, l * CACHE_LINE);
-            }
-            row += 1;
-        }
-        let out = &mut r[o..o + len];
-        let uc = &u[o..o + len];
-        let up: [&[f64]; D] = std::array::from_fn(|a| &u[o + strides[a]..o + strides[a] + len]);
-        let dn: [&[f64]; D] = std::array::from_fn(|a| &u[o - strides[a]..o - strides[a] + len]);
-        diffusion_row(out, uc, up, dn, centre, w);
-    });
-}
-
-/// How far ahead [`diffusion_blocks`] requests blocks, in bytes of `u` and `r`
-/// (whole blocks, one to eight): measured on 32² blocks, requests one block ahead
-/// recover about half of what two to four blocks do, and the distance stays well
-/// inside a 2 MiB second-level cache for large blocks.
-const PREFETCH_BYTES: usize = 96 * 1024;
-
-/// Bytes of a cache line of the machines the prefetch distance is laid out for.
-const CACHE_LINE: usize = 64;
-
-/// A hint that the line `bytes` past `base` will be read soon; no effect on values.
-#[inline(always)]
-fn prefetch(base: *const f64, bytes: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = base.cast::<i8>().wrapping_add(bytes);
-        // SAFETY: a prefetch never faults and writes nothing, whatever the address;
-        // `wrapping_add` keeps the pointer arithmetic defined.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = (base, bytes);
-    }
-}
-
-/// One row of [`diffusion_block`]: `out_j = centre u_j + Σ_a w_a (up_a,j + dn_a,j)`.
-/// Specialised for one, two and three axes as zipped iterators (no index, so no
-/// bounds check); the same sums in the same order for any `D`.
-#[inline(always)]
-fn diffusion_row<const D: usize>(
-    out: &mut [f64],
-    uc: &[f64],
-    up: [&[f64]; D],
-    dn: [&[f64]; D],
-    centre: f64,
-    w: [f64; D],
-) {
-    match D {
-        1 => {
-            for ((x, c), (e, s)) in out.iter_mut().zip(uc).zip(up[0].iter().zip(dn[0])) {
-                *x = centre * c + w[0] * (e + s);
-            }
-        }
-        2 => {
-            let (w0, w1) = (w[0], w[1]);
-            for ((x, c), ((e0, s0), (e1, s1))) in out
-                .iter_mut()
-                .zip(uc)
-                .zip(up[0].iter().zip(dn[0]).zip(up[1].iter().zip(dn[1])))
-            {
-                *x = centre * c + w0 * (e0 + s0) + w1 * (e1 + s1);
-            }
-        }
-        3 => {
-            let (w0, w1, w2) = (w[0], w[1], w[2]);
-            for ((x, c), (((e0, s0), (e1, s1)), (e2, s2))) in out.iter_mut().zip(uc).zip(
-                up[0]
-                    .iter()
-                    .zip(dn[0])
-                    .zip(up[1].iter().zip(dn[1]))
-                    .zip(up[2].iter().zip(dn[2])),
-            ) {
-                *x = centre * c + w0 * (e0 + s0) + w1 * (e1 + s1) + w2 * (e2 + s2);
-            }
-        }
-        _ => {
-            let len = out.len();
-            let up: [&[f64]; D] = std::array::from_fn(|a| &up[a][..len]);
-            let dn: [&[f64]; D] = std::array::from_fn(|a| &dn[a][..len]);
-            for (j, (x, c)) in out.iter_mut().zip(&uc[..len]).enumerate() {
-                let mut acc = centre * c;
-                for a in 0..D {
-                    acc += w[a] * (up[a][j] + dn[a][j]);
-                }
-                *x = acc;
-            }
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The kernel's definition cell by cell, through [`BlockData::get`]: the
-    /// `(2D + 1)`-point sum in the documented order.
-    fn diffusion_cellwise<const D: usize>(u: &BlockData<D>, dx: [f64; D], d: f64) -> Vec<f64> {
-        let layout = u.layout();
-        let w: [f64; D] = std::array::from_fn(|a| d / (dx[a] * dx[a]));
-        let centre: f64 = -2.0 * w.iter().sum::<f64>();
-        let mut r = vec![f64::NAN; layout.cells_with_ghosts()];
-        for c in layout.interior().iter() {
-            let mut x = centre * u.get(0, c);
-            for (a, wa) in w.iter().enumerate() {
-                let e = IVec::unit(a, 1);
-                x += wa * (u.get(0, c + e) + u.get(0, c - e));
-            }
-            r[layout.offset(c)] = x;
-        }
-        r
-    }
-
-    fn check<const D: usize>(n: usize, dx: [f64; D], d: f64) {
-        let layout = BlockLayout::<D>::new(n);
-        let mut u = BlockData::zeros(layout, 1);
-        // Values in the ghosts too, distinct everywhere (an irrational step, so no
-        // two cells agree and every rounding is exercised).
-        for (i, x) in u.as_mut_slice().iter_mut().enumerate() {
-            *x = (0.7548776662466927 * i as f64).fract() - 0.5;
-        }
-        let slow = diffusion_cellwise(&u, dx, d);
-        let mut fast = vec![f64::NAN; layout.cells_with_ghosts()];
-        diffusion_block(layout, dx, d, u.component(0), &mut fast);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&fast), bits(&slow), "D = {D}, n = {n}");
-    }
-
-    #[test]
-    fn structured_diffusion_rows_equal_the_cellwise_sum_bit_for_bit() {
-        for n in [4, 6, 16, 34] {
-            check::<1>(n, [0.03], 0.7);
-            check::<2>(n, [0.03, 0.05], 0.7);
-            check::<3>(n.min(16), [0.03, 0.05, 0.011], 1.3);
-        }
-        check::<4>(4, [0.5, 0.25, 0.2, 0.1], 2.0);
-    }
-
-    #[test]
-    fn the_prefetching_sweep_equals_the_block_kernel_bit_for_bit() {
-        let layout = BlockLayout::<2>::new(8);
-        let (dx, d) = ([0.1, 0.2], 0.9);
-        let u: Vec<BlockData<2>> = (0..5)
-            .map(|b| {
-                let mut u = BlockData::zeros(layout, 2);
-                for (i, x) in u.as_mut_slice().iter_mut().enumerate() {
-                    *x = (0.6180339887498949 * (i + 1000 * b) as f64).fract();
-                }
-                u
-            })
-            .collect();
-        let mut swept = vec![BlockData::zeros(layout, 2); u.len()];
-        diffusion_blocks(layout, dx, d, &u, &mut swept, 1);
-        for (ub, sb) in u.iter().zip(&swept) {
-            let mut one = BlockData::zeros(layout, 2);
-            diffusion_block(layout, dx, d, ub.component(1), one.component_mut(1));
-            assert_eq!(sb, &one);
-        }
-    }
 }

@@ -397,9 +397,11 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
 
     fn fill_state_ghosts(&mut self) {
         let n = self.n_fields();
-        self.ws
-            .ghosts
-            .fill(&mut self.blocks, n, &mut self.ws.ghost_scratch);
+        self.ws.ghosts.fill(
+            &mut self.blocks,
+            &even_components(n),
+            &mut self.ws.ghost_scratch,
+        );
     }
 
     /// The Δt the next step will take (before clipping to an end time).
@@ -421,9 +423,39 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         Ok(dt)
     }
 
-    /// Take one step of at most `dt_limit`; returns the Δt taken.
+    /// Take one step of at most `dt_limit` (the automatic or fixed Δt of the options,
+    /// clipped), then regrid if the options' schedule says so; returns the Δt taken.
     pub fn advance(&mut self, dt_limit: f64) -> Result<f64, SolverError> {
         let dt = self.next_dt()?.min(dt_limit);
+        self.integrate(dt)?;
+        if self.options.regrid_every > 0 && self.step.is_multiple_of(self.options.regrid_every) {
+            self.regrid_now()?;
+        }
+        Ok(dt)
+    }
+
+    /// Integrate `∂ψ/∂t = R(ψ, t)` over `[t, t + dt]` by `substeps` equal steps of the
+    /// options' integrator, `dt / substeps` each, counted as one step of `dt` (the
+    /// clock ends at `t + dt`, one step later, last Δt `dt`), for an outer operator
+    /// that chooses Δt itself (the coupled flow step). The options' Δt (automatic or
+    /// fixed) and their regrid schedule play no part, and the cached automatic Δt is
+    /// kept. Every sub-step is checked for non-finite values and the model's domain.
+    pub fn advance_by(&mut self, dt: f64, substeps: u32) -> Result<(), SolverError> {
+        if substeps <= 1 {
+            return self.integrate(dt);
+        }
+        let (time, step) = (self.time, self.step);
+        let dt_sub = dt / f64::from(substeps);
+        for _ in 0..substeps {
+            self.integrate(dt_sub)?;
+        }
+        // `n · (dt/n)` summed may miss `t + dt` by round-off.
+        self.set_clock(time + dt, step + 1, dt);
+        Ok(())
+    }
+
+    /// One step of exactly `dt`: the integrator's stages, the clock, the checks.
+    fn integrate(&mut self, dt: f64) -> Result<(), SolverError> {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(SolverError::BadTimeStep(dt));
         }
@@ -453,10 +485,7 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         self.dt = dt;
         self.check_finite()?;
         self.check_domain()?;
-        if self.options.regrid_every > 0 && self.step.is_multiple_of(self.options.regrid_every) {
-            self.regrid_now()?;
-        }
-        Ok(dt)
+        Ok(())
     }
 
     /// Step until `t_end` (the last step clipped to land on it) or `max_steps` more steps.
@@ -646,9 +675,11 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
             })
             .collect();
         let mut filled = self.blocks.clone();
-        self.ws
-            .ghosts
-            .fill(&mut filled, self.n_fields(), &mut Vec::new());
+        self.ws.ghosts.fill(
+            &mut filled,
+            &even_components(self.n_fields()),
+            &mut Vec::new(),
+        );
         Totals {
             time: self.time,
             step: self.step,

@@ -1,16 +1,21 @@
-//! Ghost cells of every leaf from a plan compiled once per forest: the values of
-//! [`crate::mesh::fill_ghosts`] for fields even across every boundary — a copy where
-//! the neighbour has the same level, the volume-weighted mean `Σ V_f u_f / Σ V_f` of
-//! the covered finer cells, the limited linear reconstruction of the covering coarser
-//! cell averaged over the ghost cell, mirror images across walls and the axis and
-//! wrapped images across periodic sides — with every leaf lookup, index and metric
-//! resolved when the plan is built, so a fill is a gather of interior values followed
-//! by the same floating-point operations in the same order (equal bit for bit).
+//! Ghost cells of every leaf from a plan compiled once per forest: the values of the
+//! composite field ([`super::ghost`]) — a copy where the neighbour has the same
+//! level, the volume-weighted mean `Σ V_f u_f / Σ V_f` of the covered finer cells, the
+//! limited linear reconstruction of the covering coarser cell averaged over the ghost
+//! cell, mirror images across walls and the axis (`u(−x) = ±u(x)`, the sign set per
+//! component by its [`Parity`]) and wrapped images across periodic sides — with every
+//! leaf lookup, index and metric resolved when the plan is built ([`mirror_image`],
+//! the one resolution of an image), so a fill is a gather of interior values
+//! followed by the same floating-point operations in the same order as the
+//! cell-by-cell evaluation of [`Composite::ghost_value`](super::Composite) (equal bit
+//! for bit, `tests/solver_blocks.rs`).
 
-use crate::mesh::ghost::ghost_region;
-use crate::mesh::index::neighbour_offsets;
-use crate::mesh::transfer::{restrict_conservative, LinearReconstruction};
-use crate::mesh::{BlockData, BlockGeometry, BlockKey, Boundary, Forest, Geometry, IVec, Touching};
+use super::block::BlockData;
+use super::forest::{BlockKey, Forest, Touching};
+use super::geometry::{BlockGeometry, Geometry};
+use super::ghost::{ghost_region, mirror_image, Mirrors, Parity};
+use super::index::{neighbour_offsets, IVec};
+use super::transfer::{restrict_conservative, LinearReconstruction};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 
@@ -29,18 +34,20 @@ struct Reconstruction<const D: usize> {
     lo: [f64; D],
     hi: [f64; D],
     mean: Average,
-    /// `(centroid coordinate along a, average)` of the face neighbours.
-    lower: Vec<(f64, Average)>,
-    upper: Vec<(f64, Average)>,
+    /// `(centroid coordinate along a, mirrors crossed, average)` of the face
+    /// neighbours.
+    lower: Vec<(f64, Mirrors, Average)>,
+    upper: Vec<(f64, Mirrors, Average)>,
 }
 
 /// How one ghost cell is filled.
 #[derive(Clone, Debug, PartialEq)]
 enum Recipe<const D: usize> {
     /// The composite average of its image.
-    Value(Average),
+    Value(Mirrors, Average),
     /// The average of reconstruction `index` (of this block's list) over `[lo, hi]`.
     SubCell {
+        mirrors: Mirrors,
         index: u32,
         lo: [f64; D],
         hi: [f64; D],
@@ -80,29 +87,6 @@ impl<const D: usize> Builder<'_, D> {
         }
     }
 
-    /// The in-domain image of global cell `g` of `level` (even fields: no sign).
-    fn resolve(&self, level: u8, g: IVec<D>) -> IVec<D> {
-        let extent = self.forest.cells_per_axis(level);
-        let mut out = g;
-        for a in 0..D {
-            let (x, e) = (g.0[a], extent.0[a]);
-            let side = if x < 0 {
-                0
-            } else if x >= e {
-                1
-            } else {
-                continue;
-            };
-            match self.forest.domain().boundaries[a][side] {
-                Boundary::Periodic => out.0[a] = x.rem_euclid(e),
-                Boundary::Wall | Boundary::SymmetryAxis => {
-                    out.0[a] = if side == 0 { -1 - x } else { 2 * e - 1 - x };
-                }
-            }
-        }
-        out
-    }
-
     fn key_of(&self, level: u8, g: IVec<D>) -> BlockKey<D> {
         BlockKey {
             level,
@@ -137,8 +121,8 @@ impl<const D: usize> Builder<'_, D> {
         let geom = self.level_geometry(level);
         let side = |a: usize, s: i64| {
             let nb = c + IVec::unit(a, s);
-            let img = self.resolve(level, nb);
-            (geom.cell_centroid(nb)[a], self.average(level, img))
+            let (img, mirrors) = mirror_image(self.forest, level, nb);
+            (geom.cell_centroid(nb)[a], mirrors, self.average(level, img))
         };
         Reconstruction {
             lo: geom.cell_lo(c),
@@ -157,7 +141,7 @@ impl<const D: usize> Builder<'_, D> {
         plan: &mut BlockPlan<D>,
         memo: &mut BTreeMap<(u8, IVec<D>), u32>,
     ) -> Recipe<D> {
-        let img = self.resolve(level, g);
+        let (img, mirrors) = mirror_image(self.forest, level, g);
         match self.forest.covering(&self.key_of(level, img)) {
             Some(id) if self.forest.key(id).level < level => {
                 let m = self.forest.key(id).level;
@@ -168,12 +152,13 @@ impl<const D: usize> Builder<'_, D> {
                 });
                 let geom = self.level_geometry(level);
                 Recipe::SubCell {
+                    mirrors,
                     index,
                     lo: geom.cell_lo(img),
                     hi: geom.cell_hi(img),
                 }
             }
-            _ => Recipe::Value(self.average(level, img)),
+            _ => Recipe::Value(mirrors, self.average(level, img)),
         }
     }
 
@@ -237,12 +222,19 @@ impl<const D: usize> GhostPlan<D> {
         }
     }
 
-    /// The ghost values of leaf `i`, component after component, copies then cells.
-    fn values(&self, i: usize, data: &[BlockData<D>], ncomp: usize, out: &mut Vec<f64>) {
+    /// The ghost values of leaf `i`, component after component of `comps`, copies
+    /// then cells.
+    fn values(
+        &self,
+        i: usize,
+        data: &[BlockData<D>],
+        comps: &[(usize, Parity)],
+        out: &mut Vec<f64>,
+    ) {
         let plan = &self.plans[i];
         out.clear();
         let mut recs = Vec::with_capacity(plan.reconstructions.len());
-        for k in 0..ncomp {
+        for &(k, parity) in comps {
             out.extend(
                 plan.copies
                     .iter()
@@ -250,8 +242,11 @@ impl<const D: usize> GhostPlan<D> {
             );
             recs.clear();
             recs.extend(plan.reconstructions.iter().map(|r| {
-                let side = |s: &[(f64, Average)]| -> [(f64, f64); D] {
-                    std::array::from_fn(|a| (s[a].0, eval_average(&s[a].1, data, k)))
+                let side = |s: &[(f64, Mirrors, Average)]| -> [(f64, f64); D] {
+                    std::array::from_fn(|a| {
+                        let (x, mirrors, avg) = &s[a];
+                        (*x, mirrors.sign(parity) * eval_average(avg, data, k))
+                    })
                 };
                 LinearReconstruction::new(
                     self.geometry,
@@ -263,21 +258,32 @@ impl<const D: usize> GhostPlan<D> {
                 )
             }));
             out.extend(plan.cells.iter().map(|(_, r)| match r {
-                Recipe::Value(a) => eval_average(a, data, k),
-                Recipe::SubCell { index, lo, hi } => {
-                    recs[*index as usize].sub_cell_average(self.geometry, *lo, *hi)
+                Recipe::Value(mirrors, a) => mirrors.sign(parity) * eval_average(a, data, k),
+                Recipe::SubCell {
+                    mirrors,
+                    index,
+                    lo,
+                    hi,
+                } => {
+                    mirrors.sign(parity)
+                        * recs[*index as usize].sub_cell_average(self.geometry, *lo, *hi)
                 }
             }));
         }
     }
 
-    /// Fills the ghost cells of every leaf's components `0..ncomp`, using `scratch`
-    /// (one buffer per leaf, kept between calls). Parallel over blocks; the result does
-    /// not depend on the thread count.
+    /// Fills the ghost cells of every leaf for components `comps` (index, parity),
+    /// using `scratch` (one buffer per leaf, kept between calls). Parallel over
+    /// blocks; the result does not depend on the thread count.
     ///
     /// # Panics
     /// If `data` does not have one block per leaf of the planned forest.
-    pub fn fill(&self, data: &mut [BlockData<D>], ncomp: usize, scratch: &mut Vec<Vec<f64>>) {
+    pub fn fill(
+        &self,
+        data: &mut [BlockData<D>],
+        comps: &[(usize, Parity)],
+        scratch: &mut Vec<Vec<f64>>,
+    ) {
         assert_eq!(data.len(), self.plans.len(), "one block per leaf");
         scratch.resize(data.len(), Vec::new());
         {
@@ -285,15 +291,15 @@ impl<const D: usize> GhostPlan<D> {
             scratch
                 .par_iter_mut()
                 .enumerate()
-                .for_each(|(i, out)| self.values(i, data, ncomp, out));
+                .for_each(|(i, out)| self.values(i, data, comps, out));
         }
         data.par_iter_mut()
             .zip(scratch.par_iter())
             .zip(self.plans.par_iter())
             .for_each(|((block, values), plan)| {
                 let per = plan.copies.len() + plan.cells.len();
-                for k in 0..ncomp {
-                    let v = &values[k * per..(k + 1) * per];
+                for (j, &(k, _)) in comps.iter().enumerate() {
+                    let v = &values[j * per..(j + 1) * per];
                     let dst = block.component_mut(k);
                     let (cv, rv) = v.split_at(plan.copies.len());
                     for (&(o, _, _), &x) in plan.copies.iter().zip(cv) {

@@ -1,0 +1,246 @@
+//! The driver: a whole configured run, the top layer of the runtime. Its imports run
+//! one way, from the layers below: mesh → model → solver → flow → io → driver (the
+//! command line sits above it); `runtime/tests/layers.rs` holds every module to that
+//! order.
+//!
+//! - [`schema`]: the run configuration ([`RunConfig`], TOML) and what is built from
+//!   it (domain, forest, stepping options, refinement policy, the coupling's
+//!   [`CoupledSettings`](crate::flow::coupled::CoupledSettings)); [`validate`]: every bad value reported at once;
+//!   [`initial`]: the initial conditions.
+//! - [`stepper`]: the [`Stepper`] trait — one step of at most a Δt with its
+//!   [`StepReport`], and what the outputs need — implemented by the phase-field
+//!   [`Simulation`] and the flow-coupled [`CoupledSimulation`].
+//! - [`schedule`]: the one loop that drives any stepper (frames, CSV rows,
+//!   checkpoints, progress, stats), with extra CSV [`Columns`] providers.
+//!
+//! [`run`] validates the configuration, sets the model's parameters, builds the
+//! stepper the configuration asks for — the model alone, or with a `[flow]` section
+//! (2D) the model coupled to incompressible flow — from the initial conditions or a
+//! checkpoint, and drives it with [`schedule()`]; a resumed run continues bit for bit.
+
+pub mod initial;
+pub mod schedule;
+pub mod schema;
+pub mod stepper;
+pub mod validate;
+
+pub use initial::{InitialConfig, Shape};
+pub use schedule::{
+    schedule, Columns, FieldState, LevelSolves, Progress, RunStats, RunSummary, Schedule,
+    CHECKPOINT_NAME, CSV_NAME, PVD_NAME,
+};
+pub use schema::{DomainConfig, FlowConfig, MeshConfig, OutputConfig, RunConfig, TimeConfig};
+pub use stepper::{CellValues, PhaseSeconds, StepReport, StepSolves, Stepper};
+pub use validate::ConfigError;
+
+use crate::flow::coupled::{density_range, CoupledError, CoupledSimulation};
+use crate::io::checkpoint;
+use crate::model::Model;
+use crate::solver::{Simulation, SolverError};
+use std::path::Path;
+
+/// Why a configured run failed.
+#[derive(Debug)]
+pub enum RunError {
+    /// The configuration is invalid.
+    Config(ConfigError),
+    /// The solver stopped.
+    Solver(SolverError),
+    /// The coupled flow–model step stopped.
+    Coupled(CoupledError),
+    /// A file could not be written or read.
+    Io(String),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Config(e) => write!(f, "{e}"),
+            RunError::Solver(e) => write!(f, "{e}"),
+            RunError::Coupled(e) => write!(f, "{e}"),
+            RunError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+impl std::error::Error for RunError {}
+
+impl From<SolverError> for RunError {
+    fn from(e: SolverError) -> Self {
+        RunError::Solver(e)
+    }
+}
+impl From<CoupledError> for RunError {
+    fn from(e: CoupledError) -> Self {
+        RunError::Coupled(e)
+    }
+}
+impl From<ConfigError> for RunError {
+    fn from(e: ConfigError) -> Self {
+        RunError::Config(e)
+    }
+}
+
+/// The dimension of a run, as a type: what coupling a model to flow means in it
+/// ([`Coupling`]).
+pub struct Dim<const D: usize>;
+
+/// How a `D`-dimensional run couples its model to incompressible flow: the flow
+/// solver is 2D, so [`Dim<2>`] builds a [`CoupledSimulation`] and the other
+/// dimensions refuse a `[flow]` section (which validation reports first).
+pub trait Coupling<const D: usize> {
+    /// The coupled stepper of `model` (parameters set) as `config` says, from the
+    /// initial conditions or from the checkpoint `resume` (of a coupled run).
+    fn coupled<M: Model<D> + 'static>(
+        model: M,
+        config: &RunConfig,
+        resume: Option<&Path>,
+    ) -> Result<Box<dyn Stepper<D>>, RunError>;
+}
+
+fn flow_is_2d(dim: usize) -> RunError {
+    RunError::Config(ConfigError(vec![format!(
+        "flow: the coupled flow solver is 2D (Cartesian or axisymmetric), the run is \
+         {dim}-dimensional"
+    )]))
+}
+
+impl Coupling<1> for Dim<1> {
+    fn coupled<M: Model<1> + 'static>(
+        _: M,
+        _: &RunConfig,
+        _: Option<&Path>,
+    ) -> Result<Box<dyn Stepper<1>>, RunError> {
+        Err(flow_is_2d(1))
+    }
+}
+
+impl Coupling<3> for Dim<3> {
+    fn coupled<M: Model<3> + 'static>(
+        _: M,
+        _: &RunConfig,
+        _: Option<&Path>,
+    ) -> Result<Box<dyn Stepper<3>>, RunError> {
+        Err(flow_is_2d(3))
+    }
+}
+
+impl Coupling<2> for Dim<2> {
+    fn coupled<M: Model<2> + 'static>(
+        model: M,
+        config: &RunConfig,
+        resume: Option<&Path>,
+    ) -> Result<Box<dyn Stepper<2>>, RunError> {
+        if let Some(p) = resume {
+            let (phase, flow) = checkpoint::read_with::<2, M>(model, p)?;
+            let flow = flow.ok_or_else(|| {
+                RunError::Solver(SolverError::Invalid(format!(
+                    "checkpoint {}: written by a run without flow; a run with a [flow] \
+                     section cannot resume from it",
+                    p.display()
+                )))
+            })?;
+            let sim =
+                CoupledSimulation::restore(phase, flow.settings, &flow.velocity, &flow.pressure)
+                    .map_err(|e| {
+                        RunError::Solver(SolverError::Invalid(format!(
+                            "checkpoint {}: {e}",
+                            p.display()
+                        )))
+                    })?;
+            return Ok(Box::new(sim));
+        }
+        let phase = initial_simulation::<2, M>(model, config)?;
+        let settings = config
+            .coupled_settings(density_range(&phase))
+            .ok_or_else(|| {
+                RunError::Config(ConfigError(vec![
+                    "flow: the coupled stepper needs a [flow] section with a boundary per axis \
+                 and side of a 2D domain"
+                        .into(),
+                ]))
+            })?;
+        let mut sim = CoupledSimulation::new(phase, settings)?;
+        let u0 = config
+            .flow
+            .as_ref()
+            .map_or([0.0; 2], |f| f.initial_velocity);
+        if u0 != [0.0; 2] {
+            let axes: Vec<usize> = sim.grid().faces().iter().map(|f| f.axis).collect();
+            for (u, a) in sim.velocity_mut().iter_mut().zip(axes) {
+                *u = u0[a];
+            }
+            sim.project_velocity()?;
+        }
+        Ok(Box::new(sim))
+    }
+}
+
+/// The phase-field simulation of the initial conditions: the forest adapted around
+/// them ([`Simulation::with_initial`]) with the configured stepping options.
+fn initial_simulation<const D: usize, M: Model<D>>(
+    model: M,
+    config: &RunConfig,
+) -> Result<Simulation<D, M>, RunError> {
+    let info = model.info();
+    let base = config.forest::<D>()?;
+    let mut sim = Simulation::with_initial(model, base, config.regrid_policy(), |x, out| {
+        config.initial_value(info, &x, out)
+    })?;
+    sim.options = config.step_options();
+    Ok(sim)
+}
+
+/// Run `model` as `config` says, writing into `out_dir`; resume from `resume` (a
+/// checkpoint of a run of the same model and kind: with flow if and only if `config`
+/// has a `[flow]` section) if given. Without a `[flow]` section the model evolves
+/// alone; with one (2D) it is coupled to incompressible flow, and the frames add the
+/// cell-centred velocity `u` and the pressure `p`, the CSV series the flow's columns
+/// ([`crate::io::csv::FLOW_COLUMNS`]), the checkpoint the flow's section.
+/// `progress` is called after every step.
+pub fn run<const D: usize, M: Model<D> + 'static>(
+    model: M,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+) -> Result<RunSummary, RunError>
+where
+    Dim<D>: Coupling<D>,
+{
+    run_with(model, config, out_dir, resume, progress, &mut [])
+}
+
+/// [`run`] with extra CSV columns (see [`schedule`](mod@schedule)).
+pub fn run_with<const D: usize, M: Model<D> + 'static>(
+    model: M,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+    columns: &mut [&mut dyn Columns<D>],
+) -> Result<RunSummary, RunError>
+where
+    Dim<D>: Coupling<D>,
+{
+    config.validate(model.info(), D)?;
+    let mut model = model;
+    config.apply_params::<D, M>(&mut model)?;
+    let mut stepper: Box<dyn Stepper<D>> = match (&config.flow, resume) {
+        (None, Some(p)) => Box::new(checkpoint::read::<D, M>(model, p)?),
+        (None, None) => Box::new(initial_simulation::<D, M>(model, config)?),
+        (Some(_), _) => <Dim<D> as Coupling<D>>::coupled(model, config, resume)?,
+    };
+    let plan = Schedule {
+        t_end: config.time.t_end,
+        max_steps: config.time.max_steps.unwrap_or(u64::MAX),
+        output: config.output.clone(),
+    };
+    schedule::schedule(
+        &mut *stepper,
+        &plan,
+        out_dir,
+        resume.is_some(),
+        progress,
+        columns,
+    )
+}

@@ -1,0 +1,363 @@
+//! The schedule loop: one loop for every [`Stepper`]. It steps to `t_end` (or
+//! `max_steps` steps), each step limited to the next frame time so that frames land
+//! on `t_end · k / frames`, `k = 0..=frames`; writes a VTU frame there (with a `.pvd`
+//! index), a CSV row at every frame, every `csv_every` steps and at the end, a
+//! checkpoint every `checkpoint_every` steps and at the end; calls the progress
+//! callback after every step; stops on the first error of a step (non-finite values
+//! name field, cell and time); and measures the wall time of the phases
+//! ([`RunStats`]).
+//!
+//! A CSV row is the stepper's own columns ([`Stepper::columns`]) followed by those of
+//! every extra [`Columns`] provider, in the order given. A new per-frame diagnostic
+//! (e.g. of the contact line of a wetting drop, from the forest and the fields) is a
+//! type implementing [`Columns`], passed to [`super::run_with`] (or [`schedule`]): its
+//! names join the header and its values every row, without a change to the loop.
+//!
+//! ```
+//! use onsager_runtime::driver::{Columns, FieldState};
+//! use onsager_runtime::io::csv::Value;
+//! use onsager_runtime::ModelInfo;
+//!
+//! /// The largest value of the first field over the interior cells.
+//! struct PeakOfFirstField;
+//!
+//! impl<const D: usize> Columns<D> for PeakOfFirstField {
+//!     fn names(&self, info: &ModelInfo) -> Vec<String> {
+//!         vec![format!("max_{}", info.fields[0].name)]
+//!     }
+//!     fn values(&mut self, state: &FieldState<'_, D>) -> Vec<Value> {
+//!         let interior = state.forest.layout().interior();
+//!         let peak = state
+//!             .blocks
+//!             .iter()
+//!             .flat_map(|b| interior.iter().map(move |c| b.get(0, c)))
+//!             .fold(f64::NEG_INFINITY, f64::max);
+//!         vec![Value::Real(peak)]
+//!     }
+//! }
+//! ```
+
+use super::stepper::{PhaseSeconds, StepReport, Stepper};
+use super::{OutputConfig, RunError};
+use crate::io::csv::{CsvSeries, Value};
+use crate::io::vtk::{self, CellArray};
+use crate::io::write_atomic;
+use crate::mesh::{BlockData, Forest};
+use crate::model::{Model, ModelInfo};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The file names a run writes into its output directory.
+pub const CSV_NAME: &str = "series.csv";
+/// Final (and periodic) checkpoint file name.
+pub const CHECKPOINT_NAME: &str = "checkpoint.bin";
+/// ParaView collection of the VTK frames.
+pub const PVD_NAME: &str = "fields.pvd";
+
+/// The state a column provider reads at a row.
+pub struct FieldState<'a, const D: usize> {
+    /// The model (metadata, parameters, kernels).
+    pub model: &'a dyn Model<D>,
+    /// The forest of the model fields.
+    pub forest: &'a Forest<D>,
+    /// The model fields, one block per leaf in forest order: the interiors are the
+    /// state, the ghosts are stale (fill them on a copy, [`crate::mesh::fill_ghosts`],
+    /// for gradients).
+    pub blocks: &'a [BlockData<D>],
+    /// Time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// The report of the step just taken (none at the first row of a run).
+    pub last: Option<&'a StepReport>,
+}
+
+/// Extra CSV columns computed from the state at every row (see the module
+/// documentation).
+pub trait Columns<const D: usize> {
+    /// The column names (fixed for the run).
+    fn names(&self, info: &ModelInfo) -> Vec<String>;
+    /// One value per name, now.
+    fn values(&mut self, state: &FieldState<'_, D>) -> Vec<Value>;
+}
+
+/// Where a run stands, for progress reporting.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Time (s).
+    pub time: f64,
+    /// End time (s).
+    pub t_end: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Last Δt (s).
+    pub dt: f64,
+    /// Leaf cells.
+    pub cells: usize,
+    /// The limit that bound the last Δt (steppers that weigh several).
+    pub binding: Option<&'static str>,
+}
+
+/// The multigrid iterations of the steps whose finest leaf level was one value.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LevelSolves {
+    /// Steps (one viscous and one pressure solve each).
+    pub steps: u64,
+    /// Viscous iterations summed over them.
+    pub viscous_iterations: u64,
+    /// Pressure iterations summed over them.
+    pub pressure_iterations: u64,
+}
+
+/// What the steps of one invocation cost.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunStats {
+    /// Steps taken by this invocation.
+    pub steps: u64,
+    /// Simulated time they covered, s.
+    pub simulated: f64,
+    /// Wall-clock seconds of the whole stepping loop (steps and output).
+    pub wall: f64,
+    /// Its split by phase.
+    pub seconds: PhaseSeconds,
+    /// Steppers with linear solves: iterations by the finest leaf level present
+    /// during the step.
+    pub solves: BTreeMap<u8, LevelSolves>,
+    /// Steppers that weigh several Δt limits: how many steps each bound, by name.
+    pub binding: BTreeMap<&'static str, u64>,
+}
+
+impl RunStats {
+    fn record(&mut self, report: &StepReport) {
+        self.steps += 1;
+        self.seconds.add(&report.seconds);
+        if let Some(s) = report.solves {
+            let level = self.solves.entry(s.finest_level).or_default();
+            level.steps += 1;
+            level.viscous_iterations += s.viscous_iterations as u64;
+            level.pressure_iterations += s.pressure_iterations as u64;
+        }
+        if let Some(name) = report.binding {
+            *self.binding.entry(name).or_default() += 1;
+        }
+    }
+}
+
+/// What a finished run produced.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// Final time (s).
+    pub time: f64,
+    /// Steps taken in total.
+    pub steps: u64,
+    /// VTK files written by this invocation.
+    pub vtk_files: Vec<PathBuf>,
+    /// The CSV series.
+    pub csv: PathBuf,
+    /// The final checkpoint.
+    pub checkpoint: PathBuf,
+    /// What the steps cost.
+    pub stats: RunStats,
+}
+
+/// When a run ends and what it writes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
+    /// End time, s.
+    pub t_end: f64,
+    /// Stop after this many steps of this invocation even before `t_end`.
+    pub max_steps: u64,
+    /// Frames, rows and checkpoints.
+    pub output: OutputConfig,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |e| RunError::Io(format!("{}: {e}", path.display()))
+}
+
+fn frame_name(k: u64) -> String {
+    format!("fields_{k:05}.vtu")
+}
+
+/// The output files of a run and what has been written to them.
+struct Outputs<'a> {
+    dir: &'a Path,
+    csv: CsvSeries,
+    csv_path: PathBuf,
+    checkpoint_path: PathBuf,
+    pvd: Vec<(f64, String)>,
+    vtk_files: Vec<PathBuf>,
+}
+
+impl Outputs<'_> {
+    fn row<const D: usize, S: Stepper<D> + ?Sized>(
+        &mut self,
+        stepper: &S,
+        columns: &mut [&mut dyn Columns<D>],
+        last: Option<&StepReport>,
+    ) -> Result<(), RunError> {
+        let mut row = stepper.row(last);
+        let state = FieldState {
+            model: stepper.model(),
+            forest: stepper.forest(),
+            blocks: stepper.blocks(),
+            time: stepper.time(),
+            step: stepper.step_count(),
+            last,
+        };
+        for c in columns.iter_mut() {
+            row.extend(c.values(&state));
+        }
+        self.csv.write(&row).map_err(io(&self.csv_path))
+    }
+
+    fn frame<const D: usize, S: Stepper<D> + ?Sized>(
+        &mut self,
+        stepper: &S,
+        k: u64,
+    ) -> Result<(), RunError> {
+        let name = frame_name(k);
+        let path = self.dir.join(&name);
+        let arrays = stepper.cell_arrays();
+        let extra: Vec<CellArray<'_>> = arrays
+            .iter()
+            .map(|a| CellArray {
+                name: a.name,
+                components: a.components,
+                values: &a.values,
+            })
+            .collect();
+        vtk::write_vtu_with(
+            &path,
+            stepper.forest(),
+            stepper.blocks(),
+            stepper.model().info(),
+            stepper.time(),
+            &extra,
+        )
+        .map_err(io(&path))?;
+        self.pvd.push((stepper.time(), name));
+        let pvd_path = self.dir.join(PVD_NAME);
+        vtk::write_pvd(&pvd_path, &self.pvd).map_err(io(&pvd_path))?;
+        self.vtk_files.push(path);
+        Ok(())
+    }
+
+    fn checkpoint<const D: usize, S: Stepper<D> + ?Sized>(
+        &self,
+        stepper: &S,
+    ) -> Result<(), RunError> {
+        write_atomic(&self.checkpoint_path, &stepper.checkpoint())
+            .map_err(io(&self.checkpoint_path))
+    }
+}
+
+/// Drive `stepper` by `plan`, writing into `out_dir`. A `resumed` run appends to
+/// the CSV series there (whose header must be this run's), keeps the `.pvd` entries
+/// of the frames before its time and writes neither the initial row nor frame 0.
+/// `columns` add their columns to every row; `progress` is called after every step.
+pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
+    stepper: &mut S,
+    plan: &Schedule,
+    out_dir: &Path,
+    resumed: bool,
+    mut progress: impl FnMut(&Progress),
+    columns: &mut [&mut dyn Columns<D>],
+) -> Result<RunSummary, RunError> {
+    let (t_end, max_steps, output) = (plan.t_end, plan.max_steps, &plan.output);
+    std::fs::create_dir_all(out_dir).map_err(io(out_dir))?;
+    let csv_path = out_dir.join(CSV_NAME);
+    let mut header = stepper.columns();
+    let info = stepper.model().info();
+    for c in columns.iter() {
+        header.extend(c.names(info));
+    }
+    let csv = if resumed {
+        CsvSeries::append(&csv_path, &header)
+    } else {
+        CsvSeries::create(&csv_path, &header)
+    }
+    .map_err(io(&csv_path))?;
+    let frames = output.vtk_frames;
+    let interval = if frames > 0 {
+        t_end / frames as f64
+    } else {
+        f64::INFINITY
+    };
+    let mut out = Outputs {
+        dir: out_dir,
+        csv,
+        csv_path: csv_path.clone(),
+        checkpoint_path: out_dir.join(CHECKPOINT_NAME),
+        pvd: Vec::new(),
+        vtk_files: Vec::new(),
+    };
+    let mut next_frame = 0u64;
+    if resumed {
+        // The frames an earlier invocation wrote, up to now.
+        while frames > 0 && next_frame <= frames && (next_frame as f64) * interval <= stepper.time()
+        {
+            out.pvd
+                .push((next_frame as f64 * interval, frame_name(next_frame)));
+            next_frame += 1;
+        }
+    } else {
+        out.row(stepper, columns, None)?;
+        if frames > 0 {
+            out.frame(stepper, 0)?;
+            next_frame = 1;
+        }
+    }
+    let mut stats = RunStats::default();
+    let (loop_clock, t0) = (Instant::now(), stepper.time());
+    while stepper.time() < t_end && stats.steps < max_steps {
+        let target = if next_frame <= frames {
+            (next_frame as f64 * interval).min(t_end)
+        } else {
+            t_end
+        };
+        let report = stepper.step(target - stepper.time())?;
+        stats.record(&report);
+        let clock = Instant::now();
+        if (target - stepper.time()).abs() <= 1e-12 * t_end {
+            stepper.snap_clock(target);
+        }
+        let step = stepper.step_count();
+        let at_frame = frames > 0 && next_frame <= frames && stepper.time() >= target;
+        let every = output.csv_every;
+        if at_frame || (every > 0 && step.is_multiple_of(every)) || stepper.time() >= t_end {
+            out.row(stepper, columns, Some(&report))?;
+        }
+        if at_frame {
+            out.frame(stepper, next_frame)?;
+            next_frame += 1;
+        }
+        let ck = output.checkpoint_every;
+        if ck > 0 && step.is_multiple_of(ck) {
+            out.checkpoint(stepper)?;
+        }
+        stats.seconds.output += clock.elapsed().as_secs_f64();
+        progress(&Progress {
+            time: stepper.time(),
+            t_end,
+            step,
+            dt: report.dt,
+            cells: stepper.cell_count(),
+            binding: report.binding,
+        });
+    }
+    let clock = Instant::now();
+    out.checkpoint(stepper)?;
+    stats.seconds.output += clock.elapsed().as_secs_f64();
+    stats.simulated = stepper.time() - t0;
+    stats.wall = loop_clock.elapsed().as_secs_f64();
+    Ok(RunSummary {
+        time: stepper.time(),
+        steps: stepper.step_count(),
+        vtk_files: out.vtk_files,
+        csv: csv_path,
+        checkpoint: out.checkpoint_path,
+        stats,
+    })
+}

@@ -3,8 +3,6 @@
 pub use onsager_codegen as codegen;
 pub use onsager_runtime as runtime;
 
-pub mod tutorial;
-
 /// Paths that generated code names; not a stable API.
 #[doc(hidden)]
 pub use onsager_runtime::__private;

@@ -255,6 +255,9 @@ fn extra_column_providers_see_the_state_of_their_row() {
         assert_eq!(row[col("echo_time")], row[col("time")], "{line}");
         rows += 1;
     }
-    assert!(rows >= 5, "{rows} rows: the initial one and one per frame at least");
+    assert!(
+        rows >= 5,
+        "{rows} rows: the initial one and one per frame at least"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -280,7 +280,7 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
         gradient_threshold: Some(0.01),
         buffer: 2,
     });
-    let mut phase = Simulation::with_initial(model, forest, policy, move |x, out| {
+    let phase = Simulation::with_initial(model, forest, policy, move |x, out| {
         let rho = x[0].hypot(x[1]);
         // θ from axis 0 (2D) or from the z axis (axisymmetric).
         let t = match geometry {
@@ -565,7 +565,7 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
         ("eta_0", hysing::MU_LIQUID),
         ("eta_1", hysing::MU_BUBBLE),
     ])?;
-    let mut phase = Simulation::with_initial(model, forest, policy, move |x, out| {
+    let phase = Simulation::with_initial(model, forest, policy, move |x, out| {
         let d = hysing::RADIUS - (x[0] - hysing::CENTRE[0]).hypot(x[1] - hysing::CENTRE[1]);
         out[0] = profile(d, ell);
     })

@@ -1,8 +1,23 @@
-//! onsager's adaptive-mesh runtime.
+//! onsager's adaptive-mesh runtime, in layers whose imports point one way (checked by
+//! `tests/layers.rs`):
+//!
+//! 1. [`mesh`]: index algebra, blocks, the block forest, ghosts, conservative
+//!    transfer, regridding;
+//! 2. [`model`]: the [`Model`] trait that generated kernels implement;
+//! 3. [`solver`]: the finite-volume phase-field [`solver::Simulation`]; and
+//!    [`interface`], the 1D equilibrium tool;
+//! 4. [`flow`]: incompressible flow on the forest and a model coupled to it
+//!    ([`flow::coupled`]);
+//! 5. [`io`]: VTU frames, CSV series, checkpoints;
+//! 6. [`analysis`]: diagnostics of a run's frames (the triple junction of three
+//!    phases, circle probes, interface angles, the wetting tracker, VTU frames read
+//!    back) and the sharp-interface theories they are compared with;
+//! 7. [`driver`]: the run configuration, the [`driver::Stepper`] trait and the one
+//!    schedule loop behind [`driver::run`].
 #![warn(missing_docs)]
 
 pub mod analysis;
-pub mod config;
+pub mod driver;
 pub mod flow;
 pub mod interface;
 pub mod io;

@@ -27,6 +27,7 @@ pub use onsager_runtime::__private;
 /// | `phase phi;` | a non-conserved order parameter |
 /// | `species x;` | a conserved field |
 /// | `dependent z = 1 - x - y;` | a field eliminated by a constant plus a sum of independent fields with literal coefficients |
+/// | `species x in (0, 1);`, `phase phi in [0, 1];`, `dependent z = 1 - x in (0, 1);` | the field's declared domain, open `( )` or closed `[ ]`, literal ends (without one, ℝ) |
 /// | `fn P(p) = p.powi(2);` | a helper over scalar arguments, inlined where called; may use parameters, fields and earlier `let`s and `fn`s |
 /// | `let G = P(phi) * x;` | a binding (scalar or vector) for the items after it |
 /// | `energy bulk = …;` | the bulk free-energy density (required) |
@@ -48,6 +49,17 @@ pub use onsager_runtime::__private;
 ///
 /// Every malformed construct is a compile error on its token, all at once.
 ///
+/// # Soundness checks
+///
+/// Over the declared domain (parameters at their defaults) the macro requires
+/// every `ln` argument and real-power base > 0, `sqrt` argument ≥ 0 and divisor
+/// ≠ 0; Allen–Cahn and scalar mobilities and rate factors ≥ 0; a symmetric,
+/// positive semi-definite Onsager matrix; and a gradient energy convex in ∇ψ. Each
+/// is proven by interval arithmetic or the law's structure (a substitutional
+/// matrix with every `x_k M_k ≥ 0`), else decided at 256 seeded states of the
+/// domain: a violating state is a compile error on the offending token that names
+/// the state. `Name::SOUNDNESS` lists every claim with how it was settled.
+///
 /// # Generated items
 ///
 /// For `pub struct Name;`: `Name { pub params: NameParams }` with `Default`,
@@ -57,7 +69,10 @@ pub use onsager_runtime::__private;
 /// `impl Model<D> for Name` with allocation-free `#[inline]` kernels, parameter
 /// access by name, the derived equations and op counts in `info()`, and
 /// `check_domain`, which names the first `ln`, real power, `sqrt` or division whose
-/// argument is outside its domain.
+/// argument is outside its domain. `Name::verify(states, seed)` runs the generated
+/// verification harness on the 2D kernels (against a reference twin evaluating
+/// the unsimplified derivation, finite differences, a Taylor test, the Onsager
+/// fluxes and one dissipating step) and returns a report with `.assert_ok()`.
 ///
 /// # Example
 ///
@@ -78,9 +93,9 @@ pub use onsager_runtime::__private;
 ///     /// Order parameter.
 ///     phase phi;
 ///     /// Mole fraction of B.
-///     species x;
+///     species x in (0, 1);
 ///     /// Mole fraction of A.
-///     dependent y = 1 - x;
+///     dependent y = 1 - x in (0, 1);
 ///
 ///     fn h(p) = p.powi(2) * (3 - 2 * p);
 ///     let mixing = RT * (x * ln(x) + y * ln(y)) + W * x * y;
@@ -108,5 +123,8 @@ pub use onsager_runtime::__private;
 ///     Model::<2>::check_domain(&m, &out).unwrap_err().to_string(),
 ///     "ln(y) needs y > 0, got y = 0"
 /// );
+/// // The generated harness: emitted kernels against the unsimplified derivation,
+/// // finite differences, the Taylor test and one dissipating step.
+/// Binary::default().verify(50, 7).assert_ok();
 /// ```
 pub use onsager_dsl::model;

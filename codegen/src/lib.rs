@@ -15,6 +15,7 @@ pub mod forcing;
 pub mod interp;
 pub mod onsager;
 pub mod print;
+pub mod soundness;
 pub mod variational;
 
 // Simplification and code generation.

@@ -93,17 +93,17 @@ onsager_dsl::model! {
     param rho_V = 0.1 * rho_L;
 
     /// Liquid phase field.
-    phase phi_L;
+    phase phi_L in [0, 1];
     /// Solid phase field.
-    phase phi_S;
+    phase phi_S in [0, 1];
     /// Vapor phase field.
-    dependent phi_V = 1 - phi_L - phi_S;
+    dependent phi_V = 1 - phi_L - phi_S in [0, 1];
     /// Mole fraction of A.
-    species x_A;
+    species x_A in (0, 1);
     /// Mole fraction of B.
-    species x_B;
+    species x_B in (0, 1);
     /// Mole fraction of C.
-    dependent x_C = 1 - x_A - x_B;
+    dependent x_C = 1 - x_A - x_B in (0, 1);
 
     fn P(p) = p.powi(3) * (10 - 15 * p + 6 * p.powi(2));
     fn g_ideal(ga, gb, gc) = x_A * ga + x_B * gb + x_C * gc

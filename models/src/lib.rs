@@ -9,6 +9,7 @@ pub mod anisotropic;
 pub mod binary_fluid;
 pub mod cahn_hilliard;
 pub mod dissolutive_wetting;
+pub mod verify;
 pub mod wbm;
 
 pub use allen_cahn::AllenCahn;

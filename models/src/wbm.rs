@@ -51,9 +51,9 @@ onsager_dsl::model! {
     param D_S = 1.0e-13;
 
     /// Solid fraction (1 in the solid, 0 in the liquid).
-    phase phi;
+    phase phi in [0, 1];
     /// Mole fraction of B.
-    species c;
+    species c in (0, 1);
 
     fn p(s) = s.powi(3) * (10 - 15 * s + 6 * s.powi(2));
     fn g(s) = s.powi(2) * (1 - s).powi(2);

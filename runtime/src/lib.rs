@@ -3,6 +3,7 @@
 
 pub mod config;
 pub mod flow;
+pub mod harness;
 pub mod interface;
 pub mod io;
 pub mod mesh;
@@ -14,6 +15,7 @@ pub use model::{ForcingForm, Model, ModelInfo, Point};
 /// Paths that generated code names; not a stable API.
 #[doc(hidden)]
 pub mod __private {
+    pub use crate::harness;
     pub use crate::model::*;
     pub use serde;
 }

@@ -34,13 +34,13 @@ model_with_source! {
     param M = 0.9;
     param kappa = 0.2;
 
-    phase phi;
+    phase phi in [0, 1];
     phase psi;
     dependent chi = 1 - phi - psi;
-    species x_A;
-    species x_B;
-    dependent x_C = 1 - x_A - x_B;
-    species c;
+    species x_A in (0, 1);
+    species x_B in (0, 1);
+    dependent x_C = 1 - x_A - x_B in (0, 1);
+    species c in [0, 1];
 
     fn P(p) = p.powi(3) * (10 - 15 * p + 6 * p.powi(2));
     fn g(ga, gb, gc) = x_A * ga + x_B * gb + x_C * gc

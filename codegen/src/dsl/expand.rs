@@ -18,10 +18,11 @@ use crate::constraint::eliminate_dependents;
 use crate::cse::{Leaf, Operand, Program};
 use crate::emit::{emit_program, f64_literal};
 use crate::expr::{BinaryOp, Cmp, Expr, Name, Node, UnaryOp};
-use crate::model::{potential_name, Evolution, FieldKind, LinearConstraint, Mobility, ModelSpec};
+use crate::model::{potential_name, Evolution, FieldKind, LinearConstraint, ModelSpec};
 use crate::pipeline::{compile_bundle_assuming, Compiled};
 use crate::print;
 use crate::simplify::{Assumptions, Limits};
+use crate::soundness::{checked_expressions, conditions, Need, Soundness};
 
 /// Expand the body of a `model!` invocation into the generated items.
 pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
@@ -49,6 +50,12 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
         let compiled = compile_bundle_assuming(&bundle, &limits, &domain_assumptions(&l.spec))
             .map_err(|e| syn::Error::new(l.ident.span(), format!("compiling the kernels: {e}")))?;
         dims.push((l, bundle, compiled));
+    }
+
+    // Thermodynamic soundness over the declared domain, every violation at once.
+    let soundness = crate::soundness::check(&main.spec, &main.domain);
+    if let Some(e) = soundness_errors(&soundness, &main) {
+        return Err(e);
     }
 
     let ty = &main.ident;
@@ -83,6 +90,11 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
     let param_set: Vec<TokenStream> = param_set.collect();
 
     let check_domain = domain_check(spec);
+    let (_, main_bundle, _) = dims
+        .iter()
+        .find(|(l, _, _)| l.spec.dim == 2)
+        .expect("the 2D derivation succeeded above");
+    let reference = reference_impl(&main, main_bundle, &soundness)?;
     let seconds = start.elapsed().as_secs_f64();
     let mut impls = TokenStream::new();
     for (l, bundle, compiled) in &dims {
@@ -140,7 +152,331 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
         }
 
         #impls
+
+        #reference
     })
+}
+
+/// Straight-line evaluation of derived expressions with the interpreter's f64
+/// operations: one `let` per distinct IR node (a subtree shared through `Rc` is
+/// bound once), no simplification, no CSE beyond that sharing, both branches of a
+/// selection evaluated and the chosen one returned.
+struct Straight<'a> {
+    leaves: &'a Leaves,
+    memo: HashMap<*const Node, proc_macro2::Ident>,
+    stmts: TokenStream,
+}
+
+impl Straight<'_> {
+    fn value(&mut self, e: &Expr) -> TokenStream {
+        let leaf = match e.node() {
+            Node::Num(v) => Some(f64_literal(*v)),
+            Node::Param(n) => Some(self.leaves.leaf(&Leaf::Param(n.clone()))),
+            Node::Field(n) => Some(self.leaves.value(n)),
+            Node::Grad(n, a) => Some(self.leaves.grad(n, *a)),
+            Node::Coord(a) => Some(quote!(p.coord[#a])),
+            Node::Unary(..) | Node::Binary(..) | Node::Powi(..) | Node::Select { .. } => None,
+        };
+        if let Some(t) = leaf {
+            return t;
+        }
+        let key = e.node() as *const Node;
+        if let Some(id) = self.memo.get(&key) {
+            return quote!(#id);
+        }
+        let value = match e.node() {
+            Node::Num(_) | Node::Param(_) | Node::Field(_) | Node::Grad(..) | Node::Coord(_) => {
+                unreachable!("leaves return above")
+            }
+            Node::Unary(op, a) => {
+                let a = self.value(a);
+                match op {
+                    UnaryOp::Neg => quote!(-#a),
+                    UnaryOp::Sqrt => quote!(::core::primitive::f64::sqrt(#a)),
+                    UnaryOp::Ln => quote!(::core::primitive::f64::ln(#a)),
+                    UnaryOp::Exp => quote!(::core::primitive::f64::exp(#a)),
+                    UnaryOp::Tanh => quote!(::core::primitive::f64::tanh(#a)),
+                    UnaryOp::Abs => quote!(::core::primitive::f64::abs(#a)),
+                    UnaryOp::Sin => quote!(::core::primitive::f64::sin(#a)),
+                    UnaryOp::Cos => quote!(::core::primitive::f64::cos(#a)),
+                }
+            }
+            Node::Binary(op, a, b) => {
+                let a = self.value(a);
+                let b = self.value(b);
+                match op {
+                    BinaryOp::Add => quote!(#a + #b),
+                    BinaryOp::Sub => quote!(#a - #b),
+                    BinaryOp::Mul => quote!(#a * #b),
+                    BinaryOp::Div => quote!(#a / #b),
+                    BinaryOp::Pow => quote!(::core::primitive::f64::powf(#a, #b)),
+                    BinaryOp::Min => quote!(::core::primitive::f64::min(#a, #b)),
+                    BinaryOp::Max => quote!(::core::primitive::f64::max(#a, #b)),
+                    BinaryOp::Atan2 => quote!(::core::primitive::f64::atan2(#a, #b)),
+                }
+            }
+            Node::Powi(a, n) => {
+                let a = self.value(a);
+                quote!(::core::primitive::f64::powi(#a, #n))
+            }
+            Node::Select {
+                cmp,
+                lhs,
+                rhs,
+                then,
+                otherwise,
+            } => {
+                let c = cmp_tokens(*cmp, self.value(lhs), self.value(rhs));
+                let t = self.value(then);
+                let o = self.value(otherwise);
+                quote!(if #c { #t } else { #o })
+            }
+        };
+        let id = format_ident!("t{}", self.memo.len());
+        self.stmts.extend(quote!(let #id: f64 = #value;));
+        self.memo.insert(key, id.clone());
+        quote!(#id)
+    }
+}
+
+/// The body of a reference kernel: every output of `outputs` written by `output`.
+fn straight_body(
+    outputs: &[Expr],
+    leaves: &Leaves,
+    output: &dyn Fn(usize, TokenStream) -> TokenStream,
+) -> TokenStream {
+    let mut s = Straight {
+        leaves,
+        memo: HashMap::new(),
+        stmts: TokenStream::new(),
+    };
+    let values: Vec<TokenStream> = outputs.iter().map(|e| s.value(e)).collect();
+    let writes = values.into_iter().enumerate().map(|(i, v)| output(i, v));
+    let stmts = s.stmts;
+    quote!(#stmts #(#writes)*)
+}
+
+/// The reference twin of the 2D model — its kernels the unsimplified derived
+/// expressions, evaluated straight-line — the model's `SOUNDNESS` list and its
+/// verification harness `verify`.
+fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::Result<TokenStream> {
+    let spec = &l.spec;
+    let d = spec.dim;
+    let ty = &l.ident;
+    let vis = &l.vis;
+    let twin = format_ident!("{}Reference", ty);
+    let params_ty = format_ident!("{}Params", ty);
+    let leaves = Leaves::new(spec);
+    let outputs = |name: &str| -> syn::Result<&[Expr]> {
+        bundle
+            .kernel(name)
+            .map(|k| k.outputs.as_slice())
+            .ok_or_else(|| syn::Error::new(l.ident.span(), format!("no derived kernel `{name}`")))
+    };
+    let scalar = |_: usize, v: TokenStream| quote!(return #v;);
+    let slice = |i: usize, v: TokenStream| quote!(out[#i] = #v;);
+    let vecs = move |i: usize, v: TokenStream| {
+        let (k, a) = (i / d, i % d);
+        quote!(out[#k][#a] = #v;)
+    };
+    let array = |i: usize, v: TokenStream| quote!(r[#i] = #v;);
+    let k = |name: &str, out: &dyn Fn(usize, TokenStream) -> TokenStream| {
+        Ok::<_, syn::Error>(straight_body(outputs(name)?, &leaves, out))
+    };
+    let bulk = k("bulk_energy", &scalar)?;
+    let energy = k("energy_density", &scalar)?;
+    let local = k("local_potential", &slice)?;
+    let gflux = k("gradient_flux", &vecs)?;
+    let acm = k("allen_cahn_mobility", &slice)?;
+    let cflux = k("conserved_flux", &vecs)?;
+    let onsager = k("onsager_matrix", &slice)?;
+    let density = k("density", &scalar)?;
+    let viscosity = k("viscosity", &scalar)?;
+    let f_phi = k("capillary_forcing_phi_grad_mu", &array)?;
+    let f_mu = k("capillary_forcing_mu_grad_phi", &array)?;
+
+    // s_k of every conserved field (0 for Allen–Cahn ones), dependents eliminated.
+    let fields: Vec<Name> = spec.independent().map(|f| f.name.clone()).collect();
+    let mut rate = vec![Expr::num(0.0); fields.len()];
+    for law in &spec.evolution {
+        if let Evolution::Conserved {
+            fields: group,
+            scale,
+            ..
+        } = law
+        {
+            let s = crate::constraint::eliminate_dependents(scale, spec)
+                .map_err(|e| syn::Error::new(l.ident.span(), e.to_string()))?;
+            for f in group {
+                if let Some(k) = fields.iter().position(|g| g == f) {
+                    rate[k] = s.clone();
+                }
+            }
+        }
+    }
+    let rate = straight_body(&rate, &leaves, &slice);
+
+    let claims = soundness.claims.iter().map(|c| {
+        let (claim, how) = (&c.claim, c.how.to_string());
+        quote!((#claim, #how))
+    });
+    let bounds = spec.fields.iter().filter_map(|f| {
+        let iv = l.domain.of(&f.name)?;
+        let name = &*f.name;
+        let (lo, hi) = (f64_literal(iv.lo), f64_literal(iv.hi));
+        let (lo_open, hi_open) = (iv.lo_open, iv.hi_open);
+        Some(quote!(::onsager::__private::harness::Bound {
+            field: #name,
+            lo: #lo,
+            hi: #hi,
+            lo_open: #lo_open,
+            hi_open: #hi_open,
+        }))
+    });
+    let twin_doc = format!(
+        "The reference twin of [`{ty}`]: the same model, its kernels the unsimplified derived \
+         expressions evaluated straight-line (what `verify` compares the emitted kernels with)."
+    );
+    Ok(quote! {
+        #[doc = #twin_doc]
+        #[doc(hidden)]
+        #[derive(::core::clone::Clone, ::core::fmt::Debug)]
+        #vis struct #twin {
+            /// The parameter values the kernels read.
+            pub params: #params_ty,
+        }
+
+        #[automatically_derived]
+        impl #ty {
+            /// Each thermodynamic claim the macro checked over the declared domain
+            /// (`(claim, how it was settled)`).
+            pub const SOUNDNESS: &'static [(&'static str, &'static str)] = &[#(#claims),*];
+            /// The declared domain of the fields (those declared with `in …`).
+            pub const DOMAIN: &'static [::onsager::__private::harness::Bound] = &[#(#bounds),*];
+
+            /// Verify the emitted 2D kernels at `states` seeded states of the
+            /// declared domain: against the reference twin, ∂f/∂ψ and ∂f/∂∇ψ against
+            /// finite differences of the energy density, δF/δψ by a Taylor test of the
+            /// discrete energy, the fluxes against −s L ∇μ, and dF/dt ≤ 0 for one step.
+            pub fn verify(&self, states: usize, seed: u64) -> ::onsager::__private::harness::VerifyReport {
+                self.verify_with_fault(states, seed, ::core::option::Option::None)
+            }
+
+            /// [`Self::verify`] with a fault injected into one emitted kernel output
+            /// (the test that the harness fails).
+            #[doc(hidden)]
+            pub fn verify_with_fault(
+                &self,
+                states: usize,
+                seed: u64,
+                fault: ::core::option::Option<::onsager::__private::harness::Fault>,
+            ) -> ::onsager::__private::harness::VerifyReport {
+                let reference = #twin { params: self.params };
+                ::onsager::__private::harness::verify::<#d>(
+                    self,
+                    &reference,
+                    Self::DOMAIN,
+                    states,
+                    seed,
+                    fault,
+                )
+            }
+        }
+
+        #[automatically_derived]
+        #[allow(unused_variables, unreachable_code, clippy::all)]
+        impl ::onsager::__private::harness::Reference<#d> for #twin {
+            fn rate_factor(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #rate }
+        }
+
+        #[automatically_derived]
+        #[allow(unused_variables, unreachable_code, clippy::all)]
+        impl ::onsager::__private::Model<#d> for #twin {
+            fn info(&self) -> &'static ::onsager::__private::ModelInfo {
+                ::onsager::__private::Model::<#d>::info(&#ty { params: self.params })
+            }
+            fn param(&self, name: &str) -> ::core::option::Option<f64> {
+                ::onsager::__private::Model::<#d>::param(&#ty { params: self.params }, name)
+            }
+            fn set_param(
+                &mut self,
+                name: &str,
+                value: f64,
+            ) -> ::core::result::Result<(), ::onsager::__private::ParamError> {
+                let mut m = #ty { params: self.params };
+                ::onsager::__private::Model::<#d>::set_param(&mut m, name, value)?;
+                self.params = m.params;
+                ::core::result::Result::Ok(())
+            }
+            fn bulk_energy(&self, p: &::onsager::__private::Point<#d>) -> f64 { #bulk }
+            fn energy_density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #energy }
+            fn local_potential(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #local }
+            fn gradient_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #gflux }
+            fn allen_cahn_mobility(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #acm }
+            fn conserved_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #cflux }
+            fn onsager_matrix(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #onsager }
+            fn density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #density }
+            fn viscosity(&self, p: &::onsager::__private::Point<#d>) -> f64 { #viscosity }
+            fn capillary_forcing(
+                &self,
+                p: &::onsager::__private::Point<#d>,
+                form: ::onsager::__private::ForcingForm,
+            ) -> [f64; #d] {
+                let mut r = [0.0f64; #d];
+                match form {
+                    ::onsager::__private::ForcingForm::PhiGradMu => { #f_phi }
+                    ::onsager::__private::ForcingForm::MuGradPhi => { #f_mu }
+                }
+                r
+            }
+            fn check_domain(
+                &self,
+                p: &::onsager::__private::Point<#d>,
+            ) -> ::core::result::Result<(), ::onsager::__private::DomainError> {
+                ::onsager::__private::Model::<#d>::check_domain(&#ty { params: self.params }, p)
+            }
+        }
+    })
+}
+
+/// Every soundness violation as one error, each on the user's token.
+fn soundness_errors(soundness: &Soundness, l: &Lowered) -> Option<syn::Error> {
+    let mut errors = soundness.violations.iter().map(|v| {
+        let anchored = v
+            .anchor
+            .as_ref()
+            .and_then(|a| l.anchors.iter().find(|(e, _)| e == a).map(|(_, sp)| *sp));
+        let span = anchored
+            .or_else(|| site_span(&v.site, l))
+            .unwrap_or(l.ident.span());
+        syn::Error::new(span, &v.message)
+    });
+    let mut first = errors.next()?;
+    for e in errors {
+        first.combine(e);
+    }
+    Some(first)
+}
+
+/// The token of a part of the model.
+fn site_span(site: &Site, l: &Lowered) -> Option<Span> {
+    let s: &Sites = &l.sites;
+    let on_field = |n: &Name| {
+        s.evolve
+            .iter()
+            .chain(&s.decls)
+            .find(|(f, _)| **f == **n)
+            .map(|(_, sp)| *sp)
+    };
+    match site {
+        Site::Bulk => Some(s.bulk),
+        Site::Gradient => s.gradient,
+        Site::AllenCahnMobility(n) | Site::ConservedMobility(n) | Site::ConservedScale(n) => {
+            on_field(n)
+        }
+        Site::Density => s.density,
+        Site::Viscosity => s.viscosity,
+    }
 }
 
 /// A derivation error on the part of the model it is about.
@@ -325,143 +661,6 @@ fn cmp_tokens(cmp: Cmp, a: TokenStream, b: TokenStream) -> TokenStream {
     }
 }
 
-/// What an operation needs of its argument.
-#[derive(Clone, Copy, PartialEq)]
-enum Need {
-    Positive,
-    NonNegative,
-    NonZero,
-}
-
-/// One condition of the domain: under `guards` (branches of `if`s taken, with
-/// their polarity), `arg` must satisfy `need` for the operation `op` to be defined.
-struct Condition {
-    guards: Vec<(Cmp, Expr, Expr, bool)>,
-    operation: String,
-    need: Need,
-    arg: Expr,
-}
-
-/// Conditions of every partial operation in `e`, inner ones first.
-fn conditions(e: &Expr, guards: &[(Cmp, Expr, Expr, bool)], out: &mut Vec<Condition>) {
-    let mut push = |operation: String, need: Need, arg: &Expr| {
-        out.push(Condition {
-            guards: guards.to_vec(),
-            operation,
-            need,
-            arg: arg.clone(),
-        })
-    };
-    match e.node() {
-        Node::Num(_) | Node::Param(_) | Node::Field(_) | Node::Grad(..) | Node::Coord(_) => {}
-        Node::Unary(op, a) => {
-            conditions(a, guards, out);
-            match op {
-                UnaryOp::Ln => out.push(Condition {
-                    guards: guards.to_vec(),
-                    operation: print::text(e),
-                    need: Need::Positive,
-                    arg: a.clone(),
-                }),
-                UnaryOp::Sqrt => out.push(Condition {
-                    guards: guards.to_vec(),
-                    operation: print::text(e),
-                    need: Need::NonNegative,
-                    arg: a.clone(),
-                }),
-                UnaryOp::Neg
-                | UnaryOp::Exp
-                | UnaryOp::Tanh
-                | UnaryOp::Abs
-                | UnaryOp::Sin
-                | UnaryOp::Cos => {}
-            }
-        }
-        Node::Binary(op, a, b) => {
-            match op {
-                BinaryOp::Div => push(format!("division by {}", print::text(b)), Need::NonZero, b),
-                BinaryOp::Pow => push(
-                    format!("the real power of {}", print::text(a)),
-                    Need::Positive,
-                    a,
-                ),
-                BinaryOp::Add
-                | BinaryOp::Sub
-                | BinaryOp::Mul
-                | BinaryOp::Min
-                | BinaryOp::Max
-                | BinaryOp::Atan2 => {}
-            }
-            // Inner conditions first: move the one just pushed after them.
-            let mine = if matches!(op, BinaryOp::Div | BinaryOp::Pow) {
-                out.pop()
-            } else {
-                None
-            };
-            conditions(a, guards, out);
-            conditions(b, guards, out);
-            out.extend(mine);
-        }
-        Node::Powi(a, n) => {
-            conditions(a, guards, out);
-            if *n < 0 {
-                out.push(Condition {
-                    guards: guards.to_vec(),
-                    operation: format!("{}^{n}", print::text(a)),
-                    need: Need::NonZero,
-                    arg: a.clone(),
-                });
-            }
-        }
-        Node::Select {
-            cmp,
-            lhs,
-            rhs,
-            then,
-            otherwise,
-        } => {
-            conditions(lhs, guards, out);
-            conditions(rhs, guards, out);
-            for (branch, holds) in [(then, true), (otherwise, false)] {
-                let mut g = guards.to_vec();
-                g.push((*cmp, lhs.clone(), rhs.clone(), holds));
-                conditions(branch, &g, out);
-            }
-        }
-    }
-}
-
-/// The user's expressions whose partial operations the domain check covers.
-fn checked_expressions(spec: &ModelSpec) -> Vec<Expr> {
-    let mut es = vec![spec.bulk.clone(), spec.gradient.clone()];
-    for law in &spec.evolution {
-        match law {
-            Evolution::AllenCahn { mobility, .. } => es.push(mobility.clone()),
-            Evolution::Conserved {
-                mobility, scale, ..
-            } => {
-                es.push(scale.clone());
-                match mobility {
-                    Mobility::Scalar(m) => es.push(m.clone()),
-                    Mobility::Matrix(rows) => es.extend(rows.iter().flatten().cloned()),
-                    Mobility::Substitutional {
-                        fractions,
-                        mobilities,
-                    } => {
-                        es.extend(fractions.iter().cloned());
-                        es.extend(mobilities.iter().cloned());
-                    }
-                }
-            }
-        }
-    }
-    if let Some(flow) = &spec.flow {
-        es.push(flow.density.clone());
-        es.push(flow.viscosity.clone());
-    }
-    es
-}
-
 /// What `check_domain` requires everywhere, as facts for the simplifier: every
 /// `ln` argument and real-power base outside any `if` is > 0, written in the
 /// independent fields as the kernels are. The kernels are specified only inside
@@ -471,7 +670,7 @@ fn checked_expressions(spec: &ModelSpec) -> Vec<Expr> {
 /// `check_domain`'s to report.
 pub(crate) fn domain_assumptions(spec: &ModelSpec) -> Assumptions {
     let mut all = Vec::new();
-    for e in checked_expressions(spec) {
+    for (e, _) in checked_expressions(spec) {
         conditions(&e, &[], &mut all);
     }
     let mut positive: Vec<Expr> = Vec::new();
@@ -499,7 +698,7 @@ pub(crate) fn domain_assumptions(spec: &ModelSpec) -> Assumptions {
 fn domain_check(spec: &ModelSpec) -> TokenStream {
     let leaves = Leaves::new(spec);
     let mut all = Vec::new();
-    for e in checked_expressions(spec) {
+    for (e, _) in checked_expressions(spec) {
         conditions(&e, &[], &mut all);
     }
     let mut seen: Vec<String> = Vec::new();

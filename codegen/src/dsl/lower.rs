@@ -16,6 +16,7 @@ use crate::interp::{apply_binary, apply_unary};
 use crate::model::{
     Evolution, FieldDecl, FieldKind, Flow, LinearConstraint, Mobility, ModelSpec, ParamDecl,
 };
+use crate::soundness::{Domain, FieldDomain, Interval};
 
 /// A model lowered in one dimension, with what the expansion needs besides the spec.
 #[derive(Clone)]
@@ -30,6 +31,12 @@ pub struct Lowered {
     pub description: String,
     /// Where each part of the model was written, for errors found after lowering.
     pub sites: Sites,
+    /// The declared domain of the fields (those declared with `in …`).
+    pub domain: Domain,
+    /// The user's tokens of partial operations (`ln`, `sqrt`, `pow`, the divisor
+    /// of `/`) and of mobilities and rate factors, keyed by the expression they
+    /// lowered to, so that the soundness checks report on them.
+    pub anchors: Vec<(Expr, Span)>,
 }
 
 /// The tokens naming each part of a model (errors of the later passes go there).
@@ -151,6 +158,8 @@ struct Lowerer {
     locals: Vec<Local>,
     /// Every let and helper of the model, for "used before its declaration".
     all_locals: Vec<String>,
+    /// See [`Lowered::anchors`].
+    anchors: Vec<(Expr, Span)>,
 }
 
 fn err(span: Span, msg: impl std::fmt::Display) -> syn::Error {
@@ -336,6 +345,13 @@ impl Lowerer {
         None
     }
 
+    /// [`Self::scalar`], remembering the user's tokens of the result.
+    fn anchored_scalar(&mut self, e: &SynExpr, scope: Scope, what: &str) -> Option<Expr> {
+        let v = self.scalar(e, scope, what)?;
+        self.anchors.push((v.clone(), e.span()));
+        Some(v)
+    }
+
     fn scalar(&mut self, e: &SynExpr, scope: Scope, what: &str) -> Option<Expr> {
         match self.lower(e, scope)? {
             Val::Scalar(s) => Some(s),
@@ -504,7 +520,9 @@ impl Lowerer {
         }
         if let Some(&(_, op)) = UNARY_BUILTINS.iter().find(|(b, _)| *b == n) {
             let a = self.scalar(args[0], scope, &format!("the argument of `{n}`"))?;
-            return Some(Val::Scalar(Expr::new(Node::Unary(op, a))));
+            let v = Expr::new(Node::Unary(op, a));
+            self.anchors.push((v.clone(), func.span()));
+            return Some(Val::Scalar(v));
         }
         match n.as_str() {
             "grad" => {
@@ -565,12 +583,14 @@ impl Lowerer {
                 let a = self.scalar(args[0], scope, &format!("the arguments of `{n}`"));
                 let b = self.scalar(args[1], scope, &format!("the arguments of `{n}`"));
                 let (a, b) = (a?, b?);
-                Some(Val::Scalar(match n.as_str() {
+                let v = match n.as_str() {
                     "min" => a.min(b),
                     "max" => a.max(b),
                     "atan2" => a.atan2(b),
                     _ => a.pow(b),
-                }))
+                };
+                self.anchors.push((v.clone(), func.span()));
+                Some(Val::Scalar(v))
             }
             _ => unreachable!("every built-in is handled above"),
         }
@@ -611,7 +631,9 @@ impl Lowerer {
         }
         let recv = self.scalar(&m.receiver, scope, &format!("the receiver of `.{n}()`"));
         if let Some(&(_, op)) = UNARY_BUILTINS.iter().find(|(b, _)| *b == n) {
-            return Some(Val::Scalar(Expr::new(Node::Unary(op, recv?))));
+            let v = Expr::new(Node::Unary(op, recv?));
+            self.anchors.push((v.clone(), m.method.span()));
+            return Some(Val::Scalar(v));
         }
         let arg = &m.args[0];
         if n == "powi" {
@@ -620,12 +642,14 @@ impl Lowerer {
         }
         let b = self.scalar(arg, scope, &format!("the argument of `.{n}()`"));
         let (a, b) = (recv?, b?);
-        Some(Val::Scalar(match n.as_str() {
+        let v = match n.as_str() {
             "powf" => a.pow(b),
             "min" => a.min(b),
             "max" => a.max(b),
             _ => a.atan2(b),
-        }))
+        };
+        self.anchors.push((v.clone(), m.method.span()));
+        Some(Val::Scalar(v))
     }
 
     fn binary(&mut self, b: &syn::ExprBinary, scope: Scope) -> Option<Val> {
@@ -666,8 +690,15 @@ impl Lowerer {
         let r = self.lower(&b.right, scope);
         let (l, r) = (l?, r?);
         let bin = |x: Expr, y: Expr| Expr::new(Node::Binary(op, x, y));
+        let divisor = b.right.span();
+        let mut anchor = |v: Expr| {
+            if op == BinaryOp::Div {
+                self.anchors.push((v.clone(), divisor));
+            }
+            v
+        };
         match (op, l, r) {
-            (_, Val::Scalar(x), Val::Scalar(y)) => Some(Val::Scalar(bin(x, y))),
+            (_, Val::Scalar(x), Val::Scalar(y)) => Some(Val::Scalar(anchor(bin(x, y)))),
             (BinaryOp::Add | BinaryOp::Sub, Val::Vector(x), Val::Vector(y)) => {
                 if x.len() != y.len() {
                     self.error(err(
@@ -684,7 +715,7 @@ impl Lowerer {
                 v.into_iter().map(|x| bin(s.clone(), x)).collect(),
             )),
             (BinaryOp::Mul | BinaryOp::Div, Val::Vector(v), Val::Scalar(s)) => Some(Val::Vector(
-                v.into_iter().map(|x| bin(x, s.clone())).collect(),
+                v.into_iter().map(|x| anchor(bin(x, s.clone()))).collect(),
             )),
             (BinaryOp::Mul, Val::Vector(_), Val::Vector(_)) => {
                 self.error(syn::Error::new_spanned(
@@ -1001,6 +1032,7 @@ pub fn lower(ast: &ModelAst, dim: usize) -> syn::Result<Lowered> {
         local_names: Vec::new(),
         locals: Vec::new(),
         all_locals: Vec::new(),
+        anchors: Vec::new(),
     };
 
     // Pass 1: declared names (parameters and fields are visible everywhere).
@@ -1067,9 +1099,32 @@ pub fn lower(ast: &ModelAst, dim: usize) -> syn::Result<Lowered> {
 
     // Constraints of dependent fields, before any expression uses ∇ of them.
     let mut fields: Vec<FieldDecl> = Vec::new();
+    let mut domain = Domain::default();
     for item in &ast.items {
+        let declared_interval = match &item.kind {
+            ItemKind::Field {
+                ident,
+                interval: Some(i),
+                ..
+            }
+            | ItemKind::Dependent {
+                ident,
+                interval: Some(i),
+                ..
+            } => Some((ident, i)),
+            _ => None,
+        };
+        if let Some((ident, i)) = declared_interval {
+            match interval(i) {
+                Ok(interval) => domain.fields.push(FieldDomain {
+                    field: name(&ident.to_string()),
+                    interval,
+                }),
+                Err(e) => lw.error(e),
+            }
+        }
         match &item.kind {
-            ItemKind::Field { kind, ident } => fields.push(FieldDecl {
+            ItemKind::Field { kind, ident, .. } => fields.push(FieldDecl {
                 name: name(&ident.to_string()),
                 kind: match kind {
                     FieldItemKind::Phase => FieldKind::Phase,
@@ -1077,7 +1132,9 @@ pub fn lower(ast: &ModelAst, dim: usize) -> syn::Result<Lowered> {
                 },
                 doc: item.doc.clone(),
             }),
-            ItemKind::Dependent { ident, constraint } => match lw.constraint(ident, constraint) {
+            ItemKind::Dependent {
+                ident, constraint, ..
+            } => match lw.constraint(ident, constraint) {
                 Ok((c, _kind)) => {
                     lw.constraints.insert(ident.to_string(), c.clone());
                     fields.push(FieldDecl {
@@ -1316,6 +1373,37 @@ pub fn lower(ast: &ModelAst, dim: usize) -> syn::Result<Lowered> {
             evolve: evolve_sites,
             decls: declared.into_iter().collect(),
         },
+        domain,
+        anchors: lw.anchors,
+    })
+}
+
+/// A declared domain `(lo, hi)` (open) or `[lo, hi]` (closed) of literal numbers.
+fn interval(e: &SynExpr) -> syn::Result<Interval> {
+    const HELP: &str = "expected the field's domain as `(lo, hi)` (open) or `[lo, hi]` (closed) \
+                        of literal numbers";
+    let (bounds, open): (Vec<&SynExpr>, bool) = match strip(e) {
+        SynExpr::Tuple(t) => (t.elems.iter().collect(), true),
+        SynExpr::Array(a) => (a.elems.iter().collect(), false),
+        _ => return Err(err(e.span(), HELP)),
+    };
+    if bounds.len() != 2 {
+        return Err(err(e.span(), HELP));
+    }
+    let (Some(lo), Some(hi)) = (literal_number(bounds[0]), literal_number(bounds[1])) else {
+        return Err(err(e.span(), HELP));
+    };
+    if !(lo < hi) {
+        return Err(err(
+            e.span(),
+            format!("an empty domain: the lower bound {lo} is not below the upper bound {hi}"),
+        ));
+    }
+    Ok(Interval {
+        lo,
+        hi,
+        lo_open: open,
+        hi_open: open,
     })
 }
 
@@ -1445,7 +1533,7 @@ fn lower_evolve(
             if !arity_ok(lw, 1, 1) {
                 return;
             }
-            let m = lw.scalar(args[0], scope, "an Allen–Cahn mobility");
+            let m = lw.anchored_scalar(args[0], scope, "an Allen–Cahn mobility");
             if let (true, Some(m)) = (t.ok, m) {
                 for f in t.names {
                     evolution.push(Evolution::AllenCahn {
@@ -1470,9 +1558,9 @@ fn lower_evolve(
             if !arity_ok(lw, 1, 2) {
                 return;
             }
-            let m = lw.scalar(args[0], scope, "a mobility");
+            let m = lw.anchored_scalar(args[0], scope, "a mobility");
             let s = match args.get(1) {
-                Some(s) => lw.scalar(s, scope, "the rate factor"),
+                Some(s) => lw.anchored_scalar(s, scope, "the rate factor"),
                 None => Some(Expr::num(1.0)),
             };
             if let (true, Some(m), Some(s)) = (t.ok, m, s) {
@@ -1491,7 +1579,7 @@ fn lower_evolve(
             let n = targets.len();
             let mobility = onsager_mobility(lw, args[0], &t.names, scope);
             let s = match args.get(1) {
-                Some(s) => lw.scalar(s, scope, "the rate factor"),
+                Some(s) => lw.anchored_scalar(s, scope, "the rate factor"),
                 None => Some(Expr::num(1.0)),
             };
             if let (true, Some(mobility), Some(s)) = (t.ok && n > 0, mobility, s) {
@@ -1547,7 +1635,7 @@ fn onsager_mobility(
                 }
                 let mut r = Vec::new();
                 for c in &cols.elems {
-                    match lw.scalar(c, scope, "an Onsager coefficient") {
+                    match lw.anchored_scalar(c, scope, "an Onsager coefficient") {
                         Some(v) => r.push(v),
                         None => ok = false,
                     }
@@ -1655,7 +1743,7 @@ fn onsager_mobility(
             let mut mobilities = Vec::new();
             let mut good = true;
             for m in &ma.elems {
-                match lw.scalar(m, scope, "a species mobility") {
+                match lw.anchored_scalar(m, scope, "a species mobility") {
                     Some(v) => mobilities.push(v),
                     None => good = false,
                 }
@@ -1672,7 +1760,9 @@ fn onsager_mobility(
         other => {
             if n == 1 {
                 // A single conserved field with a scalar mobility.
-                return lw.scalar(other, scope, "a mobility").map(Mobility::Scalar);
+                return lw
+                    .anchored_scalar(other, scope, "a mobility")
+                    .map(Mobility::Scalar);
             }
             lw.error(err(
                 other.span(),

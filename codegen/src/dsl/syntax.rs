@@ -68,19 +68,23 @@ pub enum ItemKind {
         /// Its default (a constant expression of earlier parameters).
         default: Expr,
     },
-    /// `phase NAME;` or `species NAME;`
+    /// `phase NAME;` or `species NAME;`, optionally `… NAME in (lo, hi);`
     Field {
         /// Phase or species.
         kind: FieldItemKind,
         /// The field.
         ident: Ident,
+        /// The declared domain of its values, if any.
+        interval: Option<Expr>,
     },
-    /// `dependent NAME = CONSTRAINT;`
+    /// `dependent NAME = CONSTRAINT;`, optionally `… = CONSTRAINT in [lo, hi];`
     Dependent {
         /// The dependent field.
         ident: Ident,
         /// Its linear constraint.
         constraint: Expr,
+        /// The declared domain of its values, if any.
+        interval: Option<Expr>,
     },
     /// `fn NAME(a, b) = BODY;`
     Fn {
@@ -175,6 +179,18 @@ fn doc_text(attrs: &[Attribute]) -> syn::Result<String> {
     Ok(lines.join("\n"))
 }
 
+/// Parse an optional `in (lo, hi)` (open) or `in [lo, hi]` (closed) before `;`.
+fn interval_semi(input: ParseStream) -> syn::Result<Option<Expr>> {
+    let interval = if input.peek(Token![in]) {
+        input.parse::<Token![in]>()?;
+        Some(input.parse::<Expr>()?)
+    } else {
+        None
+    };
+    input.parse::<Token![;]>()?;
+    Ok(interval)
+}
+
 /// Parse `= EXPR ;`.
 fn eq_expr_semi(input: ParseStream) -> syn::Result<Expr> {
     input.parse::<Token![=]>()?;
@@ -230,13 +246,23 @@ impl Parse for Item {
                         FieldItemKind::Species
                     };
                     let ident: Ident = input.parse()?;
-                    input.parse::<Token![;]>()?;
-                    ItemKind::Field { kind, ident }
+                    let interval = interval_semi(input)?;
+                    ItemKind::Field {
+                        kind,
+                        ident,
+                        interval,
+                    }
                 }
                 "dependent" => {
                     let ident: Ident = input.parse()?;
-                    let constraint = eq_expr_semi(input)?;
-                    ItemKind::Dependent { ident, constraint }
+                    input.parse::<Token![=]>()?;
+                    let constraint: Expr = input.parse()?;
+                    let interval = interval_semi(input)?;
+                    ItemKind::Dependent {
+                        ident,
+                        constraint,
+                        interval,
+                    }
                 }
                 "energy" => {
                     let part_ident: Ident = input.parse()?;

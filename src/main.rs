@@ -38,6 +38,10 @@ enum Command {
     /// Run validation cases against analytic solutions (`onsager verify flow`): each
     /// check's figure, criterion and pass/fail; non-zero exit if any check fails.
     Verify(cli::verify::VerifyArgs),
+    /// Run a model's generated verification harness: emitted kernels against the
+    /// reference twin, finite differences, the Taylor test, the Onsager fluxes
+    /// and one dissipating step; non-zero exit if any check fails.
+    Check(cli::check::CheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +53,7 @@ fn main() -> ExitCode {
         Command::Interfaces(args) => cli::interfaces::run(&args),
         Command::Run(args) => cli::run::run(&args),
         Command::Verify(args) => return cli::verify::print_report(&args),
+        Command::Check(args) => return cli::check::print_report(&args),
     };
     match result {
         Ok(output) => {

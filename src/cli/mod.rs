@@ -2,6 +2,7 @@
 //! a string (printed only on success, so an error never leaves half an output)
 //! or a [`CliError`].
 
+pub mod check;
 pub mod derive;
 pub mod eval;
 pub mod interfaces;

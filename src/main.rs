@@ -43,6 +43,10 @@ enum Command {
     /// Run validation cases against analytic solutions (`onsager verify flow`): each
     /// check's figure, criterion and pass/fail; non-zero exit if any check fails.
     Verify(cli::verify::VerifyArgs),
+    /// Run a model's generated verification harness: emitted kernels against the
+    /// reference twin, finite differences, the Taylor test, the Onsager fluxes
+    /// and one dissipating step; non-zero exit if any check fails.
+    Check(cli::check::CheckArgs),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +60,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => cli::analyze::run(&args),
         Command::Theory(args) => cli::theory::run(&args),
         Command::Verify(args) => return cli::verify::print_report(&args),
+        Command::Check(args) => return cli::check::print_report(&args),
     };
     match result {
         Ok(output) => {

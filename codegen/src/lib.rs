@@ -16,6 +16,7 @@ pub mod interp;
 pub mod onsager;
 pub mod print;
 pub mod rounding;
+pub mod soundness;
 pub mod variational;
 
 // Simplification and code generation.

@@ -4,8 +4,9 @@
 //! 1. [`mesh`]: index algebra, blocks, the block forest, ghosts, conservative
 //!    transfer, regridding;
 //! 2. [`model`]: the [`Model`] trait that generated kernels implement;
-//! 3. [`solver`]: the finite-volume phase-field [`solver::Simulation`]; and
-//!    [`interface`], the 1D equilibrium tool;
+//! 3. [`solver`]: the finite-volume phase-field [`solver::Simulation`];
+//!    [`interface`], the 1D equilibrium tool; and [`harness`], the verification a
+//!    generated model runs on itself;
 //! 4. [`flow`]: incompressible flow on the forest and a model coupled to it
 //!    ([`flow::coupled`]);
 //! 5. [`io`]: VTU frames, CSV series, checkpoints;
@@ -19,6 +20,7 @@
 pub mod analysis;
 pub mod driver;
 pub mod flow;
+pub mod harness;
 pub mod interface;
 pub mod io;
 pub mod mesh;
@@ -30,6 +32,7 @@ pub use model::{ForcingForm, Model, ModelInfo, Point};
 /// Paths that generated code names; not a stable API.
 #[doc(hidden)]
 pub mod __private {
+    pub use crate::harness;
     pub use crate::model::*;
     pub use serde;
 }

@@ -1,5 +1,5 @@
 //! The runtime's layers point one way: mesh → model → solver (and the 1D interface
-//! tool) → flow → io → analysis → driver. Every `crate::…` path in the code (comments aside) of a
+//! tool, the model verification harness) → flow → io → analysis → driver. Every `crate::…` path in the code (comments aside) of a
 //! top-level module may name only its own module or one of a lower layer, and every
 //! top-level module has a layer.
 
@@ -10,7 +10,7 @@ use std::path::Path;
 const LAYERS: [&[&str]; 7] = [
     &["mesh"],
     &["model"],
-    &["solver", "interface"],
+    &["solver", "interface", "harness"],
     &["flow"],
     &["io"],
     &["analysis"],

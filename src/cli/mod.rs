@@ -3,6 +3,7 @@
 //! or a [`CliError`].
 
 pub mod analyze;
+pub mod check;
 pub mod derive;
 pub mod eval;
 pub mod interfaces;

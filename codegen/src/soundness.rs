@@ -438,6 +438,9 @@ pub(crate) enum Need {
     NonZero,
 }
 
+/// A need's symbol, its proof over an interval and its test at a sampled value.
+type NeedTests = (&'static str, fn(&Interval) -> bool, fn(f64) -> bool);
+
 /// One condition of the domain: under `guards` (branches of `if`s taken, with
 /// their polarity), `arg` must satisfy `need` for the operation `node` (written
 /// `operation`) to be defined.
@@ -815,12 +818,11 @@ pub fn check(spec: &ModelSpec, domain: &Domain) -> Soundness {
                 continue;
             }
             seen.push((c.operation.clone(), c.arg.clone()));
-            let (need_text, holds, ok): (&str, fn(&Interval) -> bool, fn(f64) -> bool) =
-                match c.need {
-                    Need::Positive => (">", Interval::positive, |v| v > 0.0),
-                    Need::NonNegative => ("≥", Interval::non_negative, |v| v >= 0.0),
-                    Need::NonZero => ("≠", Interval::non_zero, |v| v != 0.0),
-                };
+            let (need_text, holds, ok): NeedTests = match c.need {
+                Need::Positive => (">", Interval::positive, |v| v > 0.0),
+                Need::NonNegative => ("≥", Interval::non_negative, |v| v >= 0.0),
+                Need::NonZero => ("≠", Interval::non_zero, |v| v != 0.0),
+            };
             let arg = print::text(&c.arg);
             let claim = format!("{} is defined: {arg} {need_text} 0", c.operation);
             if proven(&c.arg, spec, domain, holds) {

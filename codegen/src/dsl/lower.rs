@@ -1393,7 +1393,7 @@ fn interval(e: &SynExpr) -> syn::Result<Interval> {
     let (Some(lo), Some(hi)) = (literal_number(bounds[0]), literal_number(bounds[1])) else {
         return Err(err(e.span(), HELP));
     };
-    if !(lo < hi) {
+    if lo >= hi {
         return Err(err(
             e.span(),
             format!("an empty domain: the lower bound {lo} is not below the upper bound {hi}"),

@@ -364,3 +364,133 @@ fn theory_huh_scriven_symmetric_wedges_do_not_move_the_interface() {
         "α₁",
     );
 }
+
+/// The CSV row of `time` in a run's `series.csv` (rows at every frame).
+fn csv_row(csv: &str, time: f64) -> std::collections::BTreeMap<String, String> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect::<std::collections::BTreeMap<_, _>>()
+        })
+        .find(|row| row["time"].parse::<f64>().unwrap() == time)
+        .unwrap_or_else(|| panic!("no CSV row at t = {time:e}"))
+}
+
+/// The embedded default run (the reference drop, with flow and a `[wetting]`
+/// section), cut to 2 frames over 0.1 t_c: every CSV row carries the wetting
+/// columns, and `onsager analyze` on the run's frames gives the same junction,
+/// angles and centre composition as the CSV row at each frame's time (both from the
+/// same state; the VTU values round-trip). The rates are left out: the run's
+/// tracker differences consecutive rows, `analyze` consecutive frames.
+#[test]
+fn analyze_agrees_with_the_runs_csv_columns_on_its_frames() {
+    let dir = temp_dir("run");
+    std::fs::create_dir_all(&dir).unwrap();
+    let o = onsager(&["run", "--print-default-config"]);
+    assert!(o.status.success());
+    let config: String = String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("t_end") {
+                "t_end = 2.127e-12".to_string()
+            } else if l.starts_with("vtk_frames") {
+                "vtk_frames = 2".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let config_path = dir.join("run.toml");
+    std::fs::write(&config_path, config).unwrap();
+    let out = dir.join("out");
+    let o = onsager(&[
+        "run",
+        "--config",
+        config_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for column in [
+        "tj_r",
+        "tj_z",
+        "theta_1",
+        "theta_2",
+        "theta_3",
+        "theta_L",
+        "base_radius",
+        "contact_line_speed",
+        "capillary_number",
+        "x_A_centre",
+        "x_B_centre",
+        "x_C_centre",
+    ] {
+        assert!(
+            header.split(',').any(|h| h == column),
+            "{column} not in {header}"
+        );
+    }
+    let v = json_of(&["analyze", out.to_str().unwrap(), "--json"]);
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 3);
+    for f in frames {
+        let time = f["time"].as_f64().unwrap();
+        let row = csv_row(&csv, time);
+        let csv_value = |k: &str| row[k].parse::<f64>().unwrap_or_else(|_| panic!("{k}"));
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        let tj = f["tj"].as_array().expect("a junction at every frame");
+        for (k, got) in [("tj_r", &tj[0]), ("tj_z", &tj[1])]
+            .into_iter()
+            .chain(["theta_1", "theta_2", "theta_3", "theta_L", "base_radius"].map(|k| (k, &f[k])))
+            .chain(["x_A", "x_B", "x_C"].map(|s| (s, &f["x_centre"][s])))
+        {
+            let column = if k.starts_with("x_") {
+                format!("{k}_centre")
+            } else {
+                k.to_string()
+            };
+            let (a, b) = (got.as_f64().unwrap(), csv_value(&column));
+            assert!(
+                close(a, b),
+                "t = {time:e} {column}: analyze {a:e}, CSV {b:e}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A `[wetting]` section naming a field the model lacks, or a non-positive circle,
+/// is refused before the run starts, every error at once.
+#[test]
+fn a_bad_wetting_section_is_refused() {
+    let dir = temp_dir("bad_wetting");
+    std::fs::create_dir_all(&dir).unwrap();
+    let o = onsager(&["run", "--print-default-config"]);
+    let config = String::from_utf8(o.stdout)
+        .unwrap()
+        .replace("vapour = \"phi_V\"", "vapour = \"phi_X\"")
+        .replace("radius_factor = 2.0", "radius_factor = -1.0");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, config).unwrap();
+    let out = dir.join("out");
+    let args = [
+        "run",
+        "--config",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    fails_with(&args, "wetting.vapour: the model has no field `phi_X`");
+    fails_with(&args, "wetting.radius_factor: -1 must be positive");
+    assert!(!out.join("series.csv").exists(), "a CSV was written");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -197,12 +197,15 @@ fn candidates(fields: &CellFields, phases: [usize; 3], search: &JunctionSearch) 
         .collect()
 }
 
-/// The triple junction of the three phase fields `phases` (indices into `fields`),
-/// tracked from `previous` when given: among the acceptable candidates
-/// (`R ≤ max_residual`) within `track_radius` of `previous`, the nearest exact one,
-/// else the nearest one; without a previous junction or a candidate near it, the
-/// exact candidate where the first two phases cross most transversally, else the
-/// least-`R` candidate. `None` when no candidate is acceptable.
+/// The triple junction of the three phase fields `phases` (indices into `fields`)
+/// among the acceptable candidates (`R ≤ max_residual`): an exact point
+/// (φ_i = 1/3 for all three) wherever one exists — with `previous`, the exact one
+/// nearest it, however far the junction moved between two states; without, the one
+/// where the first two phases cross most transversally. Where none is exact, the
+/// least-`R` candidate, tracked: with `previous`, the nearest within `track_radius`
+/// of it, so that the fallback does not jump between distant near-misses. `tracked`
+/// says the choice was made within `track_radius` of `previous`. `None` when no
+/// candidate is acceptable.
 pub fn find_junction(
     fields: &CellFields,
     phases: [usize; 3],
@@ -219,23 +222,29 @@ pub fn find_junction(
         exact: c.residual <= EXACT_RESIDUAL,
         tracked,
     };
-    if let Some(p) = previous {
-        let distance = |c: &Candidate| (c.position[0] - p[0]).hypot(c.position[1] - p[1]);
-        let nearest = |exact_only: bool| {
-            all.iter()
-                .filter(|c| distance(c) <= search.track_radius)
-                .filter(|c| !exact_only || c.residual <= EXACT_RESIDUAL)
-                .min_by(|a, b| distance(a).total_cmp(&distance(b)))
-        };
-        if let Some(c) = nearest(true).or_else(|| nearest(false)) {
-            return Some(junction(c, true));
-        }
-    }
-    let exact = all
+    let distance = |c: &Candidate, p: [f64; 2]| (c.position[0] - p[0]).hypot(c.position[1] - p[1]);
+    let exact: Vec<&Candidate> = all
         .iter()
         .filter(|c| c.residual <= EXACT_RESIDUAL)
-        .max_by(|a, b| a.transversality.total_cmp(&b.transversality));
-    exact
-        .or_else(|| all.iter().min_by(|a, b| a.residual.total_cmp(&b.residual)))
-        .map(|c| junction(c, false))
+        .collect();
+    match previous {
+        Some(p) if !exact.is_empty() => exact
+            .into_iter()
+            .min_by(|a, b| distance(a, p).total_cmp(&distance(b, p)))
+            .map(|c| junction(c, distance(c, p) <= search.track_radius)),
+        None if !exact.is_empty() => exact
+            .into_iter()
+            .max_by(|a, b| a.transversality.total_cmp(&b.transversality))
+            .map(|c| junction(c, false)),
+        Some(p) => all
+            .iter()
+            .filter(|c| distance(c, p) <= search.track_radius)
+            .min_by(|a, b| distance(a, p).total_cmp(&distance(b, p)))
+            .or_else(|| all.iter().min_by(|a, b| a.residual.total_cmp(&b.residual)))
+            .map(|c| junction(c, distance(c, p) <= search.track_radius)),
+        None => all
+            .iter()
+            .min_by(|a, b| a.residual.total_cmp(&b.residual))
+            .map(|c| junction(c, false)),
+    }
 }

@@ -11,7 +11,8 @@
 //!   [`StepReport`], and what the outputs need — implemented by the phase-field
 //!   [`Simulation`] and the flow-coupled [`CoupledSimulation`].
 //! - [`schedule`]: the one loop that drives any stepper (frames, CSV rows,
-//!   checkpoints, progress, stats), with extra CSV [`Columns`] providers.
+//!   checkpoints, progress, stats), with extra CSV [`Columns`] providers;
+//!   [`wetting`]: the wetting diagnostics as such a provider (a `[wetting]` section).
 //!
 //! [`run`] validates the configuration, sets the model's parameters, builds the
 //! stepper the configuration asks for — the model alone, or with a `[flow]` section
@@ -23,6 +24,7 @@ pub mod schedule;
 pub mod schema;
 pub mod stepper;
 pub mod validate;
+pub mod wetting;
 
 pub use initial::{InitialConfig, Shape};
 pub use schedule::{
@@ -95,11 +97,25 @@ pub trait Coupling<const D: usize> {
         config: &RunConfig,
         resume: Option<&Path>,
     ) -> Result<Box<dyn Stepper<D>>, RunError>;
+
+    /// The wetting diagnostics' columns of a `[wetting]` section (2D; validation
+    /// refuses the section in other dimensions), for `model` with its parameters set.
+    fn wetting_columns<M: Model<D>>(
+        model: &M,
+        config: &RunConfig,
+    ) -> Result<Option<Box<dyn Columns<D>>>, RunError>;
 }
 
 fn flow_is_2d(dim: usize) -> RunError {
     RunError::Config(ConfigError(vec![format!(
         "flow: the coupled flow solver is 2D (Cartesian or axisymmetric), the run is \
+         {dim}-dimensional"
+    )]))
+}
+
+fn wetting_is_2d(dim: usize) -> RunError {
+    RunError::Config(ConfigError(vec![format!(
+        "wetting: the diagnostics are 2D (Cartesian or axisymmetric), the run is \
          {dim}-dimensional"
     )]))
 }
@@ -112,6 +128,16 @@ impl Coupling<1> for Dim<1> {
     ) -> Result<Box<dyn Stepper<1>>, RunError> {
         Err(flow_is_2d(1))
     }
+
+    fn wetting_columns<M: Model<1>>(
+        _: &M,
+        config: &RunConfig,
+    ) -> Result<Option<Box<dyn Columns<1>>>, RunError> {
+        match config.wetting {
+            None => Ok(None),
+            Some(_) => Err(wetting_is_2d(1)),
+        }
+    }
 }
 
 impl Coupling<3> for Dim<3> {
@@ -122,9 +148,29 @@ impl Coupling<3> for Dim<3> {
     ) -> Result<Box<dyn Stepper<3>>, RunError> {
         Err(flow_is_2d(3))
     }
+
+    fn wetting_columns<M: Model<3>>(
+        _: &M,
+        config: &RunConfig,
+    ) -> Result<Option<Box<dyn Columns<3>>>, RunError> {
+        match config.wetting {
+            None => Ok(None),
+            Some(_) => Err(wetting_is_2d(3)),
+        }
+    }
 }
 
 impl Coupling<2> for Dim<2> {
+    fn wetting_columns<M: Model<2>>(
+        model: &M,
+        config: &RunConfig,
+    ) -> Result<Option<Box<dyn Columns<2>>>, RunError> {
+        match &config.wetting {
+            None => Ok(None),
+            Some(spec) => Ok(Some(Box::new(wetting::WettingColumns::new(model, spec)?))),
+        }
+    }
+
     fn coupled<M: Model<2> + 'static>(
         model: M,
         config: &RunConfig,
@@ -225,6 +271,14 @@ where
     config.validate(model.info(), D)?;
     let mut model = model;
     config.apply_params::<D, M>(&mut model)?;
+    let mut wetting = <Dim<D> as Coupling<D>>::wetting_columns(&model, config)?;
+    let mut providers: Vec<&mut dyn Columns<D>> = Vec::with_capacity(columns.len() + 1);
+    for c in columns.iter_mut() {
+        providers.push(&mut **c);
+    }
+    if let Some(w) = wetting.as_mut() {
+        providers.push(w.as_mut());
+    }
     let mut stepper: Box<dyn Stepper<D>> = match (&config.flow, resume) {
         (None, Some(p)) => Box::new(checkpoint::read::<D, M>(model, p)?),
         (None, None) => Box::new(initial_simulation::<D, M>(model, config)?),
@@ -241,6 +295,6 @@ where
         out_dir,
         resume.is_some(),
         progress,
-        columns,
+        &mut providers,
     )
 }

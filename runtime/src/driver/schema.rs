@@ -78,6 +78,11 @@ pub struct RunConfig {
     /// evolve by their own equations alone).
     #[serde(default)]
     pub flow: Option<FlowConfig>,
+    /// The wetting diagnostics of spec §8 as CSV columns of every row (2D: the triple
+    /// junction, its angles, base radius, contact-line speed, compositions, phase
+    /// volumes; see [`crate::analysis::WettingTracker`]); absent: none.
+    #[serde(default)]
+    pub wetting: Option<crate::analysis::WettingProbeSpec>,
 }
 
 /// The box.

@@ -282,10 +282,70 @@ impl RunConfig {
             }
         }
         self.validate_flow(info, dim, &mut e);
+        self.validate_wetting(info, dim, &mut e);
         if e.is_empty() {
             Ok(())
         } else {
             Err(ConfigError(e))
+        }
+    }
+
+    /// The `[wetting]` section: a 2D run, fields of the model in the three roles and
+    /// in the probed species, probe factors positive.
+    fn validate_wetting(&self, info: &ModelInfo, dim: usize, e: &mut Vec<String>) {
+        let Some(w) = &self.wetting else {
+            return;
+        };
+        if dim != 2 {
+            // `Coupling::wetting_columns` refuses it too, after validation.
+            e.push(format!(
+                "wetting: the diagnostics are 2D (Cartesian or axisymmetric), the run is \
+                 {dim}-dimensional"
+            ));
+        }
+        let known: Vec<&str> = info
+            .fields
+            .iter()
+            .map(|f| f.name)
+            .chain(info.dependent.iter().map(|d| d.name))
+            .collect();
+        let roles = [
+            ("liquid", &w.liquid),
+            ("solid", &w.solid),
+            ("vapour", &w.vapour),
+        ];
+        for (role, name) in roles
+            .into_iter()
+            .chain(w.species.iter().map(|s| ("species", s)))
+        {
+            if !known.contains(&name.as_str()) {
+                e.push(format!(
+                    "wetting.{role}: the model has no field `{name}` (its fields: {})",
+                    known.join(", ")
+                ));
+            }
+        }
+        let factors = std::iter::once(("radius_factor", w.radius_factor))
+            .chain(
+                w.extra_radius_factors
+                    .iter()
+                    .map(|&k| ("extra_radius_factors", k)),
+            )
+            .chain(
+                w.two_circles
+                    .iter()
+                    .flat_map(|&(a, b)| [("two_circles", a), ("two_circles", b)]),
+            )
+            .chain([
+                ("track_factor", w.track_factor),
+                ("cap_exclusion_factor", w.cap_exclusion_factor),
+                ("max_residual", w.max_residual),
+            ])
+            .chain(w.delta.map(|d| ("delta", d)));
+        for (key, v) in factors {
+            if !(v.is_finite() && v > 0.0) {
+                e.push(format!("wetting.{key}: {v} must be positive"));
+            }
         }
     }
 

@@ -21,6 +21,9 @@ pub enum Value {
     Real(f64),
     /// A count (steps, cells, iterations), written as an integer.
     Count(u64),
+    /// No value (a diagnostic undefined at this row): an empty cell, never a made-up
+    /// number.
+    Empty,
 }
 
 impl std::fmt::Display for Value {
@@ -28,6 +31,7 @@ impl std::fmt::Display for Value {
         match self {
             Value::Real(v) => write!(f, "{v:e}"),
             Value::Count(n) => write!(f, "{n}"),
+            Value::Empty => Ok(()),
         }
     }
 }

@@ -98,7 +98,7 @@ impl Setup {
     ) -> CoupledSimulation<BinaryFluid> {
         let base = Forest::uniform(self.domain, self.roots, BlockLayout::new(self.n), 0).unwrap();
         let sigma = Model::<2>::param(&self.model, "sigma").unwrap();
-        let mut phase = Simulation::with_initial(
+        let phase = Simulation::with_initial(
             self.model,
             base,
             Some(policy(self.max_level)),

@@ -342,7 +342,7 @@ fn main() {
             bch.iter(|| fill_ghosts(&small, &mut us, &comps))
         });
         g.bench_function("ghost_fill_plan", |bch| {
-            bch.iter(|| ws.ghosts.fill(&mut us, 1, &mut ws.ghost_scratch))
+            bch.iter(|| ws.ghosts.fill(&mut us, &comps, &mut ws.ghost_scratch))
         });
         g.bench_function("diffusion_fv_generic", |bch| {
             bch.iter(|| rates(&model, &small, &mut us, 0.0, None, &mut ws, &mut rs))
@@ -363,7 +363,7 @@ fn main() {
         ));
         let p = paired(
             |_| triad(&mut a, &b, &cc, black_box(3.0)),
-            |_| ws.ghosts.fill(&mut us, 1, &mut ws.ghost_scratch),
+            |_| ws.ghosts.fill(&mut us, &comps, &mut ws.ghost_scratch),
             1,
             7,
         );

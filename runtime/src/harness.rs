@@ -757,14 +757,14 @@ fn derivative_comparisons<const D: usize>(
                 model.energy_density(&q.point())
             };
             local.push(k, s, mu[k], richardson(&at, h));
-            for a in 0..D {
+            for (a, &g_ka) in g[k].iter().enumerate() {
                 let hg = FD_STEP * ranges.width(k) / length_scale;
                 let at = |d: f64| {
                     let mut q = st.clone();
                     q.grad[k][a] += d;
                     model.energy_density(&q.point())
                 };
-                flux.push(k * D + a, s, g[k][a], richardson(&at, hg));
+                flux.push(k * D + a, s, g_ka, richardson(&at, hg));
             }
         }
     }
@@ -799,12 +799,12 @@ fn onsager_comparisons<const D: usize>(
         let mut j = vec![[0.0; D]; n];
         model.conserved_flux(&p, &mut j);
         for k in 0..n {
-            for a in 0..D {
+            for (a, &j_ka) in j[k].iter().enumerate() {
                 let assembled: f64 = -rate[k]
                     * (0..n)
                         .map(|m| l[k * n + m] * st.grad_potential[m][a])
                         .sum::<f64>();
-                flux.push(k * D + a, s, j[k][a], assembled);
+                flux.push(k * D + a, s, j_ka, assembled);
             }
             for m in 0..n {
                 symmetry.push(k * n + m, s, l[k * n + m], l[m * n + k]);
@@ -1110,8 +1110,8 @@ impl<const D: usize> Grid<D> {
         let (de_ac, mag_ac) = part(FieldKind::Phase);
         let (de_cons, mag_cons) = part(FieldKind::Species);
         let mut mass_drift = 0.0f64;
-        for k in 0..n {
-            if info.fields[k].kind == FieldKind::Species {
+        for (k, field) in info.fields.iter().enumerate().take(n) {
+            if field.kind == FieldKind::Species {
                 let total: f64 = (0..self.cells).map(|c| rate[c][k]).sum();
                 let magnitude: f64 = (0..self.cells).map(|c| rate[c][k].abs()).sum();
                 if magnitude > 0.0 {

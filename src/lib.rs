@@ -1,7 +1,29 @@
 //! onsager: phase-field models from a free energy.
+//!
+//! Write a model with [`model!`], then run it from a run configuration in two lines
+//! ([`run`], [`run_toml`]), or give a binary of your own crate the whole `onsager`
+//! command line for your models with [`cli::main_with`]:
+//!
+//! ```no_run
+//! use onsager::Registered;
+//! # onsager::model! { /// A double well.
+//! #   pub struct MyModel; phase phi; energy bulk = phi.powi(2) * (1 - phi).powi(2);
+//! #   energy gradient = norm_sq(grad(phi)) / 2; evolve phi = allen_cahn(1); }
+//! fn main() -> std::process::ExitCode {
+//!     onsager::cli::main_with(&[MyModel::ENTRY.named("my-model")])
+//! }
+//! ```
 #![warn(missing_docs)]
 pub use onsager_codegen as codegen;
 pub use onsager_runtime as runtime;
+
+pub mod cli;
+mod run;
+mod verify;
+
+pub use run::{load_config, run, run_entry, run_toml};
+pub use runtime::driver::{RunConfig, RunError, RunSummary};
+pub use runtime::registry::{ModelEntry, Registered};
 
 /// Paths that generated code names; not a stable API.
 #[doc(hidden)]

@@ -2,8 +2,6 @@
 //! of them by the names the command line uses.
 #![warn(missing_docs)]
 
-use onsager::Model;
-
 pub mod allen_cahn;
 pub mod anisotropic;
 pub mod binary_fluid;
@@ -19,36 +17,11 @@ pub use cahn_hilliard::CahnHilliard;
 pub use dissolutive_wetting::DissolutiveWetting;
 pub use wbm::Wbm;
 
-/// A built-in model: its command-line name and constructors of its default
-/// instance in each dimension it supports.
-#[derive(Clone, Copy)]
-pub struct ModelEntry {
-    /// The name used on the command line (`dissolutive-wetting`, …).
-    pub name: &'static str,
-    /// The model in 1D, if it lowers in 1D.
-    pub new_1d: Option<fn() -> Box<dyn Model<1>>>,
-    /// The model in 2D (every built-in model has it).
-    pub new_2d: fn() -> Box<dyn Model<2>>,
-    /// The model in 3D, if it lowers in 3D.
-    pub new_3d: Option<fn() -> Box<dyn Model<3>>>,
-}
-
-impl ModelEntry {
-    /// The model's one-line description (its doc comment in the DSL).
-    pub fn description(&self) -> &'static str {
-        (self.new_2d)().info().description
-    }
-}
-
-impl std::fmt::Debug for ModelEntry {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ModelEntry")
-            .field("name", &self.name)
-            .field("has_1d", &self.new_1d.is_some())
-            .field("has_3d", &self.new_3d.is_some())
-            .finish()
-    }
-}
+/// A built-in model: its command-line name, constructors of its default instance
+/// in each dimension it lowers in, and its harness (each model's generated
+/// [`Registered::ENTRY`], renamed).
+pub use onsager::registry::ModelEntry;
+use onsager::registry::Registered;
 
 /// Every built-in model, in a fixed order.
 pub fn builtin() -> &'static [ModelEntry] {
@@ -60,54 +33,21 @@ pub fn find(name: &str) -> Option<&'static ModelEntry> {
     builtin().iter().find(|e| e.name == name)
 }
 
-/// The boxed default instance of a model type in dimension `D`.
-fn boxed<M: Model<D> + Default + 'static, const D: usize>() -> Box<dyn Model<D>> {
-    Box::new(M::default())
-}
-
+// The dimensions and harness of each entry are those the macro generated (the
+// anisotropy needs the angle of (∂_x φ, ∂_y φ): no 1D form).
 static BUILTIN: [ModelEntry; 6] = [
-    ModelEntry {
-        name: "dissolutive-wetting",
-        new_1d: Some(boxed::<DissolutiveWetting, 1>),
-        new_2d: boxed::<DissolutiveWetting, 2>,
-        new_3d: Some(boxed::<DissolutiveWetting, 3>),
-    },
-    ModelEntry {
-        name: "cahn-hilliard",
-        new_1d: Some(boxed::<CahnHilliard, 1>),
-        new_2d: boxed::<CahnHilliard, 2>,
-        new_3d: Some(boxed::<CahnHilliard, 3>),
-    },
-    ModelEntry {
-        name: "allen-cahn",
-        new_1d: Some(boxed::<AllenCahn, 1>),
-        new_2d: boxed::<AllenCahn, 2>,
-        new_3d: Some(boxed::<AllenCahn, 3>),
-    },
-    ModelEntry {
-        name: "wbm",
-        new_1d: Some(boxed::<Wbm, 1>),
-        new_2d: boxed::<Wbm, 2>,
-        new_3d: Some(boxed::<Wbm, 3>),
-    },
-    // The anisotropy needs the angle of (∂_x φ, ∂_y φ): no 1D form.
-    ModelEntry {
-        name: "anisotropic",
-        new_1d: None,
-        new_2d: boxed::<Anisotropic, 2>,
-        new_3d: Some(boxed::<Anisotropic, 3>),
-    },
-    ModelEntry {
-        name: "binary-fluid",
-        new_1d: Some(boxed::<BinaryFluid, 1>),
-        new_2d: boxed::<BinaryFluid, 2>,
-        new_3d: Some(boxed::<BinaryFluid, 3>),
-    },
+    DissolutiveWetting::ENTRY.named("dissolutive-wetting"),
+    CahnHilliard::ENTRY.named("cahn-hilliard"),
+    AllenCahn::ENTRY.named("allen-cahn"),
+    Wbm::ENTRY.named("wbm"),
+    Anisotropic::ENTRY.named("anisotropic"),
+    BinaryFluid::ENTRY.named("binary-fluid"),
 ];
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use onsager::Model;
 
     #[test]
     fn registry_names_are_unique_and_found() {
@@ -116,6 +56,21 @@ mod tests {
             assert!(builtin()[..i].iter().all(|o| o.name != e.name));
             assert!(!e.description().is_empty());
         }
+        // What the macro found to lower in each dimension.
+        let dims: Vec<(&str, Vec<usize>)> =
+            builtin().iter().map(|e| (e.name, e.dimensions())).collect();
+        let all = vec![1, 2, 3];
+        assert_eq!(
+            dims,
+            [
+                ("dissolutive-wetting", all.clone()),
+                ("cahn-hilliard", all.clone()),
+                ("allen-cahn", all.clone()),
+                ("wbm", all.clone()),
+                ("anisotropic", vec![2, 3]),
+                ("binary-fluid", all),
+            ]
+        );
         assert!(find("no-such-model").is_none());
     }
 

@@ -8,13 +8,15 @@
 //!    [`interface`], the 1D equilibrium tool; and [`harness`], the verification a
 //!    generated model runs on itself;
 //! 4. [`flow`]: incompressible flow on the forest and a model coupled to it
-//!    ([`flow::coupled`]);
+//!    ([`flow::coupled`]); [`registry`], a model named for the command line (its
+//!    constructors per dimension, its harness, its embedded configuration);
 //! 5. [`io`]: VTU frames, CSV series, checkpoints;
 //! 6. [`analysis`]: diagnostics of a run's frames (the triple junction of three
 //!    phases, circle probes, interface angles, the wetting tracker, VTU frames read
 //!    back) and the sharp-interface theories they are compared with;
 //! 7. [`driver`]: the run configuration, the [`driver::Stepper`] trait and the one
 //!    schedule loop behind [`driver::run`].
+
 #![warn(missing_docs)]
 
 pub mod analysis;
@@ -25,6 +27,7 @@ pub mod interface;
 pub mod io;
 pub mod mesh;
 pub mod model;
+pub mod registry;
 pub mod solver;
 
 pub use model::{ForcingForm, Model, ModelInfo, Point};
@@ -34,5 +37,6 @@ pub use model::{ForcingForm, Model, ModelInfo, Point};
 pub mod __private {
     pub use crate::harness;
     pub use crate::model::*;
+    pub use crate::registry::{ModelEntry, Registered};
     pub use serde;
 }

@@ -11,7 +11,7 @@ const LAYERS: [&[&str]; 7] = [
     &["mesh"],
     &["model"],
     &["solver", "interface", "harness"],
-    &["flow"],
+    &["flow", "registry"],
     &["io"],
     &["analysis"],
     &["driver"],

@@ -20,6 +20,7 @@ use onsager_runtime::Model;
 use serde_json::{json, Value};
 
 use super::{cli_error, find_model, CliError};
+use crate::runtime::registry::ModelEntry;
 
 /// The coordinate metric of the frames (a `.vtu` file does not record it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -47,9 +48,10 @@ pub struct AnalyzeArgs {
     /// σ_LV in J/m² for Ca (default: the §7 estimate).
     #[arg(long, allow_negative_numbers = true)]
     pub sigma_lv: Option<f64>,
-    /// The model whose parameters give the scales.
-    #[arg(long, default_value = "dissolutive-wetting")]
-    pub model: String,
+    /// The model whose parameters give the scales (default: the registry's first,
+    /// `dissolutive-wetting` for the built-in one).
+    #[arg(long)]
+    pub model: Option<String>,
     /// The frames' geometry.
     #[arg(long, value_enum, default_value_t = GeometryArg::Axisymmetric)]
     pub geometry: GeometryArg,
@@ -116,7 +118,7 @@ fn record(spec: &WettingProbeSpec, d: &FrameDiagnostics, rates: &FrameRates) -> 
 }
 
 /// Run `onsager analyze`.
-pub fn run(args: &AnalyzeArgs) -> Result<String, CliError> {
+pub fn run(models: &[ModelEntry], args: &AnalyzeArgs) -> Result<String, CliError> {
     if !(args.radius_factor.is_finite() && args.radius_factor > 0.0) {
         return Err(cli_error!(
             "--radius-factor {}: must be > 0",
@@ -127,7 +129,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<String, CliError> {
         return Err(cli_error!("--delta {d}: must be > 0 (m)"));
     }
     let paths = frames(&args.out_dir)?;
-    let entry = find_model(&args.model)?;
+    let entry = find_model(models, args.model.as_deref())?;
     let model = (entry.new_2d)();
     let spec = WettingProbeSpec {
         radius_factor: args.radius_factor,

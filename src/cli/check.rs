@@ -11,11 +11,12 @@ use clap::Args;
 use onsager_runtime::harness::{Fault, KERNELS};
 
 use super::{cli_error, find_model, CliError};
+use crate::runtime::registry::ModelEntry;
 
 /// Arguments of `onsager check`.
 #[derive(Args, Debug)]
 pub struct CheckArgs {
-    /// The built-in model (`onsager models` lists them).
+    /// The model (`onsager models` lists them).
     pub model: String,
     /// Seeded states of the model's declared domain to compare at.
     #[arg(long, default_value_t = 200)]
@@ -41,8 +42,8 @@ pub struct Verdict {
 }
 
 /// Run the harness and print its report; non-zero exit if a check fails.
-pub fn print_report(args: &CheckArgs) -> ExitCode {
-    match run(args) {
+pub fn print_report(models: &[ModelEntry], args: &CheckArgs) -> ExitCode {
+    match run(models, args) {
         Ok(v) => {
             print!("{}", v.output);
             if v.pass {
@@ -87,16 +88,14 @@ fn parse_fault(s: &str) -> Result<Fault, CliError> {
     })
 }
 
-/// The report of the harness of one built-in model.
-pub fn run(args: &CheckArgs) -> Result<Verdict, CliError> {
-    let entry = find_model(&args.model)?;
+/// The report of the harness of one model of the registry.
+pub fn run(models: &[ModelEntry], args: &CheckArgs) -> Result<Verdict, CliError> {
+    let entry = find_model(models, Some(&args.model))?;
     if args.states == 0 {
         return Err(cli_error!("--states must be at least 1"));
     }
     let fault = args.inject_fault.as_deref().map(parse_fault).transpose()?;
-    let verifier = onsager_models::verify::verifier(entry.name)
-        .ok_or_else(|| cli_error!("model `{}` has no verification harness", entry.name))?;
-    let report = verifier(args.states, args.seed, fault);
+    let report = (entry.verify)(args.states, args.seed, fault);
     let pass = report.passed();
     let output = if args.json {
         let mut v =

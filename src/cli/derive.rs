@@ -8,11 +8,12 @@ use std::fmt::Write;
 use clap::Args;
 
 use super::{find_model, CliError};
+use crate::runtime::registry::ModelEntry;
 
 /// Arguments of `onsager derive`.
 #[derive(Args, Debug)]
 pub struct DeriveArgs {
-    /// Built-in model name (see `onsager models`).
+    /// Model name (see `onsager models`).
     pub model: String,
     /// Print the equations in LaTeX instead of plain text.
     #[arg(long)]
@@ -23,8 +24,8 @@ pub struct DeriveArgs {
 }
 
 /// The derived equations (and statistics).
-pub fn run(args: &DeriveArgs) -> Result<String, CliError> {
-    let entry = find_model(&args.model)?;
+pub fn run(models: &[ModelEntry], args: &DeriveArgs) -> Result<String, CliError> {
+    let entry = find_model(models, Some(&args.model))?;
     let model = (entry.new_2d)();
     let info = model.info();
     let mut out = String::new();

@@ -12,11 +12,12 @@ use clap::Args;
 use onsager_runtime::model::{FieldKind, Model, Point};
 
 use super::{cli_error, find_model, CliError};
+use crate::runtime::registry::ModelEntry;
 
 /// Arguments of `onsager eval`.
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// Built-in model name (see `onsager models`).
+    /// Model name (see `onsager models`).
     pub model: String,
     /// Every independent field exactly once: `NAME=VALUE,NAME=VALUE,...`.
     #[arg(long)]
@@ -240,8 +241,8 @@ impl Evaluation {
 }
 
 /// The evaluation, as JSON or a table.
-pub fn run(args: &EvalArgs) -> Result<String, CliError> {
-    let entry = find_model(&args.model)?;
+pub fn run(models: &[ModelEntry], args: &EvalArgs) -> Result<String, CliError> {
+    let entry = find_model(models, Some(&args.model))?;
     let mut model = (entry.new_2d)();
     for text in &args.params {
         let (name, v) = parse_assignment(text, "parameter")?;

@@ -9,11 +9,12 @@ use onsager_runtime::interface::{interfaces_report, InterfaceOptions, InterfaceR
 
 use super::eval::parse_assignment;
 use super::{cli_error, find_model, CliError};
+use crate::runtime::registry::ModelEntry;
 
 /// Arguments of `onsager interfaces`.
 #[derive(Args, Debug)]
 pub struct InterfacesArgs {
-    /// Built-in model name (see `onsager models`); it needs a 1D form.
+    /// Model name (see `onsager models`); it needs a 1D form.
     pub model: String,
     /// Override a model parameter (repeatable): `--param NAME=VALUE`.
     #[arg(long = "param", value_name = "NAME=VALUE")]
@@ -27,8 +28,8 @@ pub struct InterfacesArgs {
 }
 
 /// The interface report of a model.
-pub fn run(args: &InterfacesArgs) -> Result<String, CliError> {
-    let entry = find_model(&args.model)?;
+pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliError> {
+    let entry = find_model(models, Some(&args.model))?;
     let new_1d = entry
         .new_1d
         .ok_or_else(|| cli_error!("model `{}` has no 1D form", entry.name))?;

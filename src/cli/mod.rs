@@ -1,6 +1,10 @@
-//! The subcommands of the `onsager` binary. Each one returns its whole output as
-//! a string (printed only on success, so an error never leaves half an output)
-//! or a [`CliError`].
+//! The `onsager` command line over a registry of models: [`main_with`] is the
+//! whole CLI (`models`, `derive`, `eval`, `interfaces`, `run`, `analyze`, `check`,
+//! `theory`, `verify`) for any list of [`ModelEntry`]s; the `onsager` binary is
+//! `main_with(&builtin_models())`, and a downstream crate's binary is
+//! `main_with(&[MyModel::ENTRY.named("my-model"), …])`. Each subcommand returns its
+//! whole output as a string (printed only on success, so an error never leaves half
+//! an output) or a [`CliError`].
 
 pub mod analyze;
 pub mod check;
@@ -12,7 +16,123 @@ pub mod run;
 pub mod theory;
 pub mod verify;
 
-use onsager_models::ModelEntry;
+use std::ffi::OsString;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+use crate::runtime::registry::ModelEntry;
+
+/// Phase-field models from a free energy: derivation, generated kernels, runs.
+#[derive(Parser, Debug)]
+#[command(name = "onsager", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// List the models.
+    Models,
+    /// Print every equation derived for a model (text or LaTeX) and, with
+    /// `--stats`, the operation counts of its generated kernels.
+    Derive(derive::DeriveArgs),
+    /// Evaluate a model's bulk energy, its derivatives, the Onsager matrix,
+    /// density and viscosity at one state (gradients zero).
+    Eval(eval::EvalArgs),
+    /// The common-tangent equilibrium of the phases, σ of every pair from 1D
+    /// equilibrium profiles, and the estimates, angles and time scales.
+    Interfaces(interfaces::InterfacesArgs),
+    /// Run a model on the adaptive mesh, coupled to incompressible flow when the
+    /// configuration has a `[flow]` section (embedded default: the reference drop
+    /// spreading on a dissolving substrate, axisymmetric, with flow).
+    Run(run::RunArgs),
+    /// The wetting diagnostics (triple junction, angles, base radius, contact-line
+    /// speed, compositions, volumes) recomputed from a run's VTU frames.
+    Analyze(analyze::AnalyzeArgs),
+    /// Sharp-interface theories: Cox's dynamic angle, Huh–Scriven creeping flow.
+    Theory(theory::TheoryArgs),
+    /// Run validation cases against analytic solutions (`onsager verify flow`): each
+    /// check's figure, criterion and pass/fail; non-zero exit if any check fails.
+    Verify(verify::VerifyArgs),
+    /// Run a model's generated verification harness: emitted kernels against the
+    /// reference twin, finite differences, the Taylor test, the Onsager fluxes
+    /// and one dissipating step; non-zero exit if any check fails.
+    Check(check::CheckArgs),
+}
+
+/// The embedded default run of the reference model (spec §6, with flow).
+pub const DISSOLUTIVE_WETTING_DEFAULT: &str = include_str!("dissolutive_wetting_flow.toml");
+
+/// The built-in models (`onsager_models::builtin`), the reference model with its
+/// embedded default run.
+pub fn builtin_models() -> Vec<ModelEntry> {
+    onsager_models::builtin()
+        .iter()
+        .map(|e| match e.name {
+            "dissolutive-wetting" => e.with_default_config(DISSOLUTIVE_WETTING_DEFAULT),
+            _ => *e,
+        })
+        .collect()
+}
+
+/// The whole command line over `models`, arguments from the process.
+pub fn main_with(models: &[ModelEntry]) -> ExitCode {
+    main_with_args(models, std::env::args_os())
+}
+
+/// [`main_with`] with the arguments given (the first is the program name): the
+/// output printed on success, `error: …` on stderr and a non-zero exit otherwise.
+pub fn main_with_args(
+    models: &[ModelEntry],
+    args: impl IntoIterator<Item = impl Into<OsString> + Clone>,
+) -> ExitCode {
+    let cli = Cli::parse_from(args);
+    let result = match validate_registry(models) {
+        Err(e) => Err(e),
+        Ok(()) => match cli.command {
+            Command::Models => models::run(models),
+            Command::Derive(args) => derive::run(models, &args),
+            Command::Eval(args) => eval::run(models, &args),
+            Command::Interfaces(args) => interfaces::run(models, &args),
+            Command::Run(args) => run::run(models, &args),
+            Command::Analyze(args) => analyze::run(models, &args),
+            Command::Theory(args) => theory::run(&args),
+            Command::Verify(args) => return verify::print_report(&args),
+            Command::Check(args) => return check::print_report(models, &args),
+        },
+    };
+    match result {
+        Ok(output) => {
+            print!("{output}");
+            ExitCode::SUCCESS
+        }
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A registry whose names are unique and non-empty.
+fn validate_registry(models: &[ModelEntry]) -> Result<(), CliError> {
+    for (i, e) in models.iter().enumerate() {
+        if e.name.is_empty() || e.name.starts_with('-') || e.name.contains(char::is_whitespace) {
+            return Err(cli_error!(
+                "registry: model name `{}` must be non-empty, without whitespace, not starting with `-`",
+                e.name
+            ));
+        }
+        if models[..i].iter().any(|o| o.name == e.name) {
+            return Err(cli_error!(
+                "registry: model name `{}` appears twice",
+                e.name
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// A command-line error, printed as `error: …` with a non-zero exit.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,17 +152,27 @@ macro_rules! cli_error {
 }
 pub(crate) use cli_error;
 
-/// The built-in model of a name, or an error listing the known ones.
-pub fn find_model(name: &str) -> Result<&'static ModelEntry, CliError> {
-    onsager_models::find(name).ok_or_else(|| {
-        let known: Vec<&str> = onsager_models::builtin().iter().map(|e| e.name).collect();
-        cli_error!(
-            "unknown model `{name}`; the built-in models are: {}",
-            if known.is_empty() {
-                "(none)".to_string()
-            } else {
-                known.join(", ")
-            }
-        )
-    })
+/// The model of a name in `models`, or an error listing the known ones; without a
+/// name, the registry's first model.
+pub fn find_model<'a>(
+    models: &'a [ModelEntry],
+    name: Option<&str>,
+) -> Result<&'a ModelEntry, CliError> {
+    let known = || {
+        let names: Vec<&str> = models.iter().map(|e| e.name).collect();
+        if names.is_empty() {
+            "(none)".to_string()
+        } else {
+            names.join(", ")
+        }
+    };
+    match name {
+        None => models
+            .first()
+            .ok_or_else(|| cli_error!("the registry has no models")),
+        Some(name) => models
+            .iter()
+            .find(|e| e.name == name)
+            .ok_or_else(|| cli_error!("unknown model `{name}`; the models are: {}", known())),
+    }
 }

@@ -1,24 +1,17 @@
-//! `onsager models`: the built-in models, one a line, with the dimensions they
+//! `onsager models`: the registry's models, one a line, with the dimensions they
 //! are generated for and their description.
 
 use std::fmt::Write;
 
 use super::CliError;
+use crate::runtime::registry::ModelEntry;
 
 /// The listing.
-pub fn run() -> Result<String, CliError> {
-    let entries = onsager_models::builtin();
+pub fn run(entries: &[ModelEntry]) -> Result<String, CliError> {
     let width = entries.iter().map(|e| e.name.len()).max().unwrap_or(0);
     let mut out = String::new();
     for e in entries {
-        let mut dims = Vec::new();
-        if e.new_1d.is_some() {
-            dims.push("1D");
-        }
-        dims.push("2D");
-        if e.new_3d.is_some() {
-            dims.push("3D");
-        }
+        let dims: Vec<String> = e.dimensions().iter().map(|d| format!("{d}D")).collect();
         writeln!(
             out,
             "{:width$}  {:8}  {}",

@@ -6,26 +6,25 @@
 //! prints the wall time per step and its split, the multigrid iterations by finest
 //! level and the wall time projected to t/t_c = 100.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use onsager_runtime::driver::{self, Coupling, Dim, Progress, RunConfig, RunStats, Shape};
+use onsager_runtime::driver::{Progress, RunConfig, RunStats, Shape};
 use onsager_runtime::interface::{interfaces_report, InterfaceOptions};
-use onsager_runtime::Model;
 use std::fmt::Write;
 
 use super::{cli_error, find_model, CliError};
+use crate::runtime::registry::ModelEntry;
 
-/// The embedded default run of the reference model (spec §6, with flow).
-pub const DISSOLUTIVE_WETTING_DEFAULT: &str = include_str!("dissolutive_wetting_flow.toml");
+pub use super::DISSOLUTIVE_WETTING_DEFAULT;
 
 /// Arguments of `onsager run`.
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Built-in model name (see `onsager models`).
-    #[arg(default_value = "dissolutive-wetting")]
-    pub model: String,
+    /// Model name (see `onsager models`); default: the registry's first
+    /// (`dissolutive-wetting` for the built-in one).
+    pub model: Option<String>,
     /// Run configuration (TOML); default: the model's embedded configuration.
     #[arg(long)]
     pub config: Option<PathBuf>,
@@ -48,26 +47,20 @@ pub struct RunArgs {
     pub stats: bool,
 }
 
-/// The embedded default configuration of a model, if it has one.
-pub fn default_config(model: &str) -> Option<&'static str> {
-    match model {
-        "dissolutive-wetting" => Some(DISSOLUTIVE_WETTING_DEFAULT),
-        _ => None,
-    }
-}
-
 /// Run the model and report what was written.
-pub fn run(args: &RunArgs) -> Result<String, CliError> {
-    let entry = find_model(&args.model)?;
+pub fn run(models: &[ModelEntry], args: &RunArgs) -> Result<String, CliError> {
+    let entry = find_model(models, args.model.as_deref())?;
     if args.print_default_config {
-        return default_config(entry.name)
+        return entry
+            .default_config
             .map(str::to_string)
             .ok_or_else(|| cli_error!("model `{}` has no embedded configuration", entry.name));
     }
     let text = match &args.config {
         Some(path) => std::fs::read_to_string(path)
             .map_err(|e| cli_error!("cannot read {}: {e}", path.display()))?,
-        None => default_config(entry.name)
+        None => entry
+            .default_config
             .ok_or_else(|| {
                 cli_error!(
                     "model `{}` has no embedded configuration; give one with --config FILE.toml",
@@ -82,31 +75,17 @@ pub fn run(args: &RunArgs) -> Result<String, CliError> {
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "the embedded default configuration".to_string());
     let config = RunConfig::from_toml_str(&text).map_err(|e| cli_error!("{source}: {e}"))?;
-    let dim = config.domain.hi.len();
-    let resume = args.resume.as_deref();
     let bar = progress_bar(args.quiet);
-    let t_end = config.time.t_end;
-    let report = |bar| reporter(bar, t_end);
-    // The dimension picks the model's form; the configuration (a `[flow]` section or
-    // not) picks the stepper inside `driver::run`.
-    let summary = match dim {
-        1 => {
-            let new = entry
-                .new_1d
-                .ok_or_else(|| cli_error!("model `{}` has no 1D form", entry.name))?;
-            drive(new(), &config, &args.out, resume, report(&bar))
-        }
-        2 => drive((entry.new_2d)(), &config, &args.out, resume, report(&bar)),
-        3 => {
-            let new = entry
-                .new_3d
-                .ok_or_else(|| cli_error!("model `{}` has no 3D form", entry.name))?;
-            drive(new(), &config, &args.out, resume, report(&bar))
-        }
-        n => Err(cli_error!(
-            "{source}: domain.hi has {n} entries; a run is 1D, 2D or 3D"
-        )),
-    };
+    // The dimension picks the model's form, the configuration (a `[flow]` section or
+    // not) the stepper: `onsager::run_entry`, as for any model.
+    let summary = crate::run::run_entry(
+        entry,
+        &config,
+        &args.out,
+        args.resume.as_deref(),
+        reporter(&bar, config.time.t_end),
+    )
+    .map_err(|e| cli_error!("{e}"));
     bar.finish_and_clear();
     let summary = summary?;
     let mut out = format!(
@@ -130,10 +109,7 @@ pub fn run(args: &RunArgs) -> Result<String, CliError> {
 /// `t_c = μ_L R0 / σ_LV` of the reference model's configured run, with `σ_LV` from
 /// the 1D equilibrium profile (`onsager interfaces`) and `R0` the radius of the last
 /// sphere of the initial conditions (the drop); why not, if it cannot be computed.
-pub fn capillary_time(
-    entry: &onsager_models::ModelEntry,
-    config: &RunConfig,
-) -> Result<(f64, f64, f64), String> {
+pub fn capillary_time(entry: &ModelEntry, config: &RunConfig) -> Result<(f64, f64, f64), String> {
     let new_1d = entry.new_1d.ok_or_else(|| {
         format!(
             "model `{}` has no 1D form for the interface tool",
@@ -147,7 +123,7 @@ pub fn capillary_time(
         .rev()
         .find_map(|s| match s {
             Shape::Sphere { radius, .. } => Some(*radius),
-            Shape::Background { .. } | Shape::HalfSpace { .. } => None,
+            Shape::Background { .. } | Shape::Noise { .. } | Shape::HalfSpace { .. } => None,
         })
         .ok_or("the initial conditions have no sphere (the drop of radius R0)")?;
     let mut model = new_1d();
@@ -260,19 +236,6 @@ pub fn stats_report(
         }
     }
     w
-}
-
-fn drive<const D: usize>(
-    model: Box<dyn Model<D>>,
-    config: &RunConfig,
-    out: &Path,
-    resume: Option<&Path>,
-    progress: impl FnMut(&Progress),
-) -> Result<driver::RunSummary, CliError>
-where
-    Dim<D>: Coupling<D>,
-{
-    driver::run(model, config, out, resume, progress).map_err(|e| cli_error!("{e}"))
 }
 
 /// The progress callback: the bar counts in parts per million of `t_end` so the ETA

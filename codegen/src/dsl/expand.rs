@@ -109,6 +109,8 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
         )?);
     }
 
+    let entry = registry_entry(ty, &dims);
+
     Ok(quote! {
         #[doc = #doc]
         #[derive(::core::clone::Clone, ::core::fmt::Debug, ::core::default::Default, ::core::cmp::PartialEq)]
@@ -154,7 +156,44 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
         #impls
 
         #reference
+
+        #entry
     })
+}
+
+/// `impl Registered`: the model's registry entry, a constructor for each dimension
+/// it lowered in (`None` for the others) and its harness.
+fn registry_entry(ty: &syn::Ident, dims: &[(Lowered, Bundle, Compiled)]) -> TokenStream {
+    let new = |d: usize| {
+        quote!(|| -> ::std::boxed::Box<dyn ::onsager::__private::Model<#d>> {
+            ::std::boxed::Box::new(<#ty as ::core::default::Default>::default())
+        })
+    };
+    let lowered = |d: usize| dims.iter().any(|(l, _, _)| l.spec.dim == d);
+    let optional = |d: usize| match lowered(d) {
+        true => {
+            let f = new(d);
+            quote!(::core::option::Option::Some(#f))
+        }
+        false => quote!(::core::option::Option::None),
+    };
+    let (new_1d, new_2d, new_3d) = (optional(1), new(2), optional(3));
+    let name = ty.to_string();
+    quote! {
+        #[automatically_derived]
+        impl ::onsager::__private::Registered for #ty {
+            const ENTRY: ::onsager::__private::ModelEntry = ::onsager::__private::ModelEntry {
+                name: #name,
+                new_1d: #new_1d,
+                new_2d: #new_2d,
+                new_3d: #new_3d,
+                verify: |states, seed, fault| {
+                    <#ty as ::core::default::Default>::default().verify_with_fault(states, seed, fault)
+                },
+                default_config: ::core::option::Option::None,
+            };
+        }
+    }
 }
 
 /// Straight-line evaluation of derived expressions with the interpreter's f64

@@ -232,6 +232,7 @@ fn initial_simulation<const D: usize, M: Model<D>>(
     let mut sim = Simulation::with_initial(model, base, config.regrid_policy(), |x, out| {
         config.initial_value(info, &x, out)
     })?;
+    config.correct_noise_means(info, &mut sim);
     sim.options = config.step_options();
     Ok(sim)
 }

@@ -230,6 +230,13 @@ impl RunConfig {
             }
             match s {
                 Shape::Background { .. } => {}
+                Shape::Noise { amplitude, .. } => {
+                    if !(amplitude.is_finite() && *amplitude >= 0.0) {
+                        e.push(format!(
+                            "initial.shapes[{i}]: noise amplitude {amplitude} must be finite and ≥ 0"
+                        ));
+                    }
+                }
                 Shape::HalfSpace {
                     axis,
                     below,
@@ -274,10 +281,10 @@ impl RunConfig {
             let covered = ic
                 .shapes
                 .iter()
-                .any(|s| matches!(s, Shape::Background { values } if values.contains_key(*f)));
+                .any(|s| matches!(s, Shape::Background { values } | Shape::Noise { values, .. } if values.contains_key(*f)));
             if !covered {
                 e.push(format!(
-                    "initial: field `{f}` has no value in a `background` shape"
+                    "initial: field `{f}` has no value in a `background` or `noise` shape"
                 ));
             }
         }

@@ -1,0 +1,87 @@
+//! Running any `model!` type from a run configuration: the dimension of
+//! `domain.hi` picks the model's generated form, a `[flow]` section couples it to
+//! incompressible flow (2D), and [`runtime::driver::run`](crate::runtime::driver::run)
+//! drives it. `onsager run` goes through [`run_entry`] too.
+
+use std::path::Path;
+
+use crate::runtime::driver::{self, Progress, RunConfig, RunError, RunSummary};
+use crate::runtime::registry::{ModelEntry, Registered};
+
+/// Run the `model!` type `M` (default parameters, then the configuration's
+/// `[params]`) as `config` says, writing frames, the CSV series and the checkpoint
+/// into `out_dir`.
+///
+/// ```no_run
+/// # onsager::model! { /// A double well.
+/// #   pub struct MyModel; phase phi; energy bulk = phi.powi(2) * (1 - phi).powi(2);
+/// #   energy gradient = norm_sq(grad(phi)) / 2; evolve phi = allen_cahn(1); }
+/// let config = onsager::load_config("run.toml")?;
+/// onsager::run::<MyModel>(&config, "out")?;
+/// # Ok::<(), onsager::runtime::driver::RunError>(())
+/// ```
+pub fn run<M: Registered>(
+    config: &RunConfig,
+    out_dir: impl AsRef<Path>,
+) -> Result<RunSummary, RunError> {
+    run_entry(&M::ENTRY, config, out_dir.as_ref(), None, |_| {})
+}
+
+/// [`run`] from a TOML file.
+pub fn run_toml<M: Registered>(
+    config: impl AsRef<Path>,
+    out_dir: impl AsRef<Path>,
+) -> Result<RunSummary, RunError> {
+    run::<M>(&load_config(config)?, out_dir)
+}
+
+/// A run configuration read from a TOML file; an error names the file.
+pub fn load_config(path: impl AsRef<Path>) -> Result<RunConfig, RunError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| RunError::Io(format!("cannot read {}: {e}", path.display())))?;
+    RunConfig::from_toml_str(&text).map_err(|e| {
+        RunError::Config(driver::ConfigError(
+            e.0.into_iter()
+                .map(|m| format!("{}: {m}", path.display()))
+                .collect(),
+        ))
+    })
+}
+
+/// The model of a registry entry run as `config` says (see [`run`]), resumed from
+/// the checkpoint `resume` if given, `progress` called after every step.
+pub fn run_entry(
+    entry: &ModelEntry,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+) -> Result<RunSummary, RunError> {
+    let no_form = |dim: usize| {
+        RunError::Config(driver::ConfigError(vec![format!(
+            "domain: model `{}` has no {dim}D form (the macro lowers it in {})",
+            entry.name,
+            entry
+                .dimensions()
+                .iter()
+                .map(|d| format!("{d}D"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )]))
+    };
+    match config.domain.hi.len() {
+        1 => {
+            let new = entry.new_1d.ok_or_else(|| no_form(1))?;
+            driver::run(new(), config, out_dir, resume, progress)
+        }
+        2 => driver::run((entry.new_2d)(), config, out_dir, resume, progress),
+        3 => {
+            let new = entry.new_3d.ok_or_else(|| no_form(3))?;
+            driver::run(new(), config, out_dir, resume, progress)
+        }
+        n => Err(RunError::Config(driver::ConfigError(vec![format!(
+            "domain.hi has {n} entries; a run is 1D, 2D or 3D"
+        )]))),
+    }
+}

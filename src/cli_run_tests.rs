@@ -6,7 +6,9 @@
 //! advection), its restart bit for bit, the same bytes on 1 and 2 threads, every
 //! bad `[flow]` value refused, checkpoints with and without flow kept apart (a
 //! version-2 file still resuming a run without flow), and the shipped
-//! configurations parsing and validating.
+//! configurations parsing and validating; `onsager interfaces` on every built-in
+//! model (σ of Allen–Cahn against its closed form, the estimates a role map allows,
+//! a clear error where the tool does not apply).
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -886,4 +888,83 @@ values = { c = 1.0 }
         "Σ c V: {first} → {last}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn err_stderr(args: &[&str]) -> String {
+    let o = onsager(args);
+    assert!(!o.status.success(), "{args:?} succeeded");
+    String::from_utf8(o.stderr).expect("utf-8")
+}
+
+#[test]
+fn interfaces_runs_on_every_model_it_applies_to() {
+    // Allen–Cahn, f = W φ²(1 − φ)² + κ/2 |∇φ|²: the 1D profile's σ = √(2κW)/6, with
+    // W = κ = 1 by default; no role is mapped, so every estimate is left out, named.
+    let r: serde_json::Value =
+        serde_json::from_str(&ok_stdout(&["interfaces", "allen-cahn", "--json"])).unwrap();
+    let sigma = r["sigma"]["0phi"].as_f64().unwrap();
+    let exact = 2f64.sqrt() / 6.0;
+    assert!(
+        (sigma - exact).abs() <= 1e-6 * exact,
+        "σ {sigma} vs {exact}"
+    );
+    assert!(r["t_c"].is_null() && r["t_d"].is_null());
+    let why = r["not_estimated"]["sigma_estimate 0phi"].as_str().unwrap();
+    assert!(why.contains("--param-map W.0phi=NAME"), "{why}");
+    // The role map from the command line: with W and ε² mapped and V_m = 1 in a
+    // parameter, σ_estimate = (1/4)√(W (ε₀² + ε_φ²)/V_m) = (1/4)√(1·2/1).
+    let r: serde_json::Value = serde_json::from_str(&ok_stdout(&[
+        "interfaces",
+        "allen-cahn",
+        "--json",
+        "--param-map",
+        "W.0phi=W",
+        "--param-map",
+        "eps2.0=kappa",
+        "--param-map",
+        "eps2.phi=kappa",
+        "--param-map",
+        "V_m=M",
+    ]))
+    .unwrap();
+    let est = r["sigma_estimate"]["0phi"].as_f64().unwrap();
+    assert!((est - 0.25 * 2f64.sqrt()).abs() < 1e-15, "{est}");
+    // WBM (a phase field and a species): the two-phase equilibrium and σ.
+    let text = ok_stdout(&["interfaces", "wbm"]);
+    assert!(
+        text.contains("phase 0: c = ") && text.contains("σ_0phi = "),
+        "{text}"
+    );
+    assert!(
+        text.contains("not estimated: t_c: the role `mu_L`"),
+        "{text}"
+    );
+    // The reference model declares its roles: nothing is left out.
+    let r = interfaces_json();
+    assert_eq!(r["not_estimated"], serde_json::json!({}));
+}
+
+#[test]
+fn interfaces_refuses_what_it_cannot_do_with_a_reason() {
+    for (model, why) in [
+        ("cahn-hilliard", "species field `c` has gradient energy"),
+        ("binary-fluid", "species field `c` has gradient energy"),
+        ("anisotropic", "has no 1D form"),
+    ] {
+        let e = err_stderr(&["interfaces", model]);
+        assert!(e.contains(why), "{model}: {e}");
+    }
+    let e = err_stderr(&["interfaces", "allen-cahn", "--param-map", "Vm=M"]);
+    assert!(
+        e.contains("unknown role `Vm`") && e.contains("V_m, R, T"),
+        "{e}"
+    );
+    let e = err_stderr(&["interfaces", "allen-cahn", "--param-map", "V_m"]);
+    assert!(e.contains("not of the form ROLE=NAME"), "{e}");
+    // A role mapped to a parameter the model lacks is named in the report.
+    let text = ok_stdout(&["interfaces", "allen-cahn", "--param-map", "mu_L=eta"]);
+    assert!(
+        text.contains("the model has no parameter `eta` (role `mu_L`"),
+        "{text}"
+    );
 }

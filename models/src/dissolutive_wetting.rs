@@ -142,3 +142,28 @@ onsager_dsl::model! {
         eta_V + 0.5 * (eta_S - eta_V) * (1 + tanh(2 * PI * (phi_S - 0.8) / 0.6))
     };
 }
+
+/// The roles of the reference model's parameters and phases in the interface
+/// tool's §7 estimates (`onsager interfaces`, the wetting diagnostics of
+/// `onsager analyze`): the three phases, `R`, `T`, `M_phi`, `μ_L`, `eps_i²`, the
+/// pair barriers `W_ij` and one species mobility per phase (all of a phase are
+/// equal, spec §5); `V_m` the macro declares from the `onsager(…, V_m)` law.
+pub const INTERFACE_ROLES: &[(&str, &str)] = &[
+    ("V_m", "V_m"),
+    ("liquid", "L"),
+    ("solid", "S"),
+    ("vapor", "V"),
+    ("R", "R"),
+    ("T", "T"),
+    ("M_phi", "M_phiL"),
+    ("mu_L", "eta_L"),
+    ("eps2.L", "eps_L2"),
+    ("eps2.S", "eps_S2"),
+    ("eps2.V", "eps_V2"),
+    ("W.LS", "W_LS"),
+    ("W.LV", "W_LV"),
+    ("W.SV", "W_SV"),
+    ("M_x.L", "M_A_L"),
+    ("M_x.S", "M_A_S"),
+    ("M_x.V", "M_A_V"),
+];

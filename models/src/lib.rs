@@ -36,7 +36,9 @@ pub fn find(name: &str) -> Option<&'static ModelEntry> {
 // The dimensions and harness of each entry are those the macro generated (the
 // anisotropy needs the angle of (∂_x φ, ∂_y φ): no 1D form).
 static BUILTIN: [ModelEntry; 6] = [
-    DissolutiveWetting::ENTRY.named("dissolutive-wetting"),
+    DissolutiveWetting::ENTRY
+        .named("dissolutive-wetting")
+        .with_roles(dissolutive_wetting::INTERFACE_ROLES),
     CahnHilliard::ENTRY.named("cahn-hilliard"),
     AllenCahn::ENTRY.named("allen-cahn"),
     Wbm::ENTRY.named("wbm"),
@@ -72,6 +74,21 @@ mod tests {
             ]
         );
         assert!(find("no-such-model").is_none());
+        // The macro declares V_m of a substitutional `onsager(…, V_m)` law, the one
+        // built-in model with such a law.
+        assert_eq!(DissolutiveWetting::ENTRY.roles, &[("V_m", "V_m")]);
+        for e in [
+            CahnHilliard::ENTRY,
+            AllenCahn::ENTRY,
+            Wbm::ENTRY,
+            BinaryFluid::ENTRY,
+        ] {
+            assert!(e.roles.is_empty(), "{}", e.name);
+        }
+        assert_eq!(
+            find("dissolutive-wetting").unwrap().roles,
+            dissolutive_wetting::INTERFACE_ROLES
+        );
     }
 
     #[test]

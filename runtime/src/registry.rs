@@ -27,6 +27,12 @@ pub struct ModelEntry {
     pub verify: Verifier,
     /// The run configuration (TOML) `onsager run NAME` uses without `--config`.
     pub default_config: Option<&'static str>,
+    /// The roles of parameters and phases in the interface tool's estimates,
+    /// `(role, name)` (`crate::interface::estimates::ROLES`: `V_m`, `liquid`,
+    /// `eps2.L`, …). The macro declares `V_m`, the rate factor of a substitutional
+    /// `onsager(…, V_m)` law when it is a parameter; the command line's
+    /// `--param-map ROLE=NAME` overrides.
+    pub roles: &'static [(&'static str, &'static str)],
 }
 
 impl ModelEntry {
@@ -41,6 +47,11 @@ impl ModelEntry {
             default_config: Some(toml),
             ..self
         }
+    }
+
+    /// The same entry with these roles (replacing the declared ones).
+    pub const fn with_roles(self, roles: &'static [(&'static str, &'static str)]) -> Self {
+        Self { roles, ..self }
     }
 
     /// The model's one-line description (its doc comment in the DSL).

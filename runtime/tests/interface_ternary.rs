@@ -645,7 +645,9 @@ fn report_has_the_estimates_angles_and_time_scales() {
     assert!((rep.diffusivity["L"] - 2.67e-13 * 8.31 * 450.0).abs() < 1e-22);
     assert!((rep.diffusivity["S"] - 1e-3 * rep.diffusivity["L"]).abs() < 1e-24);
     let r0 = opts.drop_radius;
-    assert!((rep.t_d - r0 * r0 / rep.diffusivity["L"]).abs() <= 1e-14 * rep.t_d);
+    let t_d = rep.t_d.unwrap();
+    assert!((t_d - r0 * r0 / rep.diffusivity["L"]).abs() <= 1e-14 * t_d);
+    assert!(rep.not_estimated.is_empty(), "{:?}", rep.not_estimated);
     if let Some(lv) = rep.sigma.get("LV") {
         let tc = rep.t_c.unwrap();
         assert!((tc - e("eta_L") * r0 / lv).abs() <= 1e-14 * tc);
@@ -688,12 +690,28 @@ fn report_has_the_estimates_angles_and_time_scales() {
 }
 
 #[test]
-fn missing_parameter_is_named() {
+fn a_missing_parameter_leaves_out_its_estimates_with_the_reason() {
     let m = reference();
     let mut opts = InterfaceOptions::default();
     opts.params.molar_volume = "Vm".into();
-    match interfaces_report(&m, &opts) {
-        Err(InterfaceError::MissingParameter { name, .. }) => assert_eq!(name, "Vm"),
-        other => panic!("expected a missing-parameter error, got {other:?}"),
-    }
+    let rep = interfaces_report(&m, &opts).unwrap();
+    // σ from the profiles needs no parameter; the V_m estimates are left out, named.
+    assert_eq!(rep.sigma.len(), 3, "{:?}", rep.sigma_failure);
+    assert!(rep.sigma_estimate.is_empty() && rep.k_coeff.is_empty());
+    let why = &rep.not_estimated["sigma_estimate LV"];
+    assert!(
+        why.contains("no parameter `Vm`") && why.contains("V_m"),
+        "{why}"
+    );
+    assert!(rep.peclet.pe_phi.is_none());
+    assert!(rep.not_estimated["peclet pe_phi"].contains("Vm"));
+    // What needs no V_m is still there.
+    assert!(rep.t_c.is_some() && rep.t_d.is_some() && rep.diffusivity.len() == 3);
+    // Unmapped: every estimate out, each reason naming its role and the flag.
+    opts.params = onsager_runtime::interface::ParameterMap::unmapped();
+    let rep = interfaces_report(&m, &opts).unwrap();
+    assert_eq!(rep.sigma.len(), 3);
+    assert!(rep.t_c.is_none() && rep.t_d.is_none() && rep.diffusivity.is_empty());
+    assert!(rep.not_estimated["diffusivity L"].contains("--param-map M_x.L=NAME"));
+    assert!(rep.angles.reason["young"].contains("--param-map liquid=PHASE"));
 }

@@ -14,7 +14,6 @@ use onsager_runtime::analysis::vtu_read::read_vtu;
 use onsager_runtime::analysis::{
     AnalysisError, FrameDiagnostics, FrameRates, WettingProbeSpec, WettingScales, WettingTracker,
 };
-use onsager_runtime::interface::ParameterMap;
 use onsager_runtime::mesh::Geometry;
 use onsager_runtime::Model;
 use serde_json::{json, Value};
@@ -136,7 +135,8 @@ pub fn run(models: &[ModelEntry], args: &AnalyzeArgs) -> Result<String, CliError
         delta: args.delta,
         ..WettingProbeSpec::default()
     };
-    let mut scales = WettingScales::estimate(&|n| model.param(n), &ParameterMap::default(), &spec)
+    let roles = super::interfaces::parameter_map(entry, &[])?;
+    let mut scales = WettingScales::estimate(&|n| model.param(n), &roles, &spec)
         .map_err(|e| cli_error!("model `{}`: {e}", entry.name))?;
     if let Some(s) = args.sigma_lv {
         scales.sigma_lv = s;

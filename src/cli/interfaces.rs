@@ -1,11 +1,17 @@
 //! `onsager interfaces <model>`: the all-phase common-tangent equilibrium, σ of
 //! every pair of phases from relaxed 1D equilibrium profiles (eq. 25) with its
-//! convergence study, and the estimates, angles and time scales of spec §7.
+//! convergence study, and the estimates, angles and time scales of spec §7 that
+//! the parameter roles allow. The roles (`V_m`, `liquid`, `eps2.L`, …) come from the
+//! model's registry entry (the macro declares `V_m` of a substitutional law; a
+//! registration adds the others) and `--param-map ROLE=NAME`, which overrides; an
+//! estimate whose roles are not mapped is listed as not estimated, with the reason.
 
 use std::fmt::Write;
 
 use clap::Args;
-use onsager_runtime::interface::{interfaces_report, InterfaceOptions, InterfaceReport};
+use onsager_runtime::interface::{
+    interfaces_report, InterfaceOptions, InterfaceReport, ParameterMap,
+};
 
 use super::eval::parse_assignment;
 use super::{cli_error, find_model, CliError};
@@ -14,11 +20,16 @@ use crate::runtime::registry::ModelEntry;
 /// Arguments of `onsager interfaces`.
 #[derive(Args, Debug)]
 pub struct InterfacesArgs {
-    /// Model name (see `onsager models`); it needs a 1D form.
+    /// Model name (see `onsager models`); it needs a 1D form and a phase field.
     pub model: String,
     /// Override a model parameter (repeatable): `--param NAME=VALUE`.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
+    /// The parameter (or, for `liquid`, `solid`, `vapor`, the phase) playing a role
+    /// in the estimates (repeatable): `--param-map ROLE=NAME`; roles `V_m`, `R`, `T`,
+    /// `M_phi`, `mu_L`, `liquid`, `solid`, `vapor`, `eps2.P`, `W.PQ`, `M_x.P`.
+    #[arg(long = "param-map", value_name = "ROLE=NAME")]
+    pub param_map: Vec<String>,
     /// Initial drop radius R0 for t_c, t_d and the Péclet numbers, m.
     #[arg(long, default_value_t = 10e-9)]
     pub drop_radius: f64,
@@ -42,6 +53,7 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
     }
     let opts = InterfaceOptions {
         drop_radius: args.drop_radius,
+        params: parameter_map(entry, &args.param_map)?,
         ..InterfaceOptions::default()
     };
     let report = interfaces_report(model.as_ref(), &opts).map_err(|e| cli_error!("{e}"))?;
@@ -60,8 +72,10 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
         writeln!(w, "phase {phase}: {}", comp.join(", ")).unwrap();
     }
     for (pair, s) in &report.sigma {
-        let est = report.sigma_estimate.get(pair).copied().unwrap_or(f64::NAN);
-        writeln!(w, "σ_{pair} = {s:.6e} J/m² (estimate {est:.6e})").unwrap();
+        match report.sigma_estimate.get(pair) {
+            Some(est) => writeln!(w, "σ_{pair} = {s:.6e} J/m² (estimate {est:.6e})").unwrap(),
+            None => writeln!(w, "σ_{pair} = {s:.6e} J/m²").unwrap(),
+        }
     }
     for (pair, why) in &report.sigma_failure {
         writeln!(w, "σ_{pair}: {why}").unwrap();
@@ -89,8 +103,29 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
     if let Some(tc) = report.t_c {
         writeln!(w, "t_c = {tc:.6e} s").unwrap();
     }
-    writeln!(w, "t_d = {:.6e} s", report.t_d).unwrap();
+    if let Some(td) = report.t_d {
+        writeln!(w, "t_d = {td:.6e} s").unwrap();
+    }
+    for (what, why) in &report.not_estimated {
+        writeln!(w, "not estimated: {what}: {why}").unwrap();
+    }
     Ok(out)
+}
+
+/// The roles of `entry`, then each `ROLE=NAME` of `flags` over them.
+pub fn parameter_map(entry: &ModelEntry, flags: &[String]) -> Result<ParameterMap, CliError> {
+    let mut map = ParameterMap::from_roles(entry.roles.iter().copied())
+        .map_err(|e| cli_error!("model `{}`: its declared roles: {e}", entry.name))?;
+    for flag in flags {
+        let (role, name) = flag
+            .split_once('=')
+            .map(|(r, n)| (r.trim(), n.trim()))
+            .filter(|(r, n)| !r.is_empty() && !n.is_empty())
+            .ok_or_else(|| cli_error!("--param-map `{flag}` is not of the form ROLE=NAME"))?;
+        map.set(role, name)
+            .map_err(|e| cli_error!("--param-map {flag}: {e}"))?;
+    }
+    Ok(map)
 }
 
 /// The first non-finite number of the report (serde_json would print it as
@@ -107,7 +142,7 @@ fn first_non_finite(r: &InterfaceReport) -> Option<String> {
     let scalars = [
         ("grand potential", Some(r.grand_potential)),
         ("t_c", r.t_c),
-        ("t_d", Some(r.t_d)),
+        ("t_d", r.t_d),
     ];
     r.equilibrium
         .iter()

@@ -132,6 +132,7 @@ pub fn capillary_time(entry: &ModelEntry, config: &RunConfig) -> Result<(f64, f6
         .map_err(|e| e.0.join("; "))?;
     let options = InterfaceOptions {
         drop_radius: radius,
+        params: super::interfaces::parameter_map(entry, &[]).map_err(|e| e.0)?,
         ..InterfaceOptions::default()
     };
     let report = interfaces_report(model.as_ref(), &options).map_err(|e| e.to_string())?;

@@ -109,7 +109,7 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
         )?);
     }
 
-    let entry = registry_entry(ty, &dims);
+    let entry = registry_entry(ty, spec, &dims);
 
     Ok(quote! {
         #[doc = #doc]
@@ -162,8 +162,28 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
 }
 
 /// `impl Registered`: the model's registry entry, a constructor for each dimension
-/// it lowered in (`None` for the others) and its harness.
-fn registry_entry(ty: &syn::Ident, dims: &[(Lowered, Bundle, Compiled)]) -> TokenStream {
+/// it lowered in (`None` for the others), its harness, and the role `V_m` of the
+/// rate factor of a substitutional law when that is a parameter.
+fn registry_entry(
+    ty: &syn::Ident,
+    spec: &ModelSpec,
+    dims: &[(Lowered, Bundle, Compiled)],
+) -> TokenStream {
+    let molar_volume = spec.evolution.iter().find_map(|e| match e {
+        Evolution::Conserved {
+            mobility: crate::model::Mobility::Substitutional { .. },
+            scale,
+            ..
+        } => {
+            if let Node::Param(n) = scale.node() {
+                Some(n.to_string())
+            } else {
+                None
+            }
+        }
+        Evolution::Conserved { .. } | Evolution::AllenCahn { .. } => None,
+    });
+    let roles = molar_volume.map(|n| quote!(("V_m", #n)));
     let new = |d: usize| {
         quote!(|| -> ::std::boxed::Box<dyn ::onsager::__private::Model<#d>> {
             ::std::boxed::Box::new(<#ty as ::core::default::Default>::default())
@@ -191,6 +211,7 @@ fn registry_entry(ty: &syn::Ident, dims: &[(Lowered, Bundle, Compiled)]) -> Toke
                     <#ty as ::core::default::Default>::default().verify_with_fault(states, seed, fault)
                 },
                 default_config: ::core::option::Option::None,
+                roles: &[#roles],
             };
         }
     }

@@ -12,7 +12,11 @@
 //! An angle whose cosine falls outside [−1, 1] is reported as absent with the
 //! reason (complete wetting or a split interface), never clamped. The model's
 //! parameters are read through `Model::param` by the names of a
-//! [`ParameterMap`] that the caller fills, so the tool stays generic.
+//! [`ParameterMap`] that the caller fills (from the model's declared roles and the
+//! command line, [`ParameterMap::from_roles`]), so the tool stays generic: the
+//! equilibrium and the σ of the profiles need no parameter, and an estimate whose
+//! parameters or phases are not mapped is left out with the reason
+//! ([`InterfaceReport::not_estimated`]).
 
 use std::collections::BTreeMap;
 
@@ -21,7 +25,8 @@ use super::profile::{sigma_study, ProfileOptions, SigmaStudy};
 use super::InterfaceError;
 use crate::model::Model;
 
-/// Which model parameter plays which role in the estimates.
+/// Which model parameter plays which role in the estimates; an empty name is a
+/// role not mapped.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParameterMap {
     /// Name of the spreading liquid phase.
@@ -48,8 +53,93 @@ pub struct ParameterMap {
     pub liquid_viscosity: String,
 }
 
+/// The roles [`ParameterMap::from_roles`] takes, with what each is.
+pub const ROLES: [(&str, &str); 11] = [
+    ("liquid", "the liquid phase's name"),
+    ("solid", "the solid phase's name"),
+    ("vapor", "the vapor phase's name"),
+    ("V_m", "molar volume V_m (m³/mol)"),
+    ("R", "gas constant R (J/(mol K))"),
+    ("T", "temperature T (K)"),
+    ("M_phi", "phase-field mobility M_phi (m³/(J s))"),
+    ("mu_L", "liquid viscosity μ_L (Pa s)"),
+    ("eps2.P", "eps² of phase P (J/m)"),
+    (
+        "W.PQ",
+        "barrier height W of the pair PQ, alphabetical (J/mol)",
+    ),
+    ("M_x.P", "species mobility M_x of phase P (mol m²/(J s))"),
+];
+
+impl ParameterMap {
+    /// No role mapped.
+    pub fn unmapped() -> Self {
+        ParameterMap {
+            liquid: String::new(),
+            solid: String::new(),
+            vapor: String::new(),
+            molar_volume: String::new(),
+            gas_constant: String::new(),
+            temperature: String::new(),
+            gradient_coefficients: Vec::new(),
+            barriers: Vec::new(),
+            species_mobilities: Vec::new(),
+            phase_mobility: String::new(),
+            liquid_viscosity: String::new(),
+        }
+    }
+
+    /// Set one role ([`ROLES`]: `V_m`, `liquid`, `eps2.L`, `W.LV`, `M_x.S`, …) to a
+    /// parameter (or, for `liquid`, `solid`, `vapor`, a phase) name.
+    pub fn set(&mut self, role: &str, name: &str) -> Result<(), String> {
+        let keyed = |table: &mut Vec<(String, String)>, key: &str| {
+            table.retain(|(k, _)| k != key);
+            table.push((key.to_string(), name.to_string()));
+        };
+        let name_s = name.to_string();
+        match role.split_once('.') {
+            Some(("eps2", p)) if !p.is_empty() => keyed(&mut self.gradient_coefficients, p),
+            Some(("W", pair)) if !pair.is_empty() => keyed(&mut self.barriers, pair),
+            Some(("M_x", p)) if !p.is_empty() => keyed(&mut self.species_mobilities, p),
+            Some(_) => return Err(unknown_role(role)),
+            None => match role {
+                "liquid" => self.liquid = name_s,
+                "solid" => self.solid = name_s,
+                "vapor" => self.vapor = name_s,
+                "V_m" => self.molar_volume = name_s,
+                "R" => self.gas_constant = name_s,
+                "T" => self.temperature = name_s,
+                "M_phi" => self.phase_mobility = name_s,
+                "mu_L" => self.liquid_viscosity = name_s,
+                _ => return Err(unknown_role(role)),
+            },
+        }
+        Ok(())
+    }
+
+    /// The map of `roles` (`(role, name)`, later ones overriding), nothing else
+    /// mapped.
+    pub fn from_roles<'a>(
+        roles: impl IntoIterator<Item = (&'a str, &'a str)>,
+    ) -> Result<Self, String> {
+        let mut map = ParameterMap::unmapped();
+        for (role, name) in roles {
+            map.set(role, name)?;
+        }
+        Ok(map)
+    }
+}
+
+fn unknown_role(role: &str) -> String {
+    format!(
+        "unknown role `{role}`; the roles are {}",
+        ROLES.iter().map(|(r, _)| *r).collect::<Vec<_>>().join(", ")
+    )
+}
+
 impl Default for ParameterMap {
-    /// The names of the reference model (`models::dissolutive_wetting`).
+    /// The names of the reference model (`models::dissolutive_wetting`), which the
+    /// wetting diagnostics of its runs read.
     fn default() -> Self {
         let s = |v: &str| v.to_string();
         let pairs = |v: &[(&str, &str)]| v.iter().map(|(a, b)| (s(a), s(b))).collect();
@@ -155,8 +245,8 @@ impl Angle {
 /// Nominal Péclet numbers.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct PecletNumbers {
-    /// `Pe_phi = δ_LV / (μ_L M_phi R0)`.
-    pub pe_phi: f64,
+    /// `Pe_phi = δ_LV / (μ_L M_phi R0)`, null where an input is missing.
+    pub pe_phi: Option<f64>,
     /// `Pe_x = σ_LV R0 / (μ_L M_x^i R T)` per phase i.
     pub pe_x: BTreeMap<String, f64>,
 }
@@ -188,37 +278,42 @@ pub struct InterfaceReport {
     pub angles: Angles,
     /// Capillary time `μ_L R0 / σ_LV` (s), null without σ_LV.
     pub t_c: Option<f64>,
-    /// Diffusive time `R0² / D_L` (s).
-    pub t_d: f64,
+    /// Diffusive time `R0² / D_L` (s), null without D_L.
+    pub t_d: Option<f64>,
     /// The drop radius used (m).
     pub drop_radius: f64,
     /// Nominal Péclet numbers.
     pub peclet: PecletNumbers,
     /// Pair → σ convergence study.
     pub convergence: BTreeMap<String, SigmaStudy>,
+    /// Estimate → why it was left out (a role not mapped, a parameter the model
+    /// does not have, a phase it does not have).
+    pub not_estimated: BTreeMap<String, String>,
 }
 
-fn param(model: &dyn Model<1>, role: &str, name: &str) -> Result<f64, InterfaceError> {
+/// The value of the parameter playing `role` (mapped to `name`), or why not.
+fn param(model: &dyn Model<1>, role: &str, key: &str, name: &str) -> Result<f64, String> {
+    if name.is_empty() {
+        return Err(format!(
+            "the role `{key}` ({role}) is not mapped; declare it in the model's registry entry \
+             or give --param-map {key}=NAME"
+        ));
+    }
     model
         .param(name)
-        .ok_or_else(|| InterfaceError::MissingParameter {
-            role: role.to_string(),
-            name: name.to_string(),
-        })
+        .ok_or_else(|| format!("the model has no parameter `{name}` (role `{key}`, {role})"))
 }
 
-fn lookup<'a>(
-    table: &'a [(String, String)],
-    key: &str,
-    what: &str,
-) -> Result<&'a str, InterfaceError> {
+fn lookup<'a>(table: &'a [(String, String)], key: &str) -> &'a str {
     table
         .iter()
         .find(|(k, _)| k == key)
-        .map(|(_, v)| v.as_str())
-        .ok_or_else(|| {
-            InterfaceError::BadOption(format!("the parameter map has no {what} for `{key}`"))
-        })
+        .map_or("", |(_, v)| v.as_str())
+}
+
+/// Record that `what` was not estimated and why (the first reason stays).
+fn skip(not_estimated: &mut BTreeMap<String, String>, what: String, why: &str) {
+    not_estimated.entry(what).or_insert_with(|| why.to_string());
 }
 
 fn pair_name(a: &str, b: &str) -> String {
@@ -228,7 +323,8 @@ fn pair_name(a: &str, b: &str) -> String {
 }
 
 /// The equilibrium, the σ of every pair from converged 1D profiles, and the
-/// estimates, angles, time scales and Péclet numbers of spec §7.
+/// estimates, angles, time scales and Péclet numbers of spec §7 that the mapped
+/// parameters allow (the others in [`InterfaceReport::not_estimated`]).
 pub fn interfaces_report(
     model: &dyn Model<1>,
     opts: &InterfaceOptions,
@@ -240,27 +336,38 @@ pub fn interfaces_report(
             opts.drop_radius
         )));
     }
-    // Read every parameter first so a missing one fails before the long solves.
-    let v_m = param(model, "molar volume V_m", &pm.molar_volume)?;
-    let r_gas = param(model, "gas constant R", &pm.gas_constant)?;
-    let temp = param(model, "temperature T", &pm.temperature)?;
-    let m_phi = param(model, "phase-field mobility M_phi", &pm.phase_mobility)?;
-    let mu_l = param(model, "liquid viscosity μ_L", &pm.liquid_viscosity)?;
+    let v_m = param(model, "molar volume V_m", "V_m", &pm.molar_volume);
+    let r_gas = param(model, "gas constant R", "R", &pm.gas_constant);
+    let temp = param(model, "temperature T", "T", &pm.temperature);
+    let m_phi = param(
+        model,
+        "phase-field mobility M_phi",
+        "M_phi",
+        &pm.phase_mobility,
+    );
+    let mu_l = param(model, "liquid viscosity μ_L", "mu_L", &pm.liquid_viscosity);
     let eq = solve_equilibrium(model, &opts.equilibrium)?;
-    let mut eps2 = BTreeMap::new();
-    let mut mob = BTreeMap::new();
-    for phase in &eq.phases {
-        let n = lookup(&pm.gradient_coefficients, phase, "gradient coefficient")?;
-        eps2.insert(
-            phase.clone(),
-            param(model, &format!("eps² of phase {phase}"), n)?,
-        );
-        let n = lookup(&pm.species_mobilities, phase, "species mobility")?;
-        mob.insert(
-            phase.clone(),
-            param(model, &format!("species mobility of phase {phase}"), n)?,
-        );
-    }
+    let mut not_estimated: BTreeMap<String, String> = BTreeMap::new();
+    let eps2: BTreeMap<String, Result<f64, String>> = eq
+        .phases
+        .iter()
+        .map(|p| {
+            let key = format!("eps2.{p}");
+            let role = format!("eps² of phase {p}");
+            let v = param(model, &role, &key, lookup(&pm.gradient_coefficients, p));
+            (p.clone(), v)
+        })
+        .collect();
+    let mob: BTreeMap<String, Result<f64, String>> = eq
+        .phases
+        .iter()
+        .map(|p| {
+            let key = format!("M_x.{p}");
+            let role = format!("species mobility of phase {p}");
+            let v = param(model, &role, &key, lookup(&pm.species_mobilities, p));
+            (p.clone(), v)
+        })
+        .collect();
     let mut pairs = Vec::new();
     for i in 0..eq.phases.len() {
         for j in i + 1..eq.phases.len() {
@@ -277,19 +384,43 @@ pub fn interfaces_report(
         let w = param(
             model,
             &format!("barrier W of pair {name}"),
-            lookup(&pm.barriers, &name, "barrier")?,
-        )?;
-        let e = eps2[a] + eps2[b];
-        let sigma = 0.25 * (w * e / v_m).sqrt();
-        let delta = 2.0 * (v_m * e / w).sqrt();
-        sigma_estimate.insert(name.clone(), sigma);
-        delta_estimate.insert(name.clone(), delta);
-        k_coeff.insert(name, v_m / (3.0 * r_gas * m_phi * delta));
+            &format!("W.{name}"),
+            lookup(&pm.barriers, &name),
+        );
+        let inputs =
+            (|| Ok::<_, String>((w?, eps2[a].clone()? + eps2[b].clone()?, v_m.clone()?)))();
+        match inputs {
+            Ok((w, e, v_m)) => {
+                let delta = 2.0 * (v_m * e / w).sqrt();
+                sigma_estimate.insert(name.clone(), 0.25 * (w * e / v_m).sqrt());
+                delta_estimate.insert(name.clone(), delta);
+                match (r_gas.clone(), m_phi.clone()) {
+                    (Ok(r), Ok(m)) => {
+                        k_coeff.insert(name, v_m / (3.0 * r * m * delta));
+                    }
+                    (Err(why), _) | (_, Err(why)) => {
+                        skip(&mut not_estimated, format!("k_coeff {name}"), &why)
+                    }
+                }
+            }
+            Err(why) => {
+                skip(&mut not_estimated, format!("sigma_estimate {name}"), &why);
+                skip(&mut not_estimated, format!("delta_estimate {name}"), &why);
+                skip(&mut not_estimated, format!("k_coeff {name}"), &why);
+            }
+        }
     }
-    let diffusivity: BTreeMap<String, f64> = mob
-        .iter()
-        .map(|(k, m)| (k.clone(), m * r_gas * temp))
-        .collect();
+    let mut diffusivity = BTreeMap::new();
+    for (k, m) in &mob {
+        match (m, &r_gas, &temp) {
+            (Ok(m), Ok(r), Ok(t)) => {
+                diffusivity.insert(k.clone(), m * r * t);
+            }
+            (Err(why), _, _) | (_, Err(why), _) | (_, _, Err(why)) => {
+                skip(&mut not_estimated, format!("diffusivity {k}"), why)
+            }
+        }
+    }
 
     let mut sigma = BTreeMap::new();
     let mut sigma_failure = BTreeMap::new();
@@ -307,9 +438,39 @@ pub fn interfaces_report(
         }
     }
 
-    let (l, s, v) = (&pm.liquid, &pm.solid, &pm.vapor);
-    let get = |a: &str, b: &str| sigma.get(&pair_name(a, b)).copied();
-    let (s_ls, s_lv, s_sv) = (get(l, s), get(l, v), get(s, v));
+    // The liquid, solid and vapor roles, each a phase of the model, or why not.
+    let role_phase = |role: &str, name: &str| -> Result<String, String> {
+        if name.is_empty() {
+            Err(format!(
+                "the {role} phase is not mapped; declare it in the model's registry entry or \
+                 give --param-map {role}=PHASE (phases: {})",
+                eq.phases.join(", ")
+            ))
+        } else if eq.phases.iter().any(|p| p == name) {
+            Ok(name.to_string())
+        } else {
+            Err(format!(
+                "the {role} phase `{name}` is not a phase of the model (phases: {})",
+                eq.phases.join(", ")
+            ))
+        }
+    };
+    let (l, s, v) = (
+        role_phase("liquid", &pm.liquid),
+        role_phase("solid", &pm.solid),
+        role_phase("vapor", &pm.vapor),
+    );
+    let get = |a: &Result<String, String>, b: &Result<String, String>| match (a, b) {
+        (Ok(a), Ok(b)) => sigma.get(&pair_name(a, b)).copied().ok_or_else(|| {
+            format!(
+                "no σ_{}: {:?}",
+                pair_name(a, b),
+                sigma_failure.get(&pair_name(a, b))
+            )
+        }),
+        (Err(why), _) | (_, Err(why)) => Err(why.clone()),
+    };
+    let (s_ls, s_lv, s_sv) = (get(&l, &s), get(&l, &v), get(&s, &v));
     let mut angles = Angles {
         young: None,
         neumann_L: None,
@@ -318,8 +479,9 @@ pub fn interfaces_report(
         cosine: BTreeMap::new(),
         reason: BTreeMap::new(),
     };
-    match (s_ls, s_lv, s_sv) {
-        (Some(ls), Some(lv), Some(sv)) => {
+    match (&s_ls, &s_lv, &s_sv) {
+        (Ok(ls), Ok(lv), Ok(sv)) => {
+            let (ls, lv, sv) = (*ls, *lv, *sv);
             let cases = [
                 (
                     "young",
@@ -363,29 +525,67 @@ pub fn interfaces_report(
                 }
             }
         }
-        _ => {
+        (Err(why), _, _) | (_, Err(why), _) | (_, _, Err(why)) => {
             for key in ["young", "neumann_L", "neumann_S", "neumann_V"] {
-                angles.reason.insert(
-                    key.to_string(),
-                    format!("a σ is missing: {:?}", sigma_failure),
-                );
+                angles.reason.insert(key.to_string(), why.clone());
             }
         }
     }
     let r0 = opts.drop_radius;
-    let d_l = *diffusivity
-        .get(l)
-        .ok_or_else(|| InterfaceError::BadOption(format!("no liquid phase `{l}`")))?;
-    let delta_lv = *delta_estimate
-        .get(&pair_name(l, v))
-        .ok_or_else(|| InterfaceError::BadOption(format!("no pair `{}`", pair_name(l, v))))?;
-    let pe_x = match s_lv {
-        Some(lv) => mob
-            .iter()
-            .map(|(k, m)| (k.clone(), lv * r0 / (mu_l * m * r_gas * temp)))
-            .collect(),
-        None => BTreeMap::new(),
+    let t_c = match (&mu_l, &s_lv) {
+        (Ok(mu), Ok(lv)) => Some(mu * r0 / lv),
+        (Err(why), _) | (_, Err(why)) => {
+            skip(&mut not_estimated, "t_c".into(), why);
+            None
+        }
     };
+    let d_l = l.clone().and_then(|l| {
+        diffusivity.get(&l).copied().ok_or_else(|| {
+            not_estimated
+                .get(&format!("diffusivity {l}"))
+                .cloned()
+                .unwrap_or_default()
+        })
+    });
+    let t_d = match &d_l {
+        Ok(d) => Some(r0 * r0 / d),
+        Err(why) => {
+            skip(&mut not_estimated, "t_d".into(), why);
+            None
+        }
+    };
+    let delta_lv = match (&l, &v) {
+        (Ok(l), Ok(v)) => delta_estimate
+            .get(&pair_name(l, v))
+            .copied()
+            .ok_or_else(|| {
+                not_estimated
+                    .get(&format!("delta_estimate {}", pair_name(l, v)))
+                    .cloned()
+                    .unwrap_or_default()
+            }),
+        (Err(why), _) | (_, Err(why)) => Err(why.clone()),
+    };
+    let pe_phi = match (&delta_lv, &mu_l, &m_phi) {
+        (Ok(d), Ok(mu), Ok(m)) => Some(d / (mu * m * r0)),
+        (Err(why), _, _) | (_, Err(why), _) | (_, _, Err(why)) => {
+            skip(&mut not_estimated, "peclet pe_phi".into(), why);
+            None
+        }
+    };
+    let mut pe_x = BTreeMap::new();
+    for (k, m) in &mob {
+        match (&s_lv, &mu_l, m, &r_gas, &temp) {
+            (Ok(lv), Ok(mu), Ok(m), Ok(r), Ok(t)) => {
+                pe_x.insert(k.clone(), lv * r0 / (mu * m * r * t));
+            }
+            (Err(why), _, _, _, _)
+            | (_, Err(why), _, _, _)
+            | (_, _, Err(why), _, _)
+            | (_, _, _, Err(why), _)
+            | (_, _, _, _, Err(why)) => skip(&mut not_estimated, format!("peclet pe_x {k}"), why),
+        }
+    }
     Ok(InterfaceReport {
         model: model.info().name.to_string(),
         equilibrium: eq
@@ -403,14 +603,12 @@ pub fn interfaces_report(
         diffusivity,
         k_coeff,
         angles,
-        t_c: s_lv.map(|lv| mu_l * r0 / lv),
-        t_d: r0 * r0 / d_l,
+        t_c,
+        t_d,
         drop_radius: r0,
-        peclet: PecletNumbers {
-            pe_phi: delta_lv / (mu_l * m_phi * r0),
-            pe_x,
-        },
+        peclet: PecletNumbers { pe_phi, pe_x },
         convergence,
+        not_estimated,
     })
 }
 

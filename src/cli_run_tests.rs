@@ -719,7 +719,9 @@ fn the_frames_velocity_gives_the_series_kinetic_energy() {
     std::fs::create_dir_all(&dir).unwrap();
     let text = SHORT_FLOW_RUN
         .replace("t_end = 1e-9", "t_end = 5e-13")
-        .replace("max_steps = 8", "max_steps = 20");
+        .replace("max_steps = 8", "max_steps = 20")
+        // The frame is read as text below.
+        .replace("[output]", "[output]\nvtk_format = \"ascii\"");
     let o = run_config(&dir, "run", &text, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = dir.join("run");
@@ -823,6 +825,7 @@ base_cells = [16, 16]
 t_end = 0.05
 
 [output]
+vtk_format = "ascii"            # the frame is read as text below
 vtk_frames = 1
 
 [params]

@@ -89,7 +89,8 @@ fn vtu_is_well_formed_and_exact() {
     let dir = std::env::temp_dir().join(format!("onsager-vtu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("out_0001.vtu");
-    vtk::write_vtu(&path, &f, &blocks, info, 0.25).unwrap();
+    // The ASCII twin, parsed as text below (the binary default: tests/io_vtu.rs).
+    vtk::write_vtu_encoded(&path, &f, &blocks, info, 0.25, &[], vtk::VtuEncoding::Ascii).unwrap();
     vtk::write_pvd(&dir.join("out.pvd"), &[(0.25, "out_0001.vtu".into())]).unwrap();
     let names: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()

@@ -1,10 +1,13 @@
-//! Reading back the 2D `.vtu` frames that [`crate::io::vtk`] writes (ASCII
-//! unstructured grids of every leaf block's interior cells in (block, cell) order,
-//! 4 points per cell, the `TIME` field datum, one cell array per field and the
-//! `level` and `block` arrays), and rebuilding from them the forest whose leaves
-//! they are: a block's level and low corner give its key, the smallest and largest
-//! points the domain, the level-0 block size the root counts. Only that writer's
-//! layout is accepted; anything else is an error naming the file and what is wrong.
+//! Reading back the 2D `.vtu` frames that [`crate::io::vtk`] writes — unstructured
+//! grids of every leaf block's interior cells in (block, cell) order, quads whose
+//! corners the connectivity names (4 points of its own per cell in ASCII, the
+//! block's shared corner lattice in binary), the `TIME` field datum, one cell array
+//! per field and the `level` and `block` arrays, each array ASCII or appended
+//! (raw or base64: a `UInt64` byte count, then little-endian values) — and rebuilding from them the
+//! forest whose leaves they are: a block's level and low corner give its key, the
+//! smallest and largest points the domain, the level-0 block size the root counts.
+//! Only that writer's layout is accepted; anything else is an error naming the file
+//! and what is wrong.
 
 use std::path::Path;
 
@@ -48,87 +51,250 @@ fn attribute<'a>(tag: &'a str, key: &str) -> Option<&'a str> {
     Some(&tag[start..end])
 }
 
-/// Parse the text of a `.vtu` file (`path` for messages).
-pub fn parse_vtu(text: &str, path: &Path) -> Result<VtuFrame, AnalysisError> {
-    let mut lines = text.lines();
-    let mut time = None;
-    let mut ncells = None;
-    let mut points: Vec<[f64; 3]> = Vec::new();
-    let mut arrays = Vec::new();
-    let mut in_cell_data = false;
-    let number = |s: &str| -> Result<f64, AnalysisError> {
-        s.trim()
-            .parse::<f64>()
-            .map_err(|_| bad(path, format!("`{s}` is not a number")))
+/// One `<DataArray …>` of the XML part, where it sits and how its values are stored.
+struct ArrayTag<'a> {
+    tag: &'a str,
+    section: Section,
+    /// The ASCII content between the start and end tags (`None` when appended).
+    ascii: Option<&'a str>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Section {
+    FieldData,
+    Points,
+    Cells,
+    CellData,
+    Other,
+}
+
+/// The values of one array: ASCII text parsed, or the appended bytes at its offset
+/// decoded as its `type`.
+fn array_values(
+    a: &ArrayTag<'_>,
+    appended: Option<(&[u8], bool)>,
+    path: &Path,
+) -> Result<Vec<f64>, AnalysisError> {
+    if let Some(text) = a.ascii {
+        return text
+            .split_whitespace()
+            .map(|x| {
+                x.parse::<f64>()
+                    .map_err(|_| bad(path, format!("`{x}` is not a number")))
+            })
+            .collect();
+    }
+    let name = attribute(a.tag, "Name").unwrap_or("(points)");
+    if attribute(a.tag, "format") != Some("appended") {
+        return Err(bad(
+            path,
+            format!("array `{name}`: neither ascii nor appended"),
+        ));
+    }
+    let (data, base64) = appended.ok_or_else(|| bad(path, "no <AppendedData>"))?;
+    let offset: usize = attribute(a.tag, "offset")
+        .and_then(|o| o.parse().ok())
+        .ok_or_else(|| bad(path, format!("array `{name}`: bad offset")))?;
+    let past = |what: &str| bad(path, format!("array `{name}`: {what} past the data"));
+    let decoded;
+    let bytes: &[u8] = if base64 {
+        // 12 characters hold the 8-byte count; then the whole block.
+        let head = base64_decode(
+            data.get(offset..offset + 12)
+                .ok_or_else(|| past("offset"))?,
+        )
+        .ok_or_else(|| bad(path, format!("array `{name}`: bad base64")))?;
+        let len = u64::from_le_bytes(head[..8].try_into().expect("8 bytes")) as usize;
+        let chars = 4 * (8 + len).div_ceil(3);
+        let block = data
+            .get(offset..offset + chars)
+            .ok_or_else(|| past(&format!("{len} bytes")))?;
+        decoded =
+            base64_decode(block).ok_or_else(|| bad(path, format!("array `{name}`: bad base64")))?;
+        &decoded[8..8 + len]
+    } else {
+        let header = data.get(offset..offset + 8).ok_or_else(|| past("offset"))?;
+        let len = u64::from_le_bytes(header.try_into().expect("8 bytes")) as usize;
+        data.get(offset + 8..offset + 8 + len)
+            .ok_or_else(|| past(&format!("{len} bytes")))?
     };
-    while let Some(line) = lines.next() {
-        let l = line.trim();
-        if l.starts_with("<DataArray") && attribute(l, "Name") == Some("TIME") {
-            let start = l.find('>').ok_or_else(|| bad(path, "bad TIME"))? + 1;
-            let end = l
-                .rfind("</DataArray>")
-                .ok_or_else(|| bad(path, "bad TIME"))?;
-            time = Some(number(&l[start..end])?);
-        } else if l.starts_with("<Piece") {
-            let n = attribute(l, "NumberOfCells").ok_or_else(|| bad(path, "no NumberOfCells"))?;
-            ncells = Some(
-                n.parse::<usize>()
-                    .map_err(|_| bad(path, "bad NumberOfCells"))?,
-            );
-        } else if l.starts_with("<Points>") {
-            let header = lines.next().unwrap_or("");
-            if attribute(header, "NumberOfComponents") != Some("3") {
-                return Err(bad(path, "points are not 3-component"));
+    let len = bytes.len();
+    let ty = attribute(a.tag, "type").unwrap_or("");
+    let width = match ty {
+        "Float64" | "Int64" => 8,
+        "Int32" => 4,
+        "UInt8" => 1,
+        other => return Err(bad(path, format!("array `{name}`: type `{other}`"))),
+    };
+    if len % width != 0 {
+        return Err(bad(path, format!("array `{name}`: {len} bytes of {ty}")));
+    }
+    Ok(bytes
+        .chunks_exact(width)
+        .map(|c| match ty {
+            "Float64" => f64::from_le_bytes(c.try_into().expect("8 bytes")),
+            "Int64" => i64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
+            "Int32" => f64::from(i32::from_le_bytes(c.try_into().expect("4 bytes"))),
+            _ => f64::from(c[0]),
+        })
+        .collect())
+}
+
+/// The bytes of padded base64 `text` (a length multiple of 4), `None` if malformed.
+fn base64_decode(text: &[u8]) -> Option<Vec<u8>> {
+    if !text.len().is_multiple_of(4) {
+        return None;
+    }
+    let value = |c: u8| -> Option<u32> {
+        match c {
+            b'A'..=b'Z' => Some(u32::from(c - b'A')),
+            b'a'..=b'z' => Some(u32::from(c - b'a') + 26),
+            b'0'..=b'9' => Some(u32::from(c - b'0') + 52),
+            b'+' => Some(62),
+            b'/' => Some(63),
+            _ => None,
+        }
+    };
+    let mut out = Vec::with_capacity(text.len() / 4 * 3);
+    for quad in text.chunks_exact(4) {
+        let pad = quad.iter().rev().take_while(|&&c| c == b'=').count();
+        if pad > 2 {
+            return None;
+        }
+        let mut n = 0u32;
+        for &c in &quad[..4 - pad] {
+            n = n << 6 | value(c)?;
+        }
+        n <<= 6 * pad as u32;
+        let bytes = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&bytes[..3 - pad]);
+    }
+    Some(out)
+}
+
+/// Parse the text of an ASCII `.vtu` file (`path` for messages).
+pub fn parse_vtu(text: &str, path: &Path) -> Result<VtuFrame, AnalysisError> {
+    parse_vtu_bytes(text.as_bytes(), path)
+}
+
+/// Parse a `.vtu` file, ASCII or with appended raw data (`path` for messages).
+pub fn parse_vtu_bytes(bytes: &[u8], path: &Path) -> Result<VtuFrame, AnalysisError> {
+    const MARK: &[u8] = b"<AppendedData";
+    let (xml_bytes, appended) = match bytes.windows(MARK.len()).position(|w| w == MARK) {
+        Some(at) => {
+            let rest = &bytes[at..];
+            let open = rest
+                .iter()
+                .position(|&b| b == b'>')
+                .ok_or_else(|| bad(path, "bad <AppendedData>"))?;
+            let tag = std::str::from_utf8(&rest[..open]).map_err(|e| bad(path, e))?;
+            let base64 = match attribute(tag, "encoding") {
+                Some("raw") => false,
+                Some("base64") => true,
+                other => return Err(bad(path, format!("appended data encoding {other:?}"))),
+            };
+            let underscore = rest[open..]
+                .iter()
+                .position(|&b| b == b'_')
+                .ok_or_else(|| bad(path, "no `_` before the appended data"))?;
+            (&bytes[..at], Some((&rest[open + underscore + 1..], base64)))
+        }
+        None => (bytes, None),
+    };
+    let text = std::str::from_utf8(xml_bytes).map_err(|e| bad(path, e))?;
+    let mut tags = Vec::new();
+    let mut section = Section::Other;
+    let mut rest = text;
+    while let Some(start) = rest.find('<') {
+        let after = &rest[start..];
+        let end = after
+            .find('>')
+            .ok_or_else(|| bad(path, "an unclosed tag"))?;
+        let tag = &after[..=end];
+        rest = &after[end + 1..];
+        let name_end = tag[1..]
+            .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+            .map_or(tag.len(), |i| i + 1);
+        match &tag[1..name_end] {
+            "FieldData" => section = Section::FieldData,
+            "Points" => section = Section::Points,
+            "Cells" => section = Section::Cells,
+            "CellData" => section = Section::CellData,
+            "/FieldData" | "/Points" | "/Cells" | "/CellData" => section = Section::Other,
+            "DataArray" => {
+                let ascii = if tag.ends_with("/>") {
+                    None
+                } else {
+                    let close = rest
+                        .find("</DataArray>")
+                        .ok_or_else(|| bad(path, "an unclosed <DataArray>"))?;
+                    let content = &rest[..close];
+                    rest = &rest[close + "</DataArray>".len()..];
+                    (attribute(tag, "format") != Some("appended")).then_some(content)
+                };
+                tags.push(ArrayTag {
+                    tag,
+                    section,
+                    ascii,
+                });
             }
-            for p in lines.by_ref() {
-                let p = p.trim();
-                if p.starts_with("</DataArray") {
-                    break;
-                }
-                let v: Vec<&str> = p.split_whitespace().collect();
-                if v.len() != 3 {
-                    return Err(bad(path, format!("point `{p}`")));
-                }
-                points.push([number(v[0])?, number(v[1])?, number(v[2])?]);
+            _ => {}
+        }
+    }
+    let piece = text
+        .find("<Piece")
+        .map(|i| &text[i..i + text[i..].find('>').unwrap_or(0)])
+        .ok_or_else(|| bad(path, "no <Piece>"))?;
+    let ncells: usize = attribute(piece, "NumberOfCells")
+        .ok_or_else(|| bad(path, "no NumberOfCells"))?
+        .parse()
+        .map_err(|_| bad(path, "bad NumberOfCells"))?;
+    let mut time = None;
+    let mut points = None;
+    let mut connectivity = None;
+    let mut arrays = Vec::new();
+    for a in &tags {
+        let name = attribute(a.tag, "Name");
+        match (a.section, name) {
+            (Section::FieldData, Some("TIME")) => {
+                time = array_values(a, appended, path)?.first().copied();
             }
-        } else if l.starts_with("<CellData") {
-            in_cell_data = true;
-        } else if l.starts_with("</CellData") {
-            in_cell_data = false;
-        } else if in_cell_data && l.starts_with("<DataArray") {
-            let name = attribute(l, "Name").ok_or_else(|| bad(path, "unnamed array"))?;
-            let components = attribute(l, "NumberOfComponents")
-                .map(|c| {
-                    c.parse::<usize>()
-                        .map_err(|_| bad(path, "bad NumberOfComponents"))
-                })
-                .transpose()?
-                .unwrap_or(1);
-            let mut values = Vec::new();
-            for v in lines.by_ref() {
-                let v = v.trim();
-                if v.starts_with("</DataArray") {
-                    break;
+            (Section::Points, _) => {
+                if attribute(a.tag, "NumberOfComponents") != Some("3") {
+                    return Err(bad(path, "points are not 3-component"));
                 }
-                for x in v.split_whitespace() {
-                    values.push(number(x)?);
-                }
+                points = Some(array_values(a, appended, path)?);
             }
-            arrays.push(VtuArray {
-                name: name.to_string(),
-                components,
-                values,
-            });
+            (Section::Cells, Some("connectivity")) => {
+                connectivity = Some(array_values(a, appended, path)?);
+            }
+            (Section::CellData, _) => {
+                let name = name.ok_or_else(|| bad(path, "unnamed array"))?;
+                let components = attribute(a.tag, "NumberOfComponents")
+                    .map(|c| {
+                        c.parse::<usize>()
+                            .map_err(|_| bad(path, "bad NumberOfComponents"))
+                    })
+                    .transpose()?
+                    .unwrap_or(1);
+                arrays.push(VtuArray {
+                    name: name.to_string(),
+                    components,
+                    values: array_values(a, appended, path)?,
+                });
+            }
+            (Section::FieldData | Section::Cells | Section::Other, _) => {}
         }
     }
     let time = time.ok_or_else(|| bad(path, "no TIME field datum"))?;
-    let ncells = ncells.ok_or_else(|| bad(path, "no <Piece>"))?;
-    if points.len() != 4 * ncells {
+    let points = points.ok_or_else(|| bad(path, "no <Points>"))?;
+    let connectivity = connectivity.ok_or_else(|| bad(path, "no connectivity"))?;
+    if connectivity.len() != 4 * ncells {
         return Err(bad(
             path,
             format!(
-                "{} points for {ncells} cells: not a 2D frame of quads",
-                points.len()
+                "{} corner indices for {ncells} cells: not a 2D frame of quads",
+                connectivity.len()
             ),
         ));
     }
@@ -140,13 +306,20 @@ pub fn parse_vtu(text: &str, path: &Path) -> Result<VtuFrame, AnalysisError> {
             ));
         }
     }
+    let corner = |c: usize, k: usize| -> Result<[f64; 2], AnalysisError> {
+        let p = connectivity[4 * c + k] as usize;
+        points
+            .get(3 * p..3 * p + 2)
+            .map(|x| [x[0], x[1]])
+            .ok_or_else(|| bad(path, format!("cell {c}: corner {p} is not a point")))
+    };
     // Corner order of a VTK_QUAD: (lo, lo), (hi, lo), (hi, hi), (lo, hi).
     let lo = (0..ncells)
-        .map(|c| [points[4 * c][0], points[4 * c][1]])
-        .collect();
+        .map(|c| corner(c, 0))
+        .collect::<Result<_, _>>()?;
     let hi = (0..ncells)
-        .map(|c| [points[4 * c + 2][0], points[4 * c + 2][1]])
-        .collect();
+        .map(|c| corner(c, 2))
+        .collect::<Result<_, _>>()?;
     Ok(VtuFrame {
         time,
         lo,
@@ -155,10 +328,10 @@ pub fn parse_vtu(text: &str, path: &Path) -> Result<VtuFrame, AnalysisError> {
     })
 }
 
-/// Read and parse a `.vtu` file.
+/// Read and parse a `.vtu` file (ASCII or binary).
 pub fn read_vtu(path: &Path) -> Result<VtuFrame, AnalysisError> {
-    let text = std::fs::read_to_string(path).map_err(|e| bad(path, e))?;
-    parse_vtu(&text, path)
+    let bytes = std::fs::read(path).map_err(|e| bad(path, e))?;
+    parse_vtu_bytes(&bytes, path)
 }
 
 impl VtuFrame {
@@ -275,7 +448,7 @@ impl VtuFrame {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::io::vtk::{vtu_string_with, CellArray};
+    use crate::io::vtk::{vtu_bytes_with, vtu_string_with, CellArray, VtuEncoding};
     use crate::mesh::{BlockData, Mark};
     use crate::model::{DependentInfo, FieldInfo, FieldKind, ModelInfo};
 
@@ -363,6 +536,32 @@ mod tests {
         );
         let path = Path::new("frame.vtu");
         let frame = parse_vtu(&text, path).unwrap();
+        // The binary file (shared points, appended raw) reads back to the same frame.
+        let binary = vtu_bytes_with(
+            &f,
+            &blocks,
+            &INFO,
+            1.25e-11,
+            &[CellArray {
+                name: "u",
+                components: 3,
+                values: &u,
+            }],
+            VtuEncoding::Binary,
+        );
+        assert_eq!(parse_vtu_bytes(&binary, path).unwrap(), frame);
+        assert!(
+            binary.len() * 2 < text.len(),
+            "{} vs {}",
+            binary.len(),
+            text.len()
+        );
+        let cut = &binary[..binary.len() - 100];
+        let err = parse_vtu_bytes(cut, path).unwrap_err().to_string();
+        assert!(
+            err.contains("frame.vtu") && err.contains("past the data"),
+            "{err}"
+        );
         assert_eq!(frame.time, 1.25e-11);
         let (g, order) = frame.forest(Geometry::Axisymmetric, path).unwrap();
         assert_eq!(g.leaves(), f.leaves());

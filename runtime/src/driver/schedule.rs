@@ -188,6 +188,7 @@ struct Outputs<'a> {
     checkpoint_path: PathBuf,
     pvd: Vec<(f64, String)>,
     vtk_files: Vec<PathBuf>,
+    vtk_format: vtk::VtuEncoding,
 }
 
 impl Outputs<'_> {
@@ -228,13 +229,14 @@ impl Outputs<'_> {
                 values: &a.values,
             })
             .collect();
-        vtk::write_vtu_with(
+        vtk::write_vtu_encoded(
             &path,
             stepper.forest(),
             stepper.blocks(),
             stepper.model().info(),
             stepper.time(),
             &extra,
+            self.vtk_format,
         )
         .map_err(io(&path))?;
         self.pvd.push((stepper.time(), name));
@@ -292,6 +294,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         checkpoint_path: out_dir.join(CHECKPOINT_NAME),
         pvd: Vec::new(),
         vtk_files: Vec::new(),
+        vtk_format: plan.output.vtk_format,
     };
     let mut next_frame = 0u64;
     if resumed {

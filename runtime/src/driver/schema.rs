@@ -242,6 +242,10 @@ pub struct OutputConfig {
     /// Default 0.
     #[serde(default)]
     pub checkpoint_every: u64,
+    /// How the `.vtu` frames store their arrays: `binary` (appended base64, corner
+    /// points shared within a leaf block) or `ascii`. Default `binary`.
+    #[serde(default)]
+    pub vtk_format: crate::io::vtk::VtuEncoding,
 }
 
 fn default_vtk_frames() -> u64 {
@@ -257,6 +261,7 @@ impl Default for OutputConfig {
             vtk_frames: default_vtk_frames(),
             csv_every: default_csv_every(),
             checkpoint_every: 0,
+            vtk_format: crate::io::vtk::VtuEncoding::default(),
         }
     }
 }

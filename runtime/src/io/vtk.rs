@@ -1,10 +1,19 @@
-//! VTK XML unstructured grids (`.vtu`, ASCII) of every leaf block's interior cells —
+//! VTK XML unstructured grids (`.vtu`) of every leaf block's interior cells —
 //! quads in 2D, hexahedra in 3D, lines in 1D — in (block, cell) order, with cell data
 //! for every independent and dependent field, the refinement `level` and the `block`
 //! (leaf id in forest order), optionally further cell arrays in the same order (the
 //! flow's cell-centred velocity `u` as a 3-component vector and pressure `p`), and a
 //! `.pvd` collection indexing the files by time for ParaView. Axisymmetric (r, z) is
 //! written as (x, y).
+//!
+//! Two encodings of the same grid and values: [`VtuEncoding::Binary`] (what runs
+//! write) — the arrays as little-endian bytes in one `<AppendedData
+//! encoding="base64">` section, each array's `UInt64` byte count and bytes one
+//! base64 block (base64 rather than raw bytes: raw data may hold `<`, which XML
+//! readers such as the `vtkio` crate then mis-parse), and the `(n + 1)^D` corner
+//! points of a leaf block shared by its cells — and
+//! [`VtuEncoding::Ascii`], the slow twin: text numbers (shortest round-trip form, so
+//! the values are the same bits) and `2^D` points of its own per cell.
 
 use super::write_atomic;
 use crate::mesh::{BlockData, BlockId, Forest};
@@ -35,6 +44,227 @@ pub struct CellArray<'a> {
     pub components: usize,
     /// `components × cells` values, cell-major.
     pub values: &'a [f64],
+}
+
+/// How a `.vtu` file stores its arrays (`output.vtk_format` of a run: `binary`,
+/// the default, or `ascii`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VtuEncoding {
+    /// Appended binary (base64), corner points shared within a leaf block.
+    #[default]
+    Binary,
+    /// ASCII text, `2^D` points per cell.
+    Ascii,
+}
+
+/// The `.vtu` file of one block of data per leaf in `encoding`, with the further
+/// cell arrays `extra` (see [`vtu_string_with`]).
+pub fn vtu_bytes_with<const D: usize>(
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
+    encoding: VtuEncoding,
+) -> Vec<u8> {
+    match encoding {
+        VtuEncoding::Ascii => vtu_string_with(forest, blocks, info, time, extra).into_bytes(),
+        VtuEncoding::Binary => vtu_binary_with(forest, blocks, info, time, extra),
+    }
+}
+
+/// One array of the appended section: its XML attributes and its bytes.
+struct Appended {
+    attributes: String,
+    bytes: Vec<u8>,
+}
+
+/// The binary `.vtu`: per leaf block the `(n + 1)^D` corner points of its cells,
+/// axis 0 fastest, and each cell's corners as indices into them (VTK vertex order).
+fn vtu_binary_with<const D: usize>(
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
+) -> Vec<u8> {
+    let n = info.fields.len();
+    let layout = forest.layout();
+    let side = layout.n;
+    let per_block = layout.interior_cells();
+    let ncells = forest.len() * per_block;
+    let corners = corner_offsets(D);
+    let points_per_block = (side + 1).pow(D as u32);
+    let npts = forest.len() * points_per_block;
+    let cells = || {
+        forest
+            .ids()
+            .flat_map(move |id| layout.interior().iter().map(move |c| (id, c)))
+    };
+    let f64s = |values: &mut dyn Iterator<Item = f64>| -> Vec<u8> {
+        values.flat_map(f64::to_le_bytes).collect()
+    };
+    // Point (block b, corner index j) with j the block-local corner lattice index.
+    let mut points = Vec::with_capacity(npts * 24);
+    for id in forest.ids() {
+        let geom = forest.geometry(id);
+        for j in 0..points_per_block {
+            let mut idx = [0i64; D];
+            let mut rest = j;
+            for a in idx.iter_mut() {
+                *a = (rest % (side + 1)) as i64;
+                rest /= side + 1;
+            }
+            // The low corner of cell `idx` is this point (cell_lo of the cell past
+            // the last is the block's high side, the same formula).
+            let p = geom.cell_lo(crate::mesh::IVec(idx));
+            let mut q = [0.0; 3];
+            q[..D].copy_from_slice(&p);
+            points.extend(q.iter().flat_map(|v| v.to_le_bytes()));
+        }
+    }
+    let mut connectivity = Vec::with_capacity(ncells * corners.len() * 8);
+    for (b, c) in cells().map(|(id, c)| (id.0, c)) {
+        for off in &corners {
+            let mut j = 0usize;
+            for a in (0..D).rev() {
+                let i = c.0[a] as usize + off[a] as usize;
+                j = j * (side + 1) + i;
+            }
+            connectivity.extend(((b * points_per_block + j) as i64).to_le_bytes());
+        }
+    }
+    let offsets: Vec<u8> = (1..=ncells)
+        .flat_map(|c| ((c * corners.len()) as i64).to_le_bytes())
+        .collect();
+    let cell_type: u8 = match D {
+        1 => 3,
+        2 => 9,
+        _ => 12,
+    };
+    let mut cell_arrays: Vec<Appended> = Vec::new();
+    let scalar = |name: &str, ty: &str| format!("type=\"{ty}\" Name=\"{name}\"");
+    for (k, f) in info.fields.iter().enumerate() {
+        cell_arrays.push(Appended {
+            attributes: scalar(f.name, "Float64"),
+            bytes: f64s(&mut cells().map(|(id, c)| blocks[id.0].get(k, c))),
+        });
+    }
+    let mut values = vec![0.0; n];
+    for dep in info.dependent {
+        cell_arrays.push(Appended {
+            attributes: scalar(dep.name, "Float64"),
+            bytes: f64s(&mut cells().map(|(id, c)| {
+                for (k, v) in values.iter_mut().enumerate() {
+                    *v = blocks[id.0].get(k, c);
+                }
+                dep.value(&values)
+            })),
+        });
+    }
+    for x in extra {
+        assert_eq!(
+            x.values.len(),
+            x.components * ncells,
+            "cell array `{}` has the wrong length",
+            x.name
+        );
+        cell_arrays.push(Appended {
+            attributes: format!(
+                "type=\"Float64\" Name=\"{}\" NumberOfComponents=\"{}\"",
+                x.name, x.components
+            ),
+            bytes: f64s(&mut x.values.iter().copied()),
+        });
+    }
+    cell_arrays.push(Appended {
+        attributes: scalar("level", "Int32"),
+        bytes: cells()
+            .flat_map(|(id, _)| i32::from(forest.key(id).level).to_le_bytes())
+            .collect(),
+    });
+    cell_arrays.push(Appended {
+        attributes: scalar("block", "Int32"),
+        bytes: cells()
+            .flat_map(|(id, _): (BlockId, _)| (id.0 as i32).to_le_bytes())
+            .collect(),
+    });
+
+    let mut xml = String::new();
+    let mut data: Vec<u8> = Vec::new();
+    let mut append = |xml: &mut String, attributes: &str, bytes: &[u8]| {
+        let _ = writeln!(
+            xml,
+            "<DataArray {attributes} format=\"appended\" offset=\"{}\"/>",
+            data.len()
+        );
+        let mut block = Vec::with_capacity(8 + bytes.len());
+        block.extend((bytes.len() as u64).to_le_bytes());
+        block.extend_from_slice(bytes);
+        base64_encode(&block, &mut data);
+    };
+    xml.push_str("<?xml version=\"1.0\"?>\n");
+    xml.push_str("<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
+    xml.push_str("<UnstructuredGrid>\n<FieldData>\n");
+    let _ = writeln!(
+        xml,
+        "<DataArray type=\"Float64\" Name=\"TIME\" NumberOfTuples=\"1\" format=\"ascii\">{time:e}</DataArray>"
+    );
+    xml.push_str("</FieldData>\n");
+    let _ = writeln!(
+        xml,
+        "<Piece NumberOfPoints=\"{npts}\" NumberOfCells=\"{ncells}\">"
+    );
+    xml.push_str("<Points>\n");
+    append(
+        &mut xml,
+        "type=\"Float64\" NumberOfComponents=\"3\"",
+        &points,
+    );
+    xml.push_str("</Points>\n<Cells>\n");
+    append(
+        &mut xml,
+        "type=\"Int64\" Name=\"connectivity\"",
+        &connectivity,
+    );
+    append(&mut xml, "type=\"Int64\" Name=\"offsets\"", &offsets);
+    append(
+        &mut xml,
+        "type=\"UInt8\" Name=\"types\"",
+        &vec![cell_type; ncells],
+    );
+    xml.push_str("</Cells>\n<CellData>\n");
+    for a in &cell_arrays {
+        append(&mut xml, &a.attributes, &a.bytes);
+    }
+    xml.push_str(
+        "</CellData>\n</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"base64\">\n_",
+    );
+    let mut out = xml.into_bytes();
+    out.extend_from_slice(&data);
+    out.extend_from_slice(b"\n</AppendedData>\n</VTKFile>\n");
+    out
+}
+
+/// Append the base64 (RFC 4648, padded) of `bytes` to `out`.
+fn base64_encode(bytes: &[u8], out: &mut Vec<u8>) {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for (k, shift) in [18, 12, 6, 0].into_iter().enumerate() {
+            out.push(if k <= chunk.len() {
+                ALPHABET[(n >> shift & 63) as usize]
+            } else {
+                b'='
+            });
+        }
+    }
 }
 
 /// The `.vtu` document of one block of data per leaf (`n` components, the model's
@@ -192,7 +422,7 @@ pub fn vtu_string_with<const D: usize>(
     s
 }
 
-/// Write the `.vtu` file atomically.
+/// Write the `.vtu` file (binary) atomically.
 pub fn write_vtu<const D: usize>(
     path: &Path,
     forest: &Forest<D>,
@@ -203,7 +433,7 @@ pub fn write_vtu<const D: usize>(
     write_vtu_with(path, forest, blocks, info, time, &[])
 }
 
-/// Write the `.vtu` file with further cell arrays atomically.
+/// Write the `.vtu` file (binary) with further cell arrays atomically.
 pub fn write_vtu_with<const D: usize>(
     path: &Path,
     forest: &Forest<D>,
@@ -212,9 +442,22 @@ pub fn write_vtu_with<const D: usize>(
     time: f64,
     extra: &[CellArray<'_>],
 ) -> std::io::Result<()> {
+    write_vtu_encoded(path, forest, blocks, info, time, extra, VtuEncoding::Binary)
+}
+
+/// Write the `.vtu` file in `encoding` with further cell arrays atomically.
+pub fn write_vtu_encoded<const D: usize>(
+    path: &Path,
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
+    encoding: VtuEncoding,
+) -> std::io::Result<()> {
     write_atomic(
         path,
-        vtu_string_with(forest, blocks, info, time, extra).as_bytes(),
+        &vtu_bytes_with(forest, blocks, info, time, extra, encoding),
     )
 }
 

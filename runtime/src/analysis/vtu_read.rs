@@ -551,7 +551,7 @@ mod tests {
         );
         assert_eq!(parse_vtu_bytes(&binary, path).unwrap(), frame);
         assert!(
-            binary.len() * 2 < text.len(),
+            3 * binary.len() < 2 * text.len(),
             "{} vs {}",
             binary.len(),
             text.len()

@@ -126,7 +126,7 @@ fn array_values(
         "UInt8" => 1,
         other => return Err(bad(path, format!("array `{name}`: type `{other}`"))),
     };
-    if len % width != 0 {
+    if !len.is_multiple_of(width) {
         return Err(bad(path, format!("array `{name}`: {len} bytes of {ty}")));
     }
     Ok(bytes

@@ -22,6 +22,8 @@ mod emitted_suites;
 fn main() {
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-changed=tests/emitted_suites/mod.rs");
+    println!("cargo:rerun-if-changed=../models/src/dissolutive_wetting.rs");
+    println!("cargo:rerun-if-changed=../models/src/allen_cahn.rs");
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let mut code = TokenStream::new();
     let mut entries = TokenStream::new();

@@ -61,7 +61,7 @@ pub fn kernels(dim: usize) -> Vec<(String, Vec<Expr>)> {
     let bulk = g_m * inv_vm.clone();
 
     // Gradient energy.
-    let (el2, es2, ev2) = (p("eps_L").powi(2), p("eps_S").powi(2), p("eps_V").powi(2));
+    let (el2, es2, ev2) = (p("eps_L2"), p("eps_S2"), p("eps_V2"));
     let gl: Vec<Expr> = (0..dim).map(|a| Expr::grad("phi_L", a)).collect();
     let gs: Vec<Expr> = (0..dim).map(|a| Expr::grad("phi_S", a)).collect();
     let gsum: Vec<Expr> = gl.iter().zip(&gs).map(|(a, b)| a + b).collect();
@@ -112,7 +112,7 @@ pub fn kernels(dim: usize) -> Vec<(String, Vec<Expr>)> {
     }
     gradient_flux.extend((0..2 * dim).map(|_| zero()));
 
-    let ac_mobility = vec![p("M_phi_L"), p("M_phi_S"), zero(), zero()];
+    let ac_mobility = vec![p("M_phiL"), p("M_phiS"), zero(), zero()];
 
     // Onsager matrix (spec §4).
     let mobility = |j: &str| {

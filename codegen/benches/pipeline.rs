@@ -13,13 +13,22 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use onsager_codegen::bundle::derive;
 use onsager_codegen::constraint::eliminate_dependents;
 use onsager_codegen::cost::dag_cost;
+use onsager_codegen::dsl::lower::lower_file;
 use onsager_codegen::emit::emit_program;
-use onsager_codegen::examples::dissolutive_wetting;
 use onsager_codegen::expr::Expr;
+use onsager_codegen::model::ModelSpec;
 use onsager_codegen::pipeline::{compile_bundle_assuming, Compiled};
 use onsager_codegen::simplify::{Assumptions, Limits};
 use proc_macro2::TokenStream;
 use quote::quote;
+
+/// The reference model as declared in the models crate, in `dim` dimensions.
+fn dissolutive_wetting(dim: usize) -> ModelSpec {
+    let file = include_str!("../../models/src/dissolutive_wetting.rs");
+    lower_file(file, dim)
+        .expect("the reference model lowers")
+        .spec
+}
 
 fn emit_all(c: &Compiled) -> Vec<TokenStream> {
     c.programs

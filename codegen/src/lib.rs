@@ -10,7 +10,6 @@ pub mod model;
 pub mod bundle;
 pub mod constraint;
 pub mod diff;
-pub mod examples;
 pub mod forcing;
 pub mod interp;
 pub mod onsager;

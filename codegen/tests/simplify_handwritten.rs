@@ -3,12 +3,14 @@
 //! seeded random states within a rounding bound relative to the largest
 //! intermediate value, so comparing their costs compares equal functions.
 
+mod common;
+
 #[path = "../benches/hand_wetting.rs"]
 mod hand_wetting;
 
+use common::dissolutive_wetting;
 use onsager_codegen::bundle::derive;
 use onsager_codegen::cse::{leaf_value, straight_line};
-use onsager_codegen::examples::dissolutive_wetting;
 use onsager_codegen::interp::{eval, Env};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

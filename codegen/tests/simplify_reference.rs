@@ -2,9 +2,11 @@
 //! kernel gets costlier, the run is stopped by its node or iteration limits (never
 //! the clock), and two runs give the same programs.
 
+mod common;
+
+use common::dissolutive_wetting;
 use onsager_codegen::bundle::derive;
 use onsager_codegen::cost::{dag_cost, tree_cost};
-use onsager_codegen::examples::dissolutive_wetting;
 use onsager_codegen::pipeline::compile_bundle;
 use onsager_codegen::simplify::Limits;
 

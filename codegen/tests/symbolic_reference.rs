@@ -14,11 +14,8 @@
 
 mod common;
 
-use common::{rng, uniform};
+use common::{allen_cahn, cahn_hilliard, dissolutive_wetting, rng, uniform};
 use onsager_codegen::bundle::{derive, Bundle, DeriveError, EquationRhs, KERNEL_NAMES};
-use onsager_codegen::examples::{
-    allen_cahn_double_well, cahn_hilliard_double_well, dissolutive_wetting, standard_gibbs_defaults,
-};
 use onsager_codegen::expr::{name, Expr, Node};
 use onsager_codegen::interp::{eval_all, Env};
 use onsager_codegen::model::{potential_name, Evolution, FieldKind, Mobility, ModelSpec};
@@ -281,8 +278,8 @@ fn mobilities_fluxes_and_onsager_matrix_match_the_spec() {
                 );
             }
         }
-        env.set_param("M_phi_L", uniform(&mut r, 0.1, 5.0))
-            .set_param("M_phi_S", uniform(&mut r, 0.1, 5.0));
+        env.set_param("M_phiL", uniform(&mut r, 0.1, 5.0))
+            .set_param("M_phiS", uniform(&mut r, 0.1, 5.0));
         let s = random_state(&mut r);
         bind(&mut env, &s);
         let mut gmu = [[0.0; 2]; 4];
@@ -306,7 +303,7 @@ fn mobilities_fluxes_and_onsager_matrix_match_the_spec() {
         let l_scale = ma + mb + mc;
 
         let ac = outputs(&b, "allen_cahn_mobility", &env);
-        assert_eq!(ac, [p("M_phi_L"), p("M_phi_S"), 0.0, 0.0]);
+        assert_eq!(ac, [p("M_phiL"), p("M_phiS"), 0.0, 0.0]);
 
         let l = outputs(&b, "onsager_matrix", &env);
         for (idx, v) in l.iter().enumerate() {
@@ -367,7 +364,7 @@ fn energy_density_flow_and_forcing_match_the_spec() {
         let p = |n: &str| env.param(n).unwrap();
         let params = Params::from_env(&env);
         let (f_bulk, f_scale) = bulk_by_hand(&params, &s);
-        let e2 = |i: &str| p(&format!("eps_{i}")).powi(2);
+        let e2 = |i: &str| p(&format!("eps_{i}2"));
         let sq = |g: &[f64]| g.iter().map(|x| x * x).sum::<f64>();
         let gv: Vec<f64> = (0..dim).map(|a| -grad[0][a] - grad[1][a]).collect();
         let f_grad = e2("L") / 2.0 * sq(&grad[0][..dim])
@@ -410,9 +407,9 @@ fn energy_density_flow_and_forcing_match_the_spec() {
 }
 
 #[test]
-fn cahn_hilliard_and_allen_cahn_examples() {
-    let ch = derive(&cahn_hilliard_double_well(2)).unwrap();
-    let ac = derive(&allen_cahn_double_well(2)).unwrap();
+fn cahn_hilliard_and_allen_cahn_models() {
+    let ch = derive(&cahn_hilliard(2)).unwrap();
+    let ac = derive(&allen_cahn(2)).unwrap();
     let mut env = Env::new();
     env.set_param("W", 1.0)
         .set_param("kappa", 2.0)
@@ -442,7 +439,7 @@ fn cahn_hilliard_and_allen_cahn_examples() {
 
 #[test]
 fn equations_are_readable_and_deterministic() {
-    let b = derive(&allen_cahn_double_well(2)).unwrap();
+    let b = derive(&allen_cahn(2)).unwrap();
     let mu = b.equations.iter().find(|e| e.name == "δF/δphi").unwrap();
     assert!(matches!(mu.rhs, EquationRhs::FluxForm { .. }));
     assert_eq!(
@@ -642,8 +639,8 @@ fn table_one_defaults() {
         ("M_A_L", 2.67e-13),
         ("M_C_V", 2.67e-13),
         ("M_B_S", 2.67e-16),
-        ("M_phi_L", 5.0),
-        ("M_phi_S", 5.0),
+        ("M_phiL", 5.0),
+        ("M_phiS", 5.0),
         ("eta_L", 4.0e-3),
         ("eta_V", 4.0e-3),
         ("eta_S", 4.0e2),
@@ -654,10 +651,15 @@ fn table_one_defaults() {
         let got = d(n);
         assert!((got - v).abs() <= 1e-15 * v.abs(), "{n}: {got} vs {v}");
     }
-    for (n, v) in [("eps_L", 7.38e-11), ("eps_S", 4.32e-9), ("eps_V", 4.54e-9)] {
-        assert!((d(n).powi(2) - v).abs() <= 1e-15 * v, "{n}² vs {v}");
+    for (n, v) in [
+        ("eps_L2", 7.38e-11),
+        ("eps_S2", 4.32e-9),
+        ("eps_V2", 4.54e-9),
+    ] {
+        assert_eq!(d(n), v, "{n}");
     }
-    assert_eq!(standard_gibbs_defaults().len(), 9);
+    let standard_gibbs = spec.params.iter().filter(|p| p.name.starts_with("G_"));
+    assert_eq!(standard_gibbs.count(), 9);
 }
 
 #[test]

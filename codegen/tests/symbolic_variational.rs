@@ -3,9 +3,8 @@
 
 mod common;
 
-use common::{rng, uniform};
+use common::{allen_cahn, dissolutive_wetting, rng, uniform};
 use onsager_codegen::constraint::{eliminate_dependents, ConstraintError};
-use onsager_codegen::examples::{allen_cahn_double_well, dissolutive_wetting};
 use onsager_codegen::expr::{name, vector, Expr};
 use onsager_codegen::interp::{eval, Env};
 use onsager_codegen::model::{FieldKind, LinearConstraint};
@@ -26,7 +25,7 @@ fn close(a: f64, b: f64, rel: f64, scale: f64, what: &str) {
 #[test]
 fn double_well_gives_its_derivative_and_kappa_grad() {
     for dim in 1..=3 {
-        let spec = allen_cahn_double_well(dim);
+        let spec = allen_cahn(dim);
         let f = spec.bulk.clone() + spec.gradient.clone();
         let ff = variational_derivative(&f, "phi", dim).unwrap();
         assert_eq!(ff.flux.len(), dim);
@@ -80,9 +79,9 @@ fn phi_v_constraint_enters_the_fluxes() {
         let mut r = rng(29);
         let mut env = Env::with_param_defaults(&spec);
         let (el, es, ev) = (
-            spec.param_default("eps_L").unwrap().powi(2),
-            spec.param_default("eps_S").unwrap().powi(2),
-            spec.param_default("eps_V").unwrap().powi(2),
+            spec.param_default("eps_L2").unwrap(),
+            spec.param_default("eps_S2").unwrap(),
+            spec.param_default("eps_V2").unwrap(),
         );
         for _ in 0..300 {
             env.set_field("phi_L", uniform(&mut r, 0.0, 0.5))
@@ -124,7 +123,7 @@ fn phi_v_constraint_enters_the_fluxes() {
 
 #[test]
 fn constraint_errors_are_named() {
-    let mut spec = allen_cahn_double_well(2);
+    let mut spec = allen_cahn(2);
     spec.fields.push(onsager_codegen::model::FieldDecl {
         name: name("chi"),
         kind: FieldKind::Dependent(LinearConstraint {
@@ -232,7 +231,7 @@ fn strong_form_of_allen_cahn_for_manufactured_fields() {
     let kappa = 0.7;
     let wprime = |phi: f64| 2.0 * w * phi * (1.0 - phi) * (1.0 - 2.0 * phi);
     // Cartesian 3D: φ = sin x cos y e^{z/2}, ∇²φ = (−1 − 1 + 1/4) φ.
-    let spec = allen_cahn_double_well(3);
+    let spec = allen_cahn(3);
     let f = spec.bulk.clone() + spec.gradient.clone();
     let ff = variational_derivative(&f, "phi", 3).unwrap();
     let (x, y, z) = (Expr::coord(0), Expr::coord(1), Expr::coord(2));
@@ -261,7 +260,7 @@ fn strong_form_of_allen_cahn_for_manufactured_fields() {
         );
     }
     // Axisymmetric: φ = cos(r) z, ∇²φ = φ_rr + φ_r / r + φ_zz = −cos(r) z − sin(r) z / r.
-    let spec = allen_cahn_double_well(2);
+    let spec = allen_cahn(2);
     let f = spec.bulk.clone() + spec.gradient.clone();
     let ff = variational_derivative(&f, "phi", 2).unwrap();
     let g = Expr::coord(0).cos() * Expr::coord(1);
@@ -302,8 +301,8 @@ fn strong_form_of_the_reference_model_matches_the_spec_gradient_term() {
     ];
     let strong = strong_form(&ff, Geometry::Cartesian { dim: 2 }, &fields).unwrap();
     let mut env = Env::with_param_defaults(&spec);
-    let el = spec.param_default("eps_L").unwrap().powi(2);
-    let ev = spec.param_default("eps_V").unwrap().powi(2);
+    let el = spec.param_default("eps_L2").unwrap();
+    let ev = spec.param_default("eps_V2").unwrap();
     let mut r = rng(8);
     for _ in 0..100 {
         let (xv, yv) = (uniform(&mut r, -2.0, 2.0), uniform(&mut r, -2.0, 2.0));
@@ -427,7 +426,7 @@ fn strong_form_is_the_first_variation_of_the_functional() {
 #[test]
 fn general_linear_constraints_and_their_chain_rule() {
     // chi = 2 − 0.5 a + 3 b + c: values, gradients and the chain rule of ∂/∂a.
-    let mut spec = allen_cahn_double_well(2);
+    let mut spec = allen_cahn(2);
     for n in ["a", "b", "c"] {
         spec.fields.push(onsager_codegen::model::FieldDecl {
             name: name(n),

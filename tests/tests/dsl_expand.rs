@@ -6,21 +6,13 @@
 
 use onsager::runtime::{ForcingForm, Model, Point};
 use onsager_codegen::bundle::{derive, Bundle};
-use onsager_codegen::dsl::lower::lower_str;
+use onsager_codegen::dsl::lower::{lower_file, lower_str};
 use onsager_codegen::interp::{eval, Env};
 use onsager_codegen::model::{potential_name, ModelSpec};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Expand a model and keep its source text for the interpreter side.
-macro_rules! model_with_source {
-    ($($t:tt)*) => {
-        onsager::model! { $($t)* }
-        const SOURCE: &str = stringify!($($t)*);
-    };
-}
-
-model_with_source! {
+onsager::model! {
     /// Two phases, a ternary substitutional alloy, flow; O(1) parameters.
     pub struct Small;
 
@@ -147,7 +139,7 @@ fn agree<const D: usize>(seed: u64)
 where
     Small: Model<D>,
 {
-    let lowered = lower_str(SOURCE, D).expect("the source lowers");
+    let lowered = lower_str(Small::SOURCE, D).expect("the source lowers");
     let bundle = derive(&lowered.spec).expect("the model derives");
     let m = Small::default();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -311,4 +303,28 @@ fn the_reference_model_declares_the_spec_unknowns() {
         "DissolutiveWetting: derive_seconds = {:.3}",
         info.derive_seconds
     );
+}
+
+/// `SOURCE` is the macro body as written: the text of the models crate's file
+/// between `model! {` and its closing brace, less one indentation level.
+#[test]
+fn source_is_the_macro_body_as_written() {
+    let file = include_str!("../../models/src/dissolutive_wetting.rs");
+    let open = file.find("model! {").expect("a model! item") + "model! {".len();
+    let close = file.rfind('}').expect("its closing brace");
+    let body: Vec<&str> = file[open..close]
+        .lines()
+        .map(|l| l.strip_prefix("    ").unwrap_or(l))
+        .collect();
+    let source = onsager_models::DissolutiveWetting::SOURCE;
+    assert_eq!(source, body.join("\n").trim());
+    // It lowers to the declaration the file's macro item lowers to.
+    for dim in 1..=3 {
+        let from_source = lower_str(source, dim).expect("SOURCE lowers").spec;
+        let from_file = lower_file(file, dim).expect("the file lowers").spec;
+        assert_eq!(from_source, from_file, "{dim}D");
+    }
+    // The same for a model of this file.
+    assert!(Small::SOURCE.starts_with("/// Two phases, a ternary substitutional alloy"));
+    assert!(Small::SOURCE.contains("\nparam G1 = -0.5 * G0;\n"));
 }

@@ -18,7 +18,6 @@
 //! the build script did (determinism).
 
 use onsager_codegen::cse::{leaf_value, Leaf};
-use onsager_codegen::examples::dissolutive_wetting;
 use onsager_codegen::expr::Var;
 use onsager_codegen::interp::Env;
 use onsager_codegen::pipeline::compile;
@@ -39,7 +38,7 @@ mod emitted {
 /// gradients of interface magnitude, potentials and their gradients.
 fn random_env(rng: &mut ChaCha8Rng, suite: &str) -> Env {
     let mut env = if suite.starts_with("wetting") {
-        Env::with_param_defaults(&dissolutive_wetting(2))
+        Env::with_param_defaults(&emitted_suites::dissolutive_wetting(2))
     } else {
         Env::new()
     };

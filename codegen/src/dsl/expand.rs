@@ -1,9 +1,8 @@
 //! The expansion of `model!`: the model type, its parameter set and, for every
 //! dimension the model lowers in, an implementation of the runtime's
 //! `Model<D>` whose point kernels are the compiled programs of the derived
-//! bundle (δF/δψ split as ∂f/∂ψ − ∇·∂f/∂∇ψ, Onsager fluxes, forcing), plus a
-//! domain check requiring ln, real-power bases > 0, √ arguments ≥ 0 and divisors ≠ 0
-//! in the user's expressions.
+//! bundle (δF/δψ split as ∂f/∂ψ − ∇·∂f/∂∇ψ, Onsager fluxes, forcing), the
+//! unsimplified reference twin, and the domain check of [`super::domain`].
 
 use std::collections::HashMap;
 use std::time::Instant;
@@ -11,22 +10,30 @@ use std::time::Instant;
 use proc_macro2::{Span, TokenStream};
 use quote::{format_ident, quote};
 
+use super::domain::{domain_assumptions, domain_check};
 use super::lower::{lower, Lowered, Sites};
 use super::syntax::ModelAst;
 use crate::bundle::{derive, Bundle, DeriveError, Site};
-use crate::constraint::eliminate_dependents;
 use crate::cse::{Leaf, Operand, Program};
 use crate::emit::{emit_program, f64_literal};
 use crate::expr::{BinaryOp, Cmp, Expr, Name, Node, UnaryOp};
 use crate::model::{potential_name, Evolution, FieldKind, LinearConstraint, ModelSpec};
 use crate::pipeline::{compile_bundle_assuming, Compiled};
-use crate::print;
-use crate::simplify::{Assumptions, Limits};
-use crate::soundness::{checked_expressions, conditions, Need, Soundness};
+use crate::simplify::Limits;
+use crate::soundness::Soundness;
 
-/// Expand the body of a `model!` invocation into the generated items.
+/// Expand the body of a `model!` invocation into the generated items; the
+/// model's `SOURCE` is the tokens' own rendering (see [`expand_with_source`]).
 pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
+    expand_with_source(ts, None)
+}
+
+/// Expand the body of a `model!` invocation, with `source` the body's text as the
+/// user wrote it (emitted as `Name::SOURCE`; when `None`, the tokens' rendering
+/// `ts.to_string()` stands in).
+pub fn expand_with_source(ts: TokenStream, source: Option<&str>) -> syn::Result<TokenStream> {
     let start = Instant::now();
+    let source = source.map_or_else(|| ts.to_string(), str::to_string);
     let ast: ModelAst = syn::parse2(ts)?;
     // Errors are those of the 2D lowering; 1D and 3D are generated where they lower.
     let main = lower(&ast, 2)?;
@@ -145,6 +152,11 @@ pub fn expand(ts: TokenStream) -> syn::Result<TokenStream> {
             pub const NAME: &'static str = #name;
             /// The one-line description (the `struct` item's doc comment).
             pub const DESCRIPTION: &'static str = #doc;
+            /// The `model!` body as written (doc comments included; ordinary `//`
+            /// comments between items are not tokens and are not kept).
+            /// `onsager_codegen::dsl::lower::lower_str(SOURCE, dim)` lowers it to
+            /// the model declaration the kernels were derived from.
+            pub const SOURCE: &'static str = #source;
             /// The model with the given parameters.
             pub fn new(params: #params_ty) -> Self {
                 Self { params }
@@ -283,17 +295,49 @@ fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::R
     let k = |name: &str, out: &dyn Fn(usize, TokenStream) -> TokenStream| {
         Ok::<_, syn::Error>(straight_body(outputs(name)?, &leaves, out))
     };
-    let bulk = k("bulk_energy", &scalar)?;
-    let energy = k("energy_density", &scalar)?;
-    let local = k("local_potential", &slice)?;
-    let gflux = k("gradient_flux", &vecs)?;
-    let acm = k("allen_cahn_mobility", &slice)?;
-    let cflux = k("conserved_flux", &vecs)?;
-    let onsager = k("onsager_matrix", &slice)?;
-    let density = k("density", &scalar)?;
-    let viscosity = k("viscosity", &scalar)?;
-    let f_phi = k("capillary_forcing_phi_grad_mu", &array)?;
-    let f_mu = k("capillary_forcing_mu_grad_phi", &array)?;
+    let kernels = Kernels {
+        bulk: k("bulk_energy", &scalar)?,
+        energy: k("energy_density", &scalar)?,
+        local: k("local_potential", &slice)?,
+        gflux: k("gradient_flux", &vecs)?,
+        acm: k("allen_cahn_mobility", &slice)?,
+        cflux: k("conserved_flux", &vecs)?,
+        onsager: k("onsager_matrix", &slice)?,
+        density: k("density", &scalar)?,
+        viscosity: k("viscosity", &scalar)?,
+        f_phi: k("capillary_forcing_phi_grad_mu", &array)?,
+        f_mu: k("capillary_forcing_mu_grad_phi", &array)?,
+    };
+    let metadata = quote! {
+        fn info(&self) -> &'static ::onsager::__private::ModelInfo {
+            ::onsager::__private::Model::<#d>::info(&#ty { params: self.params })
+        }
+        fn param(&self, name: &str) -> ::core::option::Option<f64> {
+            ::onsager::__private::Model::<#d>::param(&#ty { params: self.params }, name)
+        }
+        fn set_param(
+            &mut self,
+            name: &str,
+            value: f64,
+        ) -> ::core::result::Result<(), ::onsager::__private::ParamError> {
+            let mut m = #ty { params: self.params };
+            ::onsager::__private::Model::<#d>::set_param(&mut m, name, value)?;
+            self.params = m.params;
+            ::core::result::Result::Ok(())
+        }
+    };
+    // The twin checks the domain as the model does.
+    let check_domain = quote! {
+        ::onsager::__private::Model::<#d>::check_domain(&#ty { params: self.params }, p)
+    };
+    let model = model_trait_impl(
+        &quote!(#twin),
+        d,
+        &metadata,
+        &kernels,
+        &TokenStream::new(),
+        &check_domain,
+    );
 
     // s_k of every conserved field (0 for Allen–Cahn ones), dependents eliminated.
     let fields: Vec<Name> = spec.independent().map(|f| f.name.clone()).collect();
@@ -389,53 +433,7 @@ fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::R
             fn rate_factor(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #rate }
         }
 
-        #[automatically_derived]
-        #[allow(unused_variables, unreachable_code, clippy::all)]
-        impl ::onsager::__private::Model<#d> for #twin {
-            fn info(&self) -> &'static ::onsager::__private::ModelInfo {
-                ::onsager::__private::Model::<#d>::info(&#ty { params: self.params })
-            }
-            fn param(&self, name: &str) -> ::core::option::Option<f64> {
-                ::onsager::__private::Model::<#d>::param(&#ty { params: self.params }, name)
-            }
-            fn set_param(
-                &mut self,
-                name: &str,
-                value: f64,
-            ) -> ::core::result::Result<(), ::onsager::__private::ParamError> {
-                let mut m = #ty { params: self.params };
-                ::onsager::__private::Model::<#d>::set_param(&mut m, name, value)?;
-                self.params = m.params;
-                ::core::result::Result::Ok(())
-            }
-            fn bulk_energy(&self, p: &::onsager::__private::Point<#d>) -> f64 { #bulk }
-            fn energy_density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #energy }
-            fn local_potential(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #local }
-            fn gradient_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #gflux }
-            fn allen_cahn_mobility(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #acm }
-            fn conserved_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #cflux }
-            fn onsager_matrix(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #onsager }
-            fn density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #density }
-            fn viscosity(&self, p: &::onsager::__private::Point<#d>) -> f64 { #viscosity }
-            fn capillary_forcing(
-                &self,
-                p: &::onsager::__private::Point<#d>,
-                form: ::onsager::__private::ForcingForm,
-            ) -> [f64; #d] {
-                let mut r = [0.0f64; #d];
-                match form {
-                    ::onsager::__private::ForcingForm::PhiGradMu => { #f_phi }
-                    ::onsager::__private::ForcingForm::MuGradPhi => { #f_mu }
-                }
-                r
-            }
-            fn check_domain(
-                &self,
-                p: &::onsager::__private::Point<#d>,
-            ) -> ::core::result::Result<(), ::onsager::__private::DomainError> {
-                ::onsager::__private::Model::<#d>::check_domain(&#ty { params: self.params }, p)
-            }
-        }
+        #model
     })
 }
 
@@ -525,7 +523,7 @@ fn derive_error(e: &DeriveError, l: &Lowered) -> syn::Error {
 }
 
 /// How the generated code reads each leaf.
-struct Leaves {
+pub(super) struct Leaves {
     /// Independent field → index.
     field: HashMap<Name, usize>,
     /// Potential name μ_ψ → index of ψ.
@@ -535,7 +533,7 @@ struct Leaves {
 }
 
 impl Leaves {
-    fn new(spec: &ModelSpec) -> Self {
+    pub(super) fn new(spec: &ModelSpec) -> Self {
         let mut field = HashMap::new();
         let mut potential = HashMap::new();
         for (k, f) in spec.independent().enumerate() {
@@ -599,7 +597,7 @@ impl Leaves {
 }
 
 /// An expression tree as one Rust expression (the domain check's arguments).
-fn tree_tokens(e: &Expr, leaves: &Leaves) -> TokenStream {
+pub(super) fn tree_tokens(e: &Expr, leaves: &Leaves) -> TokenStream {
     match e.node() {
         Node::Num(v) => f64_literal(*v),
         Node::Param(n) => leaves.leaf(&Leaf::Param(n.clone())),
@@ -652,98 +650,13 @@ fn tree_tokens(e: &Expr, leaves: &Leaves) -> TokenStream {
     }
 }
 
-fn cmp_tokens(cmp: Cmp, a: TokenStream, b: TokenStream) -> TokenStream {
+pub(super) fn cmp_tokens(cmp: Cmp, a: TokenStream, b: TokenStream) -> TokenStream {
     match cmp {
         Cmp::Lt => quote!(#a < #b),
         Cmp::Le => quote!(#a <= #b),
         Cmp::Gt => quote!(#a > #b),
         Cmp::Ge => quote!(#a >= #b),
     }
-}
-
-/// What `check_domain` requires everywhere, as facts for the simplifier: every
-/// `ln` argument and real-power base outside any `if` is > 0, written in the
-/// independent fields as the kernels are. The kernels are specified only inside
-/// that domain: outside it the derived kernels are NaN or ±∞ wherever they
-/// evaluate the `ln` or power, while a kernel simplified with these facts (e.g.
-/// `x · (1/x) → 1`) may be finite there, so a state outside the domain is
-/// `check_domain`'s to report.
-pub(crate) fn domain_assumptions(spec: &ModelSpec) -> Assumptions {
-    let mut all = Vec::new();
-    for (e, _) in checked_expressions(spec) {
-        conditions(&e, &[], &mut all);
-    }
-    let mut positive: Vec<Expr> = Vec::new();
-    for c in all {
-        let unguarded_positive = c.guards.is_empty()
-            && match c.need {
-                Need::Positive => true,
-                Need::NonNegative | Need::NonZero => false,
-            };
-        if !unguarded_positive {
-            continue;
-        }
-        // A dependent field the constraints cannot express is left to the
-        // derivation, which reports it; it simply gives no fact here.
-        if let Ok(arg) = eliminate_dependents(&c.arg, spec) {
-            if !positive.contains(&arg) {
-                positive.push(arg);
-            }
-        }
-    }
-    Assumptions { positive }
-}
-
-/// The body of `check_domain`: every condition, each once, in order.
-fn domain_check(spec: &ModelSpec) -> TokenStream {
-    let leaves = Leaves::new(spec);
-    let mut all = Vec::new();
-    for (e, _) in checked_expressions(spec) {
-        conditions(&e, &[], &mut all);
-    }
-    let mut seen: Vec<String> = Vec::new();
-    let mut body = TokenStream::new();
-    for c in all {
-        let arg_text = print::text(&c.arg);
-        let guard_text: Vec<String> = c
-            .guards
-            .iter()
-            .map(|(cmp, l, r, h)| format!("{h}:{cmp:?}:{}:{}", print::text(l), print::text(r)))
-            .collect();
-        let key = format!("{:?}|{}|{arg_text}", guard_text, c.operation);
-        if seen.contains(&key) {
-            continue;
-        }
-        seen.push(key);
-        let (requirement, ok) = match c.need {
-            Need::Positive => (format!("{arg_text} > 0"), quote!(v > 0.0)),
-            Need::NonNegative => (format!("{arg_text} ≥ 0"), quote!(v >= 0.0)),
-            Need::NonZero => (format!("{arg_text} ≠ 0"), quote!(v != 0.0)),
-        };
-        let operation = &c.operation;
-        let arg = tree_tokens(&c.arg, &leaves);
-        let mut check = quote! {
-            let v: f64 = #arg;
-            if !(#ok) {
-                return ::core::result::Result::Err(::onsager::__private::DomainError {
-                    operation: #operation,
-                    requirement: #requirement,
-                    argument: #arg_text,
-                    value: v,
-                });
-            }
-        };
-        for (cmp, l, r, holds) in c.guards.iter().rev() {
-            let cond = cmp_tokens(*cmp, tree_tokens(l, &leaves), tree_tokens(r, &leaves));
-            check = if *holds {
-                quote!(if #cond { #check })
-            } else {
-                quote!(if !(#cond) { #check })
-            };
-        }
-        body.extend(quote!({ #check }));
-    }
-    body
 }
 
 /// How a kernel writes its outputs.
@@ -874,17 +787,19 @@ fn model_impl(
     let k = |name: &str, sink: Sink, out: &dyn Fn(usize, TokenStream) -> TokenStream| {
         kernel_body(compiled, &leaves, name, sink, d, out)
     };
-    let bulk = k("bulk_energy", Sink::Scalar, &scalar)?;
-    let energy = k("energy_density", Sink::Scalar, &scalar)?;
-    let local = k("local_potential", Sink::Slice, &slice)?;
-    let gflux = k("gradient_flux", Sink::Vectors, &vecs)?;
-    let acm = k("allen_cahn_mobility", Sink::Slice, &slice)?;
-    let cflux = k("conserved_flux", Sink::Vectors, &vecs)?;
-    let onsager = k("onsager_matrix", Sink::Slice, &slice)?;
-    let density = k("density", Sink::Scalar, &scalar)?;
-    let viscosity = k("viscosity", Sink::Scalar, &scalar)?;
-    let f_phi = k("capillary_forcing_phi_grad_mu", Sink::Array, &array)?;
-    let f_mu = k("capillary_forcing_mu_grad_phi", Sink::Array, &array)?;
+    let kernels = Kernels {
+        bulk: k("bulk_energy", Sink::Scalar, &scalar)?,
+        energy: k("energy_density", Sink::Scalar, &scalar)?,
+        local: k("local_potential", Sink::Slice, &slice)?,
+        gflux: k("gradient_flux", Sink::Vectors, &vecs)?,
+        acm: k("allen_cahn_mobility", Sink::Slice, &slice)?,
+        cflux: k("conserved_flux", Sink::Vectors, &vecs)?,
+        onsager: k("onsager_matrix", Sink::Slice, &slice)?,
+        density: k("density", Sink::Scalar, &scalar)?,
+        viscosity: k("viscosity", Sink::Scalar, &scalar)?,
+        f_phi: k("capillary_forcing_phi_grad_mu", Sink::Array, &array)?,
+        f_mu: k("capillary_forcing_mu_grad_phi", Sink::Array, &array)?,
+    };
 
     // A field has gradient energy when its simplified ∂f/∂∇ψ is not identically 0.
     let gprog = &compiled
@@ -965,10 +880,7 @@ fn model_impl(
     let description = &l.description;
     let seconds = f64_literal(derive_seconds);
 
-    Ok(quote! {
-        #[automatically_derived]
-        #[allow(unused_variables, unreachable_code, clippy::all)]
-        impl ::onsager::__private::Model<#d> for #ty {
+    let metadata = quote! {
             fn info(&self) -> &'static ::onsager::__private::ModelInfo {
                 static INFO: ::onsager::__private::ModelInfo = ::onsager::__private::ModelInfo {
                     name: #name,
@@ -1014,25 +926,85 @@ fn model_impl(
                 *slot = value;
                 ::core::result::Result::Ok(())
             }
-            #[inline]
+    };
+    let check_domain = quote! {
+        #check_domain
+        ::core::result::Result::Ok(())
+    };
+    Ok(model_trait_impl(
+        &quote!(#ty),
+        d,
+        &metadata,
+        &kernels,
+        &quote!(#[inline]),
+        &check_domain,
+    ))
+}
+
+/// The bodies of the eleven point kernels of one `Model<D>` implementation.
+struct Kernels {
+    bulk: TokenStream,
+    energy: TokenStream,
+    local: TokenStream,
+    gflux: TokenStream,
+    acm: TokenStream,
+    cflux: TokenStream,
+    onsager: TokenStream,
+    density: TokenStream,
+    viscosity: TokenStream,
+    f_phi: TokenStream,
+    f_mu: TokenStream,
+}
+
+/// `impl Model<d> for ty`: the one template of the simplified model and its
+/// reference twin, which differ in `metadata` (`info`, `param`, `set_param`),
+/// the kernels, the attribute on every kernel (`inline`: `#[inline]` for the
+/// simplified kernels, nothing for the twin) and the body of `check_domain`.
+fn model_trait_impl(
+    ty: &TokenStream,
+    d: usize,
+    metadata: &TokenStream,
+    kernels: &Kernels,
+    inline: &TokenStream,
+    check_domain: &TokenStream,
+) -> TokenStream {
+    let Kernels {
+        bulk,
+        energy,
+        local,
+        gflux,
+        acm,
+        cflux,
+        onsager,
+        density,
+        viscosity,
+        f_phi,
+        f_mu,
+    } = kernels;
+    quote! {
+        #[automatically_derived]
+        #[allow(unused_variables, unreachable_code, clippy::all)]
+        impl ::onsager::__private::Model<#d> for #ty {
+            #metadata
+            #inline
             fn bulk_energy(&self, p: &::onsager::__private::Point<#d>) -> f64 { #bulk }
-            #[inline]
+            #inline
             fn energy_density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #energy }
-            #[inline]
+            #inline
             fn local_potential(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #local }
-            #[inline]
+            #inline
             fn gradient_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #gflux }
-            #[inline]
+            #inline
             fn allen_cahn_mobility(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #acm }
-            #[inline]
+            #inline
             fn conserved_flux(&self, p: &::onsager::__private::Point<#d>, out: &mut [[f64; #d]]) { #cflux }
-            #[inline]
+            #inline
             fn onsager_matrix(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #onsager }
-            #[inline]
+            #inline
             fn density(&self, p: &::onsager::__private::Point<#d>) -> f64 { #density }
-            #[inline]
+            #inline
             fn viscosity(&self, p: &::onsager::__private::Point<#d>) -> f64 { #viscosity }
-            #[inline]
+            #inline
             fn capillary_forcing(
                 &self,
                 p: &::onsager::__private::Point<#d>,
@@ -1050,8 +1022,7 @@ fn model_impl(
                 p: &::onsager::__private::Point<#d>,
             ) -> ::core::result::Result<(), ::onsager::__private::DomainError> {
                 #check_domain
-                ::core::result::Result::Ok(())
             }
         }
-    })
+    }
 }

@@ -483,7 +483,7 @@ fn dimension_dependent_constructs() {
 
 #[test]
 fn domain_facts_are_the_unguarded_logarithm_and_power_arguments() {
-    use super::expand::domain_assumptions;
+    use super::domain::domain_assumptions;
     // ln(x), ln(z) and the real power of y are unconditional; ln(b) is guarded by
     // the `if`, sqrt(a) needs only ≥ 0 and the division a nonzero divisor: no facts.
     let spec = lowered(

@@ -1,11 +1,37 @@
-//! Shared helpers of the symbolic tests: seeded random states and finite
-//! differences through the reference interpreter.
+//! Shared helpers of the symbolic tests: the built-in models as declared in the
+//! models crate, seeded random states and finite differences through the reference
+//! interpreter.
 #![allow(dead_code)]
 
+use onsager_codegen::dsl::lower::lower_file;
 use onsager_codegen::expr::{Expr, Var};
 use onsager_codegen::interp::{eval, Env};
+use onsager_codegen::model::ModelSpec;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// The model declared by a models-crate source file, lowered in `dim` dimensions.
+fn declared(file: &str, dim: usize) -> ModelSpec {
+    lower_file(file, dim).expect("a built-in model lowers").spec
+}
+
+/// The reference dissolutive-wetting model (`models/src/dissolutive_wetting.rs`).
+pub fn dissolutive_wetting(dim: usize) -> ModelSpec {
+    declared(
+        include_str!("../../../models/src/dissolutive_wetting.rs"),
+        dim,
+    )
+}
+
+/// Allen–Cahn with a double well (`models/src/allen_cahn.rs`).
+pub fn allen_cahn(dim: usize) -> ModelSpec {
+    declared(include_str!("../../../models/src/allen_cahn.rs"), dim)
+}
+
+/// Cahn–Hilliard with a double well (`models/src/cahn_hilliard.rs`).
+pub fn cahn_hilliard(dim: usize) -> ModelSpec {
+    declared(include_str!("../../../models/src/cahn_hilliard.rs"), dim)
+}
 
 /// A deterministic generator.
 pub fn rng(seed: u64) -> ChaCha8Rng {

@@ -3,8 +3,26 @@
 //! script includes this file by path), so both see the same expressions.
 
 use onsager_codegen::bundle::derive;
-use onsager_codegen::examples::{allen_cahn_double_well, dissolutive_wetting};
+use onsager_codegen::dsl::lower::lower_file;
 use onsager_codegen::expr::{Cmp, Expr};
+use onsager_codegen::model::ModelSpec;
+
+/// The reference dissolutive-wetting model as the models crate declares it
+/// (`models/src/dissolutive_wetting.rs`), in `dim` dimensions.
+pub fn dissolutive_wetting(dim: usize) -> ModelSpec {
+    let file = include_str!("../../../models/src/dissolutive_wetting.rs");
+    lower_file(file, dim)
+        .expect("the reference model lowers")
+        .spec
+}
+
+/// Allen–Cahn with a double well as the models crate declares it.
+fn allen_cahn(dim: usize) -> ModelSpec {
+    let file = include_str!("../../../models/src/allen_cahn.rs");
+    lower_file(file, dim)
+        .expect("the Allen–Cahn model lowers")
+        .spec
+}
 
 /// A suite: a name and its kernels, each a name and its outputs.
 pub type Suite = (&'static str, Vec<(String, Vec<Expr>)>);
@@ -79,7 +97,7 @@ fn literals() -> Vec<(String, Vec<Expr>)> {
 }
 
 /// The kernels of a derived model's bundle.
-fn bundle_kernels(spec: &onsager_codegen::ModelSpec) -> Vec<(String, Vec<Expr>)> {
+fn bundle_kernels(spec: &ModelSpec) -> Vec<(String, Vec<Expr>)> {
     let bundle = derive(spec).expect("the example model derives");
     bundle
         .kernels
@@ -93,7 +111,7 @@ pub fn suites() -> Vec<Suite> {
     vec![
         ("hand", every_operation()),
         ("literals", literals()),
-        ("allen_cahn_2d", bundle_kernels(&allen_cahn_double_well(2))),
+        ("allen_cahn_2d", bundle_kernels(&allen_cahn(2))),
         ("wetting_2d", bundle_kernels(&dissolutive_wetting(2))),
         ("wetting_3d", bundle_kernels(&dissolutive_wetting(3))),
     ]

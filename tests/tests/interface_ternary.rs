@@ -1,5 +1,6 @@
-//! The interface tool on a hand-written `Model<1>` of the reference model's bulk
-//! and gradient energy (spec §2, Table 1), against independent derivations:
+//! The interface tool on the hand-written twin of the reference model
+//! (`onsager_tests::hand::dissolutive_wetting`, spec §2, Table 1) through
+//! `Model<1>`, against independent derivations:
 //!
 //! - the common tangent of ideal solutions in closed form: at a vertex
 //!   `f^α = Σ_k x_k G_k^α + RT Σ_k x_k ln x_k` (per mole), and equal
@@ -18,113 +19,35 @@ use onsager_runtime::interface::{
     interfaces_report, sigma_study, solve_equilibrium, Equilibrium, EquilibriumOptions,
     EquilibriumStart, InterfaceError, InterfaceOptions, ProfileOptions,
 };
-use onsager_runtime::model::{
-    DependentInfo, DomainError, FieldInfo, FieldKind, Model, ModelInfo, ParamError, ParamInfo,
-    Point,
-};
+use onsager_runtime::model::Model;
+use onsager_tests::hand::dissolutive_wetting::HandDissolutiveWetting;
 
-const NAMES: [&str; 24] = [
-    "G_A_L", "G_B_L", "G_C_L", "G_A_S", "G_B_S", "G_C_S", "G_A_V", "G_B_V", "G_C_V", "T", "R",
-    "V_m", "W_LS", "W_LV", "W_SV", "W_LSV", "eps_L2", "eps_S2", "eps_V2", "M_A_L", "M_A_S",
-    "M_A_V", "M_phiL", "eta_L",
-];
+/// The reference model with Table 1's parameters, seen in one dimension.
+struct Reference(HandDissolutiveWetting);
 
-fn table1() -> [f64; 24] {
-    let ga = -5.0e3;
-    [
-        ga,
-        -0.5 * ga,
-        -0.5 * ga,
-        -0.5 * ga,
-        0.25 * ga,
-        -0.5 * ga,
-        -ga,
-        -2.0 * ga,
-        0.5 * ga,
-        450.0,
-        8.31,
-        1.0e-5,
-        1.24e5,
-        1.54e5,
-        3.22e5,
-        0.0,
-        7.38e-11,
-        4.32e-9,
-        4.54e-9,
-        2.67e-13,
-        2.67e-16,
-        2.67e-13,
-        5.0,
-        4.0e-3,
-    ]
+fn reference() -> Reference {
+    Reference(HandDissolutiveWetting::default())
 }
 
-static FIELDS: [FieldInfo; 4] = [
-    FieldInfo {
-        name: "phi_L",
-        kind: FieldKind::Phase,
-        has_gradient_energy: true,
-    },
-    FieldInfo {
-        name: "phi_S",
-        kind: FieldKind::Phase,
-        has_gradient_energy: true,
-    },
-    FieldInfo {
-        name: "x_A",
-        kind: FieldKind::Species,
-        has_gradient_energy: false,
-    },
-    FieldInfo {
-        name: "x_B",
-        kind: FieldKind::Species,
-        has_gradient_energy: false,
-    },
-];
-static DEPENDENT: [DependentInfo; 2] = [
-    DependentInfo {
-        name: "phi_V",
-        kind: FieldKind::Phase,
-        constant: 1.0,
-        terms: &[(-1.0, 0), (-1.0, 1)],
-    },
-    DependentInfo {
-        name: "x_C",
-        kind: FieldKind::Species,
-        constant: 1.0,
-        terms: &[(-1.0, 2), (-1.0, 3)],
-    },
-];
-static INFO: ModelInfo = ModelInfo {
-    name: "hand_dissolutive_wetting",
-    description: "hand-written bulk + gradient energy of spec §2",
-    fields: &FIELDS,
-    dependent: &DEPENDENT,
-    params: &[] as &[ParamInfo],
-    has_flow: false,
-    equations: &[],
-    stats: &[],
-    derive_seconds: 0.0,
-};
-
-struct Reference {
-    p: [f64; 24],
-}
-
+/// The phase interpolation P(p) = p³(10 − 15p + 6p²).
 fn interp(p: f64) -> f64 {
     p * p * p * (10.0 - 15.0 * p + 6.0 * p * p)
 }
-fn interp_d(p: f64) -> f64 {
-    30.0 * p * p * (1.0 - p) * (1.0 - p)
-}
 
 impl Reference {
+    /// The model as the interface tool takes it.
+    fn model(&self) -> &dyn Model<1> {
+        &self.0
+    }
     fn get(&self, name: &str) -> f64 {
-        self.p[NAMES.iter().position(|n| *n == name).unwrap()]
+        self.model()
+            .param(name)
+            .unwrap_or_else(|| panic!("the reference model has no parameter {name}"))
     }
     /// °G_k^i for phase i ∈ {L, S, V}, species k ∈ {A, B, C}.
     fn g0(&self, phase: usize, species: usize) -> f64 {
-        self.p[3 * phase + species]
+        let (i, k) = (["L", "S", "V"][phase], ["A", "B", "C"][species]);
+        self.get(&format!("G_{k}_{i}"))
     }
     fn rt(&self) -> f64 {
         self.get("R") * self.get("T")
@@ -140,180 +63,6 @@ impl Reference {
             + self.get("W_LV") * phl * phl * phv * phv
             + self.get("W_SV") * phs * phs * phv * phv
             + self.get("W_LSV") * phl * phl * phs * phs * phv * phv
-    }
-    /// Molar Gibbs energy G_m.
-    fn g_m(&self, v: &[f64]) -> f64 {
-        let (phl, phs, xa, xb) = (v[0], v[1], v[2], v[3]);
-        let x = [xa, xb, 1.0 - xa - xb];
-        let w = Self::weights(phl, phs);
-        let mut g = 0.0;
-        for (i, wi) in w.iter().enumerate() {
-            for (k, xk) in x.iter().enumerate() {
-                g += wi * xk * self.g0(i, k);
-            }
-        }
-        g + self.rt() * x.iter().map(|xk| xk * xk.ln()).sum::<f64>() + self.barrier(phl, phs)
-    }
-}
-
-impl Model<1> for Reference {
-    fn info(&self) -> &'static ModelInfo {
-        &INFO
-    }
-    fn param(&self, name: &str) -> Option<f64> {
-        NAMES.iter().position(|n| *n == name).map(|i| self.p[i])
-    }
-    fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        let i = NAMES
-            .iter()
-            .position(|n| *n == name)
-            .ok_or_else(|| ParamError::Unknown(name.into()))?;
-        self.p[i] = value;
-        Ok(())
-    }
-    fn bulk_energy(&self, p: &Point<1>) -> f64 {
-        self.g_m(p.value) / self.get("V_m")
-    }
-    fn energy_density(&self, p: &Point<1>) -> f64 {
-        let (gl, gs) = (p.grad[0][0], p.grad[1][0]);
-        self.bulk_energy(p)
-            + 0.5 * self.get("eps_L2") * gl * gl
-            + 0.5 * self.get("eps_S2") * gs * gs
-            + 0.5 * self.get("eps_V2") * (gl + gs) * (gl + gs)
-    }
-    fn local_potential(&self, p: &Point<1>, out: &mut [f64]) {
-        let v = p.value;
-        let (phl, phs, xa, xb) = (v[0], v[1], v[2], v[3]);
-        let phv = 1.0 - phl - phs;
-        let x = [xa, xb, 1.0 - xa - xb];
-        let gi = |i: usize| -> f64 {
-            (0..3).map(|k| x[k] * self.g0(i, k)).sum::<f64>()
-                + self.rt() * x.iter().map(|xk| xk * xk.ln()).sum::<f64>()
-        };
-        let (w_ls, w_lv, w_sv, w_lsv) = (
-            self.get("W_LS"),
-            self.get("W_LV"),
-            self.get("W_SV"),
-            self.get("W_LSV"),
-        );
-        // ∂/∂phi_L with phi_V = 1 − phi_L − phi_S.
-        let d_l = interp_d(phl) * (gi(0) - gi(2))
-            + w_ls * 2.0 * phl * phs * phs
-            + w_lv * (2.0 * phl * phv * phv - 2.0 * phl * phl * phv)
-            - w_sv * 2.0 * phs * phs * phv
-            + w_lsv * (2.0 * phl * phs * phs * phv * phv - 2.0 * phl * phl * phs * phs * phv);
-        let d_s = interp_d(phs) * (gi(1) - gi(2))
-            + w_ls * 2.0 * phs * phl * phl
-            + w_sv * (2.0 * phs * phv * phv - 2.0 * phs * phs * phv)
-            - w_lv * 2.0 * phl * phl * phv
-            + w_lsv * (2.0 * phs * phl * phl * phv * phv - 2.0 * phl * phl * phs * phs * phv);
-        let w = Self::weights(phl, phs);
-        let mut d_x = [0.0; 2];
-        for (j, d) in d_x.iter_mut().enumerate() {
-            *d = (0..3)
-                .map(|i| w[i] * (self.g0(i, j) - self.g0(i, 2)))
-                .sum::<f64>()
-                + self.rt() * (x[j].ln() - x[2].ln());
-        }
-        let vm = self.get("V_m");
-        out[0] = d_l / vm;
-        out[1] = d_s / vm;
-        out[2] = d_x[0] / vm;
-        out[3] = d_x[1] / vm;
-    }
-    fn gradient_flux(&self, p: &Point<1>, out: &mut [[f64; 1]]) {
-        let (gl, gs) = (p.grad[0][0], p.grad[1][0]);
-        let ev = self.get("eps_V2") * (gl + gs);
-        out[0] = [self.get("eps_L2") * gl + ev];
-        out[1] = [self.get("eps_S2") * gs + ev];
-        out[2] = [0.0];
-        out[3] = [0.0];
-    }
-    fn allen_cahn_mobility(&self, _p: &Point<1>, out: &mut [f64]) {
-        let m = self.get("M_phiL");
-        out.copy_from_slice(&[m, m, 0.0, 0.0]);
-    }
-    fn check_domain(&self, p: &Point<1>) -> Result<(), DomainError> {
-        let x = [p.value[2], p.value[3], 1.0 - p.value[2] - p.value[3]];
-        for (k, name) in ["x_A", "x_B", "x_C"].iter().enumerate() {
-            if x[k].is_nan() || x[k] <= 0.0 {
-                return Err(DomainError {
-                    operation: "ln(x)",
-                    requirement: "x > 0",
-                    argument: name,
-                    value: x[k],
-                });
-            }
-        }
-        Ok(())
-    }
-    // The interface tool uses none of the kernels below.
-    fn conserved_flux(&self, _p: &Point<1>, out: &mut [[f64; 1]]) {
-        out.iter_mut().for_each(|o| *o = [0.0]);
-    }
-    fn onsager_matrix(&self, _p: &Point<1>, out: &mut [f64]) {
-        out.iter_mut().for_each(|o| *o = 0.0);
-    }
-    fn density(&self, _p: &Point<1>) -> f64 {
-        0.0
-    }
-    fn viscosity(&self, _p: &Point<1>) -> f64 {
-        0.0
-    }
-    fn capillary_forcing(&self, _p: &Point<1>, _form: onsager_runtime::ForcingForm) -> [f64; 1] {
-        [0.0]
-    }
-}
-
-fn reference() -> Reference {
-    Reference { p: table1() }
-}
-
-fn point<'a>(v: &'a [f64], g: &'a [[f64; 1]], z: &'a [f64], zg: &'a [[f64; 1]]) -> Point<'a, 1> {
-    Point {
-        value: v,
-        grad: g,
-        potential: z,
-        grad_potential: zg,
-        coord: [0.0],
-    }
-}
-
-/// The hand model's potentials are the derivatives of its energy (central FD).
-#[test]
-fn hand_model_potentials_are_energy_derivatives() {
-    let m = reference();
-    let v = [0.3, 0.25, 0.2, 0.45];
-    let g = [[1.5e8], [-0.7e8], [0.0], [0.0]];
-    let (z, zg) = ([0.0; 4], [[0.0]; 4]);
-    let mut out = [0.0; 4];
-    m.local_potential(&point(&v, &g, &z, &zg), &mut out);
-    let mut flux = [[0.0]; 4];
-    m.gradient_flux(&point(&v, &g, &z, &zg), &mut flux);
-    for k in 0..4 {
-        let h = 1e-6;
-        let (mut vp, mut vm) = (v, v);
-        vp[k] += h;
-        vm[k] -= h;
-        let fd = (m.bulk_energy(&point(&vp, &g, &z, &zg))
-            - m.bulk_energy(&point(&vm, &g, &z, &zg)))
-            / (2.0 * h);
-        assert!(
-            (fd - out[k]).abs() <= 1e-6 * out[k].abs().max(1e8),
-            "field {k}: {fd} vs {}",
-            out[k]
-        );
-        let hg = 1.0;
-        let (mut gp, mut gm) = (g, g);
-        gp[k][0] += hg;
-        gm[k][0] -= hg;
-        let fdg = (m.energy_density(&point(&v, &gp, &z, &zg))
-            - m.energy_density(&point(&v, &gm, &z, &zg)))
-            / (2.0 * hg);
-        assert!(
-            (fdg - flux[k][0]).abs() <= 1e-6 * flux[k][0].abs().max(1e-2),
-            "flux {k}"
-        );
     }
 }
 
@@ -380,7 +129,7 @@ fn three_phase_equilibrium_matches_the_closed_form_from_every_start() {
             start: start.clone(),
             ..Default::default()
         };
-        let eq = solve_equilibrium(&m, &opts).unwrap();
+        let eq = solve_equilibrium(m.model(), &opts).unwrap();
         assert_eq!(eq.phases, vec!["V", "L", "S"]);
         for (i, name) in ["L", "S", "V"].iter().enumerate() {
             let got = composition(&eq, name);
@@ -423,7 +172,7 @@ fn two_phase_tie_line_at_fixed_potential_matches_the_closed_form() {
             fixed_potentials: vec![("x_A".into(), mu_a)],
             ..Default::default()
         };
-        let eq = solve_equilibrium(&m, &opts).unwrap();
+        let eq = solve_equilibrium(m.model(), &opts).unwrap();
         assert_eq!(eq.mu[0], mu_a);
         for (i, name) in ["L", "S"].iter().enumerate() {
             let got = composition(&eq, name);
@@ -451,7 +200,7 @@ fn start_outside_the_domain_is_refused() {
         },
         ..Default::default()
     };
-    match solve_equilibrium(&m, &opts) {
+    match solve_equilibrium(m.model(), &opts) {
         Err(InterfaceError::BadOption(msg)) => assert!(msg.contains("outside"), "{msg}"),
         other => panic!("expected a domain error, got {other:?}"),
     }
@@ -464,7 +213,7 @@ fn phase_rule_violations_are_named() {
         phases: vec!["L".into(), "S".into()],
         ..Default::default()
     };
-    match solve_equilibrium(&m, &too_few) {
+    match solve_equilibrium(m.model(), &too_few) {
         Err(InterfaceError::BadOption(msg)) => assert!(msg.contains("degree"), "{msg}"),
         other => panic!("expected a phase-rule error, got {other:?}"),
     }
@@ -532,7 +281,7 @@ fn edge_sigma(
 #[test]
 fn binary_edge_sigma_matches_direct_quadrature() {
     let m = reference();
-    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let eq = solve_equilibrium(m.model(), &EquilibriumOptions::default()).unwrap();
     let analytic = analytic_three_phase(&m);
     let e = |n: &str| m.get(n);
     // (pair, phase indices in (L, S, V), κ of the edge).
@@ -546,7 +295,7 @@ fn binary_edge_sigma_matches_direct_quadrature() {
         ..Default::default()
     };
     for (a, b, i, j, kappa) in cases {
-        let (study, prof) = sigma_study(&m, &eq, a, b, &opts).unwrap();
+        let (study, prof) = sigma_study(m.model(), &eq, a, b, &opts).unwrap();
         let quad = edge_sigma(&m, i, j, kappa, &analytic);
         eprintln!(
             "{a}{b} on the edge: σ levels {:?}, order {:?}, extrapolated {:.9e}, quadrature {quad:.9e}, steps {}, explicit-equivalent steps {:.0}",
@@ -575,7 +324,7 @@ fn binary_edge_sigma_matches_direct_quadrature() {
 #[test]
 fn off_edge_path_lowers_sigma_and_is_seed_independent() {
     let m = reference();
-    let eq = solve_equilibrium(&m, &EquilibriumOptions::default()).unwrap();
+    let eq = solve_equilibrium(m.model(), &EquilibriumOptions::default()).unwrap();
     let analytic = analytic_three_phase(&m);
     let kappa = m.get("eps_L2") + m.get("eps_S2");
     let quad = edge_sigma(&m, 0, 1, kappa, &analytic);
@@ -587,7 +336,7 @@ fn off_edge_path_lowers_sigma_and_is_seed_independent() {
             levels: 2,
             ..Default::default()
         };
-        let (study, _) = sigma_study(&m, &eq, "L", "S", &opts).unwrap();
+        let (study, _) = sigma_study(m.model(), &eq, "L", "S", &opts).unwrap();
         eprintln!(
             "LS seed {seed}: σ {:.9e} (edge {quad:.9e}), V max {:.4e}",
             study.sigma, study.third_phase_max
@@ -611,7 +360,7 @@ fn off_edge_path_lowers_sigma_and_is_seed_independent() {
 fn report_has_the_estimates_angles_and_time_scales() {
     let m = reference();
     let opts = InterfaceOptions::default();
-    let rep = interfaces_report(&m, &opts).unwrap();
+    let rep = interfaces_report(m.model(), &opts).unwrap();
     let json = serde_json::to_value(&rep).unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&json).unwrap());
     for key in [
@@ -692,7 +441,7 @@ fn missing_parameter_is_named() {
     let m = reference();
     let mut opts = InterfaceOptions::default();
     opts.params.molar_volume = "Vm".into();
-    match interfaces_report(&m, &opts) {
+    match interfaces_report(m.model(), &opts) {
         Err(InterfaceError::MissingParameter { name, .. }) => assert_eq!(name, "Vm"),
         other => panic!("expected a missing-parameter error, got {other:?}"),
     }

@@ -726,46 +726,23 @@ fn sample_states(spec: &ModelSpec, domain: &Domain, n: usize, seed: u64) -> Vec<
     out
 }
 
-/// The eigenvalues of the symmetric part of the n×n row-major matrix `a`
-/// (cyclic Jacobi rotations).
+/// The eigenvalues of the symmetric part `(A + Aᵀ)/2` of the n×n row-major
+/// matrix `a`, ascending (nalgebra's `SymmetricEigen`: Householder
+/// tridiagonalisation and implicit QR); all NaN when an entry is not finite or
+/// the iteration does not converge.
 pub fn symmetric_eigenvalues(a: &[f64], n: usize) -> Vec<f64> {
-    let mut m: Vec<f64> = (0..n * n)
-        .map(|k| 0.5 * (a[k] + a[(k % n) * n + k / n]))
-        .collect();
-    for _sweep in 0..64 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| m[i * n + j].powi(2))
-            .sum();
-        let diag: f64 = (0..n).map(|i| m[i * n + i].powi(2)).sum();
-        if off <= 1e-30 * diag.max(f64::MIN_POSITIVE) {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = m[p * n + q];
-                if apq == 0.0 {
-                    continue;
-                }
-                let theta = (m[q * n + q] - m[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (m[k * n + p], m[k * n + q]);
-                    m[k * n + p] = c * akp - s * akq;
-                    m[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (m[p * n + k], m[q * n + k]);
-                    m[p * n + k] = c * apk - s * aqk;
-                    m[q * n + k] = s * apk + c * aqk;
-                }
-            }
-        }
+    if a[..n * n].iter().any(|v| !v.is_finite()) {
+        return vec![f64::NAN; n];
     }
-    (0..n).map(|i| m[i * n + i]).collect()
+    let sym = nalgebra::DMatrix::from_fn(n, n, |i, j| 0.5 * (a[i * n + j] + a[j * n + i]));
+    match nalgebra::SymmetricEigen::try_new(sym, f64::EPSILON, 10_000) {
+        Some(eigen) => {
+            let mut values: Vec<f64> = eigen.eigenvalues.iter().copied().collect();
+            values.sort_by(f64::total_cmp);
+            values
+        }
+        None => vec![f64::NAN; n],
+    }
 }
 
 /// Relative size below which a negative eigenvalue is rounding of a zero one.

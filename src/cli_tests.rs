@@ -5,6 +5,7 @@
 
 use std::process::{Command, Output};
 
+use onsager_runtime::ModelDescription;
 use onsager_tests::hand::dissolutive_wetting::{self as dw, Params, State};
 
 fn onsager(args: &[&str]) -> Output {
@@ -229,7 +230,7 @@ fn models_lists_every_builtin_and_derive_prints_equations_and_stats() {
     let o = onsager(&["derive", "dissolutive-wetting", "--stats"]);
     assert!(o.status.success());
     let text = stdout(&o);
-    let info = onsager_runtime::Model::<2>::info(&onsager_models::DissolutiveWetting::default());
+    let info = onsager_models::DissolutiveWetting::default().info();
     for eq in info.equations {
         assert!(text.contains(eq.text), "missing {}", eq.name);
     }
@@ -243,6 +244,6 @@ fn models_lists_every_builtin_and_derive_prints_equations_and_stats() {
     assert!(text.contains("derivation"));
     let o = onsager(&["derive", "anisotropic", "--latex"]);
     let latex = stdout(&o);
-    let info = onsager_runtime::Model::<2>::info(&onsager_models::Anisotropic::default());
+    let info = onsager_models::Anisotropic::default().info();
     assert!(info.equations.iter().all(|eq| latex.contains(eq.latex)));
 }

@@ -66,8 +66,10 @@ pub use onsager_runtime::__private;
 /// `Name::new(params)`, `Name::NAME` and `Name::DESCRIPTION`; `NameParams` with one
 /// `pub f64` per parameter, serde `Serialize`/`Deserialize` (unknown fields
 /// rejected, missing ones defaulted) and `Default` = the declared defaults; and
-/// `impl Model<D> for Name` with allocation-free `#[inline]` kernels, parameter
-/// access by name, the derived equations and op counts in `info()`, and
+/// `Name::SOURCE`, the macro body as written; `impl ModelDescription for Name`
+/// (parameter access by name, and in `info()` the fields, parameters, derived
+/// equations and op counts of the 2D derivation; no dimension to name); and
+/// `impl Model<D> for Name` with allocation-free `#[inline]` kernels and
 /// `check_domain`, which names the first `ln`, real power, `sqrt` or division whose
 /// argument is outside its domain. `Name::verify(states, seed)` runs the generated
 /// verification harness on the 2D kernels (against a reference twin evaluating
@@ -77,7 +79,7 @@ pub use onsager_runtime::__private;
 /// # Example
 ///
 /// ```
-/// use onsager::runtime::{Model, Point};
+/// use onsager::runtime::{Model, ModelDescription, Point};
 ///
 /// onsager::model! {
 ///     /// A regular-solution binary with a phase field.
@@ -109,18 +111,18 @@ pub use onsager_runtime::__private;
 ///
 /// let m = Binary::default();
 /// assert_eq!(Binary::NAME, "Binary");
-/// assert_eq!(Model::<2>::param(&m, "kappa"), Some(1.0));
+/// assert_eq!(m.param("kappa"), Some(1.0));
 /// let (value, grad) = ([0.5, 0.25], [[0.0; 2]; 2]);
-/// let p = Point { value: &value, grad: &grad, potential: &[0.0; 2], grad_potential: &grad, coord: [0.0; 2] };
+/// let p = Point::new(&value, &grad, &[0.0; 2], &grad);
 /// // f = RT (x ln x + y ln y) + W x y + h(φ) x + φ²(1 − φ)² at φ = 1/2, x = 1/4
 /// let (x, y) = (0.25f64, 0.75f64);
 /// let f = x * x.ln() + y * y.ln() + 2.0 * x * y + 0.5 * x + 0.0625;
 /// assert!((m.bulk_energy(&p) - f).abs() < 1e-14);
-/// assert!(Model::<2>::check_domain(&m, &p).is_ok());
+/// assert!(m.check_domain(&p).is_ok());
 /// // x = 1 leaves the domain of ln(y):
 /// let out = Point { value: &[0.5, 1.0], ..p };
 /// assert_eq!(
-///     Model::<2>::check_domain(&m, &out).unwrap_err().to_string(),
+///     m.check_domain(&out).unwrap_err().to_string(),
 ///     "ln(y) needs y > 0, got y = 0"
 /// );
 /// // The generated harness: emitted kernels against the unsimplified derivation,

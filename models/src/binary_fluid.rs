@@ -47,23 +47,17 @@ onsager_dsl::model! {
 mod tests {
     use super::*;
     use onsager::model::{ForcingForm, Point};
-    use onsager::Model;
+    use onsager::{Model, ModelDescription};
 
     fn point<'a>(value: &'a [f64], grad: &'a [[f64; 2]]) -> Point<'a, 2> {
-        Point {
-            value,
-            grad,
-            potential: &[0.0],
-            grad_potential: &[[0.0; 2]],
-            coord: [0.3, 0.4],
-        }
+        Point::new(value, grad, &[0.0], &[[0.0; 2]]).at([0.3, 0.4])
     }
 
     #[test]
     fn energy_is_the_double_well_of_height_three_sigma_over_ell_and_kappa_six_sigma_ell() {
         let mut m = BinaryFluid::default();
-        Model::<2>::set_param(&mut m, "sigma", 0.7).unwrap();
-        Model::<2>::set_param(&mut m, "ell", 0.05).unwrap();
+        m.set_param("sigma", 0.7).unwrap();
+        m.set_param("ell", 0.05).unwrap();
         let (w, kappa) = (3.0 * 0.7 / 0.05, 6.0 * 0.7 * 0.05);
         for &(c, g) in &[(0.3, [0.5, -1.5]), (0.9, [2.0, 0.1]), (-0.05, [0.0, 0.0])] {
             let grad = [g];
@@ -90,7 +84,7 @@ mod tests {
             ("eta_0", 1e-3),
             ("eta_1", 1e2),
         ] {
-            Model::<2>::set_param(&mut m, name, v).unwrap();
+            m.set_param(name, v).unwrap();
         }
         let g = [[0.0; 2]];
         for &(c, rho, mu) in &[
@@ -110,13 +104,7 @@ mod tests {
     #[test]
     fn capillary_forcing_is_mu_grad_c_or_minus_c_grad_mu() {
         let m = BinaryFluid::default();
-        let p = Point {
-            value: &[0.3],
-            grad: &[[1.5, -2.0]],
-            potential: &[0.7],
-            grad_potential: &[[-0.4, 0.9]],
-            coord: [0.1, 0.2],
-        };
+        let p = Point::new(&[0.3], &[[1.5, -2.0]], &[0.7], &[[-0.4, 0.9]]).at([0.1, 0.2]);
         let f = Model::<2>::capillary_forcing(&m, &p, ForcingForm::MuGradPhi);
         let g = Model::<2>::capillary_forcing(&m, &p, ForcingForm::PhiGradMu);
         for a in 0..2 {

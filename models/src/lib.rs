@@ -108,6 +108,7 @@ static BUILTIN: [ModelEntry; 6] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+    use onsager::ModelDescription;
 
     #[test]
     fn registry_names_are_unique_and_found() {
@@ -130,10 +131,10 @@ mod tests {
         assert!(unknown.unwrap_err().to_string().contains("T_C"));
         // A parameter set by name is the struct field.
         let mut m = Wbm::default();
-        Model::<2>::set_param(&mut m, "D_S", 3e-14).unwrap();
+        m.set_param("D_S", 3e-14).unwrap();
         assert_eq!(m.params.D_S, 3e-14);
-        assert!(Model::<2>::set_param(&mut m, "D_S", f64::NAN).is_err());
-        assert!(Model::<2>::set_param(&mut m, "nope", 1.0).is_err());
+        assert!(m.set_param("D_S", f64::NAN).is_err());
+        assert!(m.set_param("nope", 1.0).is_err());
     }
 
     #[test]

@@ -24,7 +24,7 @@ use std::fmt;
 
 use serde::Serialize;
 
-use crate::model::{FieldKind, ForcingForm, Model, ModelInfo, Point};
+use crate::model::{FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, Point};
 
 /// The declared domain of one field (`phase NAME in (lo, hi);`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -376,7 +376,7 @@ impl<M> Faulty<'_, M> {
     }
 }
 
-impl<const D: usize, M: Model<D>> Model<D> for Faulty<'_, M> {
+impl<M: ModelDescription> ModelDescription for Faulty<'_, M> {
     fn info(&self) -> &'static ModelInfo {
         self.model.info()
     }
@@ -388,6 +388,9 @@ impl<const D: usize, M: Model<D>> Model<D> for Faulty<'_, M> {
             "the harness does not set parameters".into(),
         ))
     }
+}
+
+impl<const D: usize, M: Model<D>> Model<D> for Faulty<'_, M> {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         self.hit_scalar("bulk_energy", self.model.bulk_energy(p))
     }

@@ -27,7 +27,7 @@ pub mod mesh;
 pub mod model;
 pub mod solver;
 
-pub use model::{ForcingForm, Model, ModelInfo, Point};
+pub use model::{ForcingForm, Model, ModelDescription, ModelInfo, Point};
 
 /// Paths that generated code names; not a stable API.
 #[doc(hidden)]

@@ -144,6 +144,31 @@ pub struct Point<'a, const D: usize> {
     pub coord: [f64; D],
 }
 
+impl<'a, const D: usize> Point<'a, D> {
+    /// The point of field values and gradients `value`, `grad` with potentials
+    /// and potential gradients `potential`, `grad_potential`, at the origin
+    /// (place it with [`Point::at`]).
+    pub fn new(
+        value: &'a [f64],
+        grad: &'a [[f64; D]],
+        potential: &'a [f64],
+        grad_potential: &'a [[f64; D]],
+    ) -> Self {
+        Point {
+            value,
+            grad,
+            potential,
+            grad_potential,
+            coord: [0.0; D],
+        }
+    }
+
+    /// The same point at the coordinates `coord`.
+    pub fn at(self, coord: [f64; D]) -> Self {
+        Point { coord, ..self }
+    }
+}
+
 /// Error from setting a parameter by name.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ParamError {
@@ -189,17 +214,25 @@ impl std::fmt::Display for DomainError {
 }
 impl std::error::Error for DomainError {}
 
-/// A phase-field model in `D` dimensions, as the runtime drives it.
-///
-/// Every kernel is pointwise, allocation-free and writes into caller-provided
-/// slices whose length is the number of independent fields `n = info().fields.len()`.
-pub trait Model<const D: usize>: Send + Sync {
-    /// Static metadata.
+/// What a model is, whatever the dimension it runs in: its metadata and its
+/// parameters by name. A supertrait of [`Model<D>`], so a caller reads or sets a
+/// parameter without naming a dimension (`m.param("kappa")`, no turbofish).
+pub trait ModelDescription: Send + Sync {
+    /// Static metadata. For a generated model, the derived equations and the
+    /// kernel statistics are those of its 2D derivation (every model has one).
     fn info(&self) -> &'static ModelInfo;
     /// The current value of a parameter.
     fn param(&self, name: &str) -> Option<f64>;
     /// Set a parameter by name.
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError>;
+}
+
+/// A phase-field model in `D` dimensions, as the runtime drives it: the point
+/// kernels (the dimension-free part is [`ModelDescription`]).
+///
+/// Every kernel is pointwise, allocation-free and writes into caller-provided
+/// slices whose length is the number of independent fields `n = info().fields.len()`.
+pub trait Model<const D: usize>: ModelDescription {
     /// Bulk free-energy density f_bulk(ψ) (J/m³ for the reference model).
     fn bulk_energy(&self, p: &Point<D>) -> f64;
     /// Total free-energy density f = f_bulk + f_grad.
@@ -231,9 +264,7 @@ pub trait Model<const D: usize>: Send + Sync {
     }
 }
 
-/// A boxed model (e.g. `Box<dyn Model<D>>` from a registry) is a model, so the
-/// generic driver runs models chosen at run time.
-impl<const D: usize, M: Model<D> + ?Sized> Model<D> for Box<M> {
+impl<M: ModelDescription + ?Sized> ModelDescription for Box<M> {
     fn info(&self) -> &'static ModelInfo {
         (**self).info()
     }
@@ -243,6 +274,11 @@ impl<const D: usize, M: Model<D> + ?Sized> Model<D> for Box<M> {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         (**self).set_param(name, value)
     }
+}
+
+/// A boxed model (e.g. `Box<dyn Model<D>>` from a registry) is a model, so the
+/// generic driver runs models chosen at run time.
+impl<const D: usize, M: Model<D> + ?Sized> Model<D> for Box<M> {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         (**self).bulk_energy(p)
     }

@@ -10,7 +10,8 @@ use onsager_runtime::interface::{
     pair_profile, sigma_study, solve_equilibrium, EquilibriumOptions, ProfileOptions,
 };
 use onsager_runtime::model::{
-    DependentInfo, FieldInfo, FieldKind, Model, ModelInfo, ParamError, ParamInfo, Point,
+    DependentInfo, FieldInfo, FieldKind, Model, ModelDescription, ModelInfo, ParamError, ParamInfo,
+    Point,
 };
 
 static FIELDS: [FieldInfo; 1] = [FieldInfo {
@@ -53,7 +54,7 @@ struct DoubleWell {
     kappa: f64,
 }
 
-impl Model<1> for DoubleWell {
+impl ModelDescription for DoubleWell {
     fn info(&self) -> &'static ModelInfo {
         &INFO
     }
@@ -72,6 +73,9 @@ impl Model<1> for DoubleWell {
         }
         Ok(())
     }
+}
+
+impl Model<1> for DoubleWell {
     fn bulk_energy(&self, p: &Point<1>) -> f64 {
         let f = p.value[0];
         self.w * f * f * (1.0 - f) * (1.0 - f)

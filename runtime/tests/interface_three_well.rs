@@ -16,7 +16,8 @@ use onsager_runtime::interface::{
     sigma_study, solve_equilibrium, EquilibriumOptions, ProfileOptions,
 };
 use onsager_runtime::model::{
-    DependentInfo, FieldInfo, FieldKind, Model, ModelInfo, ParamError, ParamInfo, Point,
+    DependentInfo, FieldInfo, FieldKind, Model, ModelDescription, ModelInfo, ParamError, ParamInfo,
+    Point,
 };
 
 static FIELDS: [FieldInfo; 2] = [
@@ -62,7 +63,7 @@ fn g_d(p: f64) -> f64 {
     2.0 * p * (1.0 - p) * (1.0 - 2.0 * p)
 }
 
-impl Model<1> for ThreeWell {
+impl ModelDescription for ThreeWell {
     fn info(&self) -> &'static ModelInfo {
         &INFO
     }
@@ -77,6 +78,9 @@ impl Model<1> for ThreeWell {
     fn set_param(&mut self, name: &str, _value: f64) -> Result<(), ParamError> {
         Err(ParamError::Unknown(name.into()))
     }
+}
+
+impl Model<1> for ThreeWell {
     fn bulk_energy(&self, p: &Point<1>) -> f64 {
         let (a, b) = (p.value[0], p.value[1]);
         let c = 1.0 - a - b;
@@ -139,22 +143,10 @@ fn hand_model_potentials_are_energy_derivatives() {
     let z = [0.0; 2];
     let zg = [[0.0]; 2];
     let pt = |v: &[f64; 2], gr: &[[f64; 1]; 2]| -> (f64, f64) {
-        let p = Point {
-            value: v,
-            grad: gr,
-            potential: &z,
-            grad_potential: &zg,
-            coord: [0.0],
-        };
+        let p = Point::new(v, gr, &z, &zg).at([0.0]);
         (m.bulk_energy(&p), m.energy_density(&p))
     };
-    let p = Point {
-        value: &v,
-        grad: &gr,
-        potential: &z,
-        grad_potential: &zg,
-        coord: [0.0],
-    };
+    let p = Point::new(&v, &gr, &z, &zg).at([0.0]);
     let mut out = [0.0; 2];
     let mut flux = [[0.0]; 2];
     m.local_potential(&p, &mut out);

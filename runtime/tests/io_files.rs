@@ -10,7 +10,7 @@ use onsager_runtime::io::csv::{totals_columns, totals_values, CsvSeries};
 use onsager_runtime::io::vtk;
 use onsager_runtime::mesh::{BlockData, Forest, Geometry};
 use onsager_runtime::solver::Simulation;
-use onsager_runtime::Model;
+use onsager_runtime::ModelDescription;
 use solver_models::{base_forest, refine_where, sample, unit_square, CahnHilliard};
 
 /// 4 × 4 blocks of 4 × 4 cells with root block (1, 2) refined once.
@@ -71,7 +71,7 @@ fn vtu_is_well_formed_and_exact() {
         kappa: 1.0,
         l: 1.0,
     };
-    let info = Model::<2>::info(&model);
+    let info = model.info();
     let ncells = cells(&f);
     let mut state: Vec<f64> = Vec::new();
     let blocks: Vec<BlockData<2>> = f
@@ -172,7 +172,7 @@ fn csv_rows_match_the_header() {
     let dir = std::env::temp_dir().join(format!("onsager-csv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("series.csv");
-    let info = Model::<2>::info(&sim.model);
+    let info = sim.model.info();
     let columns = totals_columns(info, 2);
     let mut csv = CsvSeries::create(&path, &columns).unwrap();
     let mut totals = Vec::new();

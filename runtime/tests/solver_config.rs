@@ -9,7 +9,7 @@ mod solver_models;
 use onsager_runtime::driver::{run, run_with, Columns, FieldState, RunConfig, Shape};
 use onsager_runtime::io::checkpoint;
 use onsager_runtime::io::csv::Value;
-use onsager_runtime::Model;
+use onsager_runtime::ModelDescription;
 use solver_models::AllenCahn;
 
 const DROP: &str = r#"
@@ -56,7 +56,7 @@ fn model() -> AllenCahn {
 }
 
 fn info() -> &'static onsager_runtime::ModelInfo {
-    Model::<2>::info(&model())
+    model().info()
 }
 
 #[test]

@@ -16,7 +16,6 @@ use onsager_runtime::analysis::{
 };
 use onsager_runtime::interface::ParameterMap;
 use onsager_runtime::mesh::Geometry;
-use onsager_runtime::Model;
 use serde_json::{json, Value};
 
 use super::{cli_error, find_model, CliError};

@@ -42,7 +42,7 @@ use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
 use onsager_runtime::solver::{RegridPolicy, Simulation};
-use onsager_runtime::Model;
+use onsager_runtime::ModelDescription;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
@@ -117,7 +117,7 @@ impl RunStats {
 fn binary_fluid(params: &[(&str, f64)]) -> Result<BinaryFluid, String> {
     let mut m = BinaryFluid::default();
     for &(name, v) in params {
-        Model::<2>::set_param(&mut m, name, v).map_err(|e| format!("{name}: {e}"))?;
+        m.set_param(name, v).map_err(|e| format!("{name}: {e}"))?;
     }
     Ok(m)
 }

@@ -40,7 +40,7 @@ use onsager_runtime::flow::timestep::{Limit, StableStep};
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
 use onsager_runtime::model::Point;
 use onsager_runtime::solver::{RegridPolicy, Simulation};
-use onsager_runtime::{ForcingForm, Model};
+use onsager_runtime::{ForcingForm, Model, ModelDescription};
 
 use super::{CaseReport, Check, Size};
 
@@ -175,7 +175,7 @@ impl DropSetup {
             ("eta_0", viscosity),
             ("eta_1", viscosity),
         ] {
-            Model::<2>::set_param(&mut m, name, v).map_err(|e| e.to_string())?;
+            m.set_param(name, v).map_err(|e| e.to_string())?;
         }
         Ok(m)
     }
@@ -291,7 +291,7 @@ fn run_drop(setup: &DropSetup, report: &mut CaseReport) -> Result<DropFigures, S
     let model = &sim.phase().model;
     let sigma = planar_surface_tension(model);
     let (w, kappa) = (3.0 * SIGMA / setup.ell, 6.0 * SIGMA * setup.ell);
-    let viscosity = Model::<2>::param(model, "eta_0").ok_or("no viscosity")?;
+    let viscosity = model.param("eta_0").ok_or("no viscosity")?;
     let t_c = viscosity * RADIUS / SIGMA;
     let relaxation = setup.ell.powi(3) / (6.0 * mobility * SIGMA);
     let g = sim.grid();
@@ -504,8 +504,8 @@ mod tests {
     fn planar_surface_tension_is_sigma() {
         for (sigma, ell) in [(1.0, 0.02), (0.3, 0.5)] {
             let mut m = BinaryFluid::default();
-            Model::<2>::set_param(&mut m, "sigma", sigma).unwrap();
-            Model::<2>::set_param(&mut m, "ell", ell).unwrap();
+            m.set_param("sigma", sigma).unwrap();
+            m.set_param("ell", ell).unwrap();
             let got = planar_surface_tension(&m);
             assert!(
                 (got - sigma).abs() <= 1e-12 * sigma,

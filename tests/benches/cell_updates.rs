@@ -42,13 +42,13 @@ struct Sample {
 
 impl Sample {
     fn point(&self) -> Point<'_, D> {
-        Point {
-            value: &self.value,
-            grad: &self.grad,
-            potential: &self.potential,
-            grad_potential: &self.grad_potential,
-            coord: self.coord,
-        }
+        Point::new(
+            &self.value,
+            &self.grad,
+            &self.potential,
+            &self.grad_potential,
+        )
+        .at(self.coord)
     }
 }
 

@@ -4,7 +4,7 @@
 //! 3 dimensions; parameters round-trip by name and through serde; the domain check
 //! names the violated condition.
 
-use onsager::runtime::{ForcingForm, Model, Point};
+use onsager::runtime::{ForcingForm, Model, ModelDescription, Point};
 use onsager_codegen::bundle::{derive, Bundle};
 use onsager_codegen::dsl::lower::{lower_file, lower_str};
 use onsager_codegen::interp::{eval, Env};
@@ -87,13 +87,13 @@ impl<const D: usize> State<D> {
         }
     }
     fn point(&self) -> Point<'_, D> {
-        Point {
-            value: &self.value,
-            grad: &self.grad,
-            potential: &self.potential,
-            grad_potential: &self.grad_potential,
-            coord: self.coord,
-        }
+        Point::new(
+            &self.value,
+            &self.grad,
+            &self.potential,
+            &self.grad_potential,
+        )
+        .at(self.coord)
     }
     fn env(&self, spec: &ModelSpec) -> Env {
         let mut env = Env::with_param_defaults(spec);
@@ -197,7 +197,7 @@ fn generated_kernels_agree_with_the_interpreter_in_1d_and_3d() {
 #[test]
 fn metadata_follows_the_declaration() {
     let m = Small::default();
-    let info = Model::<2>::info(&m);
+    let info = m.info();
     assert_eq!(Small::NAME, "Small");
     assert_eq!(info.name, "Small");
     assert_eq!(
@@ -228,12 +228,12 @@ fn metadata_follows_the_declaration() {
 #[test]
 fn parameters_by_name_and_through_serde() {
     let mut m = Small::default();
-    assert_eq!(Model::<2>::param(&m, "G1"), Some(0.75));
-    assert_eq!(Model::<2>::param(&m, "nope"), None);
-    Model::<2>::set_param(&mut m, "W", 3.5).unwrap();
+    assert_eq!(m.param("G1"), Some(0.75));
+    assert_eq!(m.param("nope"), None);
+    m.set_param("W", 3.5).unwrap();
     assert_eq!(m.params.W, 3.5);
-    assert!(Model::<2>::set_param(&mut m, "W", f64::NAN).is_err());
-    assert!(Model::<2>::set_param(&mut m, "nope", 1.0).is_err());
+    assert!(m.set_param("W", f64::NAN).is_err());
+    assert!(m.set_param("nope", 1.0).is_err());
     assert_eq!(m.params.W, 3.5);
     let json = serde_json::to_string(&m.params).unwrap();
     let back: SmallParams = serde_json::from_str(&json).unwrap();
@@ -249,13 +249,7 @@ fn the_domain_check_names_the_violated_condition() {
     let m = Small::default();
     let grad = [[0.0; 2]; 5];
     let point = |value: &[f64; 5]| {
-        let p = Point {
-            value,
-            grad: &grad,
-            potential: &[0.0; 5],
-            grad_potential: &grad,
-            coord: [0.5, 0.5],
-        };
+        let p = Point::new(value, &grad, &[0.0; 5], &grad).at([0.5, 0.5]);
         Model::<2>::check_domain(&m, &p).map_err(|e| e.to_string())
     };
     assert_eq!(point(&[0.2, 0.2, 0.3, 0.3, 0.5]), Ok(()));
@@ -279,7 +273,7 @@ fn the_domain_check_names_the_violated_condition() {
 #[test]
 fn the_reference_model_declares_the_spec_unknowns() {
     let m = onsager_models::DissolutiveWetting::default();
-    let info = Model::<2>::info(&m);
+    let info = m.info();
     let names: Vec<&str> = info.fields.iter().map(|f| f.name).collect();
     assert_eq!(names, ["phi_L", "phi_S", "x_A", "x_B"]);
     type Constraint = (&'static str, f64, &'static [(f64, usize)]);
@@ -296,7 +290,7 @@ fn the_reference_model_declares_the_spec_unknowns() {
         ]
     );
     // Spec §5: °G_B^V = −2 °G_A^L = 1e4 J/mol.
-    assert_eq!(Model::<2>::param(&m, "G_B_V"), Some(1.0e4));
+    assert_eq!(m.param("G_B_V"), Some(1.0e4));
     assert!(info.has_flow);
     // The expansion's own measure of derive + simplify + CSE time (reported, not asserted).
     eprintln!(

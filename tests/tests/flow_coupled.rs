@@ -15,7 +15,7 @@ use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
 use onsager_runtime::solver::{Integrator, RegridPolicy, Simulation};
-use onsager_runtime::{ForcingForm, Model};
+use onsager_runtime::{ForcingForm, ModelDescription};
 use std::f64::consts::PI;
 
 const SIGMA: f64 = 1.0;
@@ -60,7 +60,7 @@ fn binary_fluid(sigma: f64, ell: f64, mobility: f64, viscosity: f64) -> BinaryFl
         ("eta_0", viscosity),
         ("eta_1", viscosity),
     ] {
-        Model::<2>::set_param(&mut m, name, v).unwrap();
+        m.set_param(name, v).unwrap();
     }
     m
 }
@@ -97,7 +97,7 @@ impl Setup {
         regrid_every: u64,
     ) -> CoupledSimulation<BinaryFluid> {
         let base = Forest::uniform(self.domain, self.roots, BlockLayout::new(self.n), 0).unwrap();
-        let sigma = Model::<2>::param(&self.model, "sigma").unwrap();
+        let sigma = self.model.param("sigma").unwrap();
         let phase = Simulation::with_initial(
             self.model,
             base,
@@ -632,8 +632,8 @@ fn a_model_without_flow_is_rejected() {
 fn density_and_viscosity_are_the_clipped_linear_laws_at_cells() {
     let ell = 1.0 / 32.0;
     let mut model = binary_fluid(SIGMA, ell, 1e-4, 0.1);
-    Model::<2>::set_param(&mut model, "rho_1", 3.0).unwrap();
-    Model::<2>::set_param(&mut model, "eta_1", 0.5).unwrap();
+    model.set_param("rho_1", 3.0).unwrap();
+    model.set_param("eta_1", 0.5).unwrap();
     let mut sim = Setup {
         domain: domain(Geometry::Axisymmetric, false),
         wall: FlowBoundary::NoSlip,

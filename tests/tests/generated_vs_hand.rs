@@ -10,7 +10,7 @@
 //! first term alone, a relative 1e-12, is what binds.
 
 use onsager_models::builtin;
-use onsager_runtime::model::{ForcingForm, Model, Point};
+use onsager_runtime::model::{ForcingForm, Model, ModelDescription, Point};
 use onsager_tests::hand;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,13 +27,13 @@ struct State<const D: usize> {
 
 impl<const D: usize> State<D> {
     fn point(&self) -> Point<'_, D> {
-        Point {
-            value: &self.value,
-            grad: &self.grad,
-            potential: &self.potential,
-            grad_potential: &self.grad_potential,
-            coord: [0.5; D],
-        }
+        Point::new(
+            &self.value,
+            &self.grad,
+            &self.potential,
+            &self.grad_potential,
+        )
+        .at([0.5; D])
     }
 }
 
@@ -501,7 +501,7 @@ fn domain_checks_match_the_logarithms() {
     let wbm = onsager_models::Wbm::default();
     let ch = onsager_models::CahnHilliard::default();
     let mut aniso = onsager_models::Anisotropic::default();
-    Model::<2>::set_param(&mut aniso, "xi", 0.0).unwrap();
+    aniso.set_param("xi", 0.0).unwrap();
     let hand_dw = hand::dissolutive_wetting::HandDissolutiveWetting::default();
     let hand_wbm = hand::wbm::HandWbm::default();
     let mut hand_aniso = hand::anisotropic::HandAnisotropic::default();

@@ -11,7 +11,7 @@
 //! truncation is ~1e-12 relative and the tolerance 1e-6 is ample); `L` from the
 //! generated `onsager_matrix`.
 
-use onsager_runtime::model::{Model, Point};
+use onsager_runtime::model::{Model, ModelDescription, Point};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -20,13 +20,8 @@ fn hessian(m: &dyn Model<2>, value: &[f64], h: f64) -> Vec<Vec<f64>> {
     let n = value.len();
     let zero = vec![[0.0; 2]; n];
     let mu_at = |v: &[f64]| {
-        let p = Point {
-            value: v,
-            grad: &zero,
-            potential: &vec![0.0; n],
-            grad_potential: &zero,
-            coord: [0.0; 2],
-        };
+        let no_potential = vec![0.0; n];
+        let p = Point::new(v, &zero, &no_potential, &zero);
         let mut mu = vec![0.0; n];
         m.local_potential(&p, &mut mu);
         mu
@@ -47,13 +42,8 @@ fn hessian(m: &dyn Model<2>, value: &[f64], h: f64) -> Vec<Vec<f64>> {
 fn onsager(m: &dyn Model<2>, value: &[f64]) -> Vec<f64> {
     let n = value.len();
     let zero = vec![[0.0; 2]; n];
-    let p = Point {
-        value,
-        grad: &zero,
-        potential: &vec![0.0; n],
-        grad_potential: &zero,
-        coord: [0.0; 2],
-    };
+    let no_potential = vec![0.0; n];
+    let p = Point::new(value, &zero, &no_potential, &zero);
     let mut l = vec![0.0; n * n];
     m.onsager_matrix(&p, &mut l);
     l
@@ -67,7 +57,7 @@ fn reference_model_diffuses_as_m_r_t_in_every_pure_phase() {
     let per_phase = [("L", 3.0e-13), ("S", 2.0e-16), ("V", 7.0e-13)];
     for (phase, m) in per_phase {
         for j in ["A", "B", "C"] {
-            Model::<2>::set_param(&mut model, &format!("M_{j}_{phase}"), m).unwrap();
+            model.set_param(&format!("M_{j}_{phase}"), m).unwrap();
         }
     }
     let rt = 8.31 * 450.0;

@@ -104,16 +104,20 @@ pub fn expand_with_source(ts: TokenStream, source: Option<&str>) -> syn::Result<
     let reference = reference_impl(&main, main_bundle, &soundness)?;
     let seconds = start.elapsed().as_secs_f64();
     let mut impls = TokenStream::new();
-    for (l, bundle, compiled) in &dims {
-        impls.extend(model_impl(
-            l,
-            bundle,
-            compiled,
-            &param_get,
-            &param_set,
-            &check_domain,
-            seconds,
-        )?);
+    let (main_lowered, _, main_compiled) = dims
+        .iter()
+        .find(|(l, _, _)| l.spec.dim == 2)
+        .expect("the 2D derivation succeeded above");
+    impls.extend(description_impl(
+        main_lowered,
+        main_bundle,
+        main_compiled,
+        &param_get,
+        &param_set,
+        seconds,
+    ));
+    for (l, _, compiled) in &dims {
+        impls.extend(model_impl(l, compiled, &check_domain)?);
     }
 
     Ok(quote! {
@@ -308,22 +312,25 @@ fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::R
         f_phi: k("capillary_forcing_phi_grad_mu", &array)?,
         f_mu: k("capillary_forcing_mu_grad_phi", &array)?,
     };
-    let metadata = quote! {
-        fn info(&self) -> &'static ::onsager::__private::ModelInfo {
-            ::onsager::__private::Model::<#d>::info(&#ty { params: self.params })
-        }
-        fn param(&self, name: &str) -> ::core::option::Option<f64> {
-            ::onsager::__private::Model::<#d>::param(&#ty { params: self.params }, name)
-        }
-        fn set_param(
-            &mut self,
-            name: &str,
-            value: f64,
-        ) -> ::core::result::Result<(), ::onsager::__private::ParamError> {
-            let mut m = #ty { params: self.params };
-            ::onsager::__private::Model::<#d>::set_param(&mut m, name, value)?;
-            self.params = m.params;
-            ::core::result::Result::Ok(())
+    let description = quote! {
+        #[automatically_derived]
+        impl ::onsager::__private::ModelDescription for #twin {
+            fn info(&self) -> &'static ::onsager::__private::ModelInfo {
+                ::onsager::__private::ModelDescription::info(&#ty { params: self.params })
+            }
+            fn param(&self, name: &str) -> ::core::option::Option<f64> {
+                ::onsager::__private::ModelDescription::param(&#ty { params: self.params }, name)
+            }
+            fn set_param(
+                &mut self,
+                name: &str,
+                value: f64,
+            ) -> ::core::result::Result<(), ::onsager::__private::ParamError> {
+                let mut m = #ty { params: self.params };
+                ::onsager::__private::ModelDescription::set_param(&mut m, name, value)?;
+                self.params = m.params;
+                ::core::result::Result::Ok(())
+            }
         }
     };
     // The twin checks the domain as the model does.
@@ -333,7 +340,6 @@ fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::R
     let model = model_trait_impl(
         &quote!(#twin),
         d,
-        &metadata,
         &kernels,
         &TokenStream::new(),
         &check_domain,
@@ -432,6 +438,8 @@ fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::R
         impl ::onsager::__private::harness::Reference<#d> for #twin {
             fn rate_factor(&self, p: &::onsager::__private::Point<#d>, out: &mut [f64]) { #rate }
         }
+
+        #description
 
         #model
     })
@@ -762,20 +770,16 @@ fn kernel_body(
     Ok(quote!(#prelude #body))
 }
 
+/// `impl Model<D>` of the simplified kernels of one dimension.
 fn model_impl(
     l: &Lowered,
-    bundle: &Bundle,
     compiled: &Compiled,
-    param_get: &[TokenStream],
-    param_set: &[TokenStream],
     check_domain: &TokenStream,
-    derive_seconds: f64,
 ) -> syn::Result<TokenStream> {
     let spec = &l.spec;
     let d = spec.dim;
     let ty = &l.ident;
     let leaves = Leaves::new(spec);
-    let independent: Vec<_> = spec.independent().collect();
 
     let scalar = |_: usize, v: TokenStream| quote!(return #v;);
     let slice = |i: usize, v: TokenStream| quote!(out[#i] = #v;);
@@ -800,6 +804,34 @@ fn model_impl(
         f_phi: k("capillary_forcing_phi_grad_mu", Sink::Array, &array)?,
         f_mu: k("capillary_forcing_mu_grad_phi", Sink::Array, &array)?,
     };
+    let check_domain = quote! {
+        #check_domain
+        ::core::result::Result::Ok(())
+    };
+    Ok(model_trait_impl(
+        &quote!(#ty),
+        d,
+        &kernels,
+        &quote!(#[inline]),
+        &check_domain,
+    ))
+}
+
+/// `impl ModelDescription`: the metadata of the model's 2D derivation (`l`,
+/// `bundle`, `compiled`) and its parameters by name.
+fn description_impl(
+    l: &Lowered,
+    bundle: &Bundle,
+    compiled: &Compiled,
+    param_get: &[TokenStream],
+    param_set: &[TokenStream],
+    derive_seconds: f64,
+) -> TokenStream {
+    let spec = &l.spec;
+    let d = spec.dim;
+    let ty = &l.ident;
+    let leaves = Leaves::new(spec);
+    let independent: Vec<_> = spec.independent().collect();
 
     // A field has gradient energy when its simplified ∂f/∂∇ψ is not identically 0.
     let gprog = &compiled
@@ -880,7 +912,10 @@ fn model_impl(
     let description = &l.description;
     let seconds = f64_literal(derive_seconds);
 
-    let metadata = quote! {
+    quote! {
+        #[automatically_derived]
+        #[allow(unused_variables, unreachable_code, clippy::all)]
+        impl ::onsager::__private::ModelDescription for #ty {
             fn info(&self) -> &'static ::onsager::__private::ModelInfo {
                 static INFO: ::onsager::__private::ModelInfo = ::onsager::__private::ModelInfo {
                     name: #name,
@@ -926,19 +961,8 @@ fn model_impl(
                 *slot = value;
                 ::core::result::Result::Ok(())
             }
-    };
-    let check_domain = quote! {
-        #check_domain
-        ::core::result::Result::Ok(())
-    };
-    Ok(model_trait_impl(
-        &quote!(#ty),
-        d,
-        &metadata,
-        &kernels,
-        &quote!(#[inline]),
-        &check_domain,
-    ))
+        }
+    }
 }
 
 /// The bodies of the eleven point kernels of one `Model<D>` implementation.
@@ -957,13 +981,12 @@ struct Kernels {
 }
 
 /// `impl Model<d> for ty`: the one template of the simplified model and its
-/// reference twin, which differ in `metadata` (`info`, `param`, `set_param`),
-/// the kernels, the attribute on every kernel (`inline`: `#[inline]` for the
-/// simplified kernels, nothing for the twin) and the body of `check_domain`.
+/// reference twin, which differ in the kernels, the attribute on every kernel
+/// (`inline`: `#[inline]` for the simplified kernels, nothing for the twin) and
+/// the body of `check_domain`.
 fn model_trait_impl(
     ty: &TokenStream,
     d: usize,
-    metadata: &TokenStream,
     kernels: &Kernels,
     inline: &TokenStream,
     check_domain: &TokenStream,
@@ -985,7 +1008,6 @@ fn model_trait_impl(
         #[automatically_derived]
         #[allow(unused_variables, unreachable_code, clippy::all)]
         impl ::onsager::__private::Model<#d> for #ty {
-            #metadata
             #inline
             fn bulk_energy(&self, p: &::onsager::__private::Point<#d>) -> f64 { #bulk }
             #inline

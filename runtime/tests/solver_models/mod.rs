@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use onsager_runtime::model::{DomainError, FieldInfo, FieldKind, ModelInfo, ParamError};
-use onsager_runtime::{ForcingForm, Model, Point};
+use onsager_runtime::{ForcingForm, Model, ModelDescription, Point};
 
 fn info(name: &'static str, fields: &'static [FieldInfo]) -> ModelInfo {
     ModelInfo {
@@ -58,7 +58,8 @@ fn no_param(name: &str) -> Result<(), ParamError> {
     Err(ParamError::Unknown(name.to_string()))
 }
 
-macro_rules! common {
+/// The parameter methods of a model without parameters.
+macro_rules! no_params {
     () => {
         fn param(&self, _name: &str) -> Option<f64> {
             None
@@ -66,6 +67,11 @@ macro_rules! common {
         fn set_param(&mut self, name: &str, _value: f64) -> Result<(), ParamError> {
             no_param(name)
         }
+    };
+}
+
+macro_rules! common {
+    () => {
         fn onsager_matrix(&self, _p: &Point<D>, out: &mut [f64]) {
             out.fill(0.0);
         }
@@ -85,7 +91,8 @@ fn grad2<const D: usize>(g: &[f64; D]) -> f64 {
     g.iter().map(|x| x * x).sum()
 }
 
-impl<const D: usize> Model<D> for Diffusion {
+impl ModelDescription for Diffusion {
+    no_params!();
     fn info(&self) -> &'static ModelInfo {
         DIFFUSION.get_or_init(|| {
             info(
@@ -98,6 +105,9 @@ impl<const D: usize> Model<D> for Diffusion {
             )
         })
     }
+}
+
+impl<const D: usize> Model<D> for Diffusion {
     common!();
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         0.5 * p.value[0] * p.value[0]
@@ -119,7 +129,8 @@ impl<const D: usize> Model<D> for Diffusion {
     }
 }
 
-impl<const D: usize> Model<D> for AllenCahn {
+impl ModelDescription for AllenCahn {
+    no_params!();
     fn info(&self) -> &'static ModelInfo {
         ALLEN_CAHN.get_or_init(|| {
             info(
@@ -132,6 +143,9 @@ impl<const D: usize> Model<D> for AllenCahn {
             )
         })
     }
+}
+
+impl<const D: usize> Model<D> for AllenCahn {
     common!();
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         let v = p.value[0];
@@ -155,7 +169,8 @@ impl<const D: usize> Model<D> for AllenCahn {
     }
 }
 
-impl<const D: usize> Model<D> for IdealSolution {
+impl ModelDescription for IdealSolution {
+    no_params!();
     fn info(&self) -> &'static ModelInfo {
         IDEAL_SOLUTION.get_or_init(|| {
             info(
@@ -168,6 +183,9 @@ impl<const D: usize> Model<D> for IdealSolution {
             )
         })
     }
+}
+
+impl<const D: usize> Model<D> for IdealSolution {
     common!();
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         p.value[0] * p.value[0].ln()
@@ -201,7 +219,8 @@ impl<const D: usize> Model<D> for IdealSolution {
     }
 }
 
-impl<const D: usize> Model<D> for CahnHilliard {
+impl ModelDescription for CahnHilliard {
+    no_params!();
     fn info(&self) -> &'static ModelInfo {
         CAHN_HILLIARD.get_or_init(|| {
             info(
@@ -214,6 +233,9 @@ impl<const D: usize> Model<D> for CahnHilliard {
             )
         })
     }
+}
+
+impl<const D: usize> Model<D> for CahnHilliard {
     common!();
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         let v = p.value[0];

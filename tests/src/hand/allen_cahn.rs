@@ -1,7 +1,7 @@
 //! Allen–Cahn by hand: `f = W φ²(1 − φ)² + κ/2 |∇φ|²`, `∂φ/∂t = −M δF/δφ`.
 
 use onsager_runtime::model::{
-    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    FieldInfo, FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, ParamError, Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, param_infos};
@@ -33,7 +33,7 @@ static FIELDS: [FieldInfo; 1] = [FieldInfo {
     has_gradient_energy: true,
 }];
 
-impl<const D: usize> Model<D> for HandAllenCahn {
+impl ModelDescription for HandAllenCahn {
     fn info(&self) -> &'static ModelInfo {
         static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
         INFO.get_or_init(|| ModelInfo {
@@ -54,6 +54,9 @@ impl<const D: usize> Model<D> for HandAllenCahn {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+}
+
+impl<const D: usize> Model<D> for HandAllenCahn {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         self.params.W * double_well(p.value[0])
     }

@@ -15,7 +15,8 @@
 //! and symmetrically in y; higher axes (3D) enter `|∇φ|²` only.
 
 use onsager_runtime::model::{
-    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, ParamError,
+    Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, param_infos};
@@ -85,7 +86,7 @@ static FIELDS: [FieldInfo; 1] = [FieldInfo {
     has_gradient_energy: true,
 }];
 
-impl<const D: usize> Model<D> for HandAnisotropic {
+impl ModelDescription for HandAnisotropic {
     fn info(&self) -> &'static ModelInfo {
         static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
         INFO.get_or_init(|| ModelInfo {
@@ -106,6 +107,9 @@ impl<const D: usize> Model<D> for HandAnisotropic {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+}
+
+impl<const D: usize> Model<D> for HandAnisotropic {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         self.params.W * double_well(p.value[0])
     }

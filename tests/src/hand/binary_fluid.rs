@@ -2,7 +2,7 @@
 //! `J = −M ∇μ`, `ρ = ρ₀ + (ρ₁ − ρ₀) clamp(c, 0, 1)`, `η = η₀ + (η₁ − η₀) clamp(c, 0, 1)`.
 
 use onsager_runtime::model::{
-    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    FieldInfo, FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, ParamError, Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, param_infos};
@@ -44,7 +44,7 @@ static FIELDS: [FieldInfo; 1] = [FieldInfo {
     has_gradient_energy: true,
 }];
 
-impl<const D: usize> Model<D> for HandBinaryFluid {
+impl ModelDescription for HandBinaryFluid {
     fn info(&self) -> &'static ModelInfo {
         static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
         INFO.get_or_init(|| ModelInfo {
@@ -65,6 +65,9 @@ impl<const D: usize> Model<D> for HandBinaryFluid {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+}
+
+impl<const D: usize> Model<D> for HandBinaryFluid {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         self.w() * double_well(p.value[0])
     }

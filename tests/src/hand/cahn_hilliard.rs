@@ -2,7 +2,7 @@
 //! `∂c/∂t = −∇·J`.
 
 use onsager_runtime::model::{
-    FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    FieldInfo, FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, ParamError, Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, param_infos};
@@ -34,7 +34,7 @@ static FIELDS: [FieldInfo; 1] = [FieldInfo {
     has_gradient_energy: true,
 }];
 
-impl<const D: usize> Model<D> for HandCahnHilliard {
+impl ModelDescription for HandCahnHilliard {
     fn info(&self) -> &'static ModelInfo {
         static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
         INFO.get_or_init(|| ModelInfo {
@@ -55,6 +55,9 @@ impl<const D: usize> Model<D> for HandCahnHilliard {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+}
+
+impl<const D: usize> Model<D> for HandCahnHilliard {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         self.params.W * double_well(p.value[0])
     }

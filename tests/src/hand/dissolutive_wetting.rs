@@ -5,7 +5,8 @@
 //! Independent fields in kernel order: `phi_L, phi_S, x_A, x_B`.
 
 use onsager_runtime::model::{
-    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, ParamError,
+    Point,
 };
 
 use super::{check_ln, hand_params, interp_p, interp_p_prime, param_infos};
@@ -295,7 +296,7 @@ static DEPENDENT: [onsager_runtime::model::DependentInfo; 2] = [
     },
 ];
 
-impl<const D: usize> Model<D> for HandDissolutiveWetting {
+impl ModelDescription for HandDissolutiveWetting {
     fn info(&self) -> &'static ModelInfo {
         static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
         INFO.get_or_init(|| ModelInfo {
@@ -316,6 +317,9 @@ impl<const D: usize> Model<D> for HandDissolutiveWetting {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+}
+
+impl<const D: usize> Model<D> for HandDissolutiveWetting {
     #[inline]
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         bulk_energy(&self.params, &State::from_values(p.value))

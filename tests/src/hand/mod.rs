@@ -174,13 +174,12 @@ mod tests {
     fn point(s: &State2) -> Point<'_, 2> {
         static ZERO: [f64; 8] = [0.0; 8];
         static ZERO_G: [[f64; 2]; 8] = [[0.0; 2]; 8];
-        Point {
-            value: &s.value,
-            grad: &s.grad,
-            potential: &ZERO[..s.value.len()],
-            grad_potential: &ZERO_G[..s.value.len()],
-            coord: [0.0; 2],
-        }
+        Point::new(
+            &s.value,
+            &s.grad,
+            &ZERO[..s.value.len()],
+            &ZERO_G[..s.value.len()],
+        )
     }
 
     /// Checks `local_potential` and `gradient_flux` of `m` against differences of

@@ -11,7 +11,8 @@
 //! ```
 
 use onsager_runtime::model::{
-    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelInfo, ParamError, Point,
+    DomainError, FieldInfo, FieldKind, ForcingForm, Model, ModelDescription, ModelInfo, ParamError,
+    Point,
 };
 
 use super::{double_well, double_well_prime, hand_params, interp_p, interp_p_prime, param_infos};
@@ -88,7 +89,7 @@ static FIELDS: [FieldInfo; 2] = [
     },
 ];
 
-impl<const D: usize> Model<D> for HandWbm {
+impl ModelDescription for HandWbm {
     fn info(&self) -> &'static ModelInfo {
         static INFO: std::sync::OnceLock<ModelInfo> = std::sync::OnceLock::new();
         INFO.get_or_init(|| ModelInfo {
@@ -109,6 +110,9 @@ impl<const D: usize> Model<D> for HandWbm {
     fn set_param(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
         self.params.set(name, value)
     }
+}
+
+impl<const D: usize> Model<D> for HandWbm {
     fn bulk_energy(&self, p: &Point<D>) -> f64 {
         bulk_energy(&self.params, p.value[0], p.value[1])
     }

@@ -3,6 +3,8 @@
 pub use onsager_codegen as codegen;
 pub use onsager_runtime as runtime;
 
+pub mod tutorial;
+
 /// Paths that generated code names; not a stable API.
 #[doc(hidden)]
 pub use onsager_runtime::__private;

@@ -194,6 +194,18 @@
 //!     assert_eq!(header.contains("kinetic_energy"), flow);
 //!     assert_eq!(frame.contains("Name=\"u\""), flow);
 //!     assert!(summary.checkpoint.is_file());
+//!     let column = |k: usize| -> Vec<f64> {
+//!         let cell = |l: &str| l.split(',').nth(k).unwrap().parse::<f64>().unwrap();
+//!         csv.lines().skip(1).map(cell).collect()
+//!     };
+//!     // Walls all round: the amount of drop Σ c ΔV is conserved, to rounding.
+//!     let total = column(4);
+//!     assert!(total.iter().all(|t| (t - total[0]).abs() <= 1e-12 * total[0]), "{total:?}");
+//!     // Alone, Cahn–Hilliard only lowers the free energy.
+//!     if !flow {
+//!         let energy = column(3);
+//!         assert!(energy.windows(2).all(|w| w[1] <= w[0]), "{energy:?}");
+//!     }
 //! }
 //! std::fs::remove_dir_all(&dir).unwrap();
 //! ```

@@ -5,8 +5,9 @@
 use proc_macro::TokenStream;
 
 /// Declare a phase-field model: its parameters, fields, free energy, evolution laws
-/// and optional flow coupling; expands to a model type implementing the runtime's
-/// `Model<D>` for D = 2 (and 1 and 3 where the model's expressions exist there).
+/// and optional flow coupling; expands to a model type with `Name::SOURCE` (the body
+/// as written), implementing the runtime's `ModelDescription` and `Model<D>` for
+/// D = 2 (and 1 and 3 where the model's expressions exist there).
 ///
 /// The full syntax, with a compiled example, is documented on the facade's
 /// re-export `onsager::model!`.

@@ -3,7 +3,8 @@
 //!
 //! 1. [`mesh`]: index algebra, blocks, the block forest, ghosts, conservative
 //!    transfer, regridding;
-//! 2. [`model`]: the [`Model`] trait that generated kernels implement;
+//! 2. [`model`]: the [`Model`] trait of the point kernels that generated models
+//!    implement, and its dimension-free supertrait [`ModelDescription`];
 //! 3. [`solver`]: the finite-volume phase-field [`solver::Simulation`];
 //!    [`interface`], the 1D equilibrium tool; and [`harness`], the verification a
 //!    generated model runs on itself;

@@ -417,12 +417,17 @@ fn a_coupled_run_restarts_bit_for_bit_and_is_the_same_on_one_and_two_threads() {
         String::from_utf8_lossy(&straight.stderr)
     );
     // Half the steps, then resume for the other half (regridding at steps 3 and 6
-    // falls on both sides of the restart).
+    // falls on both sides of the restart; `max_steps` counts from t = 0).
     let half = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
     let first = run_config(&dir, "split", &half, &[]);
     assert!(first.status.success());
     let ckpt = dir.join("split").join("checkpoint.bin");
-    let resumed = run_config(&dir, "split", &half, &["--resume", ckpt.to_str().unwrap()]);
+    let resumed = run_config(
+        &dir,
+        "split",
+        SHORT_FLOW_RUN,
+        &["--resume", ckpt.to_str().unwrap()],
+    );
     assert!(
         resumed.status.success(),
         "{}",
@@ -593,6 +598,8 @@ fn checkpoints_with_and_without_flow_are_kept_apart_and_version_2_still_resumes(
     let dir = scratch("flow-versions");
     std::fs::create_dir_all(&dir).unwrap();
     let no_flow = SHORT_RUN.replace("max_steps = 12", "max_steps = 4");
+    // `max_steps` counts from t = 0: the resumed runs go on to step 8.
+    let on_to_8 = SHORT_RUN.replace("max_steps = 12", "max_steps = 8");
     assert!(run_config(&dir, "plain", &no_flow, &[]).status.success());
     let plain = dir.join("plain").join("checkpoint.bin");
     let v2 = dir.join("v2.bin");
@@ -601,13 +608,13 @@ fn checkpoints_with_and_without_flow_are_kept_apart_and_version_2_still_resumes(
     let from_v3 = run_config(
         &dir,
         "plain",
-        &no_flow,
+        &on_to_8,
         &["--resume", plain.to_str().unwrap()],
     );
     assert!(from_v3.status.success());
     let after_v3 = std::fs::read(&plain).unwrap();
     assert!(run_config(&dir, "again", &no_flow, &[]).status.success());
-    let from_v2 = run_config(&dir, "again", &no_flow, &["--resume", v2.to_str().unwrap()]);
+    let from_v2 = run_config(&dir, "again", &on_to_8, &["--resume", v2.to_str().unwrap()]);
     assert!(
         from_v2.status.success(),
         "{}",

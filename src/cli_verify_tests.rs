@@ -78,7 +78,8 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
     for c in &cases {
         let mut keys: Vec<&String> = c.as_object().expect("an object per case").keys().collect();
         keys.sort();
-        assert_eq!(keys, ["criterion", "figure", "name", "pass"], "{c}");
+        assert_eq!(keys, ["criterion", "figure", "judged", "name", "pass"], "{c}");
+        assert_eq!(c["judged"], true, "the steady cases are judged at test size: {c}");
         let name = c["name"].as_str().unwrap();
         let figure = c["figure"].as_f64().expect("figure is a number");
         assert!(!c["criterion"]
@@ -135,7 +136,7 @@ fn case_selects_a_subset_once_and_the_text_report_names_the_verdicts() {
         assert!(line.contains("PASS"), "{line}");
     }
     assert!(!text.contains("couette"), "{text}");
-    assert!(text.ends_with("4 of 4 checks pass\n"), "{text}");
+    assert!(text.ends_with("4 of 4 judged checks pass\n"), "{text}");
 }
 
 #[test]

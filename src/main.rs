@@ -59,8 +59,8 @@ fn main() -> ExitCode {
         Command::Run(args) => cli::run::run(&args),
         Command::Analyze(args) => cli::analyze::run(&args),
         Command::Theory(args) => cli::theory::run(&args),
-        Command::Verify(args) => return cli::verify::print_report(&args),
-        Command::Check(args) => return cli::check::print_report(&args),
+        Command::Verify(args) => return cli::verdict::print_report(cli::verify::run(&args)),
+        Command::Check(args) => return cli::verdict::print_report(cli::check::run(&args)),
     };
     match result {
         Ok(output) => {

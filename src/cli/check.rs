@@ -5,11 +5,10 @@
 //! with `--json`, the report as one JSON object with its `pass` flag; the exit
 //! status is non-zero when any check fails.
 
-use std::process::ExitCode;
-
 use clap::Args;
 use onsager_runtime::harness::{Fault, KERNELS};
 
+use super::verdict::Verdict;
 use super::{cli_error, find_model, CliError};
 
 /// Arguments of `onsager check`.
@@ -32,31 +31,6 @@ pub struct CheckArgs {
     pub inject_fault: Option<String>,
 }
 
-/// The report and whether every check passed.
-pub struct Verdict {
-    /// The whole output.
-    pub output: String,
-    /// Whether every check passed.
-    pub pass: bool,
-}
-
-/// Run the harness and print its report; non-zero exit if a check fails.
-pub fn print_report(args: &CheckArgs) -> ExitCode {
-    match run(args) {
-        Ok(v) => {
-            print!("{}", v.output);
-            if v.pass {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            }
-        }
-        Err(err) => {
-            eprintln!("error: {err}");
-            ExitCode::FAILURE
-        }
-    }
-}
 
 /// `KERNEL:INDEX:RELATIVE`, the kernel one of the `Model` kernel names.
 fn parse_fault(s: &str) -> Result<Fault, CliError> {

@@ -10,6 +10,7 @@ pub mod interfaces;
 pub mod models;
 pub mod run;
 pub mod theory;
+pub mod verdict;
 pub mod verify;
 
 use onsager_models::ModelEntry;

@@ -5,8 +5,17 @@
 //! and dissolving a substrate, with flow, for `dissolutive-wetting`). `--stats`
 //! prints the wall time per step and its split, the multigrid iterations by finest
 //! level and the wall time projected to t/t_c = 100.
+//!
+//! On a terminal the progress is a bar; otherwise (a log file, a batch job) one line
+//! on stderr every [`PROGRESS_PERCENT`] % of the simulated time or
+//! [`PROGRESS_SECONDS`] s of wall time, with the ETA. SIGINT or SIGTERM (Ctrl-C)
+//! finishes the step under way, writes the checkpoint, closes the series and exits
+//! non-zero naming the checkpoint to resume from; a second signal exits at once.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -84,9 +93,15 @@ pub fn run(args: &RunArgs) -> Result<String, CliError> {
     let config = RunConfig::from_toml_str(&text).map_err(|e| cli_error!("{source}: {e}"))?;
     let dim = config.domain.hi.len();
     let resume = args.resume.as_deref();
-    let bar = progress_bar(args.quiet);
+    install_stop_handler();
+    let lines = !args.quiet && !std::io::stderr().is_terminal();
+    let bar = progress_bar(args.quiet || lines);
     let t_end = config.time.t_end;
-    let report = |bar| reporter(bar, t_end);
+    let mut log = LineProgress::new(lines);
+    let mut report = |p: &Progress| {
+        reporter(&bar, t_end)(p);
+        log.report(p);
+    };
     // The dimension picks the model's form; the configuration (a `[flow]` section or
     // not) picks the stepper inside `driver::run`.
     let summary = match dim {
@@ -94,14 +109,14 @@ pub fn run(args: &RunArgs) -> Result<String, CliError> {
             let new = entry
                 .new_1d
                 .ok_or_else(|| cli_error!("model `{}` has no 1D form", entry.name))?;
-            drive(new(), &config, &args.out, resume, report(&bar))
+            drive(new(), &config, &args.out, resume, &mut report)
         }
-        2 => drive((entry.new_2d)(), &config, &args.out, resume, report(&bar)),
+        2 => drive((entry.new_2d)(), &config, &args.out, resume, &mut report),
         3 => {
             let new = entry
                 .new_3d
                 .ok_or_else(|| cli_error!("model `{}` has no 3D form", entry.name))?;
-            drive(new(), &config, &args.out, resume, report(&bar))
+            drive(new(), &config, &args.out, resume, &mut report)
         }
         n => Err(cli_error!(
             "{source}: domain.hi has {n} entries; a run is 1D, 2D or 3D"
@@ -272,7 +287,103 @@ fn drive<const D: usize>(
 where
     Dim<D>: Coupling<D>,
 {
-    driver::run(model, config, out, resume, progress).map_err(|e| cli_error!("{e}"))
+    driver::run_controlled(model, config, out, resume, progress, &mut [], Some(&STOP))
+        .map_err(|e| cli_error!("{e}"))
+}
+
+/// Set by the SIGINT/SIGTERM handler: the run stops after the step under way.
+static STOP: AtomicBool = AtomicBool::new(false);
+
+/// The wall-clock seconds between two progress lines at most.
+pub const PROGRESS_SECONDS: u64 = 60;
+/// The percentage of the simulated time between two progress lines at most.
+pub const PROGRESS_PERCENT: f64 = 5.0;
+
+/// On SIGINT or SIGTERM, ask the run to stop after its step (a second signal exits at
+/// once, with the shell's code for SIGINT).
+fn install_stop_handler() {
+    // A second installation (a test calling `run` twice) keeps the first handler.
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond interrupt: exiting without a checkpoint");
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupt: finishing the current step and writing the checkpoint (interrupt \
+             again to exit at once)"
+        );
+    });
+}
+
+/// Progress as lines (stderr not a terminal): one every [`PROGRESS_PERCENT`] % of
+/// the simulated time or [`PROGRESS_SECONDS`] s, with the elapsed time and the ETA
+/// from the simulated time covered by this invocation.
+struct LineProgress {
+    on: bool,
+    start: Instant,
+    last: Instant,
+    t_start: Option<f64>,
+    last_fraction: f64,
+}
+
+impl LineProgress {
+    fn new(on: bool) -> Self {
+        let now = Instant::now();
+        LineProgress {
+            on,
+            start: now,
+            last: now,
+            t_start: None,
+            last_fraction: f64::NEG_INFINITY,
+        }
+    }
+
+    fn report(&mut self, p: &Progress) {
+        if !self.on {
+            return;
+        }
+        let t_start = *self.t_start.get_or_insert(p.time - p.dt);
+        let fraction = (p.time / p.t_end).clamp(0.0, 1.0);
+        let due = fraction - self.last_fraction >= PROGRESS_PERCENT / 100.0
+            || self.last.elapsed() >= Duration::from_secs(PROGRESS_SECONDS)
+            || fraction >= 1.0;
+        if !due {
+            return;
+        }
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let covered = p.time - t_start;
+        let eta = if covered > 0.0 {
+            format!("{}", clock(elapsed / covered * (p.t_end - p.time).max(0.0)))
+        } else {
+            "?".into()
+        };
+        let limit = p.binding.map(|b| format!(" ({b})")).unwrap_or_default();
+        eprintln!(
+            "progress: {:5.1} % t = {:.3e} s, step {}, Δt = {:.2e} s{limit}, {} cells, \
+             elapsed {}, ETA {eta}",
+            100.0 * fraction,
+            p.time,
+            p.step,
+            p.dt,
+            p.cells,
+            clock(elapsed)
+        );
+        self.last = Instant::now();
+        self.last_fraction = fraction;
+    }
+}
+
+/// Seconds as `1h02m03s`, `2m03s` or `3s`.
+fn clock(seconds: f64) -> String {
+    let s = seconds.round() as u64;
+    let (h, m, s) = (s / 3600, s / 60 % 60, s % 60);
+    if h > 0 {
+        format!("{h}h{m:02}m{s:02}s")
+    } else if m > 0 {
+        format!("{m}m{s:02}s")
+    } else {
+        format!("{s}s")
+    }
 }
 
 /// The progress callback: the bar counts in parts per million of `t_end` so the ETA

@@ -1,14 +1,15 @@
 //! `onsager verify flow`: runs the registered flow validation cases and prints each
 //! check's figure against its criterion with pass or fail (or, with `--json`,
-//! `{"cases": [{"name", "figure", "criterion", "pass"}, …]}`); the exit status is
-//! non-zero when any check fails.
+//! `{"cases": [{"name", "figure", "criterion", "pass", "judged"}, …]}`); the exit
+//! status is non-zero when any judged check fails. At `--size small` the cases judged
+//! at full size only (the dynamic benchmarks) run and report their figures labelled
+//! not judged, and do not decide the exit status.
 
 use std::fmt::Write;
-use std::process::ExitCode;
-
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Args, Subcommand};
 
+use super::verdict::Verdict;
 use super::{cli_error, CliError};
 use crate::verify::{flow, Case, Check, Size};
 
@@ -51,31 +52,6 @@ fn flow_case_names() -> PossibleValuesParser {
     )
 }
 
-/// The text or JSON report of the selected cases and whether every check passed.
-pub struct Verdict {
-    /// The whole output.
-    pub output: String,
-    /// Whether every check passed.
-    pub pass: bool,
-}
-
-/// Run a suite and print its report; non-zero exit if a check fails or a case errs.
-pub fn print_report(args: &VerifyArgs) -> ExitCode {
-    match run(args) {
-        Ok(v) => {
-            print!("{}", v.output);
-            if v.pass {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            }
-        }
-        Err(err) => {
-            eprintln!("error: {err}");
-            ExitCode::FAILURE
-        }
-    }
-}
 
 /// The report of a suite.
 pub fn run(args: &VerifyArgs) -> Result<Verdict, CliError> {
@@ -92,7 +68,9 @@ fn run_suite(registry: &[Case], args: &SuiteArgs) -> Result<Verdict, CliError> {
         .filter(|c| args.cases.is_empty() || args.cases.iter().any(|n| n == c.name))
         .collect();
     let mut text = String::new();
-    let mut checks: Vec<Check> = Vec::new();
+    // Every check with whether it is judged at this size.
+    let mut checks: Vec<(Check, bool)> = Vec::new();
+    let mut unjudged_cases = Vec::new();
     for case in selected {
         let report = (case.run)(args.size).map_err(|e| cli_error!("case `{}`: {e}", case.name))?;
         if let Some(bad) = report.checks.iter().find(|c| !c.figure.is_finite()) {
@@ -103,41 +81,79 @@ fn run_suite(registry: &[Case], args: &SuiteArgs) -> Result<Verdict, CliError> {
                 bad.figure
             ));
         }
-        writeln!(text, "{}: {}", case.name, case.summary).unwrap();
+        let judged = case.judged_at(args.size);
+        if judged {
+            writeln!(text, "{}: {}", case.name, case.summary).unwrap();
+        } else {
+            unjudged_cases.push(case.name);
+            writeln!(
+                text,
+                "{}: {} (judged at --size full only: its figures at this size are reported, \
+                 not judged)",
+                case.name, case.summary
+            )
+            .unwrap();
+        }
         for line in &report.details {
             writeln!(text, "  {line}").unwrap();
         }
         for c in &report.checks {
+            let verdict = match (judged, c.pass) {
+                (true, true) => "PASS",
+                (true, false) => "FAIL",
+                (false, true) => "pass (not judged)",
+                (false, false) => "fail (not judged)",
+            };
             writeln!(
                 text,
-                "  {:<24} {:>12.4e}  {}  [{}]",
-                c.name,
-                c.figure,
-                if c.pass { "PASS" } else { "FAIL" },
-                c.criterion
+                "  {:<24} {:>12.4e}  {verdict}  [{}]",
+                c.name, c.figure, c.criterion
             )
             .unwrap();
         }
-        checks.extend(report.checks);
+        checks.extend(report.checks.into_iter().map(|c| (c, judged)));
     }
-    let failed = checks.iter().filter(|c| !c.pass).count();
+    let judged = checks.iter().filter(|(_, j)| *j).count();
+    let failed = checks.iter().filter(|(c, j)| *j && !c.pass).count();
     let output = if args.json {
         #[derive(serde::Serialize)]
-        struct Cases<'a> {
-            cases: &'a [Check],
+        struct Entry<'a> {
+            #[serde(flatten)]
+            check: &'a Check,
+            judged: bool,
         }
-        let json = serde_json::to_string_pretty(&Cases { cases: &checks })
-            .map_err(|e| cli_error!("{e}"))?;
+        #[derive(serde::Serialize)]
+        struct Cases<'a> {
+            cases: Vec<Entry<'a>>,
+        }
+        let cases = checks
+            .iter()
+            .map(|(check, judged)| Entry {
+                check,
+                judged: *judged,
+            })
+            .collect();
+        let json =
+            serde_json::to_string_pretty(&Cases { cases }).map_err(|e| cli_error!("{e}"))?;
         format!("{json}\n")
     } else {
-        writeln!(
+        write!(
             text,
-            "{} of {} checks pass{}",
-            checks.len() - failed,
-            checks.len(),
+            "{} of {judged} judged checks pass{}",
+            judged - failed,
             if failed == 0 { "" } else { "; FAILED" }
         )
         .unwrap();
+        if !unjudged_cases.is_empty() {
+            write!(
+                text,
+                " ({} checks of {} not judged at this size: run --size full to judge them)",
+                checks.len() - judged,
+                unjudged_cases.join(", ")
+            )
+            .unwrap();
+        }
+        text.push('\n');
         text
     };
     Ok(Verdict {
@@ -192,6 +208,7 @@ mod tests {
             name,
             summary: "a case with a known outcome",
             run,
+            judged_small: true,
         }
     }
 
@@ -221,14 +238,50 @@ mod tests {
         assert!(!v.pass);
         assert!(v.output.contains("FAIL  [figure ≤ 1e-3]"), "{}", v.output);
         assert!(
-            v.output.ends_with("2 of 3 checks pass; FAILED\n"),
+            v.output.ends_with("2 of 3 judged checks pass; FAILED\n"),
             "{}",
             v.output
         );
 
         let v = run_suite(&registry, &args(false, &["good"])).unwrap();
         assert!(v.pass);
-        assert!(v.output.ends_with("1 of 1 checks pass\n"), "{}", v.output);
+        assert!(v.output.ends_with("1 of 1 judged checks pass\n"), "{}", v.output);
+    }
+
+    #[test]
+    fn a_case_judged_at_full_size_only_is_labelled_and_does_not_decide_at_small_size() {
+        let full_only = Case {
+            judged_small: false,
+            ..case("dynamic", one_fails)
+        };
+        let registry = [case("good", all_pass), full_only];
+        let v = run_suite(&registry, &args(false, &[])).unwrap();
+        assert!(v.pass, "{}", v.output);
+        assert!(v.output.contains("dynamic: a case with a known outcome (judged at --size full only"));
+        assert!(v.output.contains("fail (not judged)"), "{}", v.output);
+        assert!(
+            v.output.ends_with(
+                "1 of 1 judged checks pass (2 checks of dynamic not judged at this size: run \
+                 --size full to judge them)\n"
+            ),
+            "{}",
+            v.output
+        );
+        let v = run_suite(&registry, &args(true, &[])).unwrap();
+        let json: serde_json::Value = serde_json::from_str(&v.output).unwrap();
+        let judged: Vec<bool> = json["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["judged"].as_bool().unwrap())
+            .collect();
+        assert_eq!(judged, [true, false, false]);
+        // At full size the same case decides.
+        let full = SuiteArgs {
+            size: Size::Full,
+            ..args(false, &[])
+        };
+        assert!(!run_suite(&registry, &full).unwrap().pass);
     }
 
     #[test]

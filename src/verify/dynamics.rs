@@ -54,6 +54,8 @@ pub const DROP_OSCILLATION: Case = Case {
     summary: "a BinaryFluid drop perturbed in mode 2 at rest, 2D and axisymmetric: its period \
               against Rayleigh's and Lamb's within 5 %",
     run: drop_oscillation,
+    // The period converges to Rayleigh's and Lamb's at the full size's resolution.
+    judged_small: false,
 };
 
 /// The `rising_bubble` case for the flow registry.
@@ -62,6 +64,8 @@ pub const RISING_BUBBLE: Case = Case {
     summary: "Hysing et al. (2009) test case 1 with BinaryFluid: largest rise velocity, \
               smallest circularity and final centroid within 2 % of the reference",
     run: rising_bubble,
+    // Hysing et al.'s figures are matched at h = 1/64, not at the small size's 1/32.
+    judged_small: false,
 };
 
 /// What bound the steps of a run and where its time went.

@@ -44,6 +44,7 @@ pub const CASES: &[Case] = &[
         summary: "body-force-driven plane channel and pipe on adapted forests against the \
                   parabola: L2 error ≤ 1e-3 and observed order 2 ± 0.2",
         run: poiseuille,
+        judged_small: true,
     },
     Case {
         name: "couette",
@@ -51,6 +52,7 @@ pub const CASES: &[Case] = &[
                   refinement crosses the layer interface, against the piecewise-linear \
                   profile: max error ≤ 1e-3 of the wall speed",
         run: couette,
+        judged_small: true,
     },
     Case {
         name: "static_drop",
@@ -58,12 +60,14 @@ pub const CASES: &[Case] = &[
                   pressure jump within 2 % of σ/R and 2σ/R (σ from the 1D profile), spurious \
                   μ max|u|/σ ≤ 1e-4 after 100 capillary times",
         run: super::two_phase::static_drop,
+        judged_small: true,
     },
     Case {
         name: "adapted_vs_uniform",
         summary: "Couette, Poiseuille and the static drop on the adapted and the uniform \
                   forest agree to the discretisation error",
         run: adapted_vs_uniform,
+        judged_small: true,
     },
     super::dynamics::DROP_OSCILLATION,
     super::dynamics::RISING_BUBBLE,

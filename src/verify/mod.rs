@@ -4,7 +4,9 @@
 //!
 //! A case is registered in its suite's `CASES` list (e.g. [`flow::CASES`]) with a
 //! name, a one-line summary and a function from the [`Size`] to its [`CaseReport`];
-//! the command line lists, selects and runs exactly the registered cases.
+//! the command line lists, selects and runs exactly the registered cases. A case
+//! whose criteria hold only at its reference resolution is judged at full size only
+//! ([`Case::judged_small`]).
 
 pub mod dynamics;
 pub mod flow;
@@ -51,4 +53,19 @@ pub struct Case {
     /// Solve it at a size; an error when a solve fails (e.g. the Krylov solver does
     /// not reach its tolerance), which is not a figure.
     pub run: fn(Size) -> Result<CaseReport, String>,
+    /// Whether its criteria are judged at [`Size::Small`] too; a case judged at
+    /// [`Size::Full`] only (a dynamic benchmark whose criteria hold at its reference
+    /// resolution) still runs and reports its figures at the small size, labelled
+    /// not judged, and does not decide the verdict there.
+    pub judged_small: bool,
+}
+
+impl Case {
+    /// Whether its checks decide the verdict at `size`.
+    pub fn judged_at(&self, size: Size) -> bool {
+        match size {
+            Size::Small => self.judged_small,
+            Size::Full => true,
+        }
+    }
 }

@@ -2,9 +2,20 @@
 //! later shapes override earlier ones through the smoothed indicator
 //! `χ = ½ (1 − tanh(2 d / W))` of the signed distance `d` to the shape (negative
 //! inside) and interface width `W`: `ψ ← (1 − χ) ψ + χ v`.
+//!
+//! [`initial_state`] samples them on the forest adapted around them, refusing a level
+//! whose leaf count would not fit in memory before its data exist
+//! ([`super::estimate`]), and [`check_initial_state`] holds the sampled state to what
+//! the model and the second law require before anything is written.
 
+use super::estimate::{bytes_per_cell, MemoryLimit};
 use super::schema::RunConfig;
-use crate::model::ModelInfo;
+use super::validate::ConfigError;
+use crate::mesh::adapt::refinement_marks;
+use crate::mesh::{fill_ghosts, BlockData, Forest};
+use crate::model::{Model, ModelInfo, Point};
+use crate::solver::operators::even_components;
+use crate::solver::{RegridPolicy, SolverError};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -114,4 +125,226 @@ impl RunConfig {
             }
         }
     }
+}
+
+/// `initial(x, out)` at every interior cell centroid of `forest` (as
+/// `Simulation::with_initial` samples).
+fn sample<const D: usize>(
+    forest: &Forest<D>,
+    n: usize,
+    initial: &impl Fn([f64; D], &mut [f64]),
+) -> Vec<BlockData<D>> {
+    let layout = forest.layout();
+    let mut out = vec![0.0; n];
+    forest
+        .ids()
+        .map(|id| {
+            let geom = forest.geometry(id);
+            let mut b = BlockData::zeros(layout, n);
+            for c in layout.interior().iter() {
+                initial(geom.cell_centroid(c), &mut out);
+                for (k, &v) in out.iter().enumerate() {
+                    b.set(k, c, v);
+                }
+            }
+            b
+        })
+        .collect()
+}
+
+/// The forest adapted around `initial` and its sampled data, exactly as
+/// `Simulation::with_initial(model, base, policy, initial)` builds them (refine every
+/// leaf the policy flags, resample, up to `max_level` times), except that every
+/// adapted forest's leaf count, projected to `max_level` (each further level
+/// multiplying the cells of the finest one by at least `2^(D−1)`: they line
+/// interfaces of fixed physical width), is held to `limit` before its data are
+/// sampled.
+pub fn initial_state<const D: usize>(
+    info: &ModelInfo,
+    base: Forest<D>,
+    policy: Option<RegridPolicy>,
+    limit: &MemoryLimit,
+    initial: impl Fn([f64; D], &mut [f64]),
+) -> Result<(Forest<D>, Vec<BlockData<D>>), ConfigError> {
+    let n = info.fields.len();
+    let per_cell = bytes_per_cell(D, n, base.layout().n);
+    let per_block = base.layout().interior_cells() as f64;
+    let mut forest = base;
+    let mut blocks = sample(&forest, n, &initial);
+    if let Some(p) = policy {
+        let criteria = p.criteria(info);
+        for level in 1..=p.max_level {
+            fill_ghosts(&forest, &mut blocks, &even_components(n));
+            let marks = refinement_marks(&forest, &blocks, &criteria);
+            let next = forest.adapt(&marks);
+            if next == forest {
+                break;
+            }
+            // Each further level at least doubles (in 2D; ×2^(D−1)) the cells along
+            // the interfaces, whose band has a fixed physical width.
+            let leaves = next.len() as f64 * per_block;
+            let finest = next.leaves().iter().filter(|k| k.level == level).count() as f64
+                * per_block;
+            let growth = 2f64.powi(((D - 1) * usize::from(p.max_level - level)) as i32);
+            limit.check(
+                &format!(
+                    "mesh.max_level = {}: the initial conditions refined to level {level} \
+                     have {leaves:.3e} leaf cells, {finest:.3e} of them at level {level}, and \
+                     every further level multiplies those by at least {}, so the mesh \
+                     needs at least",
+                    p.max_level,
+                    1usize << (D - 1)
+                ),
+                leaves - finest + finest * growth,
+                per_cell,
+            )?;
+            forest = next;
+            blocks = sample(&forest, n, &initial);
+        }
+    }
+    Ok((forest, blocks))
+}
+
+/// The shapes of the initial conditions whose smoothed indicator exceeds 10⁻³ at `x`
+/// (the ones whose values the state there blends), as `shapes[i] (kind)`.
+fn shapes_at(config: &RunConfig, x: &[f64]) -> Vec<String> {
+    config
+        .initial
+        .shapes
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.indicator(x, config.initial.width) > 1e-3)
+        .map(|(i, s)| {
+            let kind = match s {
+                Shape::Background { .. } => "background",
+                Shape::HalfSpace { .. } => "half_space",
+                Shape::Sphere { .. } => "sphere",
+            };
+            format!("initial.shapes[{i}] ({kind})")
+        })
+        .collect()
+}
+
+/// Hold the sampled initial state (`forest`, `blocks`: one block per leaf, interiors)
+/// to what a run needs before anything is written: every value finite, every cell
+/// inside the domain of the model's expressions ([`Model::check_domain`], the check
+/// the kernels make after every step), and the model's kinetics consistent with the
+/// second law at every cell: Allen–Cahn mobilities `M ≥ 0`, the symmetric part of the
+/// Onsager matrix `L` positive semi-definite (its least eigenvalue
+/// `≥ −1e-12 max |L|`), and, for a model with flow, density and viscosity positive.
+/// The first violation is an error naming the cell's coordinates and the shapes that
+/// set the state there.
+pub fn check_initial_state<const D: usize, M: Model<D> + ?Sized>(
+    model: &M,
+    config: &RunConfig,
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+) -> Result<(), ConfigError> {
+    let info = model.info();
+    let n = info.fields.len();
+    let layout = forest.layout();
+    let mut value = vec![0.0; n];
+    let zeros = vec![0.0; n];
+    let zero_grad = vec![[0.0; D]; n];
+    let mut mobility = vec![0.0; n];
+    let mut onsager = vec![0.0; n * n];
+    let refuse = |x: &[f64], what: String| {
+        let shapes = shapes_at(config, x);
+        let set_by = if shapes.is_empty() {
+            String::new()
+        } else {
+            format!(" (blending {})", shapes.join(", "))
+        };
+        Err(ConfigError(vec![format!(
+            "initial: the state at {x:?} m{set_by} {what}"
+        )]))
+    };
+    for id in forest.ids() {
+        let geom = forest.geometry(id);
+        let b = &blocks[id.0];
+        for c in layout.interior().iter() {
+            for (k, v) in value.iter_mut().enumerate() {
+                *v = b.get(k, c);
+            }
+            let x = geom.cell_centroid(c);
+            if let Some(k) = value.iter().position(|v| !v.is_finite()) {
+                return refuse(
+                    &x,
+                    format!("has the non-finite value {} of `{}`", value[k], info.fields[k].name),
+                );
+            }
+            let p = Point {
+                value: &value,
+                grad: &zero_grad,
+                potential: &zeros,
+                grad_potential: &zero_grad,
+                coord: x,
+            };
+            if let Err(e) = model.check_domain(&p) {
+                let state: Vec<String> = info
+                    .fields
+                    .iter()
+                    .zip(&value)
+                    .map(|(f, v)| format!("{} = {v}", f.name))
+                    .collect();
+                return refuse(
+                    &x,
+                    format!(
+                        "({}) is outside the domain of model `{}`: {e}",
+                        state.join(", "),
+                        info.name
+                    ),
+                );
+            }
+            model.allen_cahn_mobility(&p, &mut mobility);
+            if let Some(k) = mobility.iter().position(|m| !(*m >= 0.0)) {
+                return refuse(
+                    &x,
+                    format!(
+                        "gives the Allen–Cahn mobility {} of `{}`; the second law needs M ≥ 0                          (check the mobility parameters)",
+                        mobility[k], info.fields[k].name
+                    ),
+                );
+            }
+            model.onsager_matrix(&p, &mut onsager);
+            let scale = onsager.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if onsager.iter().any(|v| !v.is_finite()) {
+                return refuse(&x, "gives a non-finite Onsager matrix".into());
+            }
+            if scale > 0.0 {
+                let sym = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+                    0.5 * (onsager[i * n + j] + onsager[j * n + i])
+                });
+                let least = sym.symmetric_eigenvalues().min();
+                if least < -1e-12 * scale {
+                    return refuse(
+                        &x,
+                        format!(
+                            "gives an Onsager matrix with the eigenvalue {least:e} < 0; the \
+                             second law needs it positive semi-definite (check the mobility \
+                             parameters)"
+                        ),
+                    );
+                }
+            }
+            if info.has_flow {
+                let (rho, eta) = (model.density(&p), model.viscosity(&p));
+                if !(rho > 0.0 && rho.is_finite()) || !(eta > 0.0 && eta.is_finite()) {
+                    return refuse(
+                        &x,
+                        format!(
+                            "gives density {rho} and viscosity {eta}; the flow needs both \
+                             positive (check the density and viscosity parameters)"
+                        ),
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A solver error of building the initial simulation, as a configuration error.
+pub fn initial_error(e: SolverError) -> ConfigError {
+    ConfigError(vec![format!("initial: {e}")])
 }

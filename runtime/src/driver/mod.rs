@@ -14,11 +14,17 @@
 //!   checkpoints, progress, stats), with extra CSV [`Columns`] providers;
 //!   [`wetting`]: the wetting diagnostics as such a provider (a `[wetting]` section).
 //!
-//! [`run`] validates the configuration, sets the model's parameters, builds the
+//! - [`estimate`]: the memory a mesh needs, checked against a limit before it is
+//!   allocated.
+//!
+//! [`run`] validates the configuration (every key, then the parameters' physical
+//! signs, the memory estimate and the sampled initial state: see
+//! [`initial::check_initial_state`]), sets the model's parameters, builds the
 //! stepper the configuration asks for — the model alone, or with a `[flow]` section
 //! (2D) the model coupled to incompressible flow — from the initial conditions or a
 //! checkpoint, and drives it with [`schedule()`]; a resumed run continues bit for bit.
 
+pub mod estimate;
 pub mod initial;
 pub mod schedule;
 pub mod schema;
@@ -40,6 +46,7 @@ use crate::io::checkpoint;
 use crate::model::Model;
 use crate::solver::{Simulation, SolverError};
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 /// Why a configured run failed.
 #[derive(Debug)]
@@ -52,6 +59,16 @@ pub enum RunError {
     Coupled(CoupledError),
     /// A file could not be written or read.
     Io(String),
+    /// The caller asked the run to stop (SIGINT, SIGTERM): the step under way
+    /// finished and the state was checkpointed.
+    Interrupted {
+        /// The checkpoint written.
+        checkpoint: std::path::PathBuf,
+        /// Its time, s.
+        time: f64,
+        /// Its step.
+        step: u64,
+    },
 }
 
 impl std::fmt::Display for RunError {
@@ -61,6 +78,17 @@ impl std::fmt::Display for RunError {
             RunError::Solver(e) => write!(f, "{e}"),
             RunError::Coupled(e) => write!(f, "{e}"),
             RunError::Io(e) => write!(f, "{e}"),
+            RunError::Interrupted {
+                checkpoint,
+                time,
+                step,
+            } => write!(
+                f,
+                "interrupted at t = {time:e} s (step {step}); the state is in the checkpoint \
+                 {} (continue with --resume {})",
+                checkpoint.display(),
+                checkpoint.display()
+            ),
         }
     }
 }
@@ -178,6 +206,7 @@ impl Coupling<2> for Dim<2> {
     ) -> Result<Box<dyn Stepper<2>>, RunError> {
         if let Some(p) = resume {
             let (phase, flow) = checkpoint::read_with::<2, M>(model, p)?;
+            check_resume(config, &phase, p)?;
             let flow = flow.ok_or_else(|| {
                 RunError::Solver(SolverError::Invalid(format!(
                     "checkpoint {}: written by a run without flow; a run with a [flow] \
@@ -222,18 +251,88 @@ impl Coupling<2> for Dim<2> {
 }
 
 /// The phase-field simulation of the initial conditions: the forest adapted around
-/// them ([`Simulation::with_initial`]) with the configured stepping options.
+/// them ([`initial::initial_state`], as [`Simulation::with_initial`] adapts it, each
+/// level's leaf count held to the memory limit before its data exist), checked
+/// ([`initial::check_initial_state`]), with the configured stepping options.
 fn initial_simulation<const D: usize, M: Model<D>>(
     model: M,
     config: &RunConfig,
 ) -> Result<Simulation<D, M>, RunError> {
     let info = model.info();
+    let limit = estimate::MemoryLimit::of(config)?;
+    limit.check(
+        "domain.base_cells: the level-0 grid has",
+        estimate::base_cells(config),
+        estimate::bytes_per_cell(D, info.fields.len(), config.mesh.block_cells),
+    )?;
     let base = config.forest::<D>()?;
-    let mut sim = Simulation::with_initial(model, base, config.regrid_policy(), |x, out| {
-        config.initial_value(info, &x, out)
-    })?;
+    let (forest, blocks) =
+        initial::initial_state(info, base, config.regrid_policy(), &limit, |x, out| {
+            config.initial_value(info, &x, out)
+        })?;
+    initial::check_initial_state(&model, config, &forest, &blocks)?;
+    let mut sim = Simulation::new(model, forest, blocks)?;
+    sim.regrid = config.regrid_policy();
     sim.options = config.step_options();
     Ok(sim)
+}
+
+/// What [`run`] checks and builds before its first output for a run from the initial
+/// conditions, without writing anything: the configuration validated, the parameters
+/// set and their signs checked, the memory estimated, the initial state sampled on
+/// its adapted forest and checked ([`initial::check_initial_state`]).
+pub fn initial_run_state<const D: usize, M: Model<D>>(
+    model: M,
+    config: &RunConfig,
+) -> Result<Simulation<D, M>, RunError> {
+    config.validate(model.info(), D)?;
+    let mut model = model;
+    config.apply_params::<D, M>(&mut model)?;
+    validate::check_param_signs::<D, M>(&model)?;
+    initial_simulation(model, config)
+}
+
+/// Refuse to resume from the checkpoint at `path` (restored as `sim`) a run whose
+/// configuration changed what the checkpoint fixes: the refinement depth, the block
+/// size and the level-0 grid (a resumed run keeps the checkpoint's mesh and stepping
+/// options).
+fn check_resume<const D: usize, M: Model<D>>(
+    config: &RunConfig,
+    sim: &Simulation<D, M>,
+    path: &Path,
+) -> Result<(), RunError> {
+    let mut e = Vec::new();
+    let had = sim.regrid.map_or(0, |p| p.max_level);
+    if had != config.mesh.max_level {
+        e.push(format!(
+            "mesh.max_level is {} but the checkpoint was written with {had}",
+            config.mesh.max_level
+        ));
+    }
+    let forest = sim.forest();
+    let n = forest.layout().n;
+    if n != config.mesh.block_cells {
+        e.push(format!(
+            "mesh.block_cells is {} but the checkpoint was written with {n}",
+            config.mesh.block_cells
+        ));
+    }
+    let cells: Vec<usize> = forest.roots().iter().map(|r| r * n).collect();
+    if cells != config.domain.base_cells {
+        e.push(format!(
+            "domain.base_cells is {:?} but the checkpoint was written with {cells:?}",
+            config.domain.base_cells
+        ));
+    }
+    if e.is_empty() {
+        return Ok(());
+    }
+    Err(RunError::Config(ConfigError(vec![format!(
+        "--resume {}: {}; a resumed run keeps the checkpoint's mesh: restore the setting, \
+         or start a new run without --resume",
+        path.display(),
+        e.join("; ")
+    )])))
 }
 
 /// Run `model` as `config` says, writing into `out_dir`; resume from `resume` (a
@@ -268,9 +367,28 @@ pub fn run_with<const D: usize, M: Model<D> + 'static>(
 where
     Dim<D>: Coupling<D>,
 {
+    run_controlled(model, config, out_dir, resume, progress, columns, None)
+}
+
+/// [`run_with`] that stops when `stop` is set (e.g. by a SIGINT or SIGTERM handler):
+/// the step under way finishes, the checkpoint is written and the run ends with
+/// [`RunError::Interrupted`] naming it; resuming from it continues the same series.
+pub fn run_controlled<const D: usize, M: Model<D> + 'static>(
+    model: M,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+    columns: &mut [&mut dyn Columns<D>],
+    stop: Option<&AtomicBool>,
+) -> Result<RunSummary, RunError>
+where
+    Dim<D>: Coupling<D>,
+{
     config.validate(model.info(), D)?;
     let mut model = model;
     config.apply_params::<D, M>(&mut model)?;
+    validate::check_param_signs::<D, M>(&model)?;
     let mut wetting = <Dim<D> as Coupling<D>>::wetting_columns(&model, config)?;
     let mut providers: Vec<&mut dyn Columns<D>> = Vec::with_capacity(columns.len() + 1);
     for c in columns.iter_mut() {
@@ -280,7 +398,11 @@ where
         providers.push(w.as_mut());
     }
     let mut stepper: Box<dyn Stepper<D>> = match (&config.flow, resume) {
-        (None, Some(p)) => Box::new(checkpoint::read::<D, M>(model, p)?),
+        (None, Some(p)) => {
+            let sim = checkpoint::read::<D, M>(model, p)?;
+            check_resume(config, &sim, p)?;
+            Box::new(sim)
+        }
         (None, None) => Box::new(initial_simulation::<D, M>(model, config)?),
         (Some(_), _) => <Dim<D> as Coupling<D>>::coupled(model, config, resume)?,
     };
@@ -296,5 +418,6 @@ where
         resume.is_some(),
         progress,
         &mut providers,
+        stop,
     )
 }

@@ -2,7 +2,8 @@
 //! `max_steps` steps), each step limited to the next frame time so that frames land
 //! on `t_end · k / frames`, `k = 0..=frames`; writes a VTU frame there (with a `.pvd`
 //! index), a CSV row at every frame, every `csv_every` steps and at the end, a
-//! checkpoint every `checkpoint_every` steps and at the end; calls the progress
+//! checkpoint every `checkpoint_every` steps, at the end and when asked to stop
+//! (SIGINT, SIGTERM: see [`schedule`]); calls the progress
 //! callback after every step; stops on the first error of a step (non-finite values
 //! name field, cell and time); and measures the wall time of the phases
 //! ([`RunStats`]).
@@ -39,13 +40,14 @@
 
 use super::stepper::{PhaseSeconds, StepReport, Stepper};
 use super::{OutputConfig, RunError};
-use crate::io::csv::{CsvSeries, Value};
+use crate::io::csv::{write_descriptions, ColumnInfo, CsvSeries, Value};
 use crate::io::vtk::{self, CellArray};
 use crate::io::write_atomic;
 use crate::mesh::{BlockData, Forest};
 use crate::model::{Model, ModelInfo};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// The file names a run writes into its output directory.
@@ -54,6 +56,8 @@ pub const CSV_NAME: &str = "series.csv";
 pub const CHECKPOINT_NAME: &str = "checkpoint.bin";
 /// ParaView collection of the VTK frames.
 pub const PVD_NAME: &str = "fields.pvd";
+/// The units and meanings of the CSV columns ([`crate::io::csv::write_descriptions`]).
+pub const SERIES_JSON_NAME: &str = "series.json";
 
 /// The state a column provider reads at a row.
 pub struct FieldState<'a, const D: usize> {
@@ -80,6 +84,14 @@ pub trait Columns<const D: usize> {
     fn names(&self, info: &ModelInfo) -> Vec<String>;
     /// One value per name, now.
     fn values(&mut self, state: &FieldState<'_, D>) -> Vec<Value>;
+    /// The units and meanings of [`Columns::names`], for `series.json` (default:
+    /// the names with an empty unit and no description).
+    fn column_info(&self, info: &ModelInfo) -> Vec<ColumnInfo> {
+        self.names(info)
+            .into_iter()
+            .map(|n| ColumnInfo::new(n, "", ""))
+            .collect()
+    }
 }
 
 /// Where a run stands, for progress reporting.
@@ -166,7 +178,8 @@ pub struct RunSummary {
 pub struct Schedule {
     /// End time, s.
     pub t_end: f64,
-    /// Stop after this many steps of this invocation even before `t_end`.
+    /// Stop when the stepper's step count (from t = 0) reaches this, even before
+    /// `t_end`.
     pub max_steps: u64,
     /// Frames, rows and checkpoints.
     pub output: OutputConfig,
@@ -180,6 +193,11 @@ fn frame_name(k: u64) -> String {
     format!("fields_{k:05}.vtu")
 }
 
+/// The `k` of a [`frame_name`].
+fn frame_index(name: &str) -> Option<u64> {
+    name.strip_prefix("fields_")?.strip_suffix(".vtu")?.parse().ok()
+}
+
 /// The output files of a run and what has been written to them.
 struct Outputs<'a> {
     dir: &'a Path,
@@ -187,6 +205,8 @@ struct Outputs<'a> {
     csv_path: PathBuf,
     checkpoint_path: PathBuf,
     pvd: Vec<(f64, String)>,
+    /// The number of the next frame file.
+    next_index: u64,
     vtk_files: Vec<PathBuf>,
 }
 
@@ -215,9 +235,9 @@ impl Outputs<'_> {
     fn frame<const D: usize, S: Stepper<D> + ?Sized>(
         &mut self,
         stepper: &S,
-        k: u64,
     ) -> Result<(), RunError> {
-        let name = frame_name(k);
+        let name = frame_name(self.next_index);
+        self.next_index += 1;
         let path = self.dir.join(&name);
         let arrays = stepper.cell_arrays();
         let extra: Vec<CellArray<'_>> = arrays
@@ -253,10 +273,21 @@ impl Outputs<'_> {
     }
 }
 
-/// Drive `stepper` by `plan`, writing into `out_dir`. A `resumed` run appends to
-/// the CSV series there (whose header must be this run's), keeps the `.pvd` entries
-/// of the frames before its time and writes neither the initial row nor frame 0.
-/// `columns` add their columns to every row; `progress` is called after every step.
+/// Drive `stepper` by `plan`, writing into `out_dir`.
+///
+/// A fresh run writes the initial row and frame. A `resumed` run continues the series
+/// of the run it resumes when `out_dir` holds one: the CSV rows after the checkpoint's
+/// step are dropped ([`CsvSeries::resume`]; its header must be this run's), the `.pvd`
+/// keeps the frames it lists up to the checkpoint's time, and the next frames are
+/// numbered after the last kept one at the times of this plan after the checkpoint's
+/// (so a changed `t_end` or `vtk_frames` lists true times and overwrites no listed
+/// frame); into a directory without a series it starts a new one from the
+/// checkpoint's time (a first row and frame of the restored state). `columns` add
+/// their columns to every row; `progress` is called after every step. When `stop`
+/// is set (a signal handler's flag), the step under way finishes, the checkpoint is
+/// written and the run ends with [`RunError::Interrupted`]; the rows and frames
+/// written are those the uninterrupted run writes up to that step, so resuming from
+/// the checkpoint gives the same series.
 pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     stepper: &mut S,
     plan: &Schedule,
@@ -264,54 +295,77 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     resumed: bool,
     mut progress: impl FnMut(&Progress),
     columns: &mut [&mut dyn Columns<D>],
+    stop: Option<&AtomicBool>,
 ) -> Result<RunSummary, RunError> {
     let (t_end, max_steps, output) = (plan.t_end, plan.max_steps, &plan.output);
     std::fs::create_dir_all(out_dir).map_err(io(out_dir))?;
     let csv_path = out_dir.join(CSV_NAME);
+    let pvd_path = out_dir.join(PVD_NAME);
     let mut header = stepper.columns();
+    let mut described = stepper.column_info();
     let info = stepper.model().info();
     for c in columns.iter() {
         header.extend(c.names(info));
+        described.extend(c.column_info(info));
     }
-    let csv = if resumed {
-        CsvSeries::append(&csv_path, &header)
+    let json_path = out_dir.join(SERIES_JSON_NAME);
+    write_descriptions(&json_path, &described).map_err(io(&json_path))?;
+    let (t_start, step_start) = (stepper.time(), stepper.step_count());
+    // Continue the earlier series here, or start one.
+    let continued = resumed && csv_path.exists();
+    let csv = if continued {
+        CsvSeries::resume(&csv_path, &header, step_start)
     } else {
         CsvSeries::create(&csv_path, &header)
     }
     .map_err(io(&csv_path))?;
+    let mut pvd = Vec::new();
+    if continued && pvd_path.exists() {
+        pvd = vtk::read_pvd(&pvd_path).map_err(io(&pvd_path))?;
+        pvd.retain(|(t, _)| *t <= t_start);
+    }
     let frames = output.vtk_frames;
     let interval = if frames > 0 {
         t_end / frames as f64
     } else {
         f64::INFINITY
     };
+    let next_index = pvd
+        .iter()
+        .filter_map(|(_, f)| frame_index(f))
+        .max()
+        .map_or(0, |k| k + 1);
     let mut out = Outputs {
         dir: out_dir,
         csv,
         csv_path: csv_path.clone(),
         checkpoint_path: out_dir.join(CHECKPOINT_NAME),
-        pvd: Vec::new(),
+        pvd,
+        next_index,
         vtk_files: Vec::new(),
     };
-    let mut next_frame = 0u64;
-    if resumed {
-        // The frames an earlier invocation wrote, up to now.
-        while frames > 0 && next_frame <= frames && (next_frame as f64) * interval <= stepper.time()
-        {
-            out.pvd
-                .push((next_frame as f64 * interval, frame_name(next_frame)));
-            next_frame += 1;
-        }
-    } else {
+    if !continued {
         out.row(stepper, columns, None)?;
         if frames > 0 {
-            out.frame(stepper, 0)?;
-            next_frame = 1;
+            out.frame(stepper)?;
         }
     }
+    // The plan's first frame time after the start (frame 0 is the start's own).
+    let mut next_frame = if frames > 0 {
+        (0..=frames)
+            .find(|&k| k as f64 * interval > t_start)
+            .unwrap_or(frames + 1)
+    } else {
+        1
+    };
     let mut stats = RunStats::default();
     let (loop_clock, t0) = (Instant::now(), stepper.time());
-    while stepper.time() < t_end && stats.steps < max_steps {
+    let mut interrupted = false;
+    while stepper.time() < t_end && stepper.step_count() < max_steps {
+        if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+            interrupted = true;
+            break;
+        }
         let target = if next_frame <= frames {
             (next_frame as f64 * interval).min(t_end)
         } else {
@@ -330,7 +384,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
             out.row(stepper, columns, Some(&report))?;
         }
         if at_frame {
-            out.frame(stepper, next_frame)?;
+            out.frame(stepper)?;
             next_frame += 1;
         }
         let ck = output.checkpoint_every;
@@ -350,6 +404,13 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     let clock = Instant::now();
     out.checkpoint(stepper)?;
     stats.seconds.output += clock.elapsed().as_secs_f64();
+    if interrupted {
+        return Err(RunError::Interrupted {
+            checkpoint: out.checkpoint_path,
+            time: stepper.time(),
+            step: stepper.step_count(),
+        });
+    }
     stats.simulated = stepper.time() - t0;
     stats.wall = loop_clock.elapsed().as_secs_f64();
     Ok(RunSummary {

@@ -147,6 +147,11 @@ pub struct MeshConfig {
     /// 2, the ghost width). Default 2.
     #[serde(default = "default_buffer")]
     pub buffer: usize,
+    /// The memory the mesh may plan to use, GiB: a grid whose estimate exceeds it is
+    /// refused before allocation ([`super::estimate`]; the environment variable
+    /// `ONSAGER_MEMORY_LIMIT_GIB` overrides it). Default: 75 % of physical memory.
+    #[serde(default)]
+    pub memory_limit_gib: Option<f64>,
 }
 
 fn default_block_cells() -> usize {
@@ -171,6 +176,7 @@ impl Default for MeshConfig {
             band: default_band(),
             gradient_threshold: None,
             buffer: default_buffer(),
+            memory_limit_gib: None,
         }
     }
 }
@@ -182,7 +188,9 @@ pub struct TimeConfig {
     /// End time, s. Default 1e-9.
     #[serde(default = "default_t_end")]
     pub t_end: f64,
-    /// Stop after this many steps even before `t_end`. Default: no limit.
+    /// Stop when the run has taken this many steps, counted from t = 0 (so a resumed
+    /// run stops where the uninterrupted one would), even before `t_end`. Default: no
+    /// limit.
     #[serde(default)]
     pub max_steps: Option<u64>,
     /// `forward_euler`, `ssp_rk2` or `ssp_rk3`. Default `ssp_rk3`.
@@ -238,9 +246,9 @@ pub struct OutputConfig {
     /// VTK times. Default 10.
     #[serde(default = "default_csv_every")]
     pub csv_every: u64,
-    /// Write a checkpoint every this many steps and at the end; 0 only at the end.
-    /// Default 0.
-    #[serde(default)]
+    /// Write a checkpoint every this many steps and at the end (and on SIGINT or
+    /// SIGTERM, when the caller asks the run to stop); 0 only at the end. Default 100.
+    #[serde(default = "default_checkpoint_every")]
     pub checkpoint_every: u64,
 }
 
@@ -250,13 +258,16 @@ fn default_vtk_frames() -> u64 {
 fn default_csv_every() -> u64 {
     10
 }
+fn default_checkpoint_every() -> u64 {
+    100
+}
 
 impl Default for OutputConfig {
     fn default() -> Self {
         OutputConfig {
             vtk_frames: default_vtk_frames(),
             csv_every: default_csv_every(),
-            checkpoint_every: 0,
+            checkpoint_every: default_checkpoint_every(),
         }
     }
 }

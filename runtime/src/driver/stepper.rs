@@ -8,7 +8,10 @@
 use super::RunError;
 use crate::flow::coupled::CoupledSimulation;
 use crate::io::checkpoint;
-use crate::io::csv::{totals_columns, totals_values, Value, FLOW_COLUMNS};
+use crate::io::csv::{
+    flow_descriptions, totals_columns, totals_descriptions, totals_values, ColumnInfo, Value,
+    FLOW_COLUMNS,
+};
 use crate::mesh::{BlockData, Forest};
 use crate::model::Model;
 use crate::solver::Simulation;
@@ -136,6 +139,8 @@ pub trait Stepper<const D: usize> {
     fn snap_clock(&mut self, time: f64);
     /// The stepper's CSV column names.
     fn columns(&self) -> Vec<String>;
+    /// Their units and meanings, in [`Stepper::columns`] order.
+    fn column_info(&self) -> Vec<ColumnInfo>;
     /// Its values now, in [`Stepper::columns`] order; `last` is the report of the
     /// step just taken (none before the first step of a run).
     fn row(&self, last: Option<&StepReport>) -> Vec<Value>;
@@ -189,6 +194,10 @@ impl<const D: usize, M: Model<D>> Stepper<D> for Simulation<D, M> {
     }
     fn columns(&self) -> Vec<String> {
         totals_columns(self.model.info(), max_level(self))
+    }
+    fn column_info(&self) -> Vec<ColumnInfo> {
+        let geometry = Simulation::forest(self).domain().geometry;
+        totals_descriptions(self.model.info(), max_level(self), geometry)
     }
     fn row(&self, _last: Option<&StepReport>) -> Vec<Value> {
         totals_values(&self.totals(), max_level(self) as usize + 1)
@@ -258,6 +267,11 @@ impl<M: Model<2>> Stepper<2> for CoupledSimulation<M> {
     fn columns(&self) -> Vec<String> {
         let mut cols = self.phase().columns();
         cols.extend(FLOW_COLUMNS.iter().map(|c| c.to_string()));
+        cols
+    }
+    fn column_info(&self) -> Vec<ColumnInfo> {
+        let mut cols = self.phase().column_info();
+        cols.extend(flow_descriptions(self.phase().forest().domain().geometry));
         cols
     }
     fn row(&self, last: Option<&StepReport>) -> Vec<Value> {

@@ -1,11 +1,15 @@
 //! Validation of a [`RunConfig`] for a model and a dimension: every bad value is
-//! reported at once, each naming its key, before anything is built or written.
+//! reported at once, each naming its key, before anything is built or written. Beyond
+//! the keys one by one: no NaN or infinity anywhere ([`non_finite_values`]), no shape
+//! of the initial conditions entirely outside the domain, and the model's parameters
+//! of the signs their physics requires ([`physical_sign`], read from each parameter's
+//! declared doc: its meaning and unit).
 
 use super::initial::Shape;
 use super::schema::RunConfig;
 use crate::flow::mac::FlowBoundary;
 use crate::mesh::{self, Boundary, Geometry, GHOSTS};
-use crate::model::ModelInfo;
+use crate::model::{Model, ModelInfo, ParamInfo};
 
 /// Every problem found in a configuration, one per line.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,11 +61,143 @@ pub fn fits(flow: FlowBoundary, mesh: Boundary) -> bool {
     }
 }
 
+/// The sign a physical quantity must have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sign {
+    /// `> 0`: an absolute temperature, a molar volume, a density, a viscosity.
+    Positive,
+    /// `≥ 0`: a kinetic coefficient (mobility), whose sign the second law fixes
+    /// (the dissipation `Σ M μ²` or `∇μ · L ∇μ` is never negative).
+    NonNegative,
+}
+
+/// The sign a parameter's physics requires, read from its declared doc comment
+/// (`meaning, unit.`): thermodynamic temperature (unit `K`), molar volume
+/// (`m³/mol`), mass density (`kg/m³`, "mass per volume") and dynamic viscosity
+/// (`Pa s`, "viscosity") are positive; a mobility ("mobility", or a unit per
+/// joule-second `…/(J s)`) is non-negative. `None`: the doc says nothing that fixes a
+/// sign (energies, coefficients of either sign).
+pub fn physical_sign(param: &ParamInfo) -> Option<Sign> {
+    let doc = param.doc.trim().trim_end_matches('.');
+    let lower = doc.to_lowercase();
+    // The unit: what follows the last comma (`Temperature, K`).
+    let unit = doc.rsplit(", ").next().unwrap_or("").trim();
+    let unit = unit.split(" (").next().unwrap_or(unit).trim();
+    if lower.contains("mobility") || unit.ends_with("/(J s)") {
+        return Some(Sign::NonNegative);
+    }
+    let positive_unit = matches!(unit, "K" | "m³/mol" | "kg/m³" | "Pa s");
+    let positive_word = lower.contains("temperature")
+        || lower.contains("molar volume")
+        || lower.contains("viscosity")
+        || lower.contains("mass per volume");
+    (positive_unit || positive_word).then_some(Sign::Positive)
+}
+
+/// Every parameter of `model` (its current values: the declared defaults with the
+/// configuration's `[params]` set) whose sign [`physical_sign`] fixes and which has
+/// the wrong one, each naming the parameter, its value, its doc and the key to set.
+pub fn check_param_signs<const D: usize, M: Model<D> + ?Sized>(
+    model: &M,
+) -> Result<(), ConfigError> {
+    let info = model.info();
+    let mut e = Vec::new();
+    for p in info.params {
+        let (Some(sign), Some(v)) = (physical_sign(p), model.param(p.name)) else {
+            continue;
+        };
+        let (ok, need) = match sign {
+            Sign::Positive => (v > 0.0, "positive"),
+            Sign::NonNegative => (v >= 0.0, "non-negative"),
+        };
+        if !ok {
+            e.push(format!(
+                "params.{} = {v}: must be {need} ({}) for model `{}`",
+                p.name,
+                p.doc.trim().trim_end_matches('.'),
+                info.name
+            ));
+        }
+    }
+    if e.is_empty() {
+        Ok(())
+    } else {
+        Err(ConfigError(e))
+    }
+}
+
+/// Every NaN or infinite number anywhere in `config`, as `key.path = value`
+/// (TOML accepts `nan` and `inf`; no key of a run takes them).
+pub fn non_finite_values(config: &RunConfig) -> Vec<String> {
+    fn walk(path: &str, v: &toml::Value, out: &mut Vec<String>) {
+        match v {
+            toml::Value::Float(x) if !x.is_finite() => out.push(format!("{path} = {x}")),
+            toml::Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    walk(&format!("{path}[{i}]"), x, out);
+                }
+            }
+            toml::Value::Table(t) => {
+                for (k, x) in t {
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    walk(&p, x, out);
+                }
+            }
+            toml::Value::Float(_)
+            | toml::Value::String(_)
+            | toml::Value::Integer(_)
+            | toml::Value::Boolean(_)
+            | toml::Value::Datetime(_) => {}
+        }
+    }
+    let mut out = Vec::new();
+    if let Ok(v) = toml::Value::try_from(config) {
+        walk("", &v, &mut out);
+    }
+    out
+}
+
+/// Whether shape `s` (its sharp form, `d < 0`) meets the box `[lo, hi]`.
+fn meets_box(s: &Shape, lo: &[f64], hi: &[f64]) -> bool {
+    match s {
+        Shape::Background { .. } => true,
+        Shape::HalfSpace {
+            axis, below, above, ..
+        } => {
+            let a = axis.unwrap_or(lo.len().saturating_sub(1));
+            match (below, above, lo.get(a), hi.get(a)) {
+                (Some(b), _, Some(l), _) => b > l,
+                (None, Some(b), _, Some(h)) => b < h,
+                _ => true,
+            }
+        }
+        Shape::Sphere { centre, radius, .. } => {
+            // The distance from the centre to the nearest point of the box.
+            let d2: f64 = centre
+                .iter()
+                .zip(lo.iter().zip(hi))
+                .map(|(&c, (&l, &h))| {
+                    let nearest = c.clamp(l.min(h), h.max(l));
+                    (c - nearest) * (c - nearest)
+                })
+                .sum();
+            d2.sqrt() < *radius
+        }
+    }
+}
+
 impl RunConfig {
     /// Every problem with this configuration for a `dim`-dimensional run of the
     /// model described by `info`.
     pub fn validate(&self, info: &ModelInfo, dim: usize) -> Result<(), ConfigError> {
-        let mut e = Vec::new();
+        let mut e: Vec<String> = non_finite_values(self)
+            .into_iter()
+            .map(|k| format!("{k}: every number of a configuration must be finite"))
+            .collect();
         let d = &self.domain;
         let lo = d.lo.clone().unwrap_or(vec![0.0; dim]);
         if lo.len() != dim {
@@ -163,6 +299,11 @@ impl RunConfig {
                 m.max_level,
                 mesh::MAX_LEVEL
             ));
+        }
+        if let Some(g) = m.memory_limit_gib {
+            if !positive(g) {
+                e.push(format!("mesh.memory_limit_gib {g} must be positive"));
+            }
         }
         if m.buffer > GHOSTS {
             e.push(format!(
@@ -267,6 +408,34 @@ impl RunConfig {
                     if width.is_some_and(|w| !positive(w)) {
                         e.push(format!("initial.shapes[{i}]: width must be positive"));
                     }
+                }
+            }
+        }
+        let finite_box = lo.len() == dim
+            && d.hi.len() == dim
+            && lo.iter().chain(&d.hi).all(|v| v.is_finite());
+        if finite_box {
+            for (i, s) in ic.shapes.iter().enumerate() {
+                let well_formed = match s {
+                    Shape::Background { .. } => true,
+                    Shape::HalfSpace { axis, .. } => axis.is_none_or(|a| a < dim),
+                    Shape::Sphere { centre, radius, .. } => {
+                        centre.len() == dim
+                            && positive(*radius)
+                            && centre.iter().all(|c| c.is_finite())
+                    }
+                };
+                if well_formed && !meets_box(s, &lo, &d.hi) {
+                    e.push(format!(
+                        "initial.shapes[{i}]: the {} lies entirely outside the domain \
+                         [{lo:?}, {:?}] m, so it would set nothing",
+                        match s {
+                            Shape::Background { .. } => "background",
+                            Shape::HalfSpace { .. } => "half_space",
+                            Shape::Sphere { .. } => "sphere",
+                        },
+                        d.hi
+                    ));
                 }
             }
         }

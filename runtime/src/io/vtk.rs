@@ -232,3 +232,28 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> 
     s.push_str("</Collection>\n</VTKFile>\n");
     write_atomic(path, s.as_bytes())
 }
+
+/// The `(time, file)` entries of a ParaView collection written by [`write_pvd`], in
+/// file order (a resumed run rebuilds its collection from the times actually written).
+pub fn read_pvd(path: &Path) -> std::io::Result<Vec<(f64, String)>> {
+    let text = std::fs::read_to_string(path)?;
+    let attr = |line: &str, key: &str| -> Option<String> {
+        let start = line.find(&format!("{key}=\""))? + key.len() + 2;
+        let len = line[start..].find('"')?;
+        Some(line[start..start + len].to_string())
+    };
+    text.lines()
+        .filter(|l| l.trim_start().starts_with("<DataSet"))
+        .map(|l| {
+            let time = attr(l, "timestep").and_then(|t| t.parse::<f64>().ok());
+            match (time, attr(l, "file")) {
+                (Some(t), Some(f)) => Ok((t, f)),
+                _ => Err(std::io::Error::other(format!(
+                    "{}: unreadable entry `{}`",
+                    path.display(),
+                    l.trim()
+                ))),
+            }
+        })
+        .collect()
+}

@@ -451,3 +451,23 @@ fn progress_goes_to_stderr_as_lines_with_an_eta_when_it_is_not_a_terminal() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_step_that_blows_up_stops_naming_the_cell_instead_of_panicking() {
+    let dir = scratch("blowup");
+    // Was: a panic in the ghost fill's conservative restriction of an all-NaN stage.
+    let text = SHORT_RUN.replace(
+        "integrator = \"ssp_rk2\"",
+        "integrator = \"ssp_rk3\"\ndt_fixed = 1e-9",
+    );
+    let o = run_in(&dir, "run", &text, &[], &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("non-finite value") || err.contains("outside the model's domain"),
+        "{err}"
+    );
+    assert!(err.contains("in cell level"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

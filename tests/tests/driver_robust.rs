@@ -2,7 +2,8 @@
 //! bounded proptest fuzz of the TOML loader, the validation and the initial state of
 //! the reference model (structured values from a pool of hostile numbers, and random
 //! edits of a valid configuration's text) must return a value or an error, never
-//! panic, and a state that passes is finite and inside the model's domain; the
+//! panic, a state that passes is finite and inside the model's domain, and its
+//! first steps (fixed Δt from the same pool) end in a state or an error; the
 //! memory-budgeted initial forest ([`initial_state`]) against
 //! `Simulation::with_initial`, its slow twin, cell for cell; the parameters' physical
 //! signs read from the models' docs.
@@ -100,11 +101,13 @@ fn structured() -> impl Strategy<Value = String> {
     ];
     let counts = ["base_cells = [4, 4]", "block_cells = 4", "max_level = 3", "regrid_every = 3"];
     (
-        proptest::collection::vec(proptest::option::of(hostile()), numbers.len()),
-        proptest::collection::vec(proptest::option::of(count()), counts.len()),
-        proptest::option::of(hostile()),
+        proptest::collection::vec(proptest::option::weighted(0.15, hostile()), numbers.len()),
+        proptest::collection::vec(proptest::option::weighted(0.15, count()), counts.len()),
+        proptest::option::weighted(0.15, hostile()),
+        prop_oneof![Just("forward_euler"), Just("ssp_rk2"), Just("ssp_rk3")],
+        proptest::option::weighted(0.3, hostile()),
     )
-        .prop_map(move |(nums, cnts, temperature)| {
+        .prop_map(move |(nums, cnts, temperature, integrator, dt_fixed)| {
             let mut text = SHORT_RUN.to_string();
             for (slot, v) in numbers.iter().zip(&nums) {
                 if let Some(v) = v {
@@ -128,6 +131,11 @@ fn structured() -> impl Strategy<Value = String> {
                     text = text.replacen(slot, &with, 1);
                 }
             }
+            let time = match dt_fixed {
+                Some(dt) => format!("integrator = \"{integrator}\"\ndt_fixed = {dt}"),
+                None => format!("integrator = \"{integrator}\""),
+            };
+            text = text.replace("integrator = \"ssp_rk2\"", &time);
             if let Some(t) = temperature {
                 text = text.replace("[initial]", &format!("[params]\nT = {t}\n\n[initial]"));
             }
@@ -153,12 +161,18 @@ fn mutated() -> impl Strategy<Value = String> {
     })
 }
 
-/// The path `onsager run` takes up to its first output; `Ok` states are checked.
+/// The path `onsager run` takes up to its first output; `Ok` states are checked and
+/// then stepped three times (a step may fail, with an error, never a panic).
 fn prepare(text: &str) -> Result<(), String> {
     let config = RunConfig::from_toml_str(text).map_err(|e| e.to_string())?;
-    let sim = initial_run_state::<2, _>(model(), &config).map_err(|e| e.to_string())?;
+    let mut sim = initial_run_state::<2, _>(model(), &config).map_err(|e| e.to_string())?;
     sim.check_finite().expect("an accepted initial state is finite");
     sim.check_domain().expect("an accepted initial state is inside the domain");
+    for _ in 0..3 {
+        if sim.advance(config.time.t_end).is_err() {
+            break;
+        }
+    }
     Ok(())
 }
 

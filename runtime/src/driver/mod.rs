@@ -206,7 +206,6 @@ impl Coupling<2> for Dim<2> {
     ) -> Result<Box<dyn Stepper<2>>, RunError> {
         if let Some(p) = resume {
             let (phase, flow) = checkpoint::read_with::<2, M>(model, p)?;
-            check_resume(config, &phase, p)?;
             let flow = flow.ok_or_else(|| {
                 RunError::Solver(SolverError::Invalid(format!(
                     "checkpoint {}: written by a run without flow; a run with a [flow] \
@@ -214,6 +213,7 @@ impl Coupling<2> for Dim<2> {
                     p.display()
                 )))
             })?;
+            check_resume(config, &phase, p)?;
             let sim =
                 CoupledSimulation::restore(phase, flow.settings, &flow.velocity, &flow.pressure)
                     .map_err(|e| {

@@ -11,6 +11,17 @@ use super::block::{BlockView, BlockViewMut};
 use super::geometry::{BlockGeometry, Geometry};
 use super::index::IVec;
 
+/// `v` clamped to `[lo, hi]`; `v` itself where the range is empty (`lo > hi`: every
+/// value was NaN, which `f64::min`/`max` skip), so that a non-finite state reaches the
+/// solver's finiteness check, which names its field and cell, instead of a panic.
+fn clamp_to(v: f64, lo: f64, hi: f64) -> f64 {
+    if lo <= hi {
+        v.clamp(lo, hi)
+    } else {
+        v
+    }
+}
+
 /// The volume-weighted mean of `(volume, value)` pairs, clamped to the values'
 /// range so that bounded fields stay bounded despite round-off.
 pub fn restrict_conservative(cells: impl IntoIterator<Item = (f64, f64)>) -> f64 {
@@ -22,7 +33,7 @@ pub fn restrict_conservative(cells: impl IntoIterator<Item = (f64, f64)>) -> f64
         lo = lo.min(u);
         hi = hi.max(u);
     }
-    (sum / vol).clamp(lo, hi)
+    clamp_to(sum / vol, lo, hi)
 }
 
 /// A limited linear reconstruction `u(x) = mean + slope·(x − centroid)` inside one
@@ -103,7 +114,7 @@ impl<const D: usize> LinearReconstruction<D> {
             + (0..D)
                 .map(|a| self.slope[a] * (x[a] - self.centroid[a]))
                 .sum::<f64>();
-        v.clamp(self.min, self.max)
+        clamp_to(v, self.min, self.max)
     }
 
     /// The average over a sub-cell `[lo, hi]`: the value at its volume centroid.

@@ -92,13 +92,21 @@ fn run_in(dir: &Path, name: &str, text: &str, extra: &[&str], env: &[(&str, &str
 fn assert_refused(dir: &Path, what: &str, text: &str, needles: &[&str], env: &[(&str, &str)]) {
     let o = run_in(dir, "case", text, &[], env);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{what}: exit {:?}: {err}", o.status);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{what}: exit {:?}: {err}",
+        o.status
+    );
     assert!(!err.contains("panicked"), "{what}: panicked: {err}");
     for n in needles {
         assert!(err.contains(n), "{what}: message `{err}` lacks `{n}`");
     }
     assert!(o.stdout.is_empty(), "{what}: wrote to stdout");
-    assert!(!dir.join("case").exists(), "{what}: created the output directory");
+    assert!(
+        !dir.join("case").exists(),
+        "{what}: created the output directory"
+    );
 }
 
 #[test]
@@ -122,7 +130,11 @@ fn initial_states_outside_the_domain_and_unphysical_parameters_are_refused_befor
             // Was: a panic in restrict_conservative (exit 101).
             "x_A = -0.1 in the drop",
             drop_xa("-0.1"),
-            vec!["initial.shapes[2] (sphere)", "outside the domain of model", "x_A"],
+            vec![
+                "initial.shapes[2] (sphere)",
+                "outside the domain of model",
+                "x_A",
+            ],
         ),
         (
             // Was: ran to the end.
@@ -176,7 +188,12 @@ fn grids_that_cannot_fit_are_refused_with_the_estimate_and_the_limit() {
         &dir,
         "base_cells = [30000, 40000]",
         &SHORT_RUN.replace("base_cells = [4, 4]", "base_cells = [30000, 40000]"),
-        &["domain.base_cells", "1.200e9 leaf cells", "GiB", "of physical memory"],
+        &[
+            "domain.base_cells",
+            "1.200e9 leaf cells",
+            "GiB",
+            "of physical memory",
+        ],
         &[],
     );
     // Was: accepted, then out of memory.
@@ -210,7 +227,13 @@ fn grids_that_cannot_fit_are_refused_with_the_estimate_and_the_limit() {
         &[("ONSAGER_MEMORY_LIMIT_GIB", "lots")],
     );
     // Within the limit the same run goes through.
-    let o = run_in(&dir, "fits", SHORT_RUN, &[], &[("ONSAGER_MEMORY_LIMIT_GIB", "1")]);
+    let o = run_in(
+        &dir,
+        "fits",
+        SHORT_RUN,
+        &[],
+        &[("ONSAGER_MEMORY_LIMIT_GIB", "1")],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -219,7 +242,11 @@ fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
     let text = std::fs::read_to_string(path).unwrap();
     text.lines()
         .skip(1)
-        .map(|l| l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
         .collect()
 }
 
@@ -246,12 +273,22 @@ fn sigint_checkpoints_and_the_resumed_run_matches_the_uninterrupted_one_byte_for
     let dir = scratch("sigint");
     let text = long_run();
     let straight = run_in(&dir, "straight", &text, &[], &[]);
-    assert!(straight.status.success(), "{}", String::from_utf8_lossy(&straight.stderr));
+    assert!(
+        straight.status.success(),
+        "{}",
+        String::from_utf8_lossy(&straight.stderr)
+    );
     let cfg = dir.join("split.toml");
     std::fs::write(&cfg, &text).unwrap();
     let out = dir.join("split");
     let child = Command::new(env!("CARGO_BIN_EXE_onsager"))
-        .args(["run", "--config", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "run",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .arg("--quiet")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -261,7 +298,10 @@ fn sigint_checkpoints_and_the_resumed_run_matches_the_uninterrupted_one_byte_for
     let csv = out.join("series.csv");
     let start = Instant::now();
     while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 12 {
-        assert!(start.elapsed() < Duration::from_secs(120), "the run never started");
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "the run never started"
+        );
         std::thread::sleep(Duration::from_millis(2));
     }
     let kill = Command::new("kill")
@@ -271,7 +311,10 @@ fn sigint_checkpoints_and_the_resumed_run_matches_the_uninterrupted_one_byte_for
     assert!(kill.success());
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "the run finished before the interrupt: {err}");
+    assert!(
+        !o.status.success(),
+        "the run finished before the interrupt: {err}"
+    );
     let ckpt = out.join("checkpoint.bin");
     assert!(
         err.contains("interrupted at t =") && err.contains(&format!("--resume {}", ckpt.display())),
@@ -280,8 +323,18 @@ fn sigint_checkpoints_and_the_resumed_run_matches_the_uninterrupted_one_byte_for
     let rows_at_interrupt = csv_rows(&csv).len();
     let straight_rows = csv_rows(&dir.join("straight").join("series.csv")).len();
     assert!(rows_at_interrupt < straight_rows, "interrupted at the end");
-    let resumed = run_in(&dir, "split", &text, &["--resume", ckpt.to_str().unwrap()], &[]);
-    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let resumed = run_in(
+        &dir,
+        "split",
+        &text,
+        &["--resume", ckpt.to_str().unwrap()],
+        &[],
+    );
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
     for file in ["series.csv", "checkpoint.bin", "fields.pvd"] {
         assert!(
             std::fs::read(dir.join("straight").join(file)).unwrap()
@@ -312,7 +365,10 @@ fn vtu_time(path: &Path) -> f64 {
     let text = std::fs::read_to_string(path).unwrap();
     let at = text.find("Name=\"TIME\"").unwrap();
     let s = at + text[at..].find('>').unwrap() + 1;
-    text[s..s + text[s..].find('<').unwrap()].trim().parse().unwrap()
+    text[s..s + text[s..].find('<').unwrap()]
+        .trim()
+        .parse()
+        .unwrap()
 }
 
 #[test]
@@ -333,13 +389,27 @@ fn a_resume_with_a_new_end_time_lists_true_frame_times_and_overwrites_no_frame()
         .replace("t_end = 2e-11", "t_end = 4e-11")
         .replace("vtk_frames = 2", "vtk_frames = 3");
     let ckpt = out.join("checkpoint.bin");
-    let o = run_in(&dir, "run", &second, &["--resume", ckpt.to_str().unwrap()], &[]);
+    let o = run_in(
+        &dir,
+        "run",
+        &second,
+        &["--resume", ckpt.to_str().unwrap()],
+        &[],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let after = pvd_entries(&out.join("fields.pvd"));
-    assert_eq!(&after[..3], &before[..], "the frames written before are kept");
+    assert_eq!(
+        &after[..3],
+        &before[..],
+        "the frames written before are kept"
+    );
     assert_eq!(after.len(), 5, "{after:?}");
     let names: std::collections::BTreeSet<_> = after.iter().map(|(_, f)| f.clone()).collect();
-    assert_eq!(names.len(), after.len(), "a frame name listed twice: {after:?}");
+    assert_eq!(
+        names.len(),
+        after.len(),
+        "a frame name listed twice: {after:?}"
+    );
     for w in after.windows(2) {
         assert!(w[1].0 > w[0].0, "times not increasing: {after:?}");
     }
@@ -361,14 +431,28 @@ fn a_resume_after_a_crash_drops_the_rows_after_the_checkpoint() {
     assert!(o.status.success());
     // A run checkpointed at step 10 that went on to step 14 and then "crashed": its
     // series holds rows 11..14 after the checkpoint it is resumed from.
-    assert!(run_in(&dir, "crashed", &upto(10), &[], &[]).status.success());
+    assert!(run_in(&dir, "crashed", &upto(10), &[], &[])
+        .status
+        .success());
     let out = dir.join("crashed");
     let at10 = dir.join("at10.bin");
     std::fs::copy(out.join("checkpoint.bin"), &at10).unwrap();
-    let r = run_in(&dir, "crashed", &upto(14), &["--resume", at10.to_str().unwrap()], &[]);
+    let r = run_in(
+        &dir,
+        "crashed",
+        &upto(14),
+        &["--resume", at10.to_str().unwrap()],
+        &[],
+    );
     assert!(r.status.success());
     assert_eq!(csv_rows(&out.join("series.csv")).len(), 15);
-    let r = run_in(&dir, "crashed", &upto(14), &["--resume", at10.to_str().unwrap()], &[]);
+    let r = run_in(
+        &dir,
+        "crashed",
+        &upto(14),
+        &["--resume", at10.to_str().unwrap()],
+        &[],
+    );
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_one_row_per_step(&out.join("series.csv"));
     for file in ["series.csv", "checkpoint.bin"] {
@@ -388,17 +472,29 @@ fn a_resume_into_a_fresh_directory_starts_a_new_series_at_the_checkpoint_time() 
     assert!(run_in(&dir, "first", &upto(6), &[], &[]).status.success());
     let ckpt = dir.join("first").join("checkpoint.bin");
     // Was: refused for the missing series.csv.
-    let o = run_in(&dir, "second", &upto(12), &["--resume", ckpt.to_str().unwrap()], &[]);
+    let o = run_in(
+        &dir,
+        "second",
+        &upto(12),
+        &["--resume", ckpt.to_str().unwrap()],
+        &[],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let fresh = csv_rows(&dir.join("second").join("series.csv"));
     let first = csv_rows(&dir.join("first").join("series.csv"));
-    assert_eq!(&fresh[0], first.last().unwrap(), "starts at the checkpoint's state");
+    assert_eq!(
+        &fresh[0],
+        first.last().unwrap(),
+        "starts at the checkpoint's state"
+    );
     assert_eq!(fresh.len(), 7, "the checkpoint's row and steps 7..12");
     assert_one_row_per_step(&dir.join("second").join("series.csv"));
     let pvd = pvd_entries(&dir.join("second").join("fields.pvd"));
     assert_eq!(pvd[0], (fresh[0][0], "fields_00000.vtu".to_string()));
     // The same final state as the run that went straight through.
-    assert!(run_in(&dir, "straight", &upto(12), &[], &[]).status.success());
+    assert!(run_in(&dir, "straight", &upto(12), &[], &[])
+        .status
+        .success());
     assert!(
         std::fs::read(dir.join("straight").join("checkpoint.bin")).unwrap()
             == std::fs::read(dir.join("second").join("checkpoint.bin")).unwrap()
@@ -415,7 +511,13 @@ fn a_resume_with_a_changed_mesh_is_refused_naming_the_checkpoint_once() {
     for flow in [false, true] {
         let text = SHORT_RUN.replace("max_level = 3", "max_level = 2");
         let text = if flow { with_flow(&text) } else { text };
-        let o = run_in(&dir, "run", &text, &["--resume", ckpt.to_str().unwrap()], &[]);
+        let o = run_in(
+            &dir,
+            "run",
+            &text,
+            &["--resume", ckpt.to_str().unwrap()],
+            &[],
+        );
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success());
         let path = ckpt.display().to_string();
@@ -447,7 +549,10 @@ fn progress_goes_to_stderr_as_lines_with_an_eta_when_it_is_not_a_terminal() {
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("progress:")).collect();
     assert!(!lines.is_empty(), "no progress lines: {err}");
     for l in &lines {
-        assert!(l.contains("ETA") && l.contains("step") && l.contains('%'), "{l}");
+        assert!(
+            l.contains("ETA") && l.contains("step") && l.contains('%'),
+            "{l}"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -78,8 +78,15 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
     for c in &cases {
         let mut keys: Vec<&String> = c.as_object().expect("an object per case").keys().collect();
         keys.sort();
-        assert_eq!(keys, ["criterion", "figure", "judged", "name", "pass"], "{c}");
-        assert_eq!(c["judged"], true, "the steady cases are judged at test size: {c}");
+        assert_eq!(
+            keys,
+            ["criterion", "figure", "judged", "name", "pass"],
+            "{c}"
+        );
+        assert_eq!(
+            c["judged"], true,
+            "the steady cases are judged at test size: {c}"
+        );
         let name = c["name"].as_str().unwrap();
         let figure = c["figure"].as_f64().expect("figure is a number");
         assert!(!c["criterion"]

@@ -31,7 +31,6 @@ pub struct CheckArgs {
     pub inject_fault: Option<String>,
 }
 
-
 /// `KERNEL:INDEX:RELATIVE`, the kernel one of the `Model` kernel names.
 fn parse_fault(s: &str) -> Result<Fault, CliError> {
     let parts: Vec<&str> = s.split(':').collect();

@@ -5,9 +5,9 @@
 //! at full size only (the dynamic benchmarks) run and report their figures labelled
 //! not judged, and do not decide the exit status.
 
-use std::fmt::Write;
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Args, Subcommand};
+use std::fmt::Write;
 
 use super::verdict::Verdict;
 use super::{cli_error, CliError};
@@ -51,7 +51,6 @@ fn flow_case_names() -> PossibleValuesParser {
             .map(|c| PossibleValue::new(c.name).help(c.summary)),
     )
 }
-
 
 /// The report of a suite.
 pub fn run(args: &VerifyArgs) -> Result<Verdict, CliError> {
@@ -133,8 +132,7 @@ fn run_suite(registry: &[Case], args: &SuiteArgs) -> Result<Verdict, CliError> {
                 judged: *judged,
             })
             .collect();
-        let json =
-            serde_json::to_string_pretty(&Cases { cases }).map_err(|e| cli_error!("{e}"))?;
+        let json = serde_json::to_string_pretty(&Cases { cases }).map_err(|e| cli_error!("{e}"))?;
         format!("{json}\n")
     } else {
         write!(
@@ -245,7 +243,11 @@ mod tests {
 
         let v = run_suite(&registry, &args(false, &["good"])).unwrap();
         assert!(v.pass);
-        assert!(v.output.ends_with("1 of 1 judged checks pass\n"), "{}", v.output);
+        assert!(
+            v.output.ends_with("1 of 1 judged checks pass\n"),
+            "{}",
+            v.output
+        );
     }
 
     #[test]
@@ -257,7 +259,9 @@ mod tests {
         let registry = [case("good", all_pass), full_only];
         let v = run_suite(&registry, &args(false, &[])).unwrap();
         assert!(v.pass, "{}", v.output);
-        assert!(v.output.contains("dynamic: a case with a known outcome (judged at --size full only"));
+        assert!(v
+            .output
+            .contains("dynamic: a case with a known outcome (judged at --size full only"));
         assert!(v.output.contains("fail (not judged)"), "{}", v.output);
         assert!(
             v.output.ends_with(

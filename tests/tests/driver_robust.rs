@@ -99,7 +99,12 @@ fn structured() -> impl Strategy<Value = String> {
         "0.6877",
         "1e-9",
     ];
-    let counts = ["base_cells = [4, 4]", "block_cells = 4", "max_level = 3", "regrid_every = 3"];
+    let counts = [
+        "base_cells = [4, 4]",
+        "block_cells = 4",
+        "max_level = 3",
+        "regrid_every = 3",
+    ];
     (
         proptest::collection::vec(proptest::option::weighted(0.15, hostile()), numbers.len()),
         proptest::collection::vec(proptest::option::weighted(0.15, count()), counts.len()),
@@ -146,19 +151,17 @@ fn structured() -> impl Strategy<Value = String> {
 /// SHORT_RUN with a few random edits of its text: a range deleted or random
 /// characters inserted.
 fn mutated() -> impl Strategy<Value = String> {
-    proptest::collection::vec(
-        (0usize..SHORT_RUN.len(), 0usize..8, "[ -~\n]{0,6}"),
-        1..4,
+    proptest::collection::vec((0usize..SHORT_RUN.len(), 0usize..8, "[ -~\n]{0,6}"), 1..4).prop_map(
+        |edits| {
+            let mut text: Vec<char> = SHORT_RUN.chars().collect();
+            for (at, del, ins) in edits {
+                let at = at.min(text.len());
+                let end = (at + del).min(text.len());
+                text.splice(at..end, ins.chars());
+            }
+            text.into_iter().collect()
+        },
     )
-    .prop_map(|edits| {
-        let mut text: Vec<char> = SHORT_RUN.chars().collect();
-        for (at, del, ins) in edits {
-            let at = at.min(text.len());
-            let end = (at + del).min(text.len());
-            text.splice(at..end, ins.chars());
-        }
-        text.into_iter().collect()
-    })
 }
 
 /// The path `onsager run` takes up to its first output; `Ok` states are checked and
@@ -166,8 +169,10 @@ fn mutated() -> impl Strategy<Value = String> {
 fn prepare(text: &str) -> Result<(), String> {
     let config = RunConfig::from_toml_str(text).map_err(|e| e.to_string())?;
     let mut sim = initial_run_state::<2, _>(model(), &config).map_err(|e| e.to_string())?;
-    sim.check_finite().expect("an accepted initial state is finite");
-    sim.check_domain().expect("an accepted initial state is inside the domain");
+    sim.check_finite()
+        .expect("an accepted initial state is finite");
+    sim.check_domain()
+        .expect("an accepted initial state is inside the domain");
     for _ in 0..3 {
         if sim.advance(config.time.t_end).is_err() {
             break;
@@ -208,7 +213,10 @@ fn fuzz(strategy: impl Strategy<Value = String>, seed: u8) -> (usize, usize) {
 fn hostile_values_in_every_slot_give_a_state_or_an_error_never_a_panic() {
     let (accepted, refused) = fuzz(structured(), 16);
     // The pools are hostile but not always: both outcomes occur.
-    assert!(accepted > 0 && refused > 0, "accepted {accepted}, refused {refused}");
+    assert!(
+        accepted > 0 && refused > 0,
+        "accepted {accepted}, refused {refused}"
+    );
 }
 
 #[test]
@@ -229,9 +237,14 @@ fn the_budgeted_initial_forest_is_simulation_with_initial_cell_for_cell() {
             source: "test".into(),
         };
         let initial = |x: [f64; 2], out: &mut [f64]| config.initial_value(info, &x, out);
-        let (forest, blocks) =
-            initial_state(info, config.forest::<2>().unwrap(), config.regrid_policy(), &limit, initial)
-                .unwrap();
+        let (forest, blocks) = initial_state(
+            info,
+            config.forest::<2>().unwrap(),
+            config.regrid_policy(),
+            &limit,
+            initial,
+        )
+        .unwrap();
         let twin = Simulation::with_initial(
             model(),
             config.forest::<2>().unwrap(),
@@ -239,7 +252,10 @@ fn the_budgeted_initial_forest_is_simulation_with_initial_cell_for_cell() {
             initial,
         )
         .unwrap();
-        assert!(forest == *twin.forest(), "max_level {max_level}: forests differ");
+        assert!(
+            forest == *twin.forest(),
+            "max_level {max_level}: forests differ"
+        );
         assert!(forest.len() > 1 || max_level == 0);
         let interior = forest.layout().interior();
         for (a, b) in blocks.iter().zip(twin.blocks()) {
@@ -272,10 +288,22 @@ fn the_signs_physics_fixes_are_read_from_the_parameter_docs() {
         for p in m.info().params {
             let doc = p.doc.to_lowercase();
             if doc.contains("mobility") {
-                assert_eq!(physical_sign(p), Some(Sign::NonNegative), "{}: {}", entry.name, p.name);
+                assert_eq!(
+                    physical_sign(p),
+                    Some(Sign::NonNegative),
+                    "{}: {}",
+                    entry.name,
+                    p.name
+                );
             }
             if doc.contains("viscosity") {
-                assert_eq!(physical_sign(p), Some(Sign::Positive), "{}: {}", entry.name, p.name);
+                assert_eq!(
+                    physical_sign(p),
+                    Some(Sign::Positive),
+                    "{}: {}",
+                    entry.name,
+                    p.name
+                );
             }
         }
     }

@@ -15,7 +15,7 @@ use crate::mesh::adapt::refinement_marks;
 use crate::mesh::{fill_ghosts, BlockData, Forest};
 use crate::model::{Model, ModelInfo, Point};
 use crate::solver::operators::even_components;
-use crate::solver::{RegridPolicy, SolverError};
+use crate::solver::RegridPolicy;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -183,8 +183,8 @@ pub fn initial_state<const D: usize>(
             // Each further level at least doubles (in 2D; ×2^(D−1)) the cells along
             // the interfaces, whose band has a fixed physical width.
             let leaves = next.len() as f64 * per_block;
-            let finest = next.leaves().iter().filter(|k| k.level == level).count() as f64
-                * per_block;
+            let finest =
+                next.leaves().iter().filter(|k| k.level == level).count() as f64 * per_block;
             let growth = 2f64.powi(((D - 1) * usize::from(p.max_level - level)) as i32);
             limit.check(
                 &format!(
@@ -270,7 +270,10 @@ pub fn check_initial_state<const D: usize, M: Model<D> + ?Sized>(
             if let Some(k) = value.iter().position(|v| !v.is_finite()) {
                 return refuse(
                     &x,
-                    format!("has the non-finite value {} of `{}`", value[k], info.fields[k].name),
+                    format!(
+                        "has the non-finite value {} of `{}`",
+                        value[k], info.fields[k].name
+                    ),
                 );
             }
             let p = Point {
@@ -342,9 +345,4 @@ pub fn check_initial_state<const D: usize, M: Model<D> + ?Sized>(
         }
     }
     Ok(())
-}
-
-/// A solver error of building the initial simulation, as a configuration error.
-pub fn initial_error(e: SolverError) -> ConfigError {
-    ConfigError(vec![format!("initial: {e}")])
 }

@@ -195,7 +195,10 @@ fn frame_name(k: u64) -> String {
 
 /// The `k` of a [`frame_name`].
 fn frame_index(name: &str) -> Option<u64> {
-    name.strip_prefix("fields_")?.strip_suffix(".vtu")?.parse().ok()
+    name.strip_prefix("fields_")?
+        .strip_suffix(".vtu")?
+        .parse()
+        .ok()
 }
 
 /// The output files of a run and what has been written to them.

@@ -411,9 +411,8 @@ impl RunConfig {
                 }
             }
         }
-        let finite_box = lo.len() == dim
-            && d.hi.len() == dim
-            && lo.iter().chain(&d.hi).all(|v| v.is_finite());
+        let finite_box =
+            lo.len() == dim && d.hi.len() == dim && lo.iter().chain(&d.hi).all(|v| v.is_finite());
         if finite_box {
             for (i, s) in ic.shapes.iter().enumerate() {
                 let well_formed = match s {

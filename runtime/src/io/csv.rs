@@ -19,10 +19,10 @@
 //! checkpoint, or torn by a crash) are dropped by an atomic rewrite before appending,
 //! so no row is duplicated and time never runs backwards.
 
+use super::write_atomic;
 use crate::mesh::Geometry;
 use crate::model::{FieldKind, ModelInfo};
 use crate::solver::Totals;
-use super::write_atomic;
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
@@ -77,7 +77,11 @@ pub struct ColumnInfo {
 
 impl ColumnInfo {
     /// A column description.
-    pub fn new(name: impl Into<String>, unit: impl Into<String>, description: impl Into<String>) -> Self {
+    pub fn new(
+        name: impl Into<String>,
+        unit: impl Into<String>,
+        description: impl Into<String>,
+    ) -> Self {
         ColumnInfo {
             name: name.into(),
             unit: unit.into(),
@@ -119,12 +123,19 @@ pub fn totals_descriptions(info: &ModelInfo, max_level: u8, geometry: Geometry) 
                 ColumnInfo::new(
                     format!("total_{}", f.name),
                     format!("[{}] m³{rad}", f.name),
-                    format!("∫ {} dV{per}, conserved by the fluxes and the regrids", f.name),
+                    format!(
+                        "∫ {} dV{per}, conserved by the fluxes and the regrids",
+                        f.name
+                    ),
                 )
             }),
     );
     cols.extend((0..=max_level).map(|l| {
-        ColumnInfo::new(format!("cells_level_{l}"), "1", format!("leaf cells at level {l}"))
+        ColumnInfo::new(
+            format!("cells_level_{l}"),
+            "1",
+            format!("leaf cells at level {l}"),
+        )
     }));
     cols
 }
@@ -138,14 +149,26 @@ pub fn flow_descriptions(geometry: Geometry) -> Vec<ColumnInfo> {
             format!("J{rad}"),
             format!("Σ ½ ρ |u|² V over the velocity unknowns{per}"),
         ),
-        ColumnInfo::new("max_velocity", "m/s", "max over faces of the face-normal |u_f|"),
+        ColumnInfo::new(
+            "max_velocity",
+            "m/s",
+            "max over faces of the face-normal |u_f|",
+        ),
         ColumnInfo::new(
             "divergence",
             format!("m³/s{rad}"),
             format!("‖V ⊙ D u‖₂ of the projected velocity, V the cell volumes{per}"),
         ),
-        ColumnInfo::new("viscous_iterations", "1", "Krylov iterations of the last step's viscous solve"),
-        ColumnInfo::new("pressure_iterations", "1", "Krylov iterations of the last step's pressure solve"),
+        ColumnInfo::new(
+            "viscous_iterations",
+            "1",
+            "Krylov iterations of the last step's viscous solve",
+        ),
+        ColumnInfo::new(
+            "pressure_iterations",
+            "1",
+            "Krylov iterations of the last step's pressure solve",
+        ),
     ]
 }
 
@@ -156,7 +179,8 @@ pub fn write_descriptions(path: &Path, columns: &[ColumnInfo]) -> std::io::Resul
     struct Series<'a> {
         columns: &'a [ColumnInfo],
     }
-    let mut text = serde_json::to_string_pretty(&Series { columns }).map_err(std::io::Error::other)?;
+    let mut text =
+        serde_json::to_string_pretty(&Series { columns }).map_err(std::io::Error::other)?;
     text.push('\n');
     write_atomic(path, text.as_bytes())
 }

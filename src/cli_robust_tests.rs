@@ -576,3 +576,49 @@ fn a_step_that_blows_up_stops_naming_the_cell_instead_of_panicking() {
     assert!(err.contains("in cell level"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn series_json_describes_every_csv_column_with_its_unit_wetting_and_flow_included() {
+    let dir = scratch("units");
+    let text = with_flow(&SHORT_RUN.replace("max_steps = 12", "max_steps = 2")).replace(
+        "[initial]",
+        "[wetting]\nliquid = \"phi_L\"\nsolid = \"phi_S\"\nvapour = \"phi_V\"\n\n[initial]",
+    );
+    let o = run_in(&dir, "run", &text, &[], &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("run");
+    let csv = std::fs::read_to_string(out.join("series.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("series.json")).unwrap()).unwrap();
+    let columns = json["columns"].as_array().unwrap();
+    let names: Vec<&str> = columns
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names, header,
+        "series.json lists the CSV's columns in order"
+    );
+    for c in columns {
+        assert!(!c["unit"].as_str().unwrap().is_empty(), "no unit: {c}");
+        assert!(
+            !c["description"].as_str().unwrap().is_empty(),
+            "no description: {c}"
+        );
+    }
+    let unit = |name: &str| {
+        columns.iter().find(|c| c["name"] == name).unwrap()["unit"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(unit("time"), "s");
+    assert_eq!(unit("max_velocity"), "m/s");
+    assert_eq!(unit("kinetic_energy"), "J/rad");
+    assert_eq!(unit("theta_1"), "degree");
+    assert_eq!(unit("contact_line_speed"), "m/s");
+    assert_eq!(unit("volume_liquid"), "m³");
+    assert_eq!(unit("x_A_centre"), "[x_A]");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -353,7 +353,7 @@ impl LineProgress {
         let elapsed = self.start.elapsed().as_secs_f64();
         let covered = p.time - t_start;
         let eta = if covered > 0.0 {
-            format!("{}", clock(elapsed / covered * (p.t_end - p.time).max(0.0)))
+            clock(elapsed / covered * (p.t_end - p.time).max(0.0))
         } else {
             "?".into()
         };

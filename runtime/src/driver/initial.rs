@@ -300,7 +300,7 @@ pub fn check_initial_state<const D: usize, M: Model<D> + ?Sized>(
                 );
             }
             model.allen_cahn_mobility(&p, &mut mobility);
-            if let Some(k) = mobility.iter().position(|m| !(*m >= 0.0)) {
+            if let Some(k) = mobility.iter().position(|m| m.is_nan() || *m < 0.0) {
                 return refuse(
                     &x,
                     format!(
@@ -332,7 +332,7 @@ pub fn check_initial_state<const D: usize, M: Model<D> + ?Sized>(
             }
             if info.has_flow {
                 let (rho, eta) = (model.density(&p), model.viscosity(&p));
-                if !(rho > 0.0 && rho.is_finite()) || !(eta > 0.0 && eta.is_finite()) {
+                if !(rho > 0.0 && rho.is_finite() && eta > 0.0 && eta.is_finite()) {
                     return refuse(
                         &x,
                         format!(

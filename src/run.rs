@@ -4,6 +4,7 @@
 //! drives it. `onsager run` goes through [`run_entry`] too.
 
 use std::path::Path;
+use std::sync::atomic::AtomicBool;
 
 use crate::runtime::driver::{self, Progress, RunConfig, RunError, RunSummary};
 use crate::runtime::registry::{ModelEntry, Registered};
@@ -58,6 +59,19 @@ pub fn run_entry(
     resume: Option<&Path>,
     progress: impl FnMut(&Progress),
 ) -> Result<RunSummary, RunError> {
+    run_entry_stoppable(entry, config, out_dir, resume, progress, None)
+}
+
+/// [`run_entry`] that stops after the step under way once `stop` is set (the CLI's
+/// SIGINT/SIGTERM handler), writing the checkpoint and closing the series.
+pub(crate) fn run_entry_stoppable(
+    entry: &ModelEntry,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+    stop: Option<&AtomicBool>,
+) -> Result<RunSummary, RunError> {
     let no_form = |dim: usize| {
         RunError::Config(driver::ConfigError(vec![format!(
             "domain: model `{}` has no {dim}D form (the macro lowers it in {})",
@@ -73,12 +87,20 @@ pub fn run_entry(
     match config.domain.hi.len() {
         1 => {
             let new = entry.new_1d.ok_or_else(|| no_form(1))?;
-            driver::run(new(), config, out_dir, resume, progress)
+            driver::run_controlled(new(), config, out_dir, resume, progress, &mut [], stop)
         }
-        2 => driver::run((entry.new_2d)(), config, out_dir, resume, progress),
+        2 => driver::run_controlled(
+            (entry.new_2d)(),
+            config,
+            out_dir,
+            resume,
+            progress,
+            &mut [],
+            stop,
+        ),
         3 => {
             let new = entry.new_3d.ok_or_else(|| no_form(3))?;
-            driver::run(new(), config, out_dir, resume, progress)
+            driver::run_controlled(new(), config, out_dir, resume, progress, &mut [], stop)
         }
         n => Err(RunError::Config(driver::ConfigError(vec![format!(
             "domain.hi has {n} entries; a run is 1D, 2D or 3D"

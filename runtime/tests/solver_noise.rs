@@ -11,7 +11,7 @@ mod solver_models;
 use onsager_runtime::driver::initial::noise_value;
 use onsager_runtime::driver::{run, RunConfig};
 use onsager_runtime::solver::Simulation;
-use onsager_runtime::Model;
+use onsager_runtime::ModelDescription;
 use solver_models::CahnHilliard;
 
 fn config(geometry: &str, max_level: u8, seed: u64) -> RunConfig {
@@ -58,7 +58,7 @@ fn model() -> CahnHilliard {
 
 fn initial(config: &RunConfig) -> Simulation<2, CahnHilliard> {
     let m = model();
-    let info = Model::<2>::info(&m);
+    let info = m.info();
     config.validate(info, 2).expect("valid");
     let mut sim = Simulation::with_initial(
         m,
@@ -67,7 +67,8 @@ fn initial(config: &RunConfig) -> Simulation<2, CahnHilliard> {
         |x, out| config.initial_value(info, &x, out),
     )
     .unwrap();
-    config.correct_noise_means(info, &mut sim);
+    let forest = sim.forest().clone();
+    config.correct_noise_means(info, &forest, sim.blocks_mut());
     sim
 }
 

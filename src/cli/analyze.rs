@@ -15,7 +15,6 @@ use onsager_runtime::analysis::{
     AnalysisError, FrameDiagnostics, FrameRates, WettingProbeSpec, WettingScales, WettingTracker,
 };
 use onsager_runtime::mesh::Geometry;
-use onsager_runtime::Model;
 use serde_json::{json, Value};
 
 use super::{cli_error, find_model, CliError};

@@ -14,6 +14,7 @@ pub mod interfaces;
 pub mod models;
 pub mod run;
 pub mod theory;
+pub mod verdict;
 pub mod verify;
 
 use std::ffi::OsString;
@@ -99,8 +100,8 @@ pub fn main_with_args(
             Command::Run(args) => run::run(models, &args),
             Command::Analyze(args) => analyze::run(models, &args),
             Command::Theory(args) => theory::run(&args),
-            Command::Verify(args) => return verify::print_report(&args),
-            Command::Check(args) => return check::print_report(models, &args),
+            Command::Verify(args) => return verdict::print_report(verify::run(&args)),
+            Command::Check(args) => return verdict::print_report(check::run(models, &args)),
         },
     };
     match result {

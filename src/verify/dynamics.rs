@@ -42,7 +42,7 @@ use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
 use onsager_runtime::solver::{RegridPolicy, Simulation};
-use onsager_runtime::Model;
+use onsager_runtime::ModelDescription;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
@@ -54,6 +54,8 @@ pub const DROP_OSCILLATION: Case = Case {
     summary: "a BinaryFluid drop perturbed in mode 2 at rest, 2D and axisymmetric: its period \
               against Rayleigh's and Lamb's within 5 %",
     run: drop_oscillation,
+    // The period converges to Rayleigh's and Lamb's at the full size's resolution.
+    judged_small: false,
 };
 
 /// The `rising_bubble` case for the flow registry.
@@ -62,6 +64,8 @@ pub const RISING_BUBBLE: Case = Case {
     summary: "Hysing et al. (2009) test case 1 with BinaryFluid: largest rise velocity, \
               smallest circularity and final centroid within 2 % of the reference",
     run: rising_bubble,
+    // Hysing et al.'s figures are matched at h = 1/64, not at the small size's 1/32.
+    judged_small: false,
 };
 
 /// What bound the steps of a run and where its time went.
@@ -117,7 +121,7 @@ impl RunStats {
 fn binary_fluid(params: &[(&str, f64)]) -> Result<BinaryFluid, String> {
     let mut m = BinaryFluid::default();
     for &(name, v) in params {
-        Model::<2>::set_param(&mut m, name, v).map_err(|e| format!("{name}: {e}"))?;
+        m.set_param(name, v).map_err(|e| format!("{name}: {e}"))?;
     }
     Ok(m)
 }

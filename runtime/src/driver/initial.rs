@@ -19,10 +19,10 @@
 use super::estimate::{bytes_per_cell, MemoryLimit};
 use super::schema::RunConfig;
 use super::validate::ConfigError;
-use crate::mesh::adapt::refinement_marks;
-use crate::mesh::{fill_ghosts, BlockData, Forest};
+use crate::mesh::{BlockData, Forest};
 use crate::model::{Model, ModelInfo, Point};
-use crate::solver::operators::{even_components, volume_sum};
+use crate::solver::operators::volume_sum;
+use crate::solver::simulation::adapted_initial;
 use crate::solver::RegridPolicy;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -254,34 +254,10 @@ impl RunConfig {
     }
 }
 
-/// `initial(x, out)` at every interior cell centroid of `forest` (as
-/// `Simulation::with_initial` samples).
-fn sample<const D: usize>(
-    forest: &Forest<D>,
-    n: usize,
-    initial: &impl Fn([f64; D], &mut [f64]),
-) -> Vec<BlockData<D>> {
-    let layout = forest.layout();
-    let mut out = vec![0.0; n];
-    forest
-        .ids()
-        .map(|id| {
-            let geom = forest.geometry(id);
-            let mut b = BlockData::zeros(layout, n);
-            for c in layout.interior().iter() {
-                initial(geom.cell_centroid(c), &mut out);
-                for (k, &v) in out.iter().enumerate() {
-                    b.set(k, c, v);
-                }
-            }
-            b
-        })
-        .collect()
-}
-
-/// The forest adapted around `initial` and its sampled data, exactly as
-/// `Simulation::with_initial(model, base, policy, initial)` builds them (refine every
-/// leaf the policy flags, resample, up to `max_level` times), except that every
+/// The forest adapted around `initial` and its sampled data by the loop of
+/// `Simulation::with_initial(model, base, policy, initial)`
+/// ([`adapted_initial`]: refine every leaf the policy flags, resample, up to
+/// `max_level` times), except that every
 /// adapted forest's leaf count, projected to `max_level` (each further level
 /// multiplying the cells of the finest one by at least `2^(D−1)`: they line
 /// interfaces of fixed physical width), is held to `limit` before its data are
@@ -293,43 +269,29 @@ pub fn initial_state<const D: usize>(
     limit: &MemoryLimit,
     initial: impl Fn([f64; D], &mut [f64]),
 ) -> Result<(Forest<D>, Vec<BlockData<D>>), ConfigError> {
-    let n = info.fields.len();
-    let per_cell = bytes_per_cell(D, n, base.layout().n);
+    let per_cell = bytes_per_cell(D, info.fields.len(), base.layout().n);
     let per_block = base.layout().interior_cells() as f64;
-    let mut forest = base;
-    let mut blocks = sample(&forest, n, &initial);
-    if let Some(p) = policy {
-        let criteria = p.criteria(info);
-        for level in 1..=p.max_level {
-            fill_ghosts(&forest, &mut blocks, &even_components(n));
-            let marks = refinement_marks(&forest, &blocks, &criteria);
-            let next = forest.adapt(&marks);
-            if next == forest {
-                break;
-            }
-            // Each further level at least doubles (in 2D; ×2^(D−1)) the cells along
-            // the interfaces, whose band has a fixed physical width.
-            let leaves = next.len() as f64 * per_block;
-            let finest =
-                next.leaves().iter().filter(|k| k.level == level).count() as f64 * per_block;
-            let growth = 2f64.powi(((D - 1) * usize::from(p.max_level - level)) as i32);
-            limit.check(
-                &format!(
-                    "mesh.max_level = {}: the initial conditions refined to level {level} \
-                     have {leaves:.3e} leaf cells, {finest:.3e} of them at level {level}, and \
-                     every further level multiplies those by at least {}, so the mesh \
-                     needs at least",
-                    p.max_level,
-                    1usize << (D - 1)
-                ),
-                leaves - finest + finest * growth,
-                per_cell,
-            )?;
-            forest = next;
-            blocks = sample(&forest, n, &initial);
-        }
-    }
-    Ok((forest, blocks))
+    let Some(max_level) = policy.map(|p| p.max_level) else {
+        return adapted_initial(info, base, policy, initial, |_, _| Ok(()));
+    };
+    adapted_initial(info, base, policy, initial, |level, next| {
+        // Each further level at least doubles (in 2D; ×2^(D−1)) the cells along the
+        // interfaces, whose band has a fixed physical width.
+        let leaves = next.len() as f64 * per_block;
+        let finest = next.leaves().iter().filter(|k| k.level == level).count() as f64 * per_block;
+        let growth = 2f64.powi(((D - 1) * usize::from(max_level - level)) as i32);
+        limit.check(
+            &format!(
+                "mesh.max_level = {max_level}: the initial conditions refined to level {level} \
+                 have {leaves:.3e} leaf cells, {finest:.3e} of them at level {level}, and \
+                 every further level multiplies those by at least {}, so the mesh \
+                 needs at least",
+                1usize << (D - 1)
+            ),
+            leaves - finest + finest * growth,
+            per_cell,
+        )
+    })
 }
 
 /// The shapes of the initial conditions whose smoothed indicator exceeds 10⁻³ at `x`

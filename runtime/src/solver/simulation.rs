@@ -12,7 +12,7 @@ use crate::mesh::adapt::{refinement_marks, stable_coarsening, transfer, Refineme
 use crate::mesh::{
     fill_ghosts, BlockData, BlockGeometry, BlockId, Forest, IVec, MeshError, Parity, GHOSTS,
 };
-use crate::model::{DomainError, FieldKind, Model, Point};
+use crate::model::{DomainError, FieldKind, Model, ModelInfo, Point};
 use rayon::prelude::*;
 use std::sync::Arc;
 
@@ -239,6 +239,38 @@ fn sample<const D: usize>(
         .collect()
 }
 
+/// The forest adapted around `initial(x, out)` and its sampled data: sample on
+/// `base`, then, up to `policy.max_level` times, refine every leaf the policy flags
+/// and resample, until the forest no longer changes. `before_level(level, &next)` sees
+/// each adapted forest before its data are sampled and may refuse it (the driver holds
+/// its projected size to the memory limit there).
+pub fn adapted_initial<const D: usize, E>(
+    info: &ModelInfo,
+    base: Forest<D>,
+    policy: Option<RegridPolicy>,
+    initial: impl Fn([f64; D], &mut [f64]),
+    mut before_level: impl FnMut(u8, &Forest<D>) -> Result<(), E>,
+) -> Result<(Forest<D>, Vec<BlockData<D>>), E> {
+    let n = info.fields.len();
+    let mut forest = base;
+    let mut blocks = sample(&forest, n, &initial);
+    if let Some(p) = policy {
+        let criteria = p.criteria(info);
+        for level in 1..=p.max_level {
+            fill_ghosts(&forest, &mut blocks, &even_components(n));
+            let marks = refinement_marks(&forest, &blocks, &criteria);
+            let next = forest.adapt(&marks);
+            if next == forest {
+                break;
+            }
+            before_level(level, &next)?;
+            forest = next;
+            blocks = sample(&forest, n, &initial);
+        }
+    }
+    Ok((forest, blocks))
+}
+
 impl<const D: usize, M: Model<D>> Simulation<D, M> {
     /// A run on `forest` with one block of data per leaf (`n` components, the model's
     /// independent fields in order; interiors are used, ghosts are refilled).
@@ -300,22 +332,9 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         policy: Option<RegridPolicy>,
         initial: impl Fn([f64; D], &mut [f64]),
     ) -> Result<Self, SolverError> {
-        let n = model.info().fields.len();
-        let mut forest = base;
-        let mut blocks = sample(&forest, n, &initial);
-        if let Some(p) = policy {
-            let criteria = p.criteria(model.info());
-            for _ in 0..p.max_level {
-                fill_ghosts(&forest, &mut blocks, &even_components(n));
-                let marks = refinement_marks(&forest, &blocks, &criteria);
-                let next = forest.adapt(&marks);
-                if next == forest {
-                    break;
-                }
-                forest = next;
-                blocks = sample(&forest, n, &initial);
-            }
-        }
+        let (forest, blocks) = adapted_initial(model.info(), base, policy, initial, |_, _| {
+            Ok::<(), SolverError>(())
+        })?;
         let mut s = Self::new(model, forest, blocks)?;
         s.regrid = policy;
         Ok(s)

@@ -15,6 +15,7 @@ pub mod interp;
 pub mod onsager;
 pub mod print;
 pub mod rounding;
+pub mod sensitivity;
 pub mod soundness;
 pub mod variational;
 

@@ -108,12 +108,14 @@ pub fn sensitivities(
     params
         .iter()
         .map(|&name| {
-            let decl = spec.params.iter().find(|p| &*p.name == name).ok_or_else(|| {
-                SensitivityError::UnknownParameter {
+            let decl = spec
+                .params
+                .iter()
+                .find(|p| &*p.name == name)
+                .ok_or_else(|| SensitivityError::UnknownParameter {
                     name: name.to_string(),
                     known: spec.params.iter().map(|p| p.name.clone()).collect(),
-                }
-            })?;
+                })?;
             let p = Var::Param(decl.name.clone());
             let d_bulk = derivative(&bulk, &p)?;
             let d_gradient = derivative(&gradient, &p)?;
@@ -206,7 +208,14 @@ mod tests {
                     e.set_param(&p, v);
                 };
                 check(&bulk, &s.bulk, &env, &set, p0, &format!("∂f_bulk/∂{p}"));
-                check(&gradient, &s.gradient, &env, &set, p0, &format!("∂f_grad/∂{p}"));
+                check(
+                    &gradient,
+                    &s.gradient,
+                    &env,
+                    &set,
+                    p0,
+                    &format!("∂f_grad/∂{p}"),
+                );
                 assert!(s.gradient_reads_fields.is_empty(), "{p}");
                 for (field, mixed) in &s.bulk_field {
                     let f0 = env.field(field).unwrap();
@@ -214,7 +223,14 @@ mod tests {
                     let set_field = |e: &mut Env, v: f64| {
                         e.set_field(&f, v);
                     };
-                    check(&s.bulk, mixed, &env, &set_field, f0, &format!("∂²f/∂{f}∂{p}"));
+                    check(
+                        &s.bulk,
+                        mixed,
+                        &env,
+                        &set_field,
+                        f0,
+                        &format!("∂²f/∂{f}∂{p}"),
+                    );
                 }
             }
         }

@@ -33,6 +33,11 @@ pub struct ModelEntry {
     /// `onsager(…, V_m)` law when it is a parameter; the command line's
     /// `--param-map ROLE=NAME` overrides.
     pub roles: &'static [(&'static str, &'static str)],
+    /// The `model!` body as written (`Name::SOURCE`): what
+    /// `onsager_codegen::dsl::lower::lower_str` lowers to the declaration the
+    /// kernels were derived from, for passes run outside the macro (the
+    /// parameter sensitivities of `onsager interfaces --fit`).
+    pub source: &'static str,
 }
 
 impl ModelEntry {

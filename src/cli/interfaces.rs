@@ -36,6 +36,27 @@ pub struct InterfacesArgs {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     pub json: bool,
+    /// Fit parameters to targets: `sigma.PQ=VALUE` (σ of the pair PQ, J/m²) and
+    /// `delta.PQ=VALUE` (the §7 width estimate, m), comma-separated.
+    #[arg(long, value_name = "TARGET=VALUE,...")]
+    pub fit: Option<String>,
+    /// The parameters the fit may change, comma-separated (with `--fit`).
+    #[arg(long, value_name = "NAME,...")]
+    pub free: Option<String>,
+    /// Bounds of free parameters, `NAME=LOW:HIGH` (repeatable or comma-separated);
+    /// by default a free parameter keeps its sign.
+    #[arg(long, value_name = "NAME=LOW:HIGH")]
+    pub bounds: Vec<String>,
+    /// The fit converges when every target is met to this relative tolerance.
+    #[arg(long, default_value_t = 1e-4)]
+    pub tolerance: f64,
+    /// Maximum accepted Levenberg–Marquardt steps of the fit.
+    #[arg(long, default_value_t = 40)]
+    pub max_iterations: usize,
+    /// Write the fitted parameters (those differing from the model's defaults)
+    /// as a `[params]` table to this file, only if the fit converged.
+    #[arg(long, value_name = "FRAGMENT.toml")]
+    pub write: Option<std::path::PathBuf>,
 }
 
 /// The interface report of a model.
@@ -56,6 +77,42 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
         params: parameter_map(entry, &args.param_map)?,
         ..InterfaceOptions::default()
     };
+    match (&args.fit, &args.free) {
+        (Some(targets), Some(free)) => {
+            let mut command = format!(
+                "onsager interfaces {} --fit {targets} --free {free}",
+                entry.name
+            );
+            for b in &args.bounds {
+                command.push_str(&format!(" --bounds {b}"));
+            }
+            for p in &args.params {
+                command.push_str(&format!(" --param {p}"));
+            }
+            let req = super::fit::FitRequest {
+                targets,
+                free,
+                bounds: &args.bounds,
+                tolerance: args.tolerance,
+                max_iterations: args.max_iterations,
+                write: args.write.as_deref(),
+                json: args.json,
+                command,
+            };
+            return super::fit::run_fit(entry, model, opts, &req);
+        }
+        (Some(_), None) => {
+            return Err(cli_error!(
+                "--fit needs --free NAME,NAME,… (the parameters to fit)"
+            ))
+        }
+        (None, _) if args.free.is_some() || !args.bounds.is_empty() || args.write.is_some() => {
+            return Err(cli_error!(
+                "--free, --bounds and --write belong to a fit: give --fit TARGET=VALUE,…"
+            ))
+        }
+        (None, _) => {}
+    }
     let report = interfaces_report(model.as_ref(), &opts).map_err(|e| cli_error!("{e}"))?;
     if let Some(bad) = first_non_finite(&report) {
         return Err(cli_error!("the interface report has a non-finite {bad}"));
@@ -130,7 +187,7 @@ pub fn parameter_map(entry: &ModelEntry, flags: &[String]) -> Result<ParameterMa
 
 /// The first non-finite number of the report (serde_json would print it as
 /// `null`, indistinguishable from an absent angle).
-fn first_non_finite(r: &InterfaceReport) -> Option<String> {
+pub(crate) fn first_non_finite(r: &InterfaceReport) -> Option<String> {
     let maps = [
         ("diffusion potential", &r.diffusion_potential),
         ("sigma", &r.sigma),

@@ -10,6 +10,7 @@ pub mod analyze;
 pub mod check;
 pub mod derive;
 pub mod eval;
+pub mod fit;
 pub mod interfaces;
 pub mod models;
 pub mod run;

@@ -228,6 +228,7 @@ fn registry_entry(
                 },
                 default_config: ::core::option::Option::None,
                 roles: &[#roles],
+                source: <#ty>::SOURCE,
             };
         }
     }

@@ -16,14 +16,24 @@
 
 pub mod equilibrium;
 pub mod estimates;
+pub mod fit;
 pub mod profile;
+pub mod sensitivity;
 
 pub use equilibrium::{solve_equilibrium, Equilibrium, EquilibriumOptions, EquilibriumStart};
 pub use estimates::{
     interfaces_report, Angle, Angles, InterfaceOptions, InterfaceReport, ParameterMap,
     PecletNumbers,
 };
-pub use profile::{pair_profile, sigma_study, PairProfile, ProfileOptions, SigmaLevel, SigmaStudy};
+pub use fit::{fit, FitError, FitOptions, FitResult, Quantity, Target};
+pub use profile::{
+    pair_profile, sigma_study, sigma_study_profiles, PairProfile, ProfileOptions, SigmaLevel,
+    SigmaStudy,
+};
+pub use sensitivity::{
+    equilibrium_sensitivity, profile_sensitivity, sigma_sensitivity, EnergySensitivity,
+    EquilibriumSensitivity, SigmaSensitivity,
+};
 
 use crate::model::{DependentInfo, FieldKind, Model, Point};
 
@@ -47,6 +57,8 @@ pub enum InterfaceError {
     },
     /// An option is invalid.
     BadOption(String),
+    /// A parameter derivative of the energy could not be evaluated.
+    SensitivityFailed(String),
 }
 
 impl std::fmt::Display for InterfaceError {
@@ -61,6 +73,7 @@ impl std::fmt::Display for InterfaceError {
                 "the model has no parameter `{name}` ({role}); set its name in the parameter map"
             ),
             InterfaceError::BadOption(m) => write!(f, "bad option: {m}"),
+            InterfaceError::SensitivityFailed(m) => write!(f, "parameter sensitivity failed: {m}"),
         }
     }
 }

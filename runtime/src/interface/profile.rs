@@ -61,6 +61,11 @@ pub struct ProfileOptions {
     /// 0): the residual and Jacobian are projected on the edge direction. Off by
     /// default; for checks against quadrature along the edge.
     pub binary_edge: bool,
+    /// The interface length `ℓ` that sets the mesh (domain `2 half_length ℓ`,
+    /// `cells_per_length` cells per ℓ), instead of the straight path's: a mesh
+    /// that does not move with the parameters, for sensitivities against finite
+    /// differences of σ at one mesh. `None` by default.
+    pub length: Option<f64>,
 }
 
 impl Default for ProfileOptions {
@@ -76,6 +81,7 @@ impl Default for ProfileOptions {
             dt_cap: 0.5,
             dt_cap_refined: 1e3,
             binary_edge: false,
+            length: None,
         }
     }
 }
@@ -201,6 +207,7 @@ fn path_scale(
     eq: &Equilibrium,
     a: usize,
     b: usize,
+    fixed_length: Option<f64>,
 ) -> Result<PathScale, InterfaceError> {
     let m = ev.layout.n_phase_fields();
     let va = &eq.vertices[a];
@@ -232,10 +239,16 @@ fn path_scale(
             eq.phases[a], eq.phases[b]
         )));
     }
-    Ok(PathScale {
-        length: (kappa / (32.0 * omega_max)).sqrt(),
-        kappa,
-    })
+    let length = match fixed_length {
+        Some(l) if l.is_finite() && l > 0.0 => l,
+        Some(l) => {
+            return Err(InterfaceError::BadOption(format!(
+                "the fixed interface length must be positive, got {l:e}"
+            )))
+        }
+        None => (kappa / (32.0 * omega_max)).sqrt(),
+    };
+    Ok(PathScale { length, kappa })
 }
 
 /// Small dense helpers for m × m blocks (row-major).
@@ -795,7 +808,7 @@ pub fn pair_profile(
 ) -> Result<PairProfile, InterfaceError> {
     let mut ev = Eval::new(model)?;
     let (ia, ib) = pair_indices(eq, a, b)?;
-    let scale = path_scale(&mut ev, eq, ia, ib)?;
+    let scale = path_scale(&mut ev, eq, ia, ib, opts.length)?;
     let cells = coarse_cells(opts)? << level;
     relax(&mut ev, eq, ia, ib, &scale, cells, None, opts)
 }
@@ -819,16 +832,29 @@ pub fn sigma_study(
     b: &str,
     opts: &ProfileOptions,
 ) -> Result<(SigmaStudy, PairProfile), InterfaceError> {
+    let (study, mut profiles) = sigma_study_profiles(model, eq, a, b, opts)?;
+    let finest = profiles.pop().expect("at least one level");
+    Ok((study, finest))
+}
+
+/// [`sigma_study`] with the relaxed profile of every level, coarsest first.
+pub fn sigma_study_profiles(
+    model: &dyn Model<1>,
+    eq: &Equilibrium,
+    a: &str,
+    b: &str,
+    opts: &ProfileOptions,
+) -> Result<(SigmaStudy, Vec<PairProfile>), InterfaceError> {
     let mut ev = Eval::new(model)?;
     let (ia, ib) = pair_indices(eq, a, b)?;
-    let scale = path_scale(&mut ev, eq, ia, ib)?;
+    let scale = path_scale(&mut ev, eq, ia, ib, opts.length)?;
     let cells0 = coarse_cells(opts)?;
     let mut levels = Vec::new();
-    let mut prev: Option<PairProfile> = None;
+    let mut profiles: Vec<PairProfile> = Vec::new();
     let mut coarse_pseudo_time = None;
     for level in 0..opts.levels {
         let cells = cells0 << level;
-        let prof = relax(&mut ev, eq, ia, ib, &scale, cells, prev.as_ref(), opts)?;
+        let prof = relax(&mut ev, eq, ia, ib, &scale, cells, profiles.last(), opts)?;
         if level == 0 {
             coarse_pseudo_time = Some(prof.pseudo_time);
         }
@@ -841,9 +867,9 @@ pub fn sigma_study(
             equipartition_defect: (prof.excess_gradient - prof.excess_bulk) / prof.sigma,
             explicit_steps_equivalent: prof.pseudo_time / prof.explicit_dt,
         });
-        prev = Some(prof);
+        profiles.push(prof);
     }
-    let finest = prev.expect("at least one level");
+    let finest = profiles.last().expect("at least one level");
     let coarse_pseudo_time = coarse_pseudo_time.expect("at least one level");
     let k = levels.len();
     let observed_order = if k >= 3 {
@@ -875,6 +901,6 @@ pub fn sigma_study(
             implicit_steps: levels.iter().map(|l| l.steps).sum(),
             levels,
         },
-        finest,
+        profiles,
     ))
 }

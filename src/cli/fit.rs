@@ -72,11 +72,16 @@ pub struct FitSummary {
     pub residual: f64,
     /// The tolerance it was held to.
     pub tolerance: f64,
+    /// The relaxation tolerance of its profiles.
+    pub profile_tolerance: f64,
     /// Accepted Levenberg–Marquardt steps.
     pub iterations: usize,
     /// Evaluations of σ and its sensitivities.
     pub evaluations: usize,
 }
+
+/// The relaxation tolerance of a fit's profiles (relative to the bulk curvature).
+pub const PROFILE_TOLERANCE: f64 = 1e-9;
 
 /// `sigma.LS=2.06,delta.LV=1.1e-9` → targets.
 pub fn parse_targets(text: &str) -> Result<Vec<Target>, CliError> {
@@ -229,6 +234,12 @@ pub fn run_fit(
     opts: InterfaceOptions,
     req: &FitRequest,
 ) -> Result<String, CliError> {
+    // The profiles of a fit relax to 1e-9 of the bulk curvature instead of the
+    // plain command's 1e-10: at the barriers a fit visits (W_LSV ~ 4e6 J/mol,
+    // W_LV ~ 9e4) the implicit relaxation was measured stagnating at 1.0e-10,
+    // its round-off floor there; σ, stationary in φ, moves by O(residual²).
+    let mut opts = opts;
+    opts.profile.tolerance = opts.profile.tolerance.max(PROFILE_TOLERANCE);
     let targets = parse_targets(req.targets)?;
     let free = free_parameters(model.as_ref(), entry.source, req.free, req.bounds)?;
     let names: Vec<String> = free.iter().map(|f| f.0.clone()).collect();
@@ -246,6 +257,7 @@ pub fn run_fit(
         tolerance: req.tolerance,
         max_iterations: req.max_iterations,
         interface: opts.clone(),
+        progress: Some(log_step),
     };
     let result: FitResult =
         fit(model.as_mut(), &mut sens, &fit_opts).map_err(|e| cli_error!("{e}"))?;
@@ -293,6 +305,7 @@ pub fn run_fit(
             .iter()
             .fold(0.0_f64, |m, v| m.max(v.abs())),
         tolerance: req.tolerance,
+        profile_tolerance: opts.profile.tolerance,
         iterations: result.iterations,
         evaluations: result.evaluations,
     };
@@ -328,6 +341,22 @@ pub fn run_fit(
         write_fragment(path, &req.command, &out.fit, &changed)?;
     }
     Ok(text)
+}
+
+/// One line on stderr per evaluation of the fit.
+fn log_step(evaluation: usize, p: &[f64], r: &[f64], accepted: bool) {
+    let p: Vec<String> = p.iter().map(|v| format!("{v:.6e}")).collect();
+    let r: Vec<String> = r.iter().map(|v| format!("{v:+.2e}")).collect();
+    let verdict = match (r.is_empty(), accepted) {
+        (true, _) => "failed",
+        (false, true) => "accepted",
+        (false, false) => "refused",
+    };
+    eprintln!(
+        "fit: evaluation {evaluation}: parameters [{}], relative residuals [{}], {verdict}",
+        p.join(", "),
+        r.join(", ")
+    );
 }
 
 fn summary_text(entry: &ModelEntry, out: &FitOutput) -> String {

@@ -58,7 +58,7 @@ impl Target {
 }
 
 /// Options of [`fit`].
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct FitOptions {
     /// The targets.
     pub targets: Vec<Target>,
@@ -70,6 +70,10 @@ pub struct FitOptions {
     pub max_iterations: usize,
     /// The equilibrium, profile and parameter-role options of every evaluation.
     pub interface: InterfaceOptions,
+    /// Called after every evaluation with the evaluation count, the trial
+    /// parameters, the relative residuals (empty if the evaluation failed) and
+    /// whether the step was accepted (a progress log).
+    pub progress: Option<fn(usize, &[f64], &[f64], bool)>,
 }
 
 /// A converged fit.
@@ -412,8 +416,9 @@ pub fn fit(
         }
         let c0 = cost(&r);
         let mut accepted = false;
+        let mut stalled = false;
         let mut last_failure = String::new();
-        while lambda <= 1e12 {
+        while lambda <= 1e6 {
             let mut m = a.clone();
             for k in 0..nfree {
                 let d = a[k * nfree + k];
@@ -439,7 +444,14 @@ pub fn fit(
             match outcome {
                 Ok(e) => {
                     let rt = residual(&e);
+                    if let Some(log) = opts.progress {
+                        log(evaluations, &trial, &rt, cost(&rt) < c0);
+                    }
                     if cost(&rt) < c0 {
+                        // A step that no longer lowers the cost measurably: a
+                        // least-squares minimum, at a residual above the tolerance
+                        // unless the loop's test below finds it met.
+                        stalled = c0 - cost(&rt) <= 1e-9 * c0;
                         p = trial;
                         current = e;
                         r = rt;
@@ -450,10 +462,16 @@ pub fn fit(
                     lambda *= 4.0;
                 }
                 Err(e) => {
+                    if let Some(log) = opts.progress {
+                        log(evaluations, &trial, &[], false);
+                    }
                     last_failure = format!(" (last refused trial point: {e})");
                     lambda *= 4.0;
                 }
             }
+        }
+        if stalled && max_abs(&r) > opts.tolerance {
+            accepted = false;
         }
         if !accepted {
             set_all(model, &names, &p)?;

@@ -8,6 +8,8 @@
 //! Also dμ/dp of the linearised common tangent against differences of the
 //! re-solved equilibrium.
 
+#![allow(clippy::needless_range_loop)]
+
 use onsager::sensitivity::{energy_parameter_names, InterpretedSensitivity};
 use onsager_models::DissolutiveWetting;
 use onsager_runtime::interface::{

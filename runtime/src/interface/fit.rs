@@ -57,6 +57,10 @@ impl Target {
     }
 }
 
+/// A progress log: the evaluation count, the trial parameters, the relative
+/// residuals (empty if the evaluation failed) and whether the step was accepted.
+pub type FitProgress = fn(usize, &[f64], &[f64], bool);
+
 /// Options of [`fit`].
 #[derive(Clone, Debug)]
 pub struct FitOptions {
@@ -73,7 +77,7 @@ pub struct FitOptions {
     /// Called after every evaluation with the evaluation count, the trial
     /// parameters, the relative residuals (empty if the evaluation failed) and
     /// whether the step was accepted (a progress log).
-    pub progress: Option<fn(usize, &[f64], &[f64], bool)>,
+    pub progress: Option<FitProgress>,
 }
 
 /// A converged fit.
@@ -350,7 +354,8 @@ pub fn fit(
         let v = model
             .param(n)
             .ok_or_else(|| FitError::BadInput(format!("the model has no parameter `{n}`")))?;
-        if !(lo <= hi) || !(v >= *lo && v <= *hi) {
+        let inside = lo <= hi && v >= *lo && v <= *hi;
+        if !inside {
             return Err(FitError::BadInput(format!(
                 "parameter `{n}` = {v:e} is outside its bounds [{lo:e}, {hi:e}]"
             )));

@@ -103,13 +103,13 @@ pub fn equilibrium_sensitivity(
     if n == 0 {
         // Without species the phases coexist only at equal energies, which a
         // parameter keeps only if it moves every phase's energy alike.
-        for k in 0..np {
+        for (k, name) in sens.parameters().iter().enumerate() {
             for a in 1..p {
                 let (d0, da) = (df[0][k], df[a][k]);
                 if (da - d0).abs() > 1e-12 * d0.abs().max(da.abs()) {
                     return Err(InterfaceError::Unsupported(format!(
                         "`{}` moves the energies of phases {} and {} apart ({d0:e} against {da:e}): they no longer coexist",
-                        sens.parameters()[k], eq.phases[0], eq.phases[a]
+                        name, eq.phases[0], eq.phases[a]
                     )));
                 }
             }

@@ -101,6 +101,35 @@ fn a_reachable_fit_converges_and_writes_a_fragment_a_run_accepts() {
 }
 
 #[test]
+fn the_calibrated_configuration_gives_the_sigma_it_claims() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/configs/dissolutive_wetting_calibrated.toml"
+    );
+    let config = RunConfig::from_toml_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut args: Vec<String> = ["interfaces", "dissolutive-wetting", "--json"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    for (name, value) in &config.params {
+        args.extend(["--param".into(), format!("{name}={value:e}")]);
+    }
+    let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = onsager(&refs);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // The source's σ and widths of 1.1 nm to 0.5 % (issue 12).
+    for (pair, target) in [("LS", 2.06), ("LV", 2.16), ("SV", 4.15)] {
+        let s = v["sigma"][pair].as_f64().unwrap();
+        assert!((s / target - 1.0).abs() <= 5e-3, "σ_{pair} = {s}");
+    }
+    for pair in ["LS", "LV", "SV"] {
+        let d = v["delta_estimate"][pair].as_f64().unwrap();
+        assert!((d / 1.1e-9 - 1.0).abs() <= 5e-3, "δ_{pair} = {d}");
+    }
+}
+
+#[test]
 fn bad_fits_exit_non_zero_with_a_message_and_write_nothing() {
     let dir = scratch("bad");
     let fragment = dir.join("fit.toml");

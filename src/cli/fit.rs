@@ -234,10 +234,11 @@ pub fn run_fit(
     opts: InterfaceOptions,
     req: &FitRequest,
 ) -> Result<String, CliError> {
-    // The profiles of a fit relax to 1e-9 of the bulk curvature instead of the
-    // plain command's 1e-10: at the barriers a fit visits (W_LSV ~ 4e6 J/mol,
-    // W_LV ~ 9e4) the implicit relaxation was measured stagnating at 1.0e-10,
-    // its round-off floor there; σ, stationary in φ, moves by O(residual²).
+    // The profiles of a fit relax to at least 1e-9 of the bulk curvature instead
+    // of the plain command's default 1e-10: at the barriers a fit visits (W_LSV
+    // ~ 4e6 J/mol) the implicit relaxation was measured stagnating at 1.0e-10 to
+    // 4.3e-10, its round-off floor there; σ, stationary in φ, moves by
+    // O(residual²).
     let mut opts = opts;
     opts.profile.tolerance = opts.profile.tolerance.max(PROFILE_TOLERANCE);
     let targets = parse_targets(req.targets)?;

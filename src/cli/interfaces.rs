@@ -36,6 +36,11 @@ pub struct InterfacesArgs {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     pub json: bool,
+    /// Relaxation tolerance of the 1D profiles, relative to the bulk curvature
+    /// (a fit uses at least 1e-9: near a wetting transition the relaxation's
+    /// round-off floor was measured at 1e-10 to 4e-10).
+    #[arg(long, default_value_t = 1e-10)]
+    pub profile_tolerance: f64,
     /// Fit parameters to targets: `sigma.PQ=VALUE` (σ of the pair PQ, J/m²) and
     /// `delta.PQ=VALUE` (the §7 width estimate, m), comma-separated.
     #[arg(long, value_name = "TARGET=VALUE,...")]
@@ -72,11 +77,18 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
             .set_param(&name, v)
             .map_err(|e| cli_error!("--param {name}: {e}"))?;
     }
-    let opts = InterfaceOptions {
+    if !(args.profile_tolerance > 0.0 && args.profile_tolerance < 1.0) {
+        return Err(cli_error!(
+            "--profile-tolerance must be in (0, 1), got {}",
+            args.profile_tolerance
+        ));
+    }
+    let mut opts = InterfaceOptions {
         drop_radius: args.drop_radius,
         params: parameter_map(entry, &args.param_map)?,
         ..InterfaceOptions::default()
     };
+    opts.profile.tolerance = args.profile_tolerance;
     match (&args.fit, &args.free) {
         (Some(targets), Some(free)) => {
             let mut command = format!(

@@ -36,6 +36,32 @@ pub struct InterfacesArgs {
     /// Print one JSON object instead of a summary.
     #[arg(long)]
     pub json: bool,
+    /// Relaxation tolerance of the 1D profiles, relative to the bulk curvature
+    /// (a fit uses at least 1e-9: near a wetting transition the relaxation's
+    /// round-off floor was measured at 1e-10 to 4e-10).
+    #[arg(long, default_value_t = 1e-10)]
+    pub profile_tolerance: f64,
+    /// Fit parameters to targets: `sigma.PQ=VALUE` (σ of the pair PQ, J/m²) and
+    /// `delta.PQ=VALUE` (the §7 width estimate, m), comma-separated.
+    #[arg(long, value_name = "TARGET=VALUE,...")]
+    pub fit: Option<String>,
+    /// The parameters the fit may change, comma-separated (with `--fit`).
+    #[arg(long, value_name = "NAME,...")]
+    pub free: Option<String>,
+    /// Bounds of free parameters, `NAME=LOW:HIGH` (repeatable or comma-separated);
+    /// by default a free parameter keeps its sign.
+    #[arg(long, value_name = "NAME=LOW:HIGH")]
+    pub bounds: Vec<String>,
+    /// The fit converges when every target is met to this relative tolerance.
+    #[arg(long, default_value_t = 1e-4)]
+    pub tolerance: f64,
+    /// Maximum accepted Levenberg–Marquardt steps of the fit.
+    #[arg(long, default_value_t = 40)]
+    pub max_iterations: usize,
+    /// Write the fitted parameters (those differing from the model's defaults)
+    /// as a `[params]` table to this file, only if the fit converged.
+    #[arg(long, value_name = "FRAGMENT.toml")]
+    pub write: Option<std::path::PathBuf>,
 }
 
 /// The interface report of a model.
@@ -51,11 +77,54 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
             .set_param(&name, v)
             .map_err(|e| cli_error!("--param {name}: {e}"))?;
     }
-    let opts = InterfaceOptions {
+    if !(args.profile_tolerance > 0.0 && args.profile_tolerance < 1.0) {
+        return Err(cli_error!(
+            "--profile-tolerance must be in (0, 1), got {}",
+            args.profile_tolerance
+        ));
+    }
+    let mut opts = InterfaceOptions {
         drop_radius: args.drop_radius,
         params: parameter_map(entry, &args.param_map)?,
         ..InterfaceOptions::default()
     };
+    opts.profile.tolerance = args.profile_tolerance;
+    match (&args.fit, &args.free) {
+        (Some(targets), Some(free)) => {
+            let mut command = format!(
+                "onsager interfaces {} --fit {targets} --free {free}",
+                entry.name
+            );
+            for b in &args.bounds {
+                command.push_str(&format!(" --bounds {b}"));
+            }
+            for p in &args.params {
+                command.push_str(&format!(" --param {p}"));
+            }
+            let req = super::fit::FitRequest {
+                targets,
+                free,
+                bounds: &args.bounds,
+                tolerance: args.tolerance,
+                max_iterations: args.max_iterations,
+                write: args.write.as_deref(),
+                json: args.json,
+                command,
+            };
+            return super::fit::run_fit(entry, model, opts, &req);
+        }
+        (Some(_), None) => {
+            return Err(cli_error!(
+                "--fit needs --free NAME,NAME,… (the parameters to fit)"
+            ))
+        }
+        (None, _) if args.free.is_some() || !args.bounds.is_empty() || args.write.is_some() => {
+            return Err(cli_error!(
+                "--free, --bounds and --write belong to a fit: give --fit TARGET=VALUE,…"
+            ))
+        }
+        (None, _) => {}
+    }
     let report = interfaces_report(model.as_ref(), &opts).map_err(|e| cli_error!("{e}"))?;
     if let Some(bad) = first_non_finite(&report) {
         return Err(cli_error!("the interface report has a non-finite {bad}"));
@@ -130,7 +199,7 @@ pub fn parameter_map(entry: &ModelEntry, flags: &[String]) -> Result<ParameterMa
 
 /// The first non-finite number of the report (serde_json would print it as
 /// `null`, indistinguishable from an absent angle).
-fn first_non_finite(r: &InterfaceReport) -> Option<String> {
+pub(crate) fn first_non_finite(r: &InterfaceReport) -> Option<String> {
     let maps = [
         ("diffusion potential", &r.diffusion_potential),
         ("sigma", &r.sigma),

@@ -29,6 +29,7 @@ pub mod reassociate;
 pub mod reciprocal;
 pub mod schedule;
 pub mod simplify;
+pub mod sweep;
 
 // The model! language.
 pub mod dsl;

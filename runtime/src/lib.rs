@@ -37,6 +37,7 @@ pub use model::{ForcingForm, Model, ModelDescription, ModelInfo, Point};
 #[doc(hidden)]
 pub mod __private {
     pub use crate::harness;
+    pub use crate::mesh::Geometry;
     pub use crate::model::*;
     pub use crate::registry::{ModelEntry, Registered};
     pub use serde;

@@ -14,6 +14,11 @@
 //! advances `∂ψ/∂t = −M_ψ μ_ψ` for Allen–Cahn fields and
 //! `∂ψ/∂t = −∇·J_ψ` with the face flux [`Model::conserved_flux`] for conserved
 //! ones.
+//!
+//! A generated model may also provide block sweeps ([`Model::sweep_potentials`],
+//! [`Model::sweep_rates`]): the same discretisation as the runtime's point-kernel
+//! path (`solver::operators`) on one block's interior, as straight loops over rows
+//! that read the block's values through constant strides ([`SweepBlock`]).
 
 /// What kind of unknown a field is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -214,6 +219,49 @@ impl std::fmt::Display for DomainError {
 }
 impl std::error::Error for DomainError {}
 
+/// One block's interior as a generated sweep reads it: `n^D` interior cells, each
+/// component `cells` values long with interior cell 0 at offset `first` and a unit
+/// step along axis `a` of `strides[a]` values, and the metric hoisted into
+/// per-index arrays (the coordinate along axis `a` of a cell depends on its index
+/// along `a` only), so that `V`, `A` and the kernel points are the products the
+/// block's geometry forms per cell:
+///
+/// ```text
+/// Cartesian:     V = e₀[i] e₁[j],      A₀ = e₁[j],          A₁ = e₀[i]
+/// axisymmetric:  V = ρ[i] e₁[j],       A₀ = |f₀[i]| e₁[j],   A₁ = ρ[i]
+/// ```
+///
+/// with `e_a` the cell extents, `f_a` the low-face coordinates and
+/// `ρ = (r_hi − r_lo)|r_hi + r_lo|/2` the radial factor per column.
+#[derive(Clone, Copy, Debug)]
+pub struct SweepBlock<'a, const D: usize> {
+    /// Interior cells per axis.
+    pub n: usize,
+    /// Values per component (ghosts included).
+    pub cells: usize,
+    /// Offset of interior cell 0 within a component.
+    pub first: usize,
+    /// Offset step per unit index along each axis.
+    pub strides: [usize; D],
+    /// `1/Δx_a`, the factor of the normal two-point face gradient.
+    pub inv_dx: [f64; D],
+    /// `0.5/Δx_a`, the factor of the centred cell gradient.
+    pub half_inv_dx: [f64; D],
+    /// `[axis][side]`: whether that block face is a wall or the axis (zero flux).
+    pub zero_flux: [[bool; 2]; D],
+    /// The coordinate metric.
+    pub geometry: crate::mesh::Geometry,
+    /// Cell extent `hi − lo` per index along each axis (`n` values).
+    pub extent: [&'a [f64]; D],
+    /// Cell centroid coordinate per index along each axis (`n` values).
+    pub centroid: [&'a [f64]; D],
+    /// Low-face coordinate per face index along each axis (`n + 1` values).
+    pub face: [&'a [f64]; D],
+    /// Axisymmetric radial factor `(r_hi − r_lo)|r_hi + r_lo|/2` per index along
+    /// axis 0 (`n` values; unused in Cartesian geometry).
+    pub radial: &'a [f64],
+}
+
 /// What a model is, whatever the dimension it runs in: its metadata and its
 /// parameters by name. A supertrait of [`Model<D>`], so a caller reads or sets a
 /// parameter without naming a dimension (`m.param("kappa")`, no turbofish).
@@ -261,6 +309,42 @@ pub trait Model<const D: usize>: ModelDescription {
     fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
         let _ = p;
         Ok(())
+    }
+    /// Whether [`Model::sweep_potentials`] and [`Model::sweep_rates`] are generated
+    /// for this dimension (otherwise the runtime evaluates the point kernels).
+    fn has_block_sweeps(&self) -> bool {
+        false
+    }
+    /// The potentials `μ_k = ∂f/∂ψ_k − (1/V) Σ_faces ±A (∂f/∂∇ψ_k)·n` of every
+    /// interior cell of one block into `mu` (same layout as `u`, ghosts of `u`
+    /// filled, ghosts of `mu` untouched), with zero flux on the block faces
+    /// `b.zero_flux` and every other face evaluated from the ghosts. `rows` is
+    /// scratch for the row buffers of face fluxes. Returns whether it ran (`false`:
+    /// no sweep, nothing written).
+    fn sweep_potentials(
+        &self,
+        b: &SweepBlock<D>,
+        u: &[f64],
+        mu: &mut [f64],
+        rows: &mut Vec<f64>,
+    ) -> bool {
+        let _ = (b, u, mu, rows);
+        false
+    }
+    /// The rates `∂ψ_k/∂t = −M_k μ_k − (1/V) Σ_faces ±A J_k·n` of every interior
+    /// cell of one block into `rate`. With `mu = Some(μ)` (ghosts filled) the
+    /// potentials are read; with `None` (a model without conserved fields) they are
+    /// computed in the same sweep and never stored. Returns whether it ran.
+    fn sweep_rates(
+        &self,
+        b: &SweepBlock<D>,
+        u: &[f64],
+        mu: Option<&[f64]>,
+        rate: &mut [f64],
+        rows: &mut Vec<f64>,
+    ) -> bool {
+        let _ = (b, u, mu, rate, rows);
+        false
     }
 }
 
@@ -311,5 +395,27 @@ impl<const D: usize, M: Model<D> + ?Sized> Model<D> for Box<M> {
     }
     fn check_domain(&self, p: &Point<D>) -> Result<(), DomainError> {
         (**self).check_domain(p)
+    }
+    fn has_block_sweeps(&self) -> bool {
+        (**self).has_block_sweeps()
+    }
+    fn sweep_potentials(
+        &self,
+        b: &SweepBlock<D>,
+        u: &[f64],
+        mu: &mut [f64],
+        rows: &mut Vec<f64>,
+    ) -> bool {
+        (**self).sweep_potentials(b, u, mu, rows)
+    }
+    fn sweep_rates(
+        &self,
+        b: &SweepBlock<D>,
+        u: &[f64],
+        mu: Option<&[f64]>,
+        rate: &mut [f64],
+        rows: &mut Vec<f64>,
+    ) -> bool {
+        (**self).sweep_rates(b, u, mu, rate, rows)
     }
 }

@@ -403,6 +403,7 @@ fn reference_impl(l: &Lowered, bundle: &Bundle, soundness: &Soundness) -> syn::R
         &kernels,
         &TokenStream::new(),
         &check_domain,
+        &TokenStream::new(),
     );
 
     // s_k of every conserved field (0 for Allen–Cahn ones), dependents eliminated.
@@ -868,13 +869,33 @@ fn model_impl(
         #check_domain
         ::core::result::Result::Ok(())
     };
-    Ok(model_trait_impl(
+    // Block sweeps where the sweep pass emits them (2D); elsewhere the trait's
+    // defaults send the runtime to the point kernels.
+    let (inherent, sweeps) = match crate::sweep::sweep_items(spec, compiled) {
+        Ok((inherent, methods)) => (
+            quote! {
+                #[automatically_derived]
+                impl #ty { #inherent }
+            },
+            methods,
+        ),
+        Err(crate::sweep::SweepError::Dimension(_)) => (TokenStream::new(), TokenStream::new()),
+        Err(e @ crate::sweep::SweepError::MissingKernel(_)) => {
+            return Err(syn::Error::new(
+                l.ident.span(),
+                format!("block sweeps: {e}"),
+            ))
+        }
+    };
+    let model = model_trait_impl(
         &quote!(#ty),
         d,
         &kernels,
         &quote!(#[inline]),
         &check_domain,
-    ))
+        &sweeps,
+    );
+    Ok(quote!(#inherent #model))
 }
 
 /// `impl ModelDescription`: the metadata of the model's 2D derivation (`l`,
@@ -1050,6 +1071,7 @@ fn model_trait_impl(
     kernels: &Kernels,
     inline: &TokenStream,
     check_domain: &TokenStream,
+    sweeps: &TokenStream,
 ) -> TokenStream {
     let Kernels {
         bulk,
@@ -1105,6 +1127,7 @@ fn model_trait_impl(
             ) -> ::core::result::Result<(), ::onsager::__private::DomainError> {
                 #check_domain
             }
+            #sweeps
         }
     }
 }

@@ -17,12 +17,19 @@
 //! through the faces covering it (refluxing), for the gradient-energy flux and the
 //! conserved flux alike, so `Σ V ∂ψ/∂t` telescopes to round-off. Each block's result
 //! is computed by one task, so nothing depends on the thread count.
+//!
+//! A model with generated block sweeps ([`Model::has_block_sweeps`]) has every
+//! block whose faces are all walls, the axis or same-level neighbours evaluated by
+//! its sweeps (the same discretisation, equal to the point path to the sign of a
+//! zero; [`RhsPath::Point`] forces the point path, its slow twin); blocks on a
+//! coarse–fine interface, on either side, keep the point path, which stores the
+//! face fluxes the refluxing reads.
 
 use crate::mesh::{
     BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, GhostPlan, IBox, IVec,
     Neighbour, Parity, Side,
 };
-use crate::model::{FieldKind, Model, Point};
+use crate::model::{FieldKind, Model, Point, SweepBlock};
 use rayon::prelude::*;
 
 /// Largest number of independent fields the point-kernel stack arrays hold.
@@ -55,6 +62,79 @@ struct RefluxFace {
     fine: Vec<(usize, usize)>,
 }
 
+/// Which implementation evaluates the right-hand side.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RhsPath {
+    /// The model's generated block sweeps where it has them and the block is
+    /// uniform around; the point kernels elsewhere.
+    #[default]
+    Sweep,
+    /// The point kernels everywhere (the slow twin).
+    Point,
+}
+
+/// The metric of one block in the per-index form of [`SweepBlock`], each value
+/// the one [`BlockGeometry`] gives the cells and faces.
+#[derive(Clone, Debug)]
+struct SweepMetric<const D: usize> {
+    extent: [Vec<f64>; D],
+    centroid: [Vec<f64>; D],
+    face: [Vec<f64>; D],
+    radial: Vec<f64>,
+}
+
+impl<const D: usize> SweepMetric<D> {
+    fn new(geom: &BlockGeometry<D>) -> Self {
+        let n = geom.n as i64;
+        let along = |a: usize, i: i64| IVec::<D>::unit(a, i);
+        SweepMetric {
+            extent: std::array::from_fn(|a| {
+                (0..n)
+                    .map(|i| geom.cell_hi(along(a, i))[a] - geom.cell_lo(along(a, i))[a])
+                    .collect()
+            }),
+            centroid: std::array::from_fn(|a| {
+                (0..n).map(|i| geom.cell_centroid(along(a, i))[a]).collect()
+            }),
+            face: std::array::from_fn(|a| (0..=n).map(|i| geom.cell_lo(along(a, i))[a]).collect()),
+            // As `Geometry::cell_volume` forms it: (r_hi − r_lo)|r_hi + r_lo|/2.
+            radial: (0..n)
+                .map(|i| {
+                    let (lo, hi) = (geom.cell_lo(along(0, i))[0], geom.cell_hi(along(0, i))[0]);
+                    0.5 * (hi - lo) * (hi + lo).abs()
+                })
+                .collect(),
+        }
+    }
+
+    fn block<'a>(
+        &'a self,
+        layout: BlockLayout<D>,
+        geom: &BlockGeometry<D>,
+        roles: &[FaceRole; 12],
+    ) -> SweepBlock<'a, D> {
+        SweepBlock {
+            n: layout.n,
+            cells: layout.cells_with_ghosts(),
+            first: layout.offset(IVec([0; D])),
+            strides: std::array::from_fn(|a| layout.stride(a)),
+            inv_dx: std::array::from_fn(|a| 1.0 / geom.dx[a]),
+            half_inv_dx: std::array::from_fn(|a| 0.5 / geom.dx[a]),
+            zero_flux: std::array::from_fn(|a| {
+                [
+                    roles[2 * a] == FaceRole::Boundary,
+                    roles[2 * a + 1] == FaceRole::Boundary,
+                ]
+            }),
+            geometry: geom.geometry,
+            extent: std::array::from_fn(|a| &self.extent[a][..]),
+            centroid: std::array::from_fn(|a| &self.centroid[a][..]),
+            face: std::array::from_fn(|a| &self.face[a][..]),
+            radial: &self.radial,
+        }
+    }
+}
+
 /// Per-block scratch of one right-hand-side evaluation.
 #[derive(Clone, Debug)]
 struct BlockScratch<const D: usize> {
@@ -66,6 +146,8 @@ struct BlockScratch<const D: usize> {
     flux: Vec<f64>,
     /// Refluxed coarse values, `[entry · n + k]`.
     reflux: Vec<f64>,
+    /// Row buffers of a block sweep.
+    rows: Vec<f64>,
 }
 
 /// Scratch arrays of the right-hand side on one forest and the forest's face
@@ -85,12 +167,18 @@ pub struct Workspace<const D: usize> {
     pub roles: Vec<[FaceRole; 12]>,
     reflux: Vec<Vec<RefluxFace>>,
     scratch: Vec<BlockScratch<D>>,
-    /// Potentials μ (ghosts filled after a right-hand-side evaluation).
+    /// Potentials μ: after [`potentials`], and after [`rates`] of a model with
+    /// conserved fields (ghosts filled); after [`rates`] of a model without, only
+    /// on the blocks of the point path (the fused sweep keeps μ in registers).
     pub potential: Vec<BlockData<D>>,
     /// The compiled ghost fill of the forest.
     pub ghosts: GhostPlan<D>,
     /// Per-block buffers of the ghost fill.
     pub ghost_scratch: Vec<Vec<f64>>,
+    /// Per leaf, the metric as the block sweeps read it.
+    sweep_metric: Vec<SweepMetric<D>>,
+    /// Which implementation [`rates`] and [`potentials`] use.
+    pub path: RhsPath,
 }
 
 /// The faces normal to `axis` bounding interior cells: `[0, n]` along `axis`, `[0, n)`
@@ -168,6 +256,7 @@ impl<const D: usize> Workspace<D> {
                 grad_mu: vec![[0.0; D]; n * cells],
                 flux: vec![0.0; D * n * faces_per_axis(layout)],
                 reflux: vec![0.0; r.len() * n],
+                rows: Vec::new(),
             })
             .collect();
         let geometry: Vec<BlockGeometry<D>> = forest.ids().map(|id| forest.geometry(id)).collect();
@@ -193,6 +282,7 @@ impl<const D: usize> Workspace<D> {
                     .collect()
             })
             .collect();
+        let sweep_metric = geometry.iter().map(SweepMetric::new).collect();
         Workspace {
             n,
             layout,
@@ -205,6 +295,8 @@ impl<const D: usize> Workspace<D> {
             potential: vec![BlockData::zeros(layout, n); forest.len()],
             ghosts: GhostPlan::new(forest),
             ghost_scratch: vec![Vec::new(); forest.len()],
+            sweep_metric,
+            path: RhsPath::default(),
         }
     }
 }
@@ -563,9 +655,28 @@ fn potential_cells<const D: usize, M: Model<D>>(
     }
 }
 
+/// Which blocks the model's sweeps evaluate: none on [`RhsPath::Point`] or for a
+/// model without sweeps, otherwise every block whose faces are all walls, the axis
+/// or same-level neighbours (the others store the face fluxes refluxing reads).
+fn swept_blocks<const D: usize, M: Model<D>>(model: &M, ws: &Workspace<D>) -> Vec<bool> {
+    let on = match ws.path {
+        RhsPath::Sweep => model.has_block_sweeps(),
+        RhsPath::Point => false,
+    };
+    ws.roles
+        .iter()
+        .map(|r| {
+            on && r[..2 * D].iter().all(|role| match role {
+                FaceRole::Boundary | FaceRole::Same => true,
+                FaceRole::Coarser | FaceRole::Finer => false,
+            })
+        })
+        .collect()
+}
+
 /// Potentials `μ_k = ∂f/∂ψ_k − ∇·(∂f/∂∇ψ_k)` at every interior cell into
 /// `ws.potential` (ghosts not filled). Fills the ghosts of `u` first; leaves the
-/// centre gradients of ψ in the workspace.
+/// centre gradients of ψ in the workspace for the blocks on the point path.
 ///
 /// A block none of whose faces is refluxed has its potentials computed in the same
 /// task as its gradients and fluxes, while they are in cache; the others after the
@@ -576,14 +687,28 @@ pub fn potentials<const D: usize, M: Model<D>>(
     u: &mut [BlockData<D>],
     ws: &mut Workspace<D>,
 ) {
+    debug_assert_eq!(u.len(), forest.len());
+    let n = ws.n;
+    ws.ghosts
+        .fill(u, &even_components(n), &mut ws.ghost_scratch);
+    let swept = swept_blocks(model, ws);
+    potentials_filled(model, u, ws, &swept, true);
+}
+
+/// [`potentials`] on `u` with its ghosts filled: the blocks `swept` by the model's
+/// potential sweep when `sweep_swept`, skipped otherwise (their potentials are
+/// then left to a fused rate sweep), the others by the point kernels.
+fn potentials_filled<const D: usize, M: Model<D>>(
+    model: &M,
+    u: &[BlockData<D>],
+    ws: &mut Workspace<D>,
+    swept: &[bool],
+    sweep_swept: bool,
+) {
     let n = ws.n;
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (gradient_energy, _) = needs(model);
-    debug_assert_eq!(u.len(), forest.len());
-    ws.ghosts
-        .fill(u, &even_components(n), &mut ws.ghost_scratch);
-    let u: &[BlockData<D>] = u;
     ws.potential
         .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
@@ -593,33 +718,50 @@ pub fn potentials<const D: usize, M: Model<D>>(
         .zip(ws.roles.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
-        .for_each(|(((((((mu, s), ub), geom), fm), roles), cm), entries)| {
-            centre_gradients(ub, geom, n, &mut s.grad);
-            if gradient_energy {
-                with_field_count!(
-                    n,
-                    block_fluxes(
-                        model,
-                        FluxKind::GradientEnergy,
-                        ub,
-                        &s.grad,
-                        ub,
-                        &s.grad,
-                        geom,
-                        fm,
-                        roles,
+        .zip(ws.sweep_metric.par_iter())
+        .zip(swept.par_iter())
+        .for_each(
+            |(((((((((mu, s), ub), geom), fm), roles), cm), entries), sm), &swept)| {
+                if swept {
+                    if sweep_swept {
+                        let b = sm.block(layout, geom, roles);
+                        let ran = model.sweep_potentials(
+                            &b,
+                            ub.as_slice(),
+                            mu.as_mut_slice(),
+                            &mut s.rows,
+                        );
+                        assert!(ran, "a model with block sweeps sweeps its potentials");
+                    }
+                    return;
+                }
+                centre_gradients(ub, geom, n, &mut s.grad);
+                if gradient_energy {
+                    with_field_count!(
                         n,
-                        &mut s.flux,
-                    )
-                );
-            }
-            if !gradient_energy || entries.is_empty() {
-                with_field_count!(
-                    n,
-                    potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
-                );
-            }
-        });
+                        block_fluxes(
+                            model,
+                            FluxKind::GradientEnergy,
+                            ub,
+                            &s.grad,
+                            ub,
+                            &s.grad,
+                            geom,
+                            fm,
+                            roles,
+                            n,
+                            &mut s.flux,
+                        )
+                    );
+                }
+                if !gradient_energy || entries.is_empty() {
+                    with_field_count!(
+                        n,
+                        potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
+                    );
+                }
+            },
+        );
     if !gradient_energy {
         return;
     }
@@ -708,11 +850,36 @@ fn rate_cells<const D: usize, M: Model<D>>(
     }
 }
 
+/// Adds the source `s(x, t)` at every interior cell of a swept block to its rates
+/// (after the sweep: `(−M μ − ∇·J) + s`, the point path's order).
+fn add_source<const D: usize>(
+    layout: BlockLayout<D>,
+    n: usize,
+    time: f64,
+    source: Option<&Source<D>>,
+    cm: &[(f64, [f64; D])],
+    rb: &mut BlockData<D>,
+) {
+    let Some(sf) = source else {
+        return;
+    };
+    let mut src = [0.0; MAX_FIELDS];
+    for (c, &(_, x)) in layout.interior().iter().zip(cm) {
+        sf(x, time, &mut src[..n]);
+        let o = layout.offset(c);
+        for (k, &s) in src[..n].iter().enumerate() {
+            rb.component_mut(k)[o] += s;
+        }
+    }
+}
+
 /// The rate `∂ψ/∂t` of every field at every interior cell into `rate` (one block per
 /// leaf, `n` components; ghosts untouched). Fills the ghosts of `u`.
 ///
 /// As in [`potentials`], a block without refluxed faces has its rates computed in
-/// the task that computes its conserved fluxes.
+/// the task that computes its conserved fluxes. For a model without conserved
+/// fields, the swept blocks' potentials are computed in the fused rate sweep and
+/// not stored in `ws.potential`.
 pub fn rates<const D: usize, M: Model<D>>(
     model: &M,
     forest: &Forest<D>,
@@ -722,25 +889,51 @@ pub fn rates<const D: usize, M: Model<D>>(
     ws: &mut Workspace<D>,
     rate: &mut [BlockData<D>],
 ) {
+    debug_assert_eq!(u.len(), forest.len());
     let n = ws.n;
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (_, conserved) = needs(model);
-    potentials(model, forest, u, ws);
+    ws.ghosts
+        .fill(u, &even_components(n), &mut ws.ghost_scratch);
+    let swept = swept_blocks(model, ws);
     let u: &[BlockData<D>] = u;
+    potentials_filled(model, u, ws, &swept, conserved);
     if !conserved {
         let mu = &ws.potential;
         rate.par_iter_mut()
-            .zip(ws.scratch.par_iter())
+            .zip(ws.scratch.par_iter_mut())
             .zip(u.par_iter())
             .zip(mu.par_iter())
             .zip(ws.cell_metric.par_iter())
-            .for_each(|((((rb, s), ub), mb), cm)| {
-                with_field_count!(
-                    n,
-                    rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
-                );
-            });
+            .zip(ws.geometry.par_iter())
+            .zip(ws.roles.par_iter())
+            .zip(ws.sweep_metric.par_iter())
+            .zip(swept.par_iter())
+            .for_each(
+                |((((((((rb, s), ub), mb), cm), geom), roles), sm), &swept)| {
+                    if swept {
+                        let b = sm.block(layout, geom, roles);
+                        let ran = model.sweep_rates(
+                            &b,
+                            ub.as_slice(),
+                            None,
+                            rb.as_mut_slice(),
+                            &mut s.rows,
+                        );
+                        assert!(
+                            ran,
+                            "a model without conserved fields sweeps its rates fused"
+                        );
+                        add_source(layout, n, time, source, cm, rb);
+                        return;
+                    }
+                    with_field_count!(
+                        n,
+                        rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
+                    );
+                },
+            );
         return;
     }
     ws.ghosts.fill(
@@ -758,8 +951,23 @@ pub fn rates<const D: usize, M: Model<D>>(
         .zip(ws.roles.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
+        .zip(ws.sweep_metric.par_iter())
+        .zip(swept.par_iter())
         .for_each(
-            |((((((((rb, s), ub), mb), geom), fm), roles), cm), entries)| {
+            |((((((((((rb, s), ub), mb), geom), fm), roles), cm), entries), sm), &swept)| {
+                if swept {
+                    let b = sm.block(layout, geom, roles);
+                    let ran = model.sweep_rates(
+                        &b,
+                        ub.as_slice(),
+                        Some(mb.as_slice()),
+                        rb.as_mut_slice(),
+                        &mut s.rows,
+                    );
+                    assert!(ran, "a model with block sweeps sweeps its rates");
+                    add_source(layout, n, time, source, cm, rb);
+                    return;
+                }
                 centre_gradients(mb, geom, n, &mut s.grad_mu);
                 with_field_count!(
                     n,

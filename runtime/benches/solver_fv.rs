@@ -23,10 +23,12 @@ use criterion::{black_box, BenchmarkId, Criterion, Throughput};
 use onsager_runtime::mesh::{
     fill_ghosts, BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, Mark,
 };
-use onsager_runtime::solver::bandwidth::{diffusion_block, diffusion_blocks};
+use onsager_runtime::solver::bandwidth::{
+    alternate, diffusion_block, diffusion_blocks, median, piece, triad, triad_piece, STENCIL_BYTES,
+    TRIAD_BYTES,
+};
 use onsager_runtime::solver::operators::{even_components, rates, Workspace};
 use solver_models::{AllenCahn, Diffusion};
-use std::time::Instant;
 
 /// Triad length: 3 × 512 MiB, well beyond the 480 MiB L3 this machine reports, so the
 /// triad measures memory, not cache, bandwidth.
@@ -39,18 +41,6 @@ const GRID: usize = 8192;
 const GENERIC_GRID: usize = 1024;
 /// Cells per block side of the generic path's forest.
 const BLOCK_GENERIC: usize = 32;
-
-fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
-    for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
-        *a = b + s * c;
-    }
-}
-
-/// Piece `p` of `pieces` of the triad.
-fn triad_piece(a: &mut [f64], b: &[f64], c: &[f64], p: usize, pieces: usize) {
-    let q = piece(a.len(), p, pieces);
-    triad(&mut a[q.clone()], &b[q.clone()], &c[q], black_box(3.0));
-}
 
 /// `r = D ∇²u` with the 5-point stencil and mirror (zero-flux) walls, summed as
 /// `D (u_W + u_E + u_S + u_N − 4 u_C)`: branch-free rows of zipped slices, the two wall
@@ -169,11 +159,6 @@ fn block_sweep_cold(f: &Forest<2>, u: &[BlockData<2>], r: &mut [BlockData<2>]) {
     }
 }
 
-/// Bytes per element of the triad and per interior cell of a stencil in the two
-/// traffic models (see the module documentation).
-const TRIAD_BYTES: [f64; 2] = [24.0, 32.0];
-const STENCIL_BYTES: [f64; 2] = [16.0, 24.0];
-
 /// A kernel timed alternately with the triad: median seconds of each and the median
 /// over pairs of `(t_triad / t_kernel)`, the bandwidth ratio up to the bytes factors.
 struct Paired {
@@ -189,43 +174,20 @@ struct Paired {
 const PIECES: usize = 8;
 
 /// Times `triad(p)` and `kernel(p)` alternately for every piece `p < pieces`, `reps`
-/// times round; piece `p` of each is the fraction `1/pieces` of its whole sweep.
-/// The medians are scaled back to whole sweeps.
+/// times round ([`alternate`]); piece `p` of each is the fraction `1/pieces` of its
+/// whole sweep. The medians are scaled back to whole sweeps.
 fn paired(
-    mut triad: impl FnMut(usize),
-    mut kernel: impl FnMut(usize),
+    triad: impl FnMut(usize),
+    kernel: impl FnMut(usize),
     pieces: usize,
     reps: usize,
 ) -> Paired {
-    for p in 0..pieces {
-        triad(p);
-        kernel(p);
-    }
-    let mut t = Vec::with_capacity(reps * pieces);
-    for _ in 0..reps {
-        for p in 0..pieces {
-            let s = Instant::now();
-            triad(p);
-            let tt = s.elapsed().as_secs_f64();
-            let s = Instant::now();
-            kernel(p);
-            t.push((tt, s.elapsed().as_secs_f64()));
-        }
-    }
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
+    let t = alternate(triad, kernel, pieces, reps);
     Paired {
         triad: pieces as f64 * median(t.iter().map(|p| p.0).collect()),
         kernel: pieces as f64 * median(t.iter().map(|p| p.1).collect()),
         speed: median(t.iter().map(|p| p.0 / p.1).collect()),
     }
-}
-
-/// Piece `p` of `pieces` of `0..len`.
-fn piece(len: usize, p: usize, pieces: usize) -> std::ops::Range<usize> {
-    len * p / pieces..len * (p + 1) / pieces
 }
 
 impl Paired {

@@ -1,12 +1,13 @@
 //! The `onsager` command line over a registry of models: [`main_with`] is the
 //! whole CLI (`models`, `derive`, `eval`, `interfaces`, `run`, `analyze`, `check`,
-//! `theory`, `verify`) for any list of [`ModelEntry`]s; the `onsager` binary is
+//! `theory`, `verify`, `bench`) for any list of [`ModelEntry`]s; the `onsager` binary is
 //! `main_with(&builtin_models())`, and a downstream crate's binary is
 //! `main_with(&[MyModel::ENTRY.named("my-model"), …])`. Each subcommand returns its
 //! whole output as a string (printed only on success, so an error never leaves half
 //! an output) or a [`CliError`].
 
 pub mod analyze;
+pub mod bench;
 pub mod check;
 pub mod derive;
 pub mod eval;
@@ -61,6 +62,10 @@ enum Command {
     /// reference twin, finite differences, the Taylor test, the Onsager fluxes
     /// and one dissipating step; non-zero exit if any check fails.
     Check(check::CheckArgs),
+    /// Throughput of a model's right-hand side (`onsager bench rhs MODEL`): cells
+    /// per second and the fraction of a STREAM triad measured in the same run, for
+    /// the generated block sweeps and the point kernels.
+    Bench(bench::BenchArgs),
 }
 
 /// The embedded default run of the reference model (spec §6, with flow).
@@ -102,6 +107,7 @@ pub fn main_with_args(
             Command::Theory(args) => theory::run(&args),
             Command::Verify(args) => return verdict::print_report(verify::run(&args)),
             Command::Check(args) => return verdict::print_report(check::run(models, &args)),
+            Command::Bench(args) => bench::run(models, &args),
         },
     };
     match result {

@@ -907,3 +907,37 @@ pub fn sweep_items(
     };
     Ok((inherent, methods))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cse::straight_line;
+    use crate::expr::Expr;
+
+    /// `x²·ln y`, `x² + 3`, `ln y − x`: pruned to outputs 2 and 0, the program
+    /// keeps only what they read and gives the same values bit for bit.
+    #[test]
+    fn pruning_keeps_the_kept_outputs_bit_for_bit_and_drops_the_rest() {
+        let (x, y) = (Expr::field("x"), Expr::field("y"));
+        let x2 = x.clone().powi(2);
+        let ln = y.clone().ln();
+        let outputs = [x2.clone() * ln.clone(), x2 + Expr::num(3.0), ln - x];
+        let full = straight_line(&outputs);
+        let pruned = prune(&full, &[2, 0]);
+        assert!(
+            pruned.stmts.len() < full.stmts.len(),
+            "the `+ 3` is dropped"
+        );
+        for (xv, yv) in [(0.3, 0.7), (-1.25, 2.5), (4.0, 1e-3)] {
+            let leaf = |l: &Leaf| match l {
+                Leaf::Field(n) if &**n == "x" => xv,
+                Leaf::Field(n) if &**n == "y" => yv,
+                other => panic!("unexpected leaf {other:?}"),
+            };
+            let all = full.eval_with(&leaf);
+            let kept = pruned.eval_with(&leaf);
+            assert_eq!(kept[0].to_bits(), all[2].to_bits());
+            assert_eq!(kept[1].to_bits(), all[0].to_bits());
+        }
+    }
+}

@@ -59,6 +59,9 @@ enum Recipe<const D: usize> {
 struct BlockPlan<const D: usize> {
     /// `(ghost offset, source leaf, source offset)`: same-level copies.
     copies: Vec<(u32, u32, u32)>,
+    /// The copies merged into runs of consecutive ghost and source offsets from one
+    /// leaf, in the same order: `(ghost offset, source leaf, source offset, length)`.
+    runs: Vec<(u32, u32, u32, u32)>,
     /// `(ghost offset, recipe)`.
     cells: Vec<(u32, Recipe<D>)>,
     reconstructions: Vec<Reconstruction<D>>,
@@ -193,6 +196,14 @@ impl<const D: usize> Builder<'_, D> {
                 }
             }
         }
+        for &(dst, leaf, src) in &plan.copies {
+            match plan.runs.last_mut() {
+                Some((g, l, o, len)) if *l == leaf && *g + *len == dst && *o + *len == src => {
+                    *len += 1;
+                }
+                _ => plan.runs.push((dst, leaf, src, 1)),
+            }
+        }
         plan
     }
 }
@@ -235,11 +246,9 @@ impl<const D: usize> GhostPlan<D> {
         out.clear();
         let mut recs = Vec::with_capacity(plan.reconstructions.len());
         for &(k, parity) in comps {
-            out.extend(
-                plan.copies
-                    .iter()
-                    .map(|&(_, b, o)| data[b as usize].component(k)[o as usize]),
-            );
+            for &(_, b, o, len) in &plan.runs {
+                out.extend_from_slice(&data[b as usize].component(k)[o as usize..][..len as usize]);
+            }
             recs.clear();
             recs.extend(plan.reconstructions.iter().map(|r| {
                 let side = |s: &[(f64, Mirrors, Average)]| -> [(f64, f64); D] {
@@ -301,9 +310,11 @@ impl<const D: usize> GhostPlan<D> {
                 for (j, &(k, _)) in comps.iter().enumerate() {
                     let v = &values[j * per..(j + 1) * per];
                     let dst = block.component_mut(k);
-                    let (cv, rv) = v.split_at(plan.copies.len());
-                    for (&(o, _, _), &x) in plan.copies.iter().zip(cv) {
-                        dst[o as usize] = x;
+                    let (mut cv, rv) = v.split_at(plan.copies.len());
+                    for &(o, _, _, len) in &plan.runs {
+                        let (run, rest) = cv.split_at(len as usize);
+                        dst[o as usize..][..len as usize].copy_from_slice(run);
+                        cv = rest;
                     }
                     for ((o, _), &x) in plan.cells.iter().zip(rv) {
                         dst[*o as usize] = x;

@@ -130,13 +130,13 @@ pub fn run(models: &[ModelEntry], args: &BenchArgs) -> Result<String, CliError> 
 /// The checked arguments: the model, then the forest it runs on.
 fn setup(models: &[ModelEntry], a: &RhsArgs) -> Result<(Box<dyn Model<2>>, Forest<2>), CliError> {
     let entry = find_model(models, Some(&a.model))?;
-    if a.block < 4 || a.block % 2 != 0 {
+    if a.block < 4 || !a.block.is_multiple_of(2) {
         return Err(cli_error!(
             "--block must be even and at least 4, got {}",
             a.block
         ));
     }
-    if a.cells == 0 || a.cells % a.block != 0 {
+    if a.cells == 0 || !a.cells.is_multiple_of(a.block) {
         return Err(cli_error!(
             "--cells must be a positive multiple of --block ({}), got {}",
             a.block,

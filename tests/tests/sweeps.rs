@@ -87,7 +87,9 @@ fn random_state(model: &dyn Model<2>, f: &Forest<2>, rng: &mut impl Rng) -> Vec<
     data
 }
 
-/// The rates and potentials of `u` on `path`.
+/// The rates and potentials of `u` on `path` (the operators take a sized model, and
+/// a boxed registry model is one).
+#[allow(clippy::borrowed_box)]
 fn evaluate(
     model: &Box<dyn Model<2>>,
     f: &Forest<2>,

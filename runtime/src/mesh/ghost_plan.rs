@@ -246,8 +246,17 @@ impl<const D: usize> GhostPlan<D> {
         out.clear();
         let mut recs = Vec::with_capacity(plan.reconstructions.len());
         for &(k, parity) in comps {
+            out.reserve(plan.copies.len() + plan.cells.len());
             for &(_, b, o, len) in &plan.runs {
-                out.extend_from_slice(&data[b as usize].component(k)[o as usize..][..len as usize]);
+                // Runs of two (the side columns of two ghost layers) are most of
+                // them: two moves, not a call into `memcpy`.
+                match &data[b as usize].component(k)[o as usize..][..len as usize] {
+                    [x, y] => {
+                        out.push(*x);
+                        out.push(*y);
+                    }
+                    run => out.extend_from_slice(run),
+                }
             }
             recs.clear();
             recs.extend(plan.reconstructions.iter().map(|r| {
@@ -313,7 +322,13 @@ impl<const D: usize> GhostPlan<D> {
                     let (mut cv, rv) = v.split_at(plan.copies.len());
                     for &(o, _, _, len) in &plan.runs {
                         let (run, rest) = cv.split_at(len as usize);
-                        dst[o as usize..][..len as usize].copy_from_slice(run);
+                        match (&mut dst[o as usize..][..len as usize], run) {
+                            ([a, b], [x, y]) => {
+                                *a = *x;
+                                *b = *y;
+                            }
+                            (d, r) => d.copy_from_slice(r),
+                        }
                         cv = rest;
                     }
                     for ((o, _), &x) in plan.cells.iter().zip(rv) {

@@ -195,6 +195,75 @@ fn diffusion_row<const D: usize>(
     }
 }
 
+/// Bytes per element of the triad `a = b + s c` in the minimal traffic model (every
+/// element read or written once: 24 B) and with write-allocate (each store also
+/// reads its line first: 32 B).
+pub const TRIAD_BYTES: [f64; 2] = [24.0, 32.0];
+
+/// Bytes per interior cell of a one-field stencil sweep in the same two models
+/// (read ψ, write ∂ψ/∂t: 16 B; with write-allocate 24 B).
+pub const STENCIL_BYTES: [f64; 2] = [16.0, 24.0];
+
+/// The STREAM triad `a = b + s c`.
+pub fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
+    for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
+        *a = b + s * c;
+    }
+}
+
+/// Piece `p` of `pieces` of `0..len`.
+pub fn piece(len: usize, p: usize, pieces: usize) -> std::ops::Range<usize> {
+    len * p / pieces..len * (p + 1) / pieces
+}
+
+/// Piece `p` of `pieces` of the triad, with `s = 3` hidden from the optimiser.
+pub fn triad_piece(a: &mut [f64], b: &[f64], c: &[f64], p: usize, pieces: usize) {
+    let q = piece(a.len(), p, pieces);
+    triad(
+        &mut a[q.clone()],
+        &b[q.clone()],
+        &c[q],
+        std::hint::black_box(3.0),
+    );
+}
+
+/// Times `first(p)` and `second(p)` alternately for every piece `p < pieces`, `reps`
+/// times round, after one untimed round: the `(seconds of first, seconds of second)`
+/// of every pair, in order. A pair is timed within a short window, so load from
+/// other processes, which changes over seconds, is nearly the same on both sides.
+pub fn alternate(
+    mut first: impl FnMut(usize),
+    mut second: impl FnMut(usize),
+    pieces: usize,
+    reps: usize,
+) -> Vec<(f64, f64)> {
+    for p in 0..pieces {
+        first(p);
+        second(p);
+    }
+    let mut t = Vec::with_capacity(reps * pieces);
+    for _ in 0..reps {
+        for p in 0..pieces {
+            let s = std::time::Instant::now();
+            first(p);
+            let a = s.elapsed().as_secs_f64();
+            let s = std::time::Instant::now();
+            second(p);
+            t.push((a, s.elapsed().as_secs_f64()));
+        }
+    }
+    t
+}
+
+/// The median of `v` (the upper one of an even count).
+///
+/// # Panics
+/// If `v` is empty.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -263,73 +332,4 @@ mod tests {
             assert_eq!(sb, &one);
         }
     }
-}
-
-/// Bytes per element of the triad `a = b + s c` in the minimal traffic model (every
-/// element read or written once: 24 B) and with write-allocate (each store also
-/// reads its line first: 32 B).
-pub const TRIAD_BYTES: [f64; 2] = [24.0, 32.0];
-
-/// Bytes per interior cell of a one-field stencil sweep in the same two models
-/// (read ψ, write ∂ψ/∂t: 16 B; with write-allocate 24 B).
-pub const STENCIL_BYTES: [f64; 2] = [16.0, 24.0];
-
-/// The STREAM triad `a = b + s c`.
-pub fn triad(a: &mut [f64], b: &[f64], c: &[f64], s: f64) {
-    for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
-        *a = b + s * c;
-    }
-}
-
-/// Piece `p` of `pieces` of `0..len`.
-pub fn piece(len: usize, p: usize, pieces: usize) -> std::ops::Range<usize> {
-    len * p / pieces..len * (p + 1) / pieces
-}
-
-/// Piece `p` of `pieces` of the triad, with `s = 3` hidden from the optimiser.
-pub fn triad_piece(a: &mut [f64], b: &[f64], c: &[f64], p: usize, pieces: usize) {
-    let q = piece(a.len(), p, pieces);
-    triad(
-        &mut a[q.clone()],
-        &b[q.clone()],
-        &c[q],
-        std::hint::black_box(3.0),
-    );
-}
-
-/// Times `first(p)` and `second(p)` alternately for every piece `p < pieces`, `reps`
-/// times round, after one untimed round: the `(seconds of first, seconds of second)`
-/// of every pair, in order. A pair is timed within a short window, so load from
-/// other processes, which changes over seconds, is nearly the same on both sides.
-pub fn alternate(
-    mut first: impl FnMut(usize),
-    mut second: impl FnMut(usize),
-    pieces: usize,
-    reps: usize,
-) -> Vec<(f64, f64)> {
-    for p in 0..pieces {
-        first(p);
-        second(p);
-    }
-    let mut t = Vec::with_capacity(reps * pieces);
-    for _ in 0..reps {
-        for p in 0..pieces {
-            let s = std::time::Instant::now();
-            first(p);
-            let a = s.elapsed().as_secs_f64();
-            let s = std::time::Instant::now();
-            second(p);
-            t.push((a, s.elapsed().as_secs_f64()));
-        }
-    }
-    t
-}
-
-/// The median of `v` (the upper one of an even count).
-///
-/// # Panics
-/// If `v` is empty.
-pub fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
 }

@@ -3,18 +3,23 @@
 //! with a density ratio of 10 and the viscous operator with a viscosity ratio of 1e5,
 //! with and without the mass term; the projection leaves a velocity divergence-free
 //! to the solver's tolerance; reusing the hierarchy for new coefficients gives the
-//! same answer, bit for bit, as a fresh one.
+//! same answer, bit for bit, as a fresh one. Both smoothers (multicolour and its
+//! lexicographic twin) converge to the direct answer; the multicolour solve is the
+//! same bit for bit on one and two threads; the coarsest level's envelope Cholesky
+//! solve equals faer's.
 
 mod flow_forest_common;
 
-use flow_forest_common::{cases, dot, grid, random_forest, random_vec};
+use flow_forest_common::{bits, cases, dot, grid, in_pools, random_forest, random_vec};
 use onsager_runtime::flow::direct;
+use onsager_runtime::flow::envelope::EnvelopeCholesky;
+use onsager_runtime::flow::multicolour::Colouring;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
 use onsager_runtime::flow::forest_pressure::CompositePressure;
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::mac::FlowBoundary;
-use onsager_runtime::flow::multigrid::{MultigridOptions, Unknowns};
+use onsager_runtime::flow::multigrid::{MultigridOptions, Smoother, Unknowns};
 
 fn norm(v: &[f64]) -> f64 {
     dot(v, v).sqrt()
@@ -52,6 +57,8 @@ fn pressure_options() -> MultigridOptions {
     }
 }
 
+const SMOOTHERS: [Smoother; 2] = [Smoother::Multicolour, Smoother::Lexicographic];
+
 #[test]
 fn pressure_multigrid_matches_direct() {
     for case in cases() {
@@ -61,22 +68,28 @@ fn pressure_multigrid_matches_direct() {
             let (rho, _) = coefficients(&g);
             let op = CompositePressure::new(&g, &rho);
             let b = op.rhs(&random_vec(g.cell_count(), seed));
-            let mg = CompositeMultigrid::new(&g, &op.matrix, Unknowns::Cells, pressure_options());
-            let mut x = vec![0.0; b.len()];
-            let stats = mg.solve(&op.matrix, &b, &mut x, 1e-12, 200);
-            assert!(stats.converged, "{}: {stats:?}", case.name);
             let mut xd = direct::solve_constant_null_space(&op.matrix, &b).unwrap();
-            op.fix_mean(&mut x);
             op.fix_mean(&mut xd);
-            let err = rel_diff(&x, &xd);
-            println!(
-                "{} seed {seed}: {} cells, levels {:?}, {} iterations, MG vs direct {err:.1e}",
-                case.name,
-                g.cell_count(),
-                mg.level_sizes(),
-                stats.iterations
-            );
-            assert!(err <= 1e-8, "{}: {err:e}", case.name);
+            for smoother in SMOOTHERS {
+                let options = MultigridOptions {
+                    smoother,
+                    ..pressure_options()
+                };
+                let mg = CompositeMultigrid::new(&g, &op.matrix, Unknowns::Cells, options);
+                let mut x = vec![0.0; b.len()];
+                let stats = mg.solve(&op.matrix, &b, &mut x, 1e-12, 200);
+                assert!(stats.converged, "{} {smoother:?}: {stats:?}", case.name);
+                op.fix_mean(&mut x);
+                let err = rel_diff(&x, &xd);
+                println!(
+                    "{} seed {seed} {smoother:?}: {} cells, levels {:?}, {} iterations, MG vs direct {err:.1e}",
+                    case.name,
+                    g.cell_count(),
+                    mg.level_sizes(),
+                    stats.iterations
+                );
+                assert!(err <= 1e-8, "{} {smoother:?}: {err:e}", case.name);
+            }
         }
     }
 }
@@ -100,25 +113,28 @@ fn viscous_multigrid_matches_direct() {
                 let op = CompositeViscous::new(&g, &mu, mass);
                 assert!(op.matrix.asymmetry() < 1e-14, "{}", case.name);
                 let b = op.rhs(&random_vec(g.velocity_len(), seed));
-                let mg = CompositeMultigrid::new(
-                    &g,
-                    &op.matrix,
-                    Unknowns::FaceVelocity,
-                    MultigridOptions::default(),
-                );
-                let mut x = vec![0.0; b.len()];
-                let stats = mg.solve(&op.matrix, &b, &mut x, 1e-12, 500);
-                assert!(stats.converged, "{}: {stats:?}", case.name);
                 let xd = direct::solve_spd(&op.matrix, &b).unwrap();
-                let err = rel_diff(&x, &xd);
-                println!(
-                    "{} seed {seed} mass {}: {} unknowns, {} iterations, MG vs direct {err:.1e}",
-                    case.name,
-                    mass.is_some(),
-                    g.velocity_len(),
-                    stats.iterations
-                );
-                assert!(err <= 1e-8, "{}: {err:e}", case.name);
+                for smoother in SMOOTHERS {
+                    let options = MultigridOptions {
+                        smoother,
+                        ..Default::default()
+                    };
+                    let mg =
+                        CompositeMultigrid::new(&g, &op.matrix, Unknowns::FaceVelocity, options);
+                    let mut x = vec![0.0; b.len()];
+                    let stats = mg.solve(&op.matrix, &b, &mut x, 1e-12, 500);
+                    assert!(stats.converged, "{} {smoother:?}: {stats:?}", case.name);
+                    let err = rel_diff(&x, &xd);
+                    println!(
+                        "{} seed {seed} mass {} {smoother:?}: {} unknowns, colours {:?}, {} iterations, MG vs direct {err:.1e}",
+                        case.name,
+                        mass.is_some(),
+                        g.velocity_len(),
+                        mg.preconditioner().colours(),
+                        stats.iterations
+                    );
+                    assert!(err <= 1e-8, "{} {smoother:?}: {err:e}", case.name);
+                }
             }
         }
     }
@@ -183,4 +199,140 @@ fn reused_hierarchy_equals_fresh_one() {
     assert!(s1.converged && s1.iterations > 0);
     assert_eq!(s1, s2);
     assert_eq!(x1, x2);
+}
+
+/// The drop-on-solid coefficients on a forest large enough that the colours of the
+/// finest level are updated in parallel (more than 256 unknowns of one colour).
+fn large_viscous_case() -> (CompositeGrid, CompositeViscous) {
+    let case = cases()[3];
+    let forest = random_forest(case.domain, [4, 4], 16, 2, 3, 500);
+    let g = grid(&case, &forest);
+    let (rho, mu) = coefficients(&g);
+    let op = CompositeViscous::new(&g, &mu, Some((&rho, 1e-3)));
+    (g, op)
+}
+
+#[test]
+fn colourings_are_proper_on_every_level() {
+    let (g, op) = large_viscous_case();
+    let rho = coefficients(&g).0;
+    let pop = CompositePressure::new(&g, &rho);
+    for (a, unknowns, options) in [
+        (&op.matrix, Unknowns::FaceVelocity, MultigridOptions::default()),
+        (&pop.matrix, Unknowns::Cells, pressure_options()),
+    ] {
+        let mg = CompositeMultigrid::new(&g, a, unknowns, options);
+        let ops = mg.preconditioner().operators();
+        let colours = mg.preconditioner().colours();
+        assert_eq!(colours.len(), ops.len() - 1, "every level but the coarsest");
+        for (level, (a, &count)) in ops.iter().zip(&colours).enumerate() {
+            let c = Colouring::greedy(a);
+            assert!(c.is_proper(a), "{unknowns:?} level {level}");
+            assert_eq!(c.colours(), count);
+            let total: usize = (0..c.colours()).map(|k| c.colour(k).len()).sum();
+            assert_eq!(total, a.nrows(), "every unknown coloured once");
+        }
+        println!("{unknowns:?}: sizes {:?}, colours {colours:?}", mg.level_sizes());
+    }
+}
+
+#[test]
+fn a_coloured_sweep_matches_a_hand_computed_red_black_sweep() {
+    // A path graph 0 - 1 - 2 - 3: red–black, and one forward sweep from zero for the
+    // Laplacian [2 −1; −1 2 −1; …] with b = 1 gives x_even = 1/2 first, then
+    // x_odd = (1 + x_left + x_right)/2 — by hand: x = [1/2, 1, 1/2, 3/4].
+    use onsager_runtime::flow::sparse::CsrMatrix;
+    let mut t = Vec::new();
+    for i in 0..4usize {
+        t.push((i, i, 2.0));
+        if i > 0 {
+            t.push((i, i - 1, -1.0));
+            t.push((i - 1, i, -1.0));
+        }
+    }
+    let a = CsrMatrix::from_triplets(4, 4, t);
+    let c = Colouring::greedy(&a);
+    assert_eq!(c.colours(), 2);
+    assert_eq!(c.colour(0), &[0, 2]);
+    assert_eq!(c.colour(1), &[1, 3]);
+    let mut x = vec![0.0; 4];
+    c.sweep(&a, &[1.0; 4], &mut x, false, &mut Vec::new());
+    assert_eq!(x, vec![0.5, 1.0, 0.5, 0.75]);
+    // Backward: odd first, x_odd = 1/2 with x = 0 (x_3 = 1/2 too), then x_even.
+    let mut y = vec![0.0; 4];
+    c.sweep(&a, &[1.0; 4], &mut y, true, &mut Vec::new());
+    assert_eq!(y, vec![0.75, 0.5, 1.0, 0.5]);
+}
+
+#[test]
+fn multicolour_solve_is_the_same_on_one_and_two_threads() {
+    let (g, op) = large_viscous_case();
+    let c = Colouring::greedy(&op.matrix);
+    let largest = (0..c.colours()).map(|k| c.colour(k).len()).max().unwrap();
+    assert!(largest > 256, "the parallel path is exercised ({largest})");
+    let b = op.rhs(&random_vec(g.velocity_len(), 501));
+    let runs = in_pools(&[1, 2], || {
+        let mg = CompositeMultigrid::new(
+            &g,
+            &op.matrix,
+            Unknowns::FaceVelocity,
+            MultigridOptions::default(),
+        );
+        let mut x = vec![0.0; b.len()];
+        let stats = mg.solve(&op.matrix, &b, &mut x, 1e-10, 200);
+        assert!(stats.converged, "{stats:?}");
+        (stats.iterations, bits(&x))
+    });
+    println!(
+        "{} unknowns, {} iterations on 1 and 2 threads",
+        g.velocity_len(),
+        runs[0].0
+    );
+    assert_eq!(runs[0], runs[1]);
+}
+
+#[test]
+fn envelope_cholesky_equals_faer_on_the_coarsest_levels() {
+    let (g, op) = large_viscous_case();
+    let rho = coefficients(&g).0;
+    let pop = CompositePressure::new(&g, &rho);
+    for (a, unknowns, options) in [
+        (&op.matrix, Unknowns::FaceVelocity, MultigridOptions::default()),
+        (&pop.matrix, Unknowns::Cells, pressure_options()),
+    ] {
+        let mg = CompositeMultigrid::new(&g, a, unknowns, options);
+        let ops = mg.preconditioner().operators();
+        // Every level up to a few thousand unknowns (the coarsest included).
+        for a in ops.iter().filter(|a| a.nrows() <= 5000) {
+            let n = a.nrows();
+            let mut b = random_vec(n, 502);
+            let null = options.constant_null_space;
+            if null {
+                let m = b.iter().sum::<f64>() / n as f64;
+                b.iter_mut().for_each(|v| *v -= m);
+            }
+            let f = EnvelopeCholesky::new(a, null);
+            let mut x = vec![0.0; n];
+            f.solve(&b, &mut x);
+            let mut xd = if null {
+                direct::solve_constant_null_space(a, &b).unwrap()
+            } else {
+                direct::solve_spd(a, &b).unwrap()
+            };
+            if null {
+                let m = xd.iter().sum::<f64>() / n as f64;
+                xd.iter_mut().for_each(|v| *v -= m);
+            }
+            let err = rel_diff(&x, &xd);
+            println!(
+                "{unknowns:?}: {n} unknowns, envelope {} of {} dense entries, vs faer {err:.1e}",
+                f.stored(),
+                n * (n + 1) / 2
+            );
+            assert!(err <= 1e-10, "{unknowns:?} n = {n}: {err:e}");
+            if n >= 500 {
+                assert!(f.stored() < n * (n + 1) / 4, "the envelope is sparse");
+            }
+        }
+    }
 }

@@ -2,9 +2,10 @@
 //! grid-transfer `P` by tensor-product interpolation (bilinear in cell coordinates for
 //! pressure and tangential velocity, linear along the normal for face velocities),
 //! Galerkin coarse operators `A_c = Pᵀ A P`, symmetric Gauss–Seidel smoothing
-//! (forward before, backward after the coarse correction) and a dense Cholesky solve
-//! on the coarsest grid, so that one V-cycle is a symmetric positive definite map and
-//! preconditions CG.
+//! (forward before, backward after the coarse correction; multicolour and parallel by
+//! default, [`super::multicolour`], lexicographic and serial as its twin) and a
+//! Cholesky solve on the coarsest grid (in envelope storage, [`super::envelope`]), so
+//! that one V-cycle is a symmetric positive definite map and preconditions CG.
 //!
 //! Galerkin rather than rediscretised coarse operators: with a 1e5 viscosity jump or a
 //! density ratio, rediscretising needs a coarse coefficient (the harmonic or arithmetic
@@ -22,7 +23,9 @@
 //! coefficient field only recomputes the Galerkin products ([`Multigrid::update`]).
 //! Each solve returns its iteration count ([`SolveStats`]).
 
+use super::envelope::EnvelopeCholesky;
 use super::mac::MacGrid;
+use super::multicolour::Colouring;
 use super::sparse::{CsrMatrix, ProductPattern};
 
 /// Which unknowns a hierarchy acts on.
@@ -34,9 +37,22 @@ pub enum Unknowns {
     FaceVelocity,
 }
 
+/// The smoother of the V-cycle: Gauss–Seidel in one of two orderings, forward before
+/// and backward after the coarse correction.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Smoother {
+    /// Unknowns by colour of a greedy colouring ([`Colouring`]), the rows of a colour
+    /// in parallel: deterministic for any thread count.
+    Multicolour,
+    /// Unknowns in index order, serial (the twin of [`Smoother::Multicolour`]).
+    Lexicographic,
+}
+
 /// Options of the V-cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MultigridOptions {
+    /// The Gauss–Seidel ordering. Default [`Smoother::Multicolour`] (both cores).
+    pub smoother: Smoother,
     /// Symmetric Gauss–Seidel sweeps before (forward) and after (backward) the coarse
     /// correction. Default 2: in `benches/flow_multigrid.rs` (axisymmetric, ρ ratio 10,
     /// μ ratio 1e5, n = 32…256) 1/2/3 sweeps took 7–8/5–6/5 pressure and 11–15/8–10/6–9
@@ -52,6 +68,7 @@ pub struct MultigridOptions {
 impl Default for MultigridOptions {
     fn default() -> Self {
         Self {
+            smoother: Smoother::Multicolour,
             sweeps: 2,
             coarsest_unknowns: 64,
             constant_null_space: false,
@@ -187,61 +204,6 @@ pub fn prolongation(fine: &MacGrid, coarse: &MacGrid, unknowns: Unknowns) -> Csr
     }
 }
 
-/// Dense Cholesky factor of the coarsest operator (regularised by `α 1 1ᵀ` when the
-/// constants are its null space, which leaves the solution on `1^⊥` unchanged).
-#[derive(Clone, Debug)]
-struct DenseCholesky {
-    n: usize,
-    l: Vec<f64>,
-}
-
-impl DenseCholesky {
-    fn new(a: &CsrMatrix, constant_null_space: bool) -> Self {
-        let n = a.nrows();
-        let mut m = vec![0.0; n * n];
-        for (i, j, v) in a.triplets() {
-            m[i * n + j] += v;
-        }
-        if constant_null_space {
-            let alpha = a.diagonal().iter().sum::<f64>() / (n * n) as f64;
-            m.iter_mut().for_each(|x| *x += alpha);
-        }
-        for j in 0..n {
-            let mut d = m[j * n + j];
-            for k in 0..j {
-                d -= m[j * n + k] * m[j * n + k];
-            }
-            assert!(
-                d > 0.0,
-                "coarsest operator is not positive definite (pivot {d:e})"
-            );
-            let d = d.sqrt();
-            m[j * n + j] = d;
-            for i in j + 1..n {
-                let mut s = m[i * n + j];
-                for k in 0..j {
-                    s -= m[i * n + k] * m[j * n + k];
-                }
-                m[i * n + j] = s / d;
-            }
-        }
-        Self { n, l: m }
-    }
-
-    fn solve(&self, b: &[f64], x: &mut [f64]) {
-        let n = self.n;
-        for i in 0..n {
-            let row = &self.l[i * n..i * n + i];
-            let s = b[i] - row.iter().zip(&x[..i]).map(|(l, x)| l * x).sum::<f64>();
-            x[i] = s / self.l[i * n + i];
-        }
-        for i in (0..n).rev() {
-            let below: f64 = (i + 1..n).map(|k| self.l[k * n + i] * x[k]).sum();
-            x[i] = (x[i] - below) / self.l[i * n + i];
-        }
-    }
-}
-
 /// A multigrid hierarchy: the operator on every level (finest first) and the
 /// prolongations between them.
 #[derive(Clone, Debug)]
@@ -249,7 +211,10 @@ pub struct Multigrid {
     operators: Vec<CsrMatrix>,
     prolongations: Vec<CsrMatrix>,
     restrictions: Vec<CsrMatrix>,
-    coarse: DenseCholesky,
+    coarse: Option<EnvelopeCholesky>,
+    /// The colouring of every level but the coarsest (empty for the lexicographic
+    /// smoother), recomputed when the patterns change.
+    colourings: Vec<Colouring>,
     options: MultigridOptions,
     /// The symbolic Galerkin products (`None` for caller-supplied operators).
     galerkin: Option<GalerkinPatterns>,
@@ -305,10 +270,8 @@ impl Multigrid {
             operators: Vec::new(),
             prolongations,
             restrictions,
-            coarse: DenseCholesky {
-                n: 0,
-                l: Vec::new(),
-            },
+            coarse: None,
+            colourings: Vec::new(),
             options,
             galerkin: None,
         };
@@ -327,11 +290,12 @@ impl Multigrid {
     ) -> Self {
         let mut mg = Self::new(grid, &operators[0], unknowns, options);
         assert_eq!(operators.len(), mg.levels(), "one operator per level");
-        mg.coarse = DenseCholesky::new(
+        mg.coarse = Some(EnvelopeCholesky::new(
             operators.last().expect("coarsest level"),
             options.constant_null_space,
-        );
+        ));
         mg.operators = operators;
+        mg.refresh_colourings();
         // Not Galerkin: a later update starts from scratch.
         mg.galerkin = None;
         mg
@@ -397,10 +361,31 @@ impl Multigrid {
                 .r_a_p
                 .refill(&self.restrictions[l], &level.a_p_values, &mut coarser[0]);
         }
-        self.coarse = DenseCholesky::new(
+        self.coarse = Some(EnvelopeCholesky::new(
             self.operators.last().expect("coarsest level"),
             self.options.constant_null_space,
-        );
+        ));
+    }
+
+    /// The colourings of the current operators' patterns (none for the lexicographic
+    /// smoother).
+    fn refresh_colourings(&mut self) {
+        self.colourings = match self.options.smoother {
+            Smoother::Multicolour => {
+                let smoothed = self.operators.len().saturating_sub(1);
+                self.operators[..smoothed]
+                    .iter()
+                    .map(Colouring::greedy)
+                    .collect()
+            }
+            Smoother::Lexicographic => Vec::new(),
+        };
+    }
+
+    /// Number of colours of the smoother on every level but the coarsest (empty for
+    /// the lexicographic smoother).
+    pub fn colours(&self) -> Vec<usize> {
+        self.colourings.iter().map(Colouring::colours).collect()
     }
 
     /// Recompute the Galerkin operators from scratch with [`CsrMatrix::matmul`] (the
@@ -411,11 +396,12 @@ impl Multigrid {
             let last = ops.last().expect("finest level");
             ops.push(r.matmul(&last.matmul(p)));
         }
-        self.coarse = DenseCholesky::new(
+        self.coarse = Some(EnvelopeCholesky::new(
             ops.last().expect("coarsest level"),
             self.options.constant_null_space,
-        );
+        ));
         self.operators = ops;
+        self.refresh_colourings();
     }
 
     /// Number of levels, the finest included.
@@ -435,13 +421,20 @@ impl Multigrid {
 
     fn vcycle(&self, level: usize, b: &[f64], x: &mut [f64]) {
         if level + 1 == self.operators.len() {
-            self.coarse.solve(b, x);
+            self.coarse.as_ref().expect("factored").solve(b, x);
             return;
         }
         let a = &self.operators[level];
         x.iter_mut().for_each(|v| *v = 0.0);
+        let mut scratch = Vec::new();
+        let mut smooth = |x: &mut [f64], backward: bool| match self.options.smoother {
+            Smoother::Multicolour => {
+                self.colourings[level].sweep(a, b, x, backward, &mut scratch)
+            }
+            Smoother::Lexicographic => gauss_seidel(a, b, x, backward),
+        };
         for _ in 0..self.options.sweeps {
-            gauss_seidel(a, b, x, false);
+            smooth(x, false);
         }
         let mut r = vec![0.0; b.len()];
         a.mul_vec(x, &mut r);
@@ -455,7 +448,7 @@ impl Multigrid {
         self.prolongations[level].mul_vec(&ec, &mut e);
         x.iter_mut().zip(&e).for_each(|(x, e)| *x += e);
         for _ in 0..self.options.sweeps {
-            gauss_seidel(a, b, x, true);
+            smooth(x, true);
         }
     }
 }

@@ -526,3 +526,122 @@ fn a_non_finite_force_is_a_named_error_and_leaves_the_state() {
     assert_eq!(u, u0);
     assert_eq!(p, p0);
 }
+
+#[test]
+fn relative_drift_is_the_largest_relative_move() {
+    use onsager_runtime::flow::forest_projection::relative_drift;
+    assert_eq!(relative_drift(&[1.0, 2.0, -4.0], &[1.0, 2.0, -4.0]), 0.0);
+    assert_eq!(relative_drift(&[1.1, 2.0, -3.0], &[1.0, 2.0, -4.0]), 0.25);
+    assert_eq!(relative_drift(&[1.0, 1e-30], &[1.0, 0.0]), f64::INFINITY);
+}
+
+/// Steps with a viscosity that moves by `rate` per step (a drop whose viscosity
+/// drifts), the given options; the velocity after each step and the reports.
+fn drifting_steps(
+    options: ForestFlowOptions,
+    rate: f64,
+    steps: usize,
+) -> (Vec<Vec<f64>>, Vec<ForestStepReport>, [u64; 2]) {
+    let case = cases()[3];
+    let forest = random_forest(case.domain, [2, 3], 4, 3, 4, 700);
+    let g = grid(&case, &forest);
+    let (rho, mu) = coefficients(&g);
+    let force = random_vec(g.velocity_len(), 701);
+    let mut u = random_vec(g.velocity_len(), 702);
+    let mut p = vec![0.0; g.cell_count()];
+    let mut flow = ForestFlow::new(&g, options);
+    let (mut us, mut reports) = (Vec::new(), Vec::new());
+    for step in 0..steps {
+        let f = 1.0 + rate * step as f64;
+        let mu_now: Vec<f64> = mu
+            .iter()
+            .map(|m| if *m < 1e4 { m * f } else { *m })
+            .collect();
+        let rho_now: Vec<f64> = rho
+            .iter()
+            .map(|r| r * (1.0 + 0.5 * rate * step as f64))
+            .collect();
+        let input = ForestStepInput {
+            rho: &rho_now,
+            mu: &mu_now,
+            body_force: &force,
+            dt: 1e-3,
+            time: step as f64 * 1e-3,
+        };
+        reports.push(flow.step(&mut u, &mut p, input).expect("step"));
+        us.push(u.clone());
+    }
+    (us, reports, flow.coarse_refreshes())
+}
+
+#[test]
+fn stale_coarse_levels_and_a_warm_pressure_start_keep_the_solver_tolerance() {
+    let tol = 1e-10;
+    let twin = ForestFlowOptions {
+        viscous_tolerance: tol,
+        pressure_tolerance: tol,
+        ..ForestFlowOptions::default()
+    };
+    let fast = ForestFlowOptions {
+        coarse_refresh_drift: 0.05,
+        warm_start_pressure: true,
+        ..twin
+    };
+    // 1 % per step: the coarse levels are recomputed about every fifth step.
+    let steps = 12;
+    let (u_twin, r_twin, n_twin) = drifting_steps(twin, 0.01, steps);
+    let (u_fast, r_fast, n_fast) = drifting_steps(fast, 0.01, steps);
+    println!("coarse refreshes (viscous, pressure): twin {n_twin:?}, reused {n_fast:?}");
+    assert_eq!(
+        n_twin, [steps as u64; 2],
+        "the twin recomputes on every change"
+    );
+    assert!(n_fast[0] < steps as u64 / 2 && n_fast[1] < steps as u64 / 2);
+    assert!(
+        n_fast[0] > 1 && n_fast[1] > 1,
+        "a drift beyond 5 % refreshes"
+    );
+    for (step, ((a, b), (rt, rf))) in u_twin
+        .iter()
+        .zip(&u_fast)
+        .zip(r_twin.iter().zip(&r_fast))
+        .enumerate()
+    {
+        let diff: Vec<f64> = a.iter().zip(b).map(|(a, b)| a - b).collect();
+        let rel = norm(&diff) / norm(a);
+        println!(
+            "step {step}: viscous {} / {} it, pressure {} / {} it, ‖Δu‖/‖u‖ {rel:.1e}",
+            rt.viscous.iterations,
+            rf.viscous.iterations,
+            rt.pressure.iterations,
+            rf.pressure.iterations
+        );
+        assert!(rf.viscous.converged && rf.pressure.converged);
+        assert!(rf.divergence_after <= 1.01 * tol * rf.divergence_before);
+        // Both converged to tol: they differ by at most what the tolerances allow
+        // (the condition number of the step amplifies it; 1e3 × tol is generous
+        // against the 1e-14 a wrong operator or a wrong warm start could never reach).
+        assert!(rel <= 1e3 * tol, "step {step}: {rel:e}");
+        assert!(
+            rf.viscous.iterations <= rt.viscous.iterations + 2,
+            "step {step}"
+        );
+        if step > 0 {
+            assert!(
+                rf.pressure.iterations <= rt.pressure.iterations,
+                "step {step}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_large_coefficient_change_recomputes_the_coarse_levels() {
+    let options = ForestFlowOptions {
+        coarse_refresh_drift: 0.05,
+        ..ForestFlowOptions::default()
+    };
+    // 30 % per step: every step moves beyond the 5 %.
+    let (_, _, n) = drifting_steps(options, 0.3, 4);
+    assert_eq!(n, [4, 4]);
+}

@@ -13,12 +13,12 @@ mod flow_forest_common;
 use flow_forest_common::{bits, cases, dot, grid, in_pools, random_forest, random_vec};
 use onsager_runtime::flow::direct;
 use onsager_runtime::flow::envelope::EnvelopeCholesky;
-use onsager_runtime::flow::multicolour::Colouring;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
 use onsager_runtime::flow::forest_pressure::CompositePressure;
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::mac::FlowBoundary;
+use onsager_runtime::flow::multicolour::Colouring;
 use onsager_runtime::flow::multigrid::{MultigridOptions, Smoother, Unknowns};
 
 fn norm(v: &[f64]) -> f64 {
@@ -218,7 +218,11 @@ fn colourings_are_proper_on_every_level() {
     let rho = coefficients(&g).0;
     let pop = CompositePressure::new(&g, &rho);
     for (a, unknowns, options) in [
-        (&op.matrix, Unknowns::FaceVelocity, MultigridOptions::default()),
+        (
+            &op.matrix,
+            Unknowns::FaceVelocity,
+            MultigridOptions::default(),
+        ),
         (&pop.matrix, Unknowns::Cells, pressure_options()),
     ] {
         let mg = CompositeMultigrid::new(&g, a, unknowns, options);
@@ -232,7 +236,10 @@ fn colourings_are_proper_on_every_level() {
             let total: usize = (0..c.colours()).map(|k| c.colour(k).len()).sum();
             assert_eq!(total, a.nrows(), "every unknown coloured once");
         }
-        println!("{unknowns:?}: sizes {:?}, colours {colours:?}", mg.level_sizes());
+        println!(
+            "{unknowns:?}: sizes {:?}, colours {colours:?}",
+            mg.level_sizes()
+        );
     }
 }
 
@@ -297,7 +304,11 @@ fn envelope_cholesky_equals_faer_on_the_coarsest_levels() {
     let rho = coefficients(&g).0;
     let pop = CompositePressure::new(&g, &rho);
     for (a, unknowns, options) in [
-        (&op.matrix, Unknowns::FaceVelocity, MultigridOptions::default()),
+        (
+            &op.matrix,
+            Unknowns::FaceVelocity,
+            MultigridOptions::default(),
+        ),
         (&pop.matrix, Unknowns::Cells, pressure_options()),
     ] {
         let mg = CompositeMultigrid::new(&g, a, unknowns, options);

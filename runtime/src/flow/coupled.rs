@@ -167,6 +167,7 @@ impl CoupledSettings {
             pressure_tolerance: self.pressure_tolerance,
             max_iterations: self.max_iterations,
             limiter: self.limiter,
+            ..ForestFlowOptions::default()
         }
     }
 

@@ -157,6 +157,12 @@ impl CompositeMultigrid {
         self.multigrid.update(a);
     }
 
+    /// A new fine operator of the same pattern for the finest level only
+    /// ([`Multigrid::update_finest`]).
+    pub fn update_finest(&mut self, a: &CsrMatrix) {
+        self.multigrid.update_finest(a);
+    }
+
     /// Unknowns per level, finest first.
     pub fn level_sizes(&self) -> Vec<usize> {
         self.multigrid.level_sizes()

@@ -49,6 +49,7 @@ use super::forest_pressure::PressureAssembly;
 use super::forest_viscous::ViscousAssembly;
 use super::momentum::MomentumAdvection;
 use super::multigrid::{MultigridOptions, SolveStats, Unknowns};
+use super::sparse::CsrMatrix;
 
 /// Tolerances and limits of the two Krylov solves, and the advection limiter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,6 +62,18 @@ pub struct ForestFlowOptions {
     pub max_iterations: usize,
     /// Limiter of the carried momentum.
     pub limiter: Limiter,
+    /// The coarse levels of a multigrid hierarchy (Galerkin products and coarsest
+    /// factor) are recomputed for a new operator only when some stored entry of the
+    /// fine operator has moved by more than this fraction of its value (entries zero
+    /// before count as moved) since they last were; otherwise only the finest level
+    /// takes the new operator ([`CompositeMultigrid::update_finest`]). Either way the
+    /// solve converges to its tolerance on the new operator; 0 recomputes on every
+    /// change (the twin).
+    pub coarse_refresh_drift: f64,
+    /// Start the pressure-increment solve from the previous step's increment on the
+    /// same grid instead of zero (the tolerance is relative to the right-hand side,
+    /// so the converged increment meets the same criterion).
+    pub warm_start_pressure: bool,
 }
 
 impl Default for ForestFlowOptions {
@@ -70,6 +83,11 @@ impl Default for ForestFlowOptions {
             pressure_tolerance: 1e-10,
             max_iterations: 500,
             limiter: Limiter::MonotonizedCentral,
+            // Off by default: neither the stale coarse levels nor the last increment
+            // are in a checkpoint, so with them a resumed run would differ from the
+            // uninterrupted one below the solver tolerance instead of not at all.
+            coarse_refresh_drift: 0.0,
+            warm_start_pressure: false,
         }
     }
 }
@@ -211,6 +229,13 @@ pub struct ForestFlow {
     pressure: Option<Cached<PressureAssembly>>,
     viscous_mg: Option<CompositeMultigrid>,
     pressure_mg: Option<CompositeMultigrid>,
+    /// The fine operators' values the coarse levels were last computed from.
+    viscous_reference: Vec<f64>,
+    pressure_reference: Vec<f64>,
+    /// How many times the coarse levels were recomputed (viscous, pressure).
+    refreshes: [u64; 2],
+    /// The last pressure increment (the warm start).
+    last_increment: Option<Vec<f64>>,
     /// Wall-clock seconds of the last step's viscous and pressure phases.
     seconds: SolveSeconds,
 }
@@ -232,6 +257,49 @@ fn pressure_multigrid_options() -> MultigridOptions {
     }
 }
 
+/// The largest relative move `|a_k − r_k| / |r_k|` of the stored values `a` from the
+/// reference `r` (infinite where `r_k = 0 ≠ a_k`).
+pub fn relative_drift(a: &[f64], reference: &[f64]) -> f64 {
+    a.iter()
+        .zip(reference)
+        .map(|(a, r)| {
+            if a == r {
+                0.0
+            } else if *r == 0.0 {
+                f64::INFINITY
+            } else {
+                ((a - r) / r).abs()
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Refresh `mg` for the new fine operator `a`: the whole hierarchy if `a` has moved
+/// by more than `drift` from `reference` (which is then reset), else its finest level.
+fn refresh(
+    mg: &mut Option<CompositeMultigrid>,
+    reference: &mut Vec<f64>,
+    refreshes: &mut u64,
+    drift: f64,
+    new: impl FnOnce() -> CompositeMultigrid,
+    a: &CsrMatrix,
+) {
+    match mg {
+        Some(mg) => {
+            let same = reference.len() == a.nnz();
+            if same && relative_drift(a.values(), reference) <= drift {
+                mg.update_finest(a);
+                return;
+            }
+            mg.update(a);
+        }
+        None => *mg = Some(new()),
+    }
+    *refreshes += 1;
+    reference.clear();
+    reference.extend_from_slice(a.values());
+}
+
 fn weighted_norm(d: &[f64], v: &[f64]) -> f64 {
     d.iter()
         .zip(v)
@@ -251,6 +319,10 @@ impl ForestFlow {
             pressure: None,
             viscous_mg: None,
             pressure_mg: None,
+            viscous_reference: Vec::new(),
+            pressure_reference: Vec::new(),
+            refreshes: [0; 2],
+            last_increment: None,
             seconds: SolveSeconds::default(),
         }
     }
@@ -268,6 +340,12 @@ impl ForestFlow {
     /// The options.
     pub fn options(&self) -> ForestFlowOptions {
         self.options
+    }
+
+    /// How many times the coarse levels of the (viscous, pressure) hierarchies were
+    /// computed, their first build included ([`ForestFlowOptions::coarse_refresh_drift`]).
+    pub fn coarse_refreshes(&self) -> [u64; 2] {
+        self.refreshes
     }
 
     /// The momentum advection of this grid.
@@ -314,17 +392,21 @@ impl ForestFlow {
             value: PressureAssembly::new(grid),
         });
         let op = cached.value.refill(grid, rho);
-        match &mut self.pressure_mg {
-            Some(mg) => mg.update(&op.matrix),
-            None => {
-                self.pressure_mg = Some(CompositeMultigrid::new(
+        refresh(
+            &mut self.pressure_mg,
+            &mut self.pressure_reference,
+            &mut self.refreshes[1],
+            self.options.coarse_refresh_drift,
+            || {
+                CompositeMultigrid::new(
                     grid,
                     &op.matrix,
                     Unknowns::Cells,
                     pressure_multigrid_options(),
-                ))
-            }
-        }
+                )
+            },
+            &op.matrix,
+        );
         cached.key = k;
     }
 
@@ -340,17 +422,21 @@ impl ForestFlow {
             value: ViscousAssembly::new(grid),
         });
         let op = cached.value.refill(grid, mu, Some((rho, dt)));
-        match &mut self.viscous_mg {
-            Some(mg) => mg.update(&op.matrix),
-            None => {
-                self.viscous_mg = Some(CompositeMultigrid::new(
+        refresh(
+            &mut self.viscous_mg,
+            &mut self.viscous_reference,
+            &mut self.refreshes[0],
+            self.options.coarse_refresh_drift,
+            || {
+                CompositeMultigrid::new(
                     grid,
                     &op.matrix,
                     Unknowns::FaceVelocity,
                     MultigridOptions::default(),
-                ))
-            }
-        }
+                )
+            },
+            &op.matrix,
+        );
         cached.key = k;
     }
 
@@ -490,7 +576,10 @@ impl ForestFlow {
         let divergence_before = weighted_norm(&div_star, &pop.cell_volumes);
         let s: Vec<f64> = div_star.iter().map(|d| d / dt).collect();
         let bp = pop.rhs(&s);
-        let mut phi = vec![0.0; self.grid.cell_count()];
+        let mut phi = match (&self.last_increment, o.warm_start_pressure) {
+            (Some(last), true) => last.clone(),
+            _ => vec![0.0; self.grid.cell_count()],
+        };
         let pressure = self.pressure_mg.as_ref().expect("prepared").solve(
             &pop.matrix,
             &bp,
@@ -516,6 +605,9 @@ impl ForestFlow {
         let divergence_after = weighted_norm(&self.grid.divergence(&u_star), &pop.cell_volumes);
         u.copy_from_slice(&u_star);
         p.iter_mut().zip(&phi).for_each(|(p, f)| *p += f);
+        if o.warm_start_pressure {
+            self.last_increment = Some(phi);
+        }
         self.seconds = SolveSeconds {
             viscous: viscous_seconds,
             pressure: started.elapsed().as_secs_f64(),

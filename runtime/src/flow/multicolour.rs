@@ -48,7 +48,10 @@ impl Colouring {
         let mut taken: Vec<usize> = Vec::new();
         for i in 0..n {
             taken.clear();
-            let neighbours = a.row(i).map(|(j, _)| j).chain(transposed[i].iter().copied());
+            let neighbours = a
+                .row(i)
+                .map(|(j, _)| j)
+                .chain(transposed[i].iter().copied());
             for j in neighbours {
                 if j != i && colour[j] != usize::MAX {
                     taken.push(colour[j]);

@@ -388,6 +388,20 @@ impl Multigrid {
         self.colourings.iter().map(Colouring::colours).collect()
     }
 
+    /// Give the finest level a new operator of the same pattern and keep the coarse
+    /// operators and the coarsest factor: the smoother and the residual act on `a`,
+    /// the coarse correction on the Galerkin products of an earlier operator. The
+    /// V-cycle stays a symmetric positive definite map (every level's operator is),
+    /// so CG on `a` converges to its tolerance; a stale coarse correction can only
+    /// cost iterations.
+    pub fn update_finest(&mut self, a: &CsrMatrix) {
+        assert!(
+            self.operators[0].same_pattern(a),
+            "the finest operator keeps its pattern"
+        );
+        self.operators[0].values_mut().copy_from_slice(a.values());
+    }
+
     /// Recompute the Galerkin operators from scratch with [`CsrMatrix::matmul`] (the
     /// twin of the numeric refill of [`Multigrid::update`]).
     pub fn update_slow(&mut self, a: &CsrMatrix) {
@@ -428,9 +442,7 @@ impl Multigrid {
         x.iter_mut().for_each(|v| *v = 0.0);
         let mut scratch = Vec::new();
         let mut smooth = |x: &mut [f64], backward: bool| match self.options.smoother {
-            Smoother::Multicolour => {
-                self.colourings[level].sweep(a, b, x, backward, &mut scratch)
-            }
+            Smoother::Multicolour => self.colourings[level].sweep(a, b, x, backward, &mut scratch),
             Smoother::Lexicographic => gauss_seidel(a, b, x, backward),
         };
         for _ in 0..self.options.sweeps {

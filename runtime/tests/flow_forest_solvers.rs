@@ -279,12 +279,11 @@ fn multicolour_solve_is_the_same_on_one_and_two_threads() {
     assert!(largest > 256, "the parallel path is exercised ({largest})");
     let b = op.rhs(&random_vec(g.velocity_len(), 501));
     let runs = in_pools(&[1, 2], || {
-        let mg = CompositeMultigrid::new(
-            &g,
-            &op.matrix,
-            Unknowns::FaceVelocity,
-            MultigridOptions::default(),
-        );
+        let options = MultigridOptions {
+            smoother: Smoother::Multicolour,
+            ..Default::default()
+        };
+        let mg = CompositeMultigrid::new(&g, &op.matrix, Unknowns::FaceVelocity, options);
         let mut x = vec![0.0; b.len()];
         let stats = mg.solve(&op.matrix, &b, &mut x, 1e-10, 200);
         assert!(stats.converged, "{stats:?}");

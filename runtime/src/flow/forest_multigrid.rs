@@ -13,7 +13,10 @@
 //! Measured in `benches/flow_forest_multigrid.rs` (axisymmetric drop on a solid, ρ
 //! ratio 10, μ ratio 1e5, 2 × 2 roots of 16² cells refined 0–4 times around the
 //! interfaces, 1 024 to 89 344 cells, 2 symmetric Gauss–Seidel sweeps, to 1e-8):
-//! 6–8 pressure and 10–15 viscous iterations, nearly independent of the level.
+//! 6–8 pressure and 10–15 viscous iterations, nearly independent of the level (with
+//! the lexicographic smoother, the default; on 80 steps of the main job the
+//! multicolour one took 7.50 viscous and 5.00 pressure iterations per solve against
+//! 7.53 and 5.00, `onsager run --stats`).
 //!
 //! The prolongations are built once per forest; a new coefficient field (ρ, μ, Δt)
 //! only recomputes the Galerkin products ([`CompositeMultigrid::update`]); each solve

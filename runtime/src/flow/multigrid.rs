@@ -2,8 +2,8 @@
 //! grid-transfer `P` by tensor-product interpolation (bilinear in cell coordinates for
 //! pressure and tangential velocity, linear along the normal for face velocities),
 //! Galerkin coarse operators `A_c = Pᵀ A P`, symmetric Gauss–Seidel smoothing
-//! (forward before, backward after the coarse correction; multicolour and parallel by
-//! default, [`super::multicolour`], lexicographic and serial as its twin) and a
+//! (forward before, backward after the coarse correction; lexicographic and serial by
+//! default, or multicolour and parallel, [`super::multicolour`]) and a
 //! Cholesky solve on the coarsest grid (in envelope storage, [`super::envelope`]), so
 //! that one V-cycle is a symmetric positive definite map and preconditions CG.
 //!
@@ -44,14 +44,20 @@ pub enum Smoother {
     /// Unknowns by colour of a greedy colouring ([`Colouring`]), the rows of a colour
     /// in parallel: deterministic for any thread count.
     Multicolour,
-    /// Unknowns in index order, serial (the twin of [`Smoother::Multicolour`]).
+    /// Unknowns in index order, serial (the default, and the twin of
+    /// [`Smoother::Multicolour`]).
     Lexicographic,
 }
 
 /// Options of the V-cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MultigridOptions {
-    /// The Gauss–Seidel ordering. Default [`Smoother::Multicolour`] (both cores).
+    /// The Gauss–Seidel ordering. Default [`Smoother::Lexicographic`]: on the paper's
+    /// set-up (40 steps, 2 threads, back to back on a loaded machine) the viscous
+    /// solve took 0.208 s per step with it against 0.364 s with
+    /// [`Smoother::Multicolour`], which also took 7.75 against 7.47 iterations; the
+    /// colour-strided access over unknowns in grid order costs more than the second
+    /// core gains until the rows are stored by colour.
     pub smoother: Smoother,
     /// Symmetric Gauss–Seidel sweeps before (forward) and after (backward) the coarse
     /// correction. Default 2: in `benches/flow_multigrid.rs` (axisymmetric, ρ ratio 10,
@@ -68,7 +74,7 @@ pub struct MultigridOptions {
 impl Default for MultigridOptions {
     fn default() -> Self {
         Self {
-            smoother: Smoother::Multicolour,
+            smoother: Smoother::Lexicographic,
             sweeps: 2,
             coarsest_unknowns: 64,
             constant_null_space: false,

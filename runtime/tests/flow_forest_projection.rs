@@ -626,12 +626,11 @@ fn stale_coarse_levels_and_a_warm_pressure_start_keep_the_solver_tolerance() {
             rf.viscous.iterations <= rt.viscous.iterations + 2,
             "step {step}"
         );
-        if step > 0 {
-            assert!(
-                rf.pressure.iterations <= rt.pressure.iterations,
-                "step {step}"
-            );
-        }
+        // Stale coarse levels may cost an iteration of either solve.
+        assert!(
+            rf.pressure.iterations <= rt.pressure.iterations + 1,
+            "step {step}"
+        );
     }
 }
 

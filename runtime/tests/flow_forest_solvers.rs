@@ -217,13 +217,21 @@ fn colourings_are_proper_on_every_level() {
     let (g, op) = large_viscous_case();
     let rho = coefficients(&g).0;
     let pop = CompositePressure::new(&g, &rho);
+    let multicolour = |o: MultigridOptions| MultigridOptions {
+        smoother: Smoother::Multicolour,
+        ..o
+    };
     for (a, unknowns, options) in [
         (
             &op.matrix,
             Unknowns::FaceVelocity,
-            MultigridOptions::default(),
+            multicolour(MultigridOptions::default()),
         ),
-        (&pop.matrix, Unknowns::Cells, pressure_options()),
+        (
+            &pop.matrix,
+            Unknowns::Cells,
+            multicolour(pressure_options()),
+        ),
     ] {
         let mg = CompositeMultigrid::new(&g, a, unknowns, options);
         let ops = mg.preconditioner().operators();

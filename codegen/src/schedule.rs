@@ -50,7 +50,8 @@ pub fn after_library_calls(p: &Program) -> Vec<bool> {
     depends
 }
 
-fn renumber(o: &Operand, new_index: &[usize]) -> Operand {
+/// `o` with its statement index mapped through `new_index` (old → new position).
+pub(crate) fn renumber(o: &Operand, new_index: &[usize]) -> Operand {
     match o {
         Operand::Stmt(i) => Operand::Stmt(new_index[*i]),
         Operand::Leaf(l) => Operand::Leaf(l.clone()),
@@ -58,7 +59,9 @@ fn renumber(o: &Operand, new_index: &[usize]) -> Operand {
     }
 }
 
-fn renumber_stmt(s: &Stmt, new_index: &[usize]) -> Stmt {
+/// `s` with every operand renumbered ([`renumber`]): the same operation on the
+/// same values.
+pub(crate) fn renumber_stmt(s: &Stmt, new_index: &[usize]) -> Stmt {
     let r = |o: &Operand| renumber(o, new_index);
     match s {
         Stmt::Unary(op, a) => Stmt::Unary(*op, r(a)),

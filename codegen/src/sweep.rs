@@ -30,11 +30,12 @@ use std::fmt;
 use proc_macro2::{Ident, Literal, TokenStream};
 use quote::{format_ident, quote};
 
-use crate::cse::{Leaf, Operand, Program, Stmt};
+use crate::cse::{Leaf, Operand, Program};
 use crate::emit::{emit_program, f64_literal};
 use crate::expr::Name;
 use crate::model::{potential_name, FieldKind, LinearConstraint, ModelSpec};
 use crate::pipeline::Compiled;
+use crate::schedule::{renumber, renumber_stmt};
 
 /// Why no sweep is emitted.
 #[derive(Clone, Debug, PartialEq)]
@@ -78,34 +79,11 @@ pub fn prune(p: &Program, keep: &[usize]) -> Program {
     }
     let mut new_index = vec![usize::MAX; p.stmts.len()];
     let mut stmts = Vec::new();
-    let renumber = |o: &Operand, new_index: &[usize]| match o {
-        Operand::Stmt(i) => Operand::Stmt(new_index[*i]),
-        Operand::Leaf(l) => Operand::Leaf(l.clone()),
-        Operand::Num(v) => Operand::Num(*v),
-    };
     for (i, s) in p.stmts.iter().enumerate() {
         if !live[i] {
             continue;
         }
-        let r = |o: &Operand| renumber(o, &new_index);
-        let s = match s {
-            Stmt::Unary(op, a) => Stmt::Unary(*op, r(a)),
-            Stmt::Binary(op, a, b) => Stmt::Binary(*op, r(a), r(b)),
-            Stmt::Powi(a, n) => Stmt::Powi(r(a), *n),
-            Stmt::Select {
-                cmp,
-                lhs,
-                rhs,
-                then,
-                otherwise,
-            } => Stmt::Select {
-                cmp: *cmp,
-                lhs: r(lhs),
-                rhs: r(rhs),
-                then: r(then),
-                otherwise: r(otherwise),
-            },
-        };
+        let s = renumber_stmt(s, &new_index);
         new_index[i] = stmts.len();
         stmts.push(s);
     }

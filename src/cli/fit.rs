@@ -394,26 +394,7 @@ fn summary_text(entry: &ModelEntry, out: &FitOutput) -> String {
         )
         .unwrap();
     }
-    let a = &r.angles;
-    for (name, v) in [
-        ("young", a.young),
-        ("neumann_L", a.neumann_L),
-        ("neumann_S", a.neumann_S),
-        ("neumann_V", a.neumann_V),
-    ] {
-        match v {
-            Some(deg) => writeln!(w, "θ_{name} = {deg:.3}°").unwrap(),
-            None => writeln!(
-                w,
-                "θ_{name}: none ({})",
-                a.reason
-                    .get(name)
-                    .map(String::as_str)
-                    .unwrap_or("σ missing")
-            )
-            .unwrap(),
-        }
-    }
+    super::interfaces::write_angles(w, &r.angles);
     s
 }
 

@@ -149,26 +149,7 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
     for (pair, why) in &report.sigma_failure {
         writeln!(w, "σ_{pair}: {why}").unwrap();
     }
-    let a = &report.angles;
-    for (name, v) in [
-        ("young", a.young),
-        ("neumann_L", a.neumann_L),
-        ("neumann_S", a.neumann_S),
-        ("neumann_V", a.neumann_V),
-    ] {
-        match v {
-            Some(deg) => writeln!(w, "θ_{name} = {deg:.3}°").unwrap(),
-            None => writeln!(
-                w,
-                "θ_{name}: none ({})",
-                a.reason
-                    .get(name)
-                    .map(String::as_str)
-                    .unwrap_or("σ missing")
-            )
-            .unwrap(),
-        }
-    }
+    write_angles(w, &report.angles);
     if let Some(tc) = report.t_c {
         writeln!(w, "t_c = {tc:.6e} s").unwrap();
     }
@@ -230,4 +211,28 @@ pub(crate) fn first_non_finite(r: &InterfaceReport) -> Option<String> {
         )
         .find(|(_, v)| !v.is_finite())
         .map(|(what, v)| format!("{what} = {v}"))
+}
+
+/// The Young and Neumann angles of a report, one line each, or why an angle is
+/// undefined (shared by the plain report and the fit's).
+pub(crate) fn write_angles(w: &mut String, a: &onsager_runtime::interface::Angles) {
+    for (name, v) in [
+        ("young", a.young),
+        ("neumann_L", a.neumann_L),
+        ("neumann_S", a.neumann_S),
+        ("neumann_V", a.neumann_V),
+    ] {
+        match v {
+            Some(deg) => writeln!(w, "θ_{name} = {deg:.3}°").unwrap(),
+            None => writeln!(
+                w,
+                "θ_{name}: none ({})",
+                a.reason
+                    .get(name)
+                    .map(String::as_str)
+                    .unwrap_or("σ missing")
+            )
+            .unwrap(),
+        }
+    }
 }

@@ -631,37 +631,14 @@ impl Emitter<'_> {
             (TokenStream::new(), quote!(#(#writes)*))
         };
         let prelude = reads.into_inner().prelude(&quote!(n));
-        let count = self.gradient.len();
-        let read = Self::read_buffers(count);
-        let cut = (0..self.n).map(|k| {
-            let w = format_ident!("w_{}", k);
-            quote!(let #w: &mut [f64] = &mut #w[base..][..n];)
-        });
-        let cell_loop = quote! {
-            {
-                let base = first + j * row;
-                let e1j = e1[j];
-                #prelude
-                #read
-                #(#cut)*
-                for i in 0..n {
-                    #eval_local
-                    let vol: f64 = if AXI { rho[i] * e1j } else { e0[i] * e1j };
-                    let _ = vol;
-                    #mus
-                    #eval_mob
-                    #writes
-                }
-            }
-        };
-        let head = self.head(false);
-        let outputs = self.outputs();
-        let body = self.rows(Flux::GradientEnergy, count, cell_loop)?;
-        Ok(quote! {
-            #head
-            #outputs
-            #body
-        })
+        let cells = quote!(#eval_local #mus #eval_mob #writes);
+        self.assemble(
+            false,
+            Flux::GradientEnergy,
+            self.gradient.len(),
+            prelude,
+            cells,
+        )
     }
 
     /// The rate sweep of a model with conserved fields: `−M μ − ∇·J` into `out`
@@ -695,7 +672,22 @@ impl Emitter<'_> {
             }
         });
         let prelude = reads.into_inner().prelude(&quote!(n));
-        let count = self.conserved.len();
+        let cells = quote!(#eval_mob #(#mus)* #(#writes)*);
+        self.assemble(true, Flux::Conserved, self.conserved.len(), prelude, cells)
+    }
+
+    /// A sweep's items around the body `cells` of its cell loop: per row, the row
+    /// reads `prelude`, the `count` face-flux buffers of `flux` and the output rows
+    /// cut to the interior; per cell, the volume `V` (Cartesian `e₀ e₁`,
+    /// axisymmetric `ρ e₁`) before `cells`.
+    fn assemble(
+        &self,
+        stored_potentials: bool,
+        flux: Flux,
+        count: usize,
+        prelude: TokenStream,
+        cells: TokenStream,
+    ) -> Result<TokenStream, SweepError> {
         let read = Self::read_buffers(count);
         let cut = (0..self.n).map(|k| {
             let w = format_ident!("w_{}", k);
@@ -709,17 +701,15 @@ impl Emitter<'_> {
                 #read
                 #(#cut)*
                 for i in 0..n {
-                    #eval_mob
                     let vol: f64 = if AXI { rho[i] * e1j } else { e0[i] * e1j };
                     let _ = vol;
-                    #(#mus)*
-                    #(#writes)*
+                    #cells
                 }
             }
         };
-        let head = self.head(true);
+        let head = self.head(stored_potentials);
         let outputs = self.outputs();
-        let body = self.rows(Flux::Conserved, count, cell_loop)?;
+        let body = self.rows(flux, count, cell_loop)?;
         Ok(quote! {
             #head
             #outputs

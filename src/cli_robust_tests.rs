@@ -18,46 +18,9 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// The small reference-model run without flow of `cli_run_tests.rs`: a 16 × 16 nm
-/// axisymmetric box, a 4 nm drop on a substrate, refined to level 3.
-const SHORT_RUN: &str = r#"
-[domain]
-geometry = "axisymmetric"
-hi = [16e-9, 16e-9]
-base_cells = [4, 4]
-
-[mesh]
-block_cells = 4
-max_level = 3
-regrid_every = 3
-
-[time]
-t_end = 1e-9
-max_steps = 12
-integrator = "ssp_rk2"
-
-[output]
-vtk_frames = 1
-csv_every = 1
-
-[initial]
-width = 1.1e-9
-
-[[initial.shapes]]
-kind = "background"
-values = { phi_L = 0.0, phi_S = 0.0, x_A = 0.0347, x_B = 0.034 }
-
-[[initial.shapes]]
-kind = "half_space"
-below = 5e-9
-values = { phi_L = 0.0, phi_S = 1.0, x_A = 0.0677, x_B = 0.6877 }
-
-[[initial.shapes]]
-kind = "sphere"
-centre = [0.0, 9e-9]
-radius = 4e-9
-values = { phi_L = 1.0, phi_S = 0.0, x_A = 0.9, x_B = 0.05 }
-"#;
+/// The small reference-model run without flow (shared with `cli_run_tests.rs` and
+/// the driver fuzz): a 16 × 16 nm axisymmetric box, a 4 nm drop on a substrate.
+const SHORT_RUN: &str = include_str!("../tests/fixtures/short_run.toml");
 
 /// The same with flow.
 fn with_flow(text: &str) -> String {

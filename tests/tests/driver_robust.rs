@@ -17,40 +17,7 @@ use onsager_runtime::Model;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
-const SHORT_RUN: &str = r#"
-[domain]
-geometry = "axisymmetric"
-hi = [16e-9, 16e-9]
-base_cells = [4, 4]
-
-[mesh]
-block_cells = 4
-max_level = 3
-regrid_every = 3
-
-[time]
-t_end = 1e-9
-max_steps = 12
-integrator = "ssp_rk2"
-
-[initial]
-width = 1.1e-9
-
-[[initial.shapes]]
-kind = "background"
-values = { phi_L = 0.0, phi_S = 0.0, x_A = 0.0347, x_B = 0.034 }
-
-[[initial.shapes]]
-kind = "half_space"
-below = 5e-9
-values = { phi_L = 0.0, phi_S = 1.0, x_A = 0.0677, x_B = 0.6877 }
-
-[[initial.shapes]]
-kind = "sphere"
-centre = [0.0, 9e-9]
-radius = 4e-9
-values = { phi_L = 1.0, phi_S = 0.0, x_A = 0.9, x_B = 0.05 }
-"#;
+const SHORT_RUN: &str = include_str!("../fixtures/short_run.toml");
 
 fn model() -> Box<dyn Model<2>> {
     (onsager_models::find("dissolutive-wetting").unwrap().new_2d)()

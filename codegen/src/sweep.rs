@@ -771,24 +771,28 @@ pub fn sweep_items(
         conserved,
         compiled,
     };
-    let sig = quote! {
-        b: &::onsager::__private::SweepBlock<2>,
-        u: &[f64],
-    };
-    let potentials = e.potential_sweep(false)?;
-    let mut inherent = quote! {
-        #[doc(hidden)]
-        #[inline(always)]
-        #[allow(clippy::all, unused_variables, unused_mut, non_snake_case)]
-        fn __onsager_sweep_potentials<const AXI: bool>(
-            &self,
-            #sig
-            out: &mut [f64],
-            rows: &mut ::std::vec::Vec<f64>,
-        ) {
-            #potentials
+    // The hidden inherent function of one sweep, const-generic over the geometry:
+    // `(&self, b, u, <inputs> out, rows)`.
+    let sweep_fn = |name: &str, inputs: TokenStream, body: TokenStream| {
+        let name = format_ident!("{}", name);
+        quote! {
+            #[doc(hidden)]
+            #[inline(always)]
+            #[allow(clippy::all, unused_variables, unused_mut, non_snake_case)]
+            fn #name<const AXI: bool>(
+                &self,
+                b: &::onsager::__private::SweepBlock<2>,
+                u: &[f64],
+                #inputs
+                out: &mut [f64],
+                rows: &mut ::std::vec::Vec<f64>,
+            ) {
+                #body
+            }
         }
     };
+    let potentials = e.potential_sweep(false)?;
+    let mut inherent = sweep_fn("__onsager_sweep_potentials", TokenStream::new(), potentials);
     let dispatch = |f: TokenStream| {
         quote! {
             match b.geometry {
@@ -800,19 +804,7 @@ pub fn sweep_items(
     let pot_call = dispatch(quote!(Self::__onsager_sweep_potentials));
     let rates_body = if e.conserved.is_empty() {
         let fused = e.potential_sweep(true)?;
-        inherent.extend(quote! {
-            #[doc(hidden)]
-            #[inline(always)]
-            #[allow(clippy::all, unused_variables, unused_mut, non_snake_case)]
-            fn __onsager_sweep_rates<const AXI: bool>(
-                &self,
-                #sig
-                out: &mut [f64],
-                rows: &mut ::std::vec::Vec<f64>,
-            ) {
-                #fused
-            }
-        });
+        inherent.extend(sweep_fn("__onsager_sweep_rates", TokenStream::new(), fused));
         let call = dispatch(quote!(Self::__onsager_sweep_rates));
         // Without conserved fields the rates need no stored μ: the fused sweep
         // recomputes it in registers, bit for bit the stored value.
@@ -823,20 +815,11 @@ pub fn sweep_items(
         }
     } else {
         let rates = e.rate_sweep()?;
-        inherent.extend(quote! {
-            #[doc(hidden)]
-            #[inline(always)]
-            #[allow(clippy::all, unused_variables, unused_mut, non_snake_case)]
-            fn __onsager_sweep_rates<const AXI: bool>(
-                &self,
-                #sig
-                mu: &[f64],
-                out: &mut [f64],
-                rows: &mut ::std::vec::Vec<f64>,
-            ) {
-                #rates
-            }
-        });
+        inherent.extend(sweep_fn(
+            "__onsager_sweep_rates",
+            quote!(mu: &[f64],),
+            rates,
+        ));
         let call = dispatch(quote!(Self::__onsager_sweep_rates));
         quote! {
             match mu {

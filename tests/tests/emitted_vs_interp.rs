@@ -12,7 +12,10 @@
 //!   relative; measured: the largest error is 0.49 of its bound). The bound is built from the values each expression
 //!   combines, so an output far smaller than the kernel's intermediates (the
 //!   wetting Onsager matrix, ~1e-14, beside O(1) fractions) is held to its own
-//!   precision, not to the largest intermediate's.
+//!   precision, not to the largest intermediate's: every non-zero output's tolerance
+//!   is below 1e-8 of its value (measured worst 1.5e-10).
+//! - a negative twin: each non-zero output moved by 1e-6 of its value must be
+//!   rejected by the same comparison (a wrong simplification cannot pass).
 //!
 //! Re-running the pipeline here, in another process, must give the same program as
 //! the build script did (determinism).
@@ -21,7 +24,7 @@ use onsager_codegen::cse::{leaf_value, Leaf};
 use onsager_codegen::expr::Var;
 use onsager_codegen::interp::Env;
 use onsager_codegen::pipeline::compile;
-use onsager_codegen::rounding::eval_bounded;
+use onsager_codegen::rounding::{eval_bounded, Bounded};
 use onsager_codegen::simplify::Limits;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -90,6 +93,44 @@ fn leaf_text(l: &Leaf) -> String {
     }
 }
 
+/// The relative change of the negative twin: an output off by this much of its
+/// value is a wrong kernel.
+const WRONG_RELATIVE: f64 = 1e-6;
+
+/// Whether an emitted value is within rounding of the derived expression's.
+enum Agreement {
+    /// `|emitted − derived| ≤ tolerance`.
+    Within { error: f64, tolerance: f64 },
+    /// No first-order bound (a divisor within its own rounding of zero).
+    Unbounded,
+    /// The emitted value differs by more than rounding can explain.
+    Outside(String),
+}
+
+/// `got` (the emitted kernel, bit-identical to `simplified.value`) against the
+/// derived expression's value. Both are f64 evaluations of expressions equal over
+/// the reals, so they differ by at most the sum of their running error bounds. The
+/// tolerance is therefore relative to the output's own magnitude (each bound is at
+/// least `u |value|`, the last rounding), and its floor where the output is a
+/// cancellation (|value| far below the terms it sums) is the rounding of those terms:
+/// `u Σ |terms|`, i.e. `u` times the condition number of the output times |value|,
+/// never the scale of the kernel's largest intermediate.
+fn agrees_with_derivation(got: f64, simplified: Bounded, derived: Bounded) -> Agreement {
+    let tolerance = simplified.bound + derived.bound;
+    if tolerance.is_infinite() {
+        return Agreement::Unbounded;
+    }
+    let error = (got - derived.value).abs();
+    if error <= tolerance {
+        Agreement::Within { error, tolerance }
+    } else {
+        Agreement::Outside(format!(
+            "simplified {got} vs derived {} (error {error:e}, rounding bounds {:e} + {:e})",
+            derived.value, simplified.bound, derived.bound
+        ))
+    }
+}
+
 #[test]
 fn emitted_kernels_agree_with_the_interpreter() {
     let suites = emitted_suites::suites();
@@ -99,6 +140,10 @@ fn emitted_kernels_agree_with_the_interpreter() {
     let mut worst = 0.0_f64;
     // Outputs whose first-order bound does not exist (a divisor within its own error of 0).
     let mut unbounded = 0usize;
+    // Largest tolerance / |value| over the non-zero outputs.
+    let mut worst_relative_tolerance = 0.0_f64;
+    // Perturbed outputs the comparison rejected.
+    let mut caught_wrong = 0usize;
     for (suite, kernels) in &suites {
         let compiled = compile(kernels, &Limits::default()).expect("compiles");
         let mut rng = ChaCha8Rng::seed_from_u64(0x0a5a_9e12 ^ suite.len() as u64);
@@ -126,7 +171,7 @@ fn emitted_kernels_agree_with_the_interpreter() {
                         .unwrap_or_else(|_| panic!("{suite}: no value for {}", leaf_text(l)));
                 }
                 kernel(&x, &mut out);
-                for (i, got) in out.iter().enumerate() {
+                for (i, &got) in out.iter().enumerate() {
                     let want = eval_bounded(&simplified[i], &env).unwrap();
                     assert_eq!(
                         got.to_bits(),
@@ -143,37 +188,54 @@ fn emitted_kernels_agree_with_the_interpreter() {
                         assert!(got.is_nan(), "{suite}/{name}[{i}]: NaN became {got}");
                         continue;
                     }
-                    let bound = want.bound + orig.bound;
-                    if bound.is_infinite() {
-                        unbounded += 1;
-                        continue;
+                    match agrees_with_derivation(got, want, orig) {
+                        Agreement::Within { error, tolerance } => {
+                            if error > 0.0 {
+                                worst = worst.max(error / tolerance);
+                            }
+                            if orig.value != 0.0 {
+                                let relative = tolerance / orig.value.abs();
+                                worst_relative_tolerance = worst_relative_tolerance.max(relative);
+                                // The outputs the old largest-intermediate scale could
+                                // not hold (Onsager matrix ~1e-14 beside O(1)
+                                // fractions, conserved fluxes ~1e-4 beside ∇μ ~1e15):
+                                // held to 1e-10 of their own value.
+                                if suite.starts_with("wetting")
+                                    && matches!(name.as_str(), "onsager_matrix" | "conserved_flux")
+                                {
+                                    assert!(
+                                        relative < 1e-10,
+                                        "{suite}/{name}[{i}] at point {point}: tolerance \
+                                         {tolerance:e} against the value {}",
+                                        orig.value
+                                    );
+                                }
+                            }
+                        }
+                        Agreement::Unbounded => {
+                            unbounded += 1;
+                            continue;
+                        }
+                        Agreement::Outside(why) => {
+                            panic!("{suite}/{name}[{i}] at point {point}: {why}")
+                        }
                     }
-                    let error = (got - orig.value).abs();
-                    assert!(
-                        error <= bound,
-                        "{suite}/{name}[{i}] at point {point}: simplified {got} vs derived {} \
-                         (error {error:e}, rounding bounds {:e} + {:e})",
-                        orig.value,
-                        want.bound,
-                        orig.bound
-                    );
-                    if error > 0.0 {
-                        worst = worst.max(error / bound);
-                    }
-                    // The outputs the old largest-intermediate scale could not hold
-                    // (Onsager matrix ~1e-14 beside O(1) fractions, conserved fluxes
-                    // ~1e-4 beside ∇μ ~1e15): a simplification that moved them by
-                    // 1e-10 of their value would fail here.
-                    if suite.starts_with("wetting")
-                        && matches!(name.as_str(), "onsager_matrix" | "conserved_flux")
-                        && orig.value != 0.0
-                    {
-                        assert!(
-                            bound < 1e-10 * orig.value.abs(),
-                            "{suite}/{name}[{i}] at point {point}: bound {bound:e} against \
-                             the value {}",
-                            orig.value
-                        );
+                    // The negative twin: the same kernel with this output moved by
+                    // 1e-6 of its value (a wrong simplification far smaller than any
+                    // algebraic slip) must be rejected wherever the output is not zero
+                    // (and the move representable: not in the subnormal range).
+                    let wrong = got * (1.0 + WRONG_RELATIVE);
+                    if orig.value != 0.0 && wrong != got {
+                        match agrees_with_derivation(wrong, want, orig) {
+                            Agreement::Outside(_) => caught_wrong += 1,
+                            Agreement::Within { .. } | Agreement::Unbounded => {
+                                panic!(
+                                    "{suite}/{name}[{i}] at point {point}: an output moved by \
+                                     {WRONG_RELATIVE:e} of its value {} passed",
+                                    orig.value
+                                )
+                            }
+                        }
                     }
                     checked_outputs += 1;
                 }
@@ -183,7 +245,18 @@ fn emitted_kernels_agree_with_the_interpreter() {
     }
     assert_eq!(checked_kernels, emitted::EMITTED.len());
     eprintln!(
-        "{checked_outputs} outputs: worst error / rounding bound {worst:.3e}; {unbounded} unbounded"
+        "{checked_outputs} outputs: worst error / rounding bound {worst:.3e}; worst tolerance \
+         / |value| {worst_relative_tolerance:.3e}; {caught_wrong} outputs moved by \
+         {WRONG_RELATIVE:e} rejected; {unbounded} unbounded"
+    );
+    assert!(caught_wrong > 0);
+    // Every non-zero output of every suite is held to within 1e-8 of its own value
+    // (measured worst 1.5e-10: at the sampled states no output is a cancellation
+    // worse than a condition number of ~1e6), so the negative twin's 1e-6 is caught
+    // everywhere with two orders to spare.
+    assert!(
+        worst_relative_tolerance < 1e-8,
+        "a tolerance reached {worst_relative_tolerance:e} of its output"
     );
     assert_eq!(unbounded, 0, "outputs without a first-order rounding bound");
 }

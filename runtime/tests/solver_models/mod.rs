@@ -2,6 +2,8 @@
 //! Allen–Cahn and Cahn–Hilliard, each a `Model<D>` for every `D`.
 #![allow(dead_code)]
 
+pub mod mms;
+
 use onsager_runtime::model::{DomainError, FieldInfo, FieldKind, ModelInfo, ParamError};
 use onsager_runtime::{ForcingForm, Model, ModelDescription, Point};
 

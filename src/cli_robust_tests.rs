@@ -143,6 +143,101 @@ fn initial_states_outside_the_domain_and_unphysical_parameters_are_refused_befor
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Every numeric section of a run configuration, each with a NaN or an infinity
+/// where a number goes (`[flow]` has its own table in `cli_run_tests.rs`): refused
+/// with the key's path, exit 1, nothing written.
+#[test]
+fn non_finite_numbers_in_every_section_are_refused_before_writing() {
+    let dir = scratch("non-finite");
+    let after = |line: &str, added: &str| SHORT_RUN.replace(line, &format!("{line}\n{added}"));
+    let cases: Vec<(&str, String, Vec<&str>)> = vec![
+        (
+            "domain.hi",
+            SHORT_RUN.replace("hi = [16e-9, 16e-9]", "hi = [16e-9, inf]"),
+            vec!["domain.hi[1] = inf", "must be finite"],
+        ),
+        (
+            "domain.lo",
+            after("geometry = \"axisymmetric\"", "lo = [nan, 0.0]"),
+            vec!["domain.lo[0] = NaN", "must be finite"],
+        ),
+        (
+            "mesh.gradient_threshold",
+            after("regrid_every = 3", "gradient_threshold = nan"),
+            vec!["mesh.gradient_threshold = NaN", "must be finite"],
+        ),
+        (
+            "mesh.memory_limit_gib",
+            after("regrid_every = 3", "memory_limit_gib = inf"),
+            vec!["mesh.memory_limit_gib = inf", "must be finite"],
+        ),
+        (
+            "time.t_end",
+            SHORT_RUN.replace("t_end = 1e-9", "t_end = inf"),
+            vec!["time.t_end = inf", "must be finite"],
+        ),
+        (
+            "time.cfl",
+            after("max_steps = 12", "cfl = nan"),
+            vec!["time.cfl = NaN", "must be finite"],
+        ),
+        (
+            "time.dt_max",
+            after("max_steps = 12", "dt_max = inf"),
+            vec!["time.dt_max = inf", "must be finite"],
+        ),
+        (
+            "time.dt_fixed",
+            after("max_steps = 12", "dt_fixed = -inf"),
+            vec!["time.dt_fixed = -inf", "must be finite"],
+        ),
+        (
+            "output.vtk_frames (an integer key)",
+            SHORT_RUN.replace("vtk_frames = 1", "vtk_frames = nan"),
+            vec!["vtk_frames = nan", "floating point `NaN`, expected u64"],
+        ),
+        (
+            "output.csv_every (an integer key)",
+            SHORT_RUN.replace("csv_every = 1", "csv_every = inf"),
+            vec!["csv_every = inf", "floating point `inf`, expected u64"],
+        ),
+        (
+            "params.T",
+            SHORT_RUN.replace("[initial]", "[params]\nT = nan\n\n[initial]"),
+            vec!["params.T = NaN", "must be finite"],
+        ),
+        (
+            "initial.width",
+            SHORT_RUN.replace("width = 1.1e-9", "width = inf"),
+            vec!["initial.width = inf", "must be finite"],
+        ),
+        (
+            "initial.shapes[].radius",
+            SHORT_RUN.replace("radius = 4e-9", "radius = nan"),
+            vec!["initial.shapes[2].radius = NaN", "must be finite"],
+        ),
+        (
+            "initial.shapes[].below",
+            SHORT_RUN.replace("below = 5e-9", "below = -inf"),
+            vec!["initial.shapes[1].below = -inf", "must be finite"],
+        ),
+        (
+            "wetting.radius_factor",
+            SHORT_RUN.replace("[initial]", "[wetting]\nradius_factor = nan\n\n[initial]"),
+            vec!["wetting.radius_factor = NaN", "must be finite"],
+        ),
+        (
+            "wetting.delta",
+            SHORT_RUN.replace("[initial]", "[wetting]\ndelta = inf\n\n[initial]"),
+            vec!["wetting.delta = inf", "must be finite"],
+        ),
+    ];
+    for (what, text, needles) in &cases {
+        assert_refused(&dir, what, text, needles, &[]);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn grids_that_cannot_fit_are_refused_with_the_estimate_and_the_limit() {
     let dir = scratch("memory");

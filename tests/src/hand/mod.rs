@@ -269,24 +269,36 @@ mod tests {
     #[test]
     fn double_well_models_match_differences() {
         let mut rng = ChaCha8Rng::seed_from_u64(13);
-        let models: [&dyn Model<2>; 3] = [
-            &cahn_hilliard::HandCahnHilliard::default(),
-            &allen_cahn::HandAllenCahn::default(),
-            &anisotropic::HandAnisotropic {
-                params: anisotropic::Params {
-                    eps4: 0.3,
-                    xi: 0.05,
-                    ..Default::default()
+        // The two-phase fluid at a σ, ℓ away from the defaults, so that W = 3σ/ℓ and
+        // κ = 6σℓ are distinct from σ and ℓ.
+        let mut fluid = binary_fluid::HandBinaryFluid::default();
+        fluid.params.sigma = 0.7;
+        fluid.params.ell = 0.05;
+        // The bound on the terms of f over c ∈ [−0.5, 1.5], |∇c| ≤ 2√2: the unit double
+        // wells stay below 10; the fluid's W c²(1 − c)² reaches 42 · 0.5625 and its
+        // κ/2 |∇c|² 0.84.
+        let models: [(&dyn Model<2>, f64); 4] = [
+            (&cahn_hilliard::HandCahnHilliard::default(), 10.0),
+            (&allen_cahn::HandAllenCahn::default(), 10.0),
+            (
+                &anisotropic::HandAnisotropic {
+                    params: anisotropic::Params {
+                        eps4: 0.3,
+                        xi: 0.05,
+                        ..Default::default()
+                    },
                 },
-            },
+                10.0,
+            ),
+            (&fluid, 30.0),
         ];
-        for m in models {
+        for (m, scale) in models {
             for _ in 0..200 {
                 let state = State2 {
                     value: vec![rng.gen_range(-0.5..1.5)],
                     grad: vec![[rng.gen_range(-2.0..2.0), rng.gen_range(-2.0..2.0)]],
                 };
-                check_fd(m, &state, 10.0, 1e-3, 1e-3);
+                check_fd(m, &state, scale, 1e-3, 1e-3);
             }
         }
     }

@@ -195,8 +195,8 @@ fn check_well_formed(src: &str, worst: &Cell<f64>) -> Result<(), TestCaseError> 
         for (k, f) in fields.iter().enumerate() {
             env.set_field(f, values[k]);
             env.set_field(&format!("mu_{f}"), rng.gen_range(-1.0..1.0));
-            for a in 0..2 {
-                env.set_grad(f, a, grads[k][a]);
+            for (a, &g) in grads[k].iter().enumerate() {
+                env.set_grad(f, a, g);
                 env.set_grad(&format!("mu_{f}"), a, rng.gen_range(-1.0..1.0));
             }
         }

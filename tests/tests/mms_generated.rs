@@ -181,9 +181,10 @@ fn cahn_hilliard_case(geometry: Geometry) {
     // regimes and show orders above 2 (measured on the adapted forests, Cartesian:
     // t = 1.5e-4: 2.13, 2.48; 6e-4: 2.21, 2.22; 1.2e-3: 2.10, 2.08; 2.4e-3: 2.02,
     // 2.01; axisymmetric 1.5e-4: 2.25, 2.53; 1.2e-3: 2.32, 2.21; 2.4e-3: 2.17, 2.07;
-    // uniform forests 1.95, 1.99 at every t). At t = 2.4e-3, ℓ = 0.07 ≈ 4.5 cells of
-    // the finest level at the finest resolution; SSP-RK3 at Δt ≤ 1.4e-7 is exact to
-    // far below these errors on modes decaying like e^{−t}.
+    // 4.8e-3: 2.05, 2.01; uniform forests 1.95, 1.99 at every t). At t = 2.4e-3,
+    // ℓ = 0.07 ≈ 4.5 cells of the finest level at the finest resolution, and the run
+    // costs half of the t = 4.8e-3 one; SSP-RK3 at Δt ≤ 1.4e-7 is exact to far below
+    // these errors on modes decaying like e^{−t}.
     let t_end = 2.4e-3;
     let errors = study(&model, geometry, t_end, exact, source);
     assert_second_order(&format!("cahn-hilliard {geometry:?} adapted"), &errors[0]);

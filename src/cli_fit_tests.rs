@@ -134,7 +134,7 @@ fn bad_fits_exit_non_zero_with_a_message_and_write_nothing() {
     let dir = scratch("bad");
     let fragment = dir.join("fit.toml");
     let f = fragment.to_str().unwrap();
-    let cases: [(&[&str], &str); 11] = [
+    let cases: [(&[&str], &str); 13] = [
         (
             &["--fit", "sigma.LS=2.0", "--free", "W_XY"],
             "unknown parameter `W_XY`",
@@ -159,6 +159,30 @@ fn bad_fits_exit_non_zero_with_a_message_and_write_nothing() {
         (
             &["--fit", "sigma.LS=2.0", "--free", "M_A_L"],
             "does not enter the energy density",
+        ),
+        (
+            &[
+                "--fit",
+                "sigma.LS=2.0",
+                "--free",
+                "W_LS",
+                "--bounds",
+                "W_XY=1:2",
+            ],
+            "not a free parameter",
+        ),
+        // One Levenberg–Marquardt step cannot move σ_LS from 1.70 to 2.06 J/m²
+        // (σ ∝ sqrt(W) along the edge, and the third phase moves with W).
+        (
+            &[
+                "--fit",
+                "sigma.LS=2.06",
+                "--free",
+                "W_LS",
+                "--max-iterations",
+                "1",
+            ],
+            "did not converge",
         ),
         (&["--fit", "sigma.LS=2.0"], "--fit needs --free"),
         (&["--free", "W_LS"], "belong to a fit"),

@@ -915,6 +915,32 @@ fn interfaces_runs_on_every_model_it_applies_to() {
     // The reference model declares its roles: nothing is left out.
     let r = interfaces_json();
     assert_eq!(r["not_estimated"], serde_json::json!({}));
+    // Its variants: σ, the third phase of every pair's path and the angles (or
+    // why there is none); the edge-invariant variant's paths stay on the edges.
+    for model in [
+        "dissolutive-wetting-triple-junction",
+        "dissolutive-wetting-edge-invariant",
+    ] {
+        let text = ok_stdout(&["interfaces", model]);
+        for pair in ["LS", "LV", "SV"] {
+            assert!(text.contains(&format!("σ_{pair} = ")), "{model}: {text}");
+            assert!(
+                text.contains(&format!("third phase in {pair}: max ")),
+                "{model}: {text}"
+            );
+        }
+        assert!(text.contains("θ_young"), "{model}: {text}");
+    }
+    let r: serde_json::Value = serde_json::from_str(&ok_stdout(&[
+        "interfaces",
+        "dissolutive-wetting-edge-invariant",
+        "--json",
+    ]))
+    .unwrap();
+    for (pair, study) in r["convergence"].as_object().unwrap() {
+        let third = study["third_phase_max"].as_f64().unwrap();
+        assert!(third <= 1e-7, "{pair}: {third}");
+    }
 }
 
 #[test]

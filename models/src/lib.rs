@@ -7,6 +7,8 @@ pub mod anisotropic;
 pub mod binary_fluid;
 pub mod cahn_hilliard;
 pub mod dissolutive_wetting;
+pub mod edge_invariant_wetting;
+pub mod triple_junction_wetting;
 pub mod verify;
 pub mod wbm;
 
@@ -15,6 +17,8 @@ pub use anisotropic::Anisotropic;
 pub use binary_fluid::BinaryFluid;
 pub use cahn_hilliard::CahnHilliard;
 pub use dissolutive_wetting::DissolutiveWetting;
+pub use edge_invariant_wetting::EdgeInvariantWetting;
+pub use triple_junction_wetting::TripleJunctionWetting;
 pub use wbm::Wbm;
 
 /// A built-in model: its command-line name, constructors of its default instance
@@ -34,10 +38,17 @@ pub fn find(name: &str) -> Option<&'static ModelEntry> {
 }
 
 // The dimensions and harness of each entry are those the macro generated (the
-// anisotropy needs the angle of (∂_x φ, ∂_y φ): no 1D form).
-static BUILTIN: [ModelEntry; 6] = [
+// anisotropy needs the angle of (∂_x φ, ∂_y φ): no 1D form). The two variants
+// of the reference model share its parameter names, hence its roles.
+static BUILTIN: [ModelEntry; 8] = [
     DissolutiveWetting::ENTRY
         .named("dissolutive-wetting")
+        .with_roles(dissolutive_wetting::INTERFACE_ROLES),
+    TripleJunctionWetting::ENTRY
+        .named("dissolutive-wetting-triple-junction")
+        .with_roles(dissolutive_wetting::INTERFACE_ROLES),
+    EdgeInvariantWetting::ENTRY
+        .named("dissolutive-wetting-edge-invariant")
         .with_roles(dissolutive_wetting::INTERFACE_ROLES),
     CahnHilliard::ENTRY.named("cahn-hilliard"),
     AllenCahn::ENTRY.named("allen-cahn"),
@@ -66,6 +77,8 @@ mod tests {
             dims,
             [
                 ("dissolutive-wetting", all.clone()),
+                ("dissolutive-wetting-triple-junction", all.clone()),
+                ("dissolutive-wetting-edge-invariant", all.clone()),
                 ("cahn-hilliard", all.clone()),
                 ("allen-cahn", all.clone()),
                 ("wbm", all.clone()),
@@ -74,9 +87,15 @@ mod tests {
             ]
         );
         assert!(find("no-such-model").is_none());
-        // The macro declares V_m of a substitutional `onsager(…, V_m)` law, the one
-        // built-in model with such a law.
-        assert_eq!(DissolutiveWetting::ENTRY.roles, &[("V_m", "V_m")]);
+        // The macro declares V_m of a substitutional `onsager(…, V_m)` law, the
+        // reference model's and its variants'.
+        for roles in [
+            DissolutiveWetting::ENTRY.roles,
+            TripleJunctionWetting::ENTRY.roles,
+            EdgeInvariantWetting::ENTRY.roles,
+        ] {
+            assert_eq!(roles, &[("V_m", "V_m")]);
+        }
         for e in [
             CahnHilliard::ENTRY,
             AllenCahn::ENTRY,
@@ -85,10 +104,16 @@ mod tests {
         ] {
             assert!(e.roles.is_empty(), "{}", e.name);
         }
-        assert_eq!(
-            find("dissolutive-wetting").unwrap().roles,
-            dissolutive_wetting::INTERFACE_ROLES
-        );
+        for name in [
+            "dissolutive-wetting",
+            "dissolutive-wetting-triple-junction",
+            "dissolutive-wetting-edge-invariant",
+        ] {
+            assert_eq!(
+                find(name).unwrap().roles,
+                dissolutive_wetting::INTERFACE_ROLES
+            );
+        }
     }
 
     #[test]
@@ -106,6 +131,29 @@ mod tests {
         assert_eq!(m.params.D_S, 3e-14);
         assert!(m.set_param("D_S", f64::NAN).is_err());
         assert!(m.set_param("nope", 1.0).is_err());
+    }
+
+    /// The variants change terms of the free energy, not the parameter set: the
+    /// same names and defaults as the reference, but W_LSV for the
+    /// triple-junction variant, which chooses it.
+    #[test]
+    fn variants_share_the_reference_parameters() {
+        let reference = DissolutiveWetting::default();
+        let defaults = |m: &dyn ModelDescription| -> Vec<(&'static str, f64)> {
+            m.info()
+                .params
+                .iter()
+                .map(|p| (p.name, p.default))
+                .collect()
+        };
+        let mut want = defaults(&reference);
+        assert_eq!(defaults(&EdgeInvariantWetting::default()), want);
+        for (name, v) in want.iter_mut() {
+            if *name == "W_LSV" {
+                *v = 9.0e6;
+            }
+        }
+        assert_eq!(defaults(&TripleJunctionWetting::default()), want);
     }
 
     #[test]

@@ -149,6 +149,16 @@ pub fn run(models: &[ModelEntry], args: &InterfacesArgs) -> Result<String, CliEr
     for (pair, why) in &report.sigma_failure {
         writeln!(w, "σ_{pair}: {why}").unwrap();
     }
+    // How far each relaxed path leaves its binary edge: max over the finest
+    // profile of the phases other than the pair (0 on the edge).
+    for (pair, study) in &report.convergence {
+        writeln!(
+            w,
+            "third phase in {pair}: max {:.3e}",
+            study.third_phase_max
+        )
+        .unwrap();
+    }
     write_angles(w, &report.angles);
     if let Some(tc) = report.t_c {
         writeln!(w, "t_c = {tc:.6e} s").unwrap();

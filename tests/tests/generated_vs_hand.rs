@@ -197,55 +197,32 @@ fn cases() -> Vec<ModelCase> {
         ModelCase {
             name: "dissolutive-wetting",
             hand: hand!(hand::dissolutive_wetting::HandDissolutiveWetting),
-            sample: |rng| {
-                // A third of the states in the solid's high-viscosity branch.
-                let phi_s = if rng.gen_bool(0.35) {
-                    rng.gen_range(0.8..1.0)
-                } else {
-                    rng.gen_range(-0.05..0.8)
-                };
-                let phi_l = rng.gen_range(-0.05..1.05 - phi_s);
-                let w: [f64; 3] = [
-                    rng.gen_range(1e-3..1.0),
-                    rng.gen_range(1e-3..1.0),
-                    rng.gen_range(1e-3..1.0),
-                ];
-                let sum: f64 = w.iter().sum();
-                (vec![phi_l, phi_s, w[0] / sum, w[1] / sum], 1e9, 1e8, 1e17)
-            },
+            sample: wetting_sample,
             zero_default: 2.0e5,
             // The viscosity's tanh branch.
             branch: Some(|v| v[1] > 0.8),
-            scales: |p, v, g, gm| {
-                let ln_sum = v[2].ln().abs() + v[3].ln().abs() + (1.0 - v[2] - v[3]).ln().abs();
-                let g_max = [
-                    "G_A_L", "G_A_S", "G_B_L", "G_C_L", "G_C_S", "G_A_V", "G_B_S", "G_B_V", "G_C_V",
-                ]
-                .iter()
-                .map(|n| p(n).abs())
-                .fold(0.0, f64::max);
-                let w: f64 = ["W_LS", "W_LV", "W_SV", "W_LSV"]
-                    .iter()
-                    .map(|n| p(n).abs())
-                    .sum();
-                let eps: f64 = ["eps_L2", "eps_S2", "eps_V2"].iter().map(|n| p(n)).sum();
-                let m: f64 = [
-                    "M_A_L", "M_B_L", "M_C_L", "M_A_S", "M_B_S", "M_C_S", "M_A_V", "M_B_V", "M_C_V",
-                ]
-                .iter()
-                .map(|n| p(n))
-                .sum();
-                Scales {
-                    energy: (100.0 * g_max + p("R") * p("T") * (ln_sum + 3.0) + 10.0 * w)
-                        / p("V_m")
-                        + 4.0 * eps * g * g,
-                    gradient_flux: 4.0 * eps * g,
-                    onsager: 4.0 * m,
-                    conserved_flux: 8.0 * p("V_m") * m * gm,
-                    density: 2.0 * (p("rho_L") + p("rho_S") + p("rho_V")),
-                    viscosity: 2.0 * (p("eta_L") + p("eta_S") + p("eta_V")),
-                }
-            },
+            scales: |p, v, g, gm| wetting_scales(p, v, g, gm, [1.0, 1.0]),
+        },
+        ModelCase {
+            name: "dissolutive-wetting-triple-junction",
+            hand: hand!(hand::triple_junction_wetting::HandTripleJunctionWetting),
+            sample: wetting_sample,
+            zero_default: 2.0e5,
+            branch: Some(|v| v[1] > 0.8),
+            scales: |p, v, g, gm| wetting_scales(p, v, g, gm, [1.0, 1.0]),
+        },
+        ModelCase {
+            name: "dissolutive-wetting-edge-invariant",
+            hand: hand!(hand::edge_invariant_wetting::HandEdgeInvariantWetting),
+            sample: wetting_sample,
+            zero_default: 2.0e5,
+            branch: Some(|v| v[1] > 0.8),
+            // The weights h_m are degree-6 polynomials (|∂h| ≲ 400 for |φ| ≤ 1.05)
+            // and the barriers carry (1 + 4φ_k): 10× the reference's bulk terms.
+            // Per pair the gradient energy c/2 (1 + 4φ_k)|φ_i ∇φ_j − φ_j ∇φ_i|² with
+            // |∇φ_V| ≤ 2g reaches ~ 5.2 · 3 (3.15 g)² c/2, its flux c (1 + 4φ_k) φ_i A
+            // ~ 5.2 · 1.05 · 3.15 g c, twice over the chain rule: 50× the reference's.
+            scales: |p, v, g, gm| wetting_scales(p, v, g, gm, [10.0, 50.0]),
         },
         ModelCase {
             name: "cahn-hilliard",
@@ -337,6 +314,58 @@ fn cases() -> Vec<ModelCase> {
             },
         },
     ]
+}
+
+/// A random state of the reference model and its variants: a third of the
+/// states in the solid's high-viscosity branch, phase fields up to 0.05 outside
+/// the simplex, compositions inside theirs.
+fn wetting_sample(rng: &mut ChaCha8Rng) -> (Vec<f64>, f64, f64, f64) {
+    let phi_s = if rng.gen_bool(0.35) {
+        rng.gen_range(0.8..1.0)
+    } else {
+        rng.gen_range(-0.05..0.8)
+    };
+    let phi_l = rng.gen_range(-0.05..1.05 - phi_s);
+    let w: [f64; 3] = [
+        rng.gen_range(1e-3..1.0),
+        rng.gen_range(1e-3..1.0),
+        rng.gen_range(1e-3..1.0),
+    ];
+    let sum: f64 = w.iter().sum();
+    (vec![phi_l, phi_s, w[0] / sum, w[1] / sum], 1e9, 1e8, 1e17)
+}
+
+/// The scales of the reference model's terms; `growth` multiplies those of the
+/// phase-field polynomials and of the gradient energy (a variant's larger ones).
+fn wetting_scales(p: &dyn Fn(&str) -> f64, v: &[f64], g: f64, gm: f64, growth: [f64; 2]) -> Scales {
+    let ln_sum = v[2].ln().abs() + v[3].ln().abs() + (1.0 - v[2] - v[3]).ln().abs();
+    let g_max = [
+        "G_A_L", "G_A_S", "G_B_L", "G_C_L", "G_C_S", "G_A_V", "G_B_S", "G_B_V", "G_C_V",
+    ]
+    .iter()
+    .map(|n| p(n).abs())
+    .fold(0.0, f64::max);
+    let w: f64 = ["W_LS", "W_LV", "W_SV", "W_LSV"]
+        .iter()
+        .map(|n| p(n).abs())
+        .sum();
+    let eps: f64 = ["eps_L2", "eps_S2", "eps_V2"].iter().map(|n| p(n)).sum();
+    let m: f64 = [
+        "M_A_L", "M_B_L", "M_C_L", "M_A_S", "M_B_S", "M_C_S", "M_A_V", "M_B_V", "M_C_V",
+    ]
+    .iter()
+    .map(|n| p(n))
+    .sum();
+    Scales {
+        energy: (growth[0] * (100.0 * g_max + 10.0 * w) + p("R") * p("T") * (ln_sum + 3.0))
+            / p("V_m")
+            + growth[1] * 4.0 * eps * g * g,
+        gradient_flux: growth[1] * 4.0 * eps * g,
+        onsager: 4.0 * m,
+        conserved_flux: 8.0 * p("V_m") * m * gm,
+        density: 2.0 * (p("rho_L") + p("rho_S") + p("rho_V")),
+        viscosity: 2.0 * (p("eta_L") + p("eta_S") + p("eta_V")),
+    }
 }
 
 fn double_well_scales(p: &dyn Fn(&str) -> f64, v: &[f64], g: f64, gm: f64) -> Scales {

@@ -17,8 +17,10 @@
 //!
 //! on a uniform 1D mesh with the two bulk phases as Dirichlet ends, discretised
 //! as the exact gradient of the discrete functional
-//! `Ω_h = Σ_nodes h ω(φ_i) + Σ_faces h g((φ_{i+1} − φ_i)/h)` (`g` the gradient
-//! energy, `∂f/∂φ'` from the model's `gradient_flux` at faces), stepped by
+//! `Ω_h = Σ_nodes h ω(φ_i) + Σ_faces h g(φ̄, (φ_{i+1} − φ_i)/h)` (`g` the gradient
+//! energy at the face's mean φ̄, `∂f/∂φ'` from the model's `gradient_flux` at
+//! faces, and `∂g/∂φ`, where the gradient coefficients depend on φ, half to
+//! each of a face's nodes), stepped by
 //! linearly implicit Euler in pseudo-time (`(I/Δt + J) δφ = −r`, `J` the block
 //! tridiagonal Jacobian by central differences). Δt grows with the residual's
 //! decrease up to a cap below the inverse bulk curvature, so the flow never
@@ -355,26 +357,32 @@ impl Relaxer<'_, '_> {
         Ok(())
     }
 
-    fn face_flux(&mut self, phi: &[Vec<f64>], x: &[Vec<f64>], i: usize, out: &mut [f64]) {
-        let m = self.m;
-        let avg: Vec<f64> = (0..m).map(|k| 0.5 * (phi[i][k] + phi[i + 1][k])).collect();
-        let xa: Vec<f64> = x[i]
-            .iter()
-            .zip(&x[i + 1])
-            .map(|(a, b)| 0.5 * (a + b))
-            .collect();
-        let d: Vec<f64> = (0..m)
-            .map(|k| (phi[i + 1][k] - phi[i][k]) / self.h)
-            .collect();
-        self.ev.phase_flux(&avg, &xa, &d, out);
-    }
-
-    fn face_flux_at(&mut self, pl: &[f64], pr: &[f64], xl: &[f64], xr: &[f64], out: &mut [f64]) {
+    /// At the face between nodes with phase fields `pl`, `pr` and compositions
+    /// `xl`, `xr`: the flux `F = ∂g/∂φ'` and `∂g/∂φ` (the gradient energy `g`
+    /// at the face's mean φ and its difference quotient φ'). `∂g/∂φ` is
+    /// `∂f/∂φ` at φ' minus at 0 (zero for constant gradient coefficients); each
+    /// of the face's two nodes takes half of it, the exact gradient of the
+    /// discrete functional's `h g(φ̄, φ')`.
+    fn face_terms_at(
+        &mut self,
+        pl: &[f64],
+        pr: &[f64],
+        xl: &[f64],
+        xr: &[f64],
+        flux: &mut [f64],
+        coupling: &mut [f64],
+    ) {
         let m = self.m;
         let avg: Vec<f64> = (0..m).map(|k| 0.5 * (pl[k] + pr[k])).collect();
         let xa: Vec<f64> = xl.iter().zip(xr).map(|(a, b)| 0.5 * (a + b)).collect();
         let d: Vec<f64> = (0..m).map(|k| (pr[k] - pl[k]) / self.h).collect();
-        self.ev.phase_flux(&avg, &xa, &d, out);
+        self.ev.phase_flux(&avg, &xa, &d, flux);
+        let mut at_zero = vec![0.0; m];
+        self.local(&avg, &xa, &d, coupling);
+        self.local(&avg, &xa, &vec![0.0; m], &mut at_zero);
+        for (c, z) in coupling.iter_mut().zip(&at_zero) {
+            *c -= z;
+        }
     }
 
     fn local(&mut self, phi: &[f64], x: &[f64], dphi: &[f64], out: &mut [f64]) {
@@ -385,22 +393,31 @@ impl Relaxer<'_, '_> {
         }
     }
 
-    /// `r_i = ∂f/∂φ(φ_i) − (F_{i+1/2} − F_{i−1/2})/h` at interior nodes.
+    /// `r_i = ∂ω/∂φ(φ_i) + (C_{i−1/2} + C_{i+1/2})/2 − (F_{i+1/2} − F_{i−1/2})/h` at
+    /// interior nodes (`C = ∂g/∂φ`, `F = ∂g/∂φ'` at faces): the gradient of the
+    /// discrete functional `Ω_h` over h.
     fn residual(&mut self, phi: &[Vec<f64>], x: &[Vec<f64>], r: &mut [f64]) {
         let n = phi.len();
         let m = self.m;
         let mut fluxes = vec![vec![0.0; m]; n - 1];
-        for (i, f) in fluxes.iter_mut().enumerate() {
-            self.face_flux(phi, x, i, f);
+        let mut couplings = vec![vec![0.0; m]; n - 1];
+        for i in 0..n - 1 {
+            self.face_terms_at(
+                &phi[i],
+                &phi[i + 1],
+                &x[i],
+                &x[i + 1],
+                &mut fluxes[i],
+                &mut couplings[i],
+            );
         }
         let mut loc = vec![0.0; m];
+        let zero = vec![0.0; m];
         for i in 1..n - 1 {
-            let dc: Vec<f64> = (0..m)
-                .map(|k| (phi[i + 1][k] - phi[i - 1][k]) / (2.0 * self.h))
-                .collect();
-            self.local(&phi[i], &x[i], &dc, &mut loc);
+            self.local(&phi[i], &x[i], &zero, &mut loc);
             for k in 0..m {
-                r[(i - 1) * m + k] = loc[k] - (fluxes[i][k] - fluxes[i - 1][k]) / self.h;
+                r[(i - 1) * m + k] = loc[k] + 0.5 * (couplings[i - 1][k] + couplings[i][k])
+                    - (fluxes[i][k] - fluxes[i - 1][k]) / self.h;
             }
         }
     }
@@ -423,7 +440,9 @@ impl Relaxer<'_, '_> {
         up.iter_mut().for_each(|v| *v = 0.0);
         let mut fp = vec![0.0; m];
         let mut fm = vec![0.0; m];
-        // Faces: ∂F_i/∂φ_i and ∂F_i/∂φ_{i+1}.
+        let mut cp = vec![0.0; m];
+        let mut cm = vec![0.0; m];
+        // Faces: ∂(F_i, C_i)/∂φ_i and ∂(F_i, C_i)/∂φ_{i+1}.
         for i in 0..n - 1 {
             for k in 0..m {
                 for side in 0..2 {
@@ -433,31 +452,32 @@ impl Relaxer<'_, '_> {
                         let p = if side == 0 { &mut pl } else { &mut pr };
                         p[k] += eps;
                     }
-                    self.face_flux_at(&pl, &pr, &x[i], &x[i + 1], &mut fp);
+                    self.face_terms_at(&pl, &pr, &x[i], &x[i + 1], &mut fp, &mut cp);
                     {
                         let p = if side == 0 { &mut pl } else { &mut pr };
                         p[k] -= 2.0 * eps;
                     }
-                    self.face_flux_at(&pl, &pr, &x[i], &x[i + 1], &mut fm);
-                    // Derivative of F_i (row q) w.r.t. node (i + side), component k.
+                    self.face_terms_at(&pl, &pr, &x[i], &x[i + 1], &mut fm, &mut cm);
+                    // Derivative of F_i, C_i (row q) w.r.t. node (i + side), component k.
                     for q in 0..m {
                         let d = (fp[q] - fm[q]) / (2.0 * eps) / self.h;
+                        let c = 0.5 * (cp[q] - cm[q]) / (2.0 * eps);
                         let node = i + side;
-                        // r_i gets −F_i/h, r_{i+1} gets +F_i/h.
+                        // r_i gets −F_i/h + C_i/2, r_{i+1} gets +F_i/h + C_i/2.
                         if i >= 1 {
                             let row = i - 1;
                             if node == i {
-                                di[row * mm + q * m + k] -= d;
+                                di[row * mm + q * m + k] += c - d;
                             } else if node < n - 1 {
-                                up[row * mm + q * m + k] -= d;
+                                up[row * mm + q * m + k] += c - d;
                             }
                         }
                         if i + 1 < n - 1 {
                             let row = i;
                             if node == i + 1 {
-                                di[row * mm + q * m + k] += d;
+                                di[row * mm + q * m + k] += d + c;
                             } else if node >= 1 {
-                                lo[row * mm + q * m + k] += d;
+                                lo[row * mm + q * m + k] += d + c;
                             }
                         }
                     }
@@ -467,10 +487,8 @@ impl Relaxer<'_, '_> {
         // Local part through the pointwise composition solve.
         let mut lp = vec![0.0; m];
         let mut lm = vec![0.0; m];
+        let dc = vec![0.0; m];
         for i in 1..n - 1 {
-            let dc: Vec<f64> = (0..m)
-                .map(|k| (phi[i + 1][k] - phi[i - 1][k]) / (2.0 * self.h))
-                .collect();
             for k in 0..m {
                 let mut p = phi[i].clone();
                 p[k] += eps;

@@ -13,6 +13,8 @@ pub mod anisotropic;
 pub mod binary_fluid;
 pub mod cahn_hilliard;
 pub mod dissolutive_wetting;
+pub mod edge_invariant_wetting;
+pub mod triple_junction_wetting;
 pub mod wbm;
 
 /// A named parameter struct with sequential defaults (a default may use the
@@ -246,6 +248,34 @@ mod tests {
             // Terms of G_m/V_m reach ~ (W + 60|°G| + R T |ln x|) / V_m; those of
             // the gradient energy eps²|∇φ|² ~ 2e10.
             let scale = (3.22e5 + 60.0 * 1e4 + 8.31 * 450.0 * 4.0) / 1e-5 + 2e10;
+            check_fd(&m, &state, scale, 1e-4, 1e4);
+        }
+    }
+
+    /// The edge-invariant variant's hand derivatives, whose gradient energy
+    /// depends on the phase fields too, against differences of its energy.
+    #[test]
+    fn edge_invariant_wetting_derivatives_match_differences() {
+        let mut rng = ChaCha8Rng::seed_from_u64(16);
+        let mut m = edge_invariant_wetting::HandEdgeInvariantWetting::default();
+        m.params.W_LSV = 2.0e5;
+        for _ in 0..200 {
+            let (l, s) = (rng.gen_range(-0.05..1.05), rng.gen_range(-0.05..1.05));
+            let (xa, xb): (f64, f64) = (rng.gen_range(0.05..0.9), rng.gen_range(0.05..0.9));
+            if xa + xb > 0.95 {
+                continue;
+            }
+            let g = 1e9;
+            let state = State2 {
+                value: vec![l, s, xa, xb],
+                grad: (0..4)
+                    .map(|_| [rng.gen_range(-g..g), rng.gen_range(-g..g)])
+                    .collect(),
+            };
+            // As for the reference, with the weights' and barriers' polynomials
+            // (terms up to ~ 400 |°G| and 30 W) and the gradient energy's
+            // (1 + 4φ_k)|φ_i ∇φ_j − φ_j ∇φ_i|² (up to ~ 100 eps² g²).
+            let scale = (30.0 * 3.22e5 + 400.0 * 1e4 + 8.31 * 450.0 * 4.0) / 1e-5 + 1e12;
             check_fd(&m, &state, scale, 1e-4, 1e4);
         }
     }

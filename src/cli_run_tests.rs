@@ -540,16 +540,108 @@ fn bad_flow_values_are_refused_before_anything_is_written() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// FNV-1a 64, the checkpoints' checksum.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x100000001b3)
+    })
+}
+
+/// A coupled run's version-4 checkpoint rewritten as version 3 wrote it: the model
+/// sub-step cap (the `u64` before the face velocities' count) removed, checksum
+/// renewed. The flow section ends with two counted `f64` arrays (velocities, then
+/// pressures), found from the end: the count `n` precedes its `8 n` bytes.
+fn as_version_3(v4: &[u8]) -> Vec<u8> {
+    let body = &v4[..v4.len() - 8];
+    assert_eq!(&body[8..12], &4u32.to_le_bytes(), "a version-4 file");
+    let u64_at = |at: usize| u64::from_le_bytes(body[at..at + 8].try_into().unwrap());
+    let counted_start = |end: usize| {
+        (0..end / 8)
+            .find(|&n| end >= 8 * n + 8 && u64_at(end - 8 * n - 8) == n as u64)
+            .map(|n| end - 8 * n - 8)
+            .expect("a counted array")
+    };
+    let pressure = counted_start(body.len());
+    let velocity = counted_start(pressure);
+    let cap = velocity - 8;
+    let mut v3 = [&body[..cap], &body[velocity..]].concat();
+    v3[8..12].copy_from_slice(&3u32.to_le_bytes());
+    let sum = fnv1a(&v3);
+    v3.extend_from_slice(&sum.to_le_bytes());
+    v3
+}
+
+#[test]
+fn the_model_sub_step_cap_is_kept_by_a_restart_and_version_3_coupled_checkpoints_resume() {
+    let dir = scratch("flow-substeps");
+    std::fs::create_dir_all(&dir).unwrap();
+    let capped = SHORT_FLOW_RUN.replace(
+        "surface_tension = 2.98",
+        "surface_tension = 2.98\nmodel_substeps = 50",
+    );
+    let half = capped.replace("max_steps = 8", "max_steps = 4");
+    assert!(run_config(&dir, "straight", &capped, &[]).status.success());
+    assert!(run_config(&dir, "split", &half, &[]).status.success());
+    let ckpt = dir.join("split").join("checkpoint.bin");
+    let resumed = run_config(
+        &dir,
+        "split",
+        &capped,
+        &["--resume", ckpt.to_str().unwrap()],
+    );
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let bytes = |name: &str| std::fs::read(dir.join(name).join("checkpoint.bin")).unwrap();
+    // The cap is in the final checkpoint's bytes: a restart that dropped it would
+    // write 0 there.
+    assert!(
+        bytes("straight") == bytes("split"),
+        "the restarted sub-stepped run differs"
+    );
+    assert!(run_config(&dir, "uncapped", SHORT_FLOW_RUN, &[])
+        .status
+        .success());
+    // A version-3 file of a run without sub-steps resumes as its version-4 twin.
+    let half_plain = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
+    assert!(run_config(&dir, "v4", &half_plain, &[]).status.success());
+    let v4 = dir.join("v4").join("checkpoint.bin");
+    let v3 = dir.join("v3.bin");
+    std::fs::write(&v3, as_version_3(&std::fs::read(&v4).unwrap())).unwrap();
+    assert!(run_config(&dir, "v3run", &half_plain, &[]).status.success());
+    let from_v3 = run_config(
+        &dir,
+        "v3run",
+        SHORT_FLOW_RUN,
+        &["--resume", v3.to_str().unwrap()],
+    );
+    assert!(
+        from_v3.status.success(),
+        "{}",
+        String::from_utf8_lossy(&from_v3.stderr)
+    );
+    assert!(
+        bytes("v3run") == bytes("uncapped"),
+        "the version-3 restart differs"
+    );
+    let bad = SHORT_FLOW_RUN.replace(
+        "surface_tension = 2.98",
+        "surface_tension = 2.98\nmodel_substeps = 0",
+    );
+    let o = run_config(&dir, "zero", &bad, &[]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("flow.model_substeps must be at least 1"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// The checkpoint with its version set to 2 and the version-3 flow flag (0) removed,
 /// checksum renewed: what the previous format wrote for a run without flow.
 fn as_version_2(v3: &[u8]) -> Vec<u8> {
-    let fnv = |bytes: &[u8]| {
-        bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
-            (h ^ b as u64).wrapping_mul(0x100000001b3)
-        })
-    };
+    let fnv = fnv1a;
     let body = &v3[..v3.len() - 8];
-    assert_eq!(&body[8..12], &3u32.to_le_bytes(), "a version-3 file");
+    assert_eq!(&body[8..12], &4u32.to_le_bytes(), "a version-4 file");
     assert_eq!(*body.last().unwrap(), 0, "no flow section");
     let mut v2 = body[..body.len() - 1].to_vec();
     v2[8..12].copy_from_slice(&2u32.to_le_bytes());

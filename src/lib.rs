@@ -20,6 +20,7 @@ pub use onsager_runtime as runtime;
 pub mod cli;
 mod run;
 pub mod sensitivity;
+pub mod study;
 mod verify;
 
 pub use run::{load_config, run, run_entry, run_toml};

@@ -1,5 +1,5 @@
 //! The `onsager` command line over a registry of models: [`main_with`] is the
-//! whole CLI (`models`, `derive`, `eval`, `interfaces`, `run`, `analyze`, `check`,
+//! whole CLI (`models`, `derive`, `eval`, `interfaces`, `run`, `study`, `analyze`, `check`,
 //! `theory`, `verify`, `bench`) for any list of [`ModelEntry`]s; the `onsager` binary is
 //! `main_with(&builtin_models())`, and a downstream crate's binary is
 //! `main_with(&[MyModel::ENTRY.named("my-model"), …])`. Each subcommand returns its
@@ -15,6 +15,7 @@ pub mod fit;
 pub mod interfaces;
 pub mod models;
 pub mod run;
+pub mod study;
 pub mod theory;
 pub mod verdict;
 pub mod verify;
@@ -59,6 +60,10 @@ enum Command {
     /// Run validation cases against analytic solutions (`onsager verify flow`): each
     /// check's figure, criterion and pass/fail; non-zero exit if any check fails.
     Verify(verify::VerifyArgs),
+    /// The studies of the reference application (spec §10): base, diffusivity,
+    /// hydrodynamic, flow-near-tj; each runs its members (resumable), then writes
+    /// PNG figures with their numbers as CSV and `summary.json`.
+    Study(study::StudyArgs),
     /// Run a model's generated verification harness: emitted kernels against the
     /// reference twin, finite differences, the Taylor test, the Onsager fluxes
     /// and one dissipating step; non-zero exit if any check fails.
@@ -104,6 +109,7 @@ pub fn main_with_args(
             Command::Eval(args) => eval::run(models, &args),
             Command::Interfaces(args) => interfaces::run(models, &args),
             Command::Run(args) => run::run(models, &args),
+            Command::Study(args) => study::run(models, &args),
             Command::Analyze(args) => analyze::run(models, &args),
             Command::Theory(args) => theory::run(&args),
             Command::Verify(args) => return verdict::print_report(verify::run(&args)),

@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use onsager_runtime::driver::{Progress, RunConfig, RunStats, Shape};
-use onsager_runtime::interface::{interfaces_report, InterfaceOptions};
+use onsager_runtime::interface::{interfaces_report, InterfaceOptions, InterfaceReport};
 use std::fmt::Write;
 
 use super::{cli_error, find_model, CliError};
@@ -131,6 +131,25 @@ pub fn run(models: &[ModelEntry], args: &RunArgs) -> Result<String, CliError> {
 /// the 1D equilibrium profile (`onsager interfaces`) and `R0` the radius of the last
 /// sphere of the initial conditions (the drop); why not, if it cannot be computed.
 pub fn capillary_time(entry: &ModelEntry, config: &RunConfig) -> Result<(f64, f64, f64), String> {
+    let (report, radius) = interface_report(entry, config)?;
+    let t_c = report
+        .t_c
+        .ok_or("the interface tool found no liquid–vapor tension σ_LV")?;
+    let sigma = report
+        .sigma
+        .get("LV")
+        .copied()
+        .ok_or("the interface tool found no liquid–vapor tension σ_LV")?;
+    Ok((t_c, radius, sigma))
+}
+
+/// The interface tool's report (1D σ, angles, estimates, `t_c`) for the model's
+/// parameters after the configuration's `[params]`, with `R0` the radius of the last
+/// sphere of the initial conditions (the drop), and that radius.
+pub fn interface_report(
+    entry: &ModelEntry,
+    config: &RunConfig,
+) -> Result<(InterfaceReport, f64), String> {
     let new_1d = entry.new_1d.ok_or_else(|| {
         format!(
             "model `{}` has no 1D form for the interface tool",
@@ -157,15 +176,7 @@ pub fn capillary_time(entry: &ModelEntry, config: &RunConfig) -> Result<(f64, f6
         ..InterfaceOptions::default()
     };
     let report = interfaces_report(model.as_ref(), &options).map_err(|e| e.to_string())?;
-    let t_c = report
-        .t_c
-        .ok_or("the interface tool found no liquid–vapor tension σ_LV")?;
-    let sigma = report
-        .sigma
-        .get("LV")
-        .copied()
-        .ok_or("the interface tool found no liquid–vapor tension σ_LV")?;
-    Ok((t_c, radius, sigma))
+    Ok((report, radius))
 }
 
 /// The `--stats` report of a run that reached `time`.
@@ -261,7 +272,7 @@ pub fn stats_report(
 }
 
 /// Set by the SIGINT/SIGTERM handler: the run stops after the step under way.
-static STOP: AtomicBool = AtomicBool::new(false);
+pub(crate) static STOP: AtomicBool = AtomicBool::new(false);
 
 /// The wall-clock seconds between two progress lines at most.
 pub const PROGRESS_SECONDS: u64 = 60;
@@ -270,7 +281,7 @@ pub const PROGRESS_PERCENT: f64 = 5.0;
 
 /// On SIGINT or SIGTERM, ask the run to stop after its step (a second signal exits at
 /// once, with the shell's code for SIGINT).
-fn install_stop_handler() {
+pub(crate) fn install_stop_handler() {
     // A second installation (a test calling `run` twice) keeps the first handler.
     let _ = ctrlc::set_handler(|| {
         if STOP.swap(true, Ordering::SeqCst) {

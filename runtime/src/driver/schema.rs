@@ -328,6 +328,13 @@ pub struct FlowConfig {
     /// component vanishes on walls and the axis). Default `[0, 0]`.
     #[serde(default)]
     pub initial_velocity: [f64; 2],
+    /// Model sub-steps: with a cap `n ≥ 1`, `Δt` is bound by the flow's limits alone
+    /// and the model integrates each flow step by `⌈Δt/Δt_model⌉ ≤ n` equal explicit
+    /// sub-steps of at most its own stable step (a stiff diffusion or Cahn–Hilliard
+    /// limit far below the capillary one); a step that would need more stops the run.
+    /// Default: none, the model's stable step binds `Δt` too.
+    #[serde(default)]
+    pub model_substeps: Option<u32>,
 }
 
 fn default_flow_cfl() -> f64 {
@@ -356,6 +363,7 @@ impl Default for FlowConfig {
             limiter: default_limiter(),
             surface_tension: None,
             initial_velocity: [0.0; 2],
+            model_substeps: None,
         }
     }
 }
@@ -444,8 +452,7 @@ impl RunConfig {
             surface_tension: f.surface_tension,
             ceiling: self.time.dt_max,
             regrid_every: self.step_options().regrid_every,
-            // The `[flow]` section has no sub-step key: the model's step binds.
-            model_substeps: None,
+            model_substeps: f.model_substeps,
         })
     }
 

@@ -590,6 +590,9 @@ impl RunConfig {
         if f.max_iterations == 0 {
             e.push("flow.max_iterations must be at least 1".into());
         }
+        if f.model_substeps == Some(0) {
+            e.push("flow.model_substeps must be at least 1 (or absent: no sub-steps)".into());
+        }
         if let Some(s) = f.surface_tension {
             if !positive(s) {
                 e.push(format!("flow.surface_tension {s} J/m² must be positive"));

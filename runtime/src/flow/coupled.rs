@@ -128,10 +128,10 @@ pub struct CoupledSettings {
     /// Model sub-steps (see the module documentation): `None`, `Δt` is bound by the
     /// model's stable step too and the model takes one step of `Δt`; `Some(max)`, `Δt`
     /// is bound by the flow limits only and the model takes `n = ⌈Δt/Δt_model⌉ ≤ max`
-    /// equal sub-steps ([`CoupledError::Substeps`] beyond `max`). Not stored in
-    /// checkpoints (their version-3 layout has no slot for it; a run configuration
-    /// cannot set it): a restored coupled run has none.
-    #[serde(skip)]
+    /// equal sub-steps ([`CoupledError::Substeps`] beyond `max`). A run
+    /// configuration sets it as `flow.model_substeps`; checkpoints store it from
+    /// version 4 (a version-3 file restores `None`).
+    #[serde(default)]
     pub model_substeps: Option<u32>,
 }
 

@@ -2,13 +2,15 @@
 //! size, leaves in forest order), every leaf's interior cell data, the clock (time,
 //! step, last and cached automatic Δt) and the stepping and regridding options, then
 //! (version 3) a flag and, for a coupled run, the flow's section: the coupling's
-//! [`CoupledSettings`] field by field, the face velocities and the cell pressures; followed by an FNV-1a 64 checksum.
+//! [`CoupledSettings`] field by field (version 4: with the model's sub-step cap), the
+//! face velocities and the cell pressures; followed by an FNV-1a 64 checksum.
 //! Restoring rebuilds the same forest (checked by [`Forest::from_leaves`]) and the
 //! ghosts are refilled from the interiors before any use, so a restarted run
 //! continues bit for bit.
 //!
-//! Version 2 files (no flow section) still load, as runs without flow; a run with flow
-//! refuses them with a message saying so.
+//! Version 3 files load with no model sub-steps (they had no slot for them). Version 2
+//! files (no flow section) still load, as runs without flow; a run with flow refuses
+//! them with a message saying so.
 
 use super::write_atomic;
 use crate::flow::advection::Limiter;
@@ -20,7 +22,9 @@ use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptio
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ONSGCKPT";
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
+/// The last version whose flow section has no model sub-step cap, still read.
+const VERSION_WITHOUT_SUBSTEPS: u32 = 3;
 /// The last version without a flow section, still read.
 const VERSION_WITHOUT_FLOW: u32 = 2;
 
@@ -29,8 +33,8 @@ const VERSION_WITHOUT_FLOW: u32 = 2;
 /// order) and the pressure on every leaf cell (its cell order).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlowSection {
-    /// The coupling's settings ([`CoupledSettings::model_substeps`] is not stored and
-    /// reads as `None`).
+    /// The coupling's settings (from a version-3 file with
+    /// [`CoupledSettings::model_substeps`] `None`).
     pub settings: CoupledSettings,
     /// Face velocities.
     pub velocity: Vec<f64>,
@@ -113,6 +117,8 @@ impl Writer {
         self.opt_f64(f.surface_tension);
         self.opt_f64(f.ceiling);
         self.u64(f.regrid_every);
+        // 0: no sub-steps (a cap is at least 1).
+        self.u64(f.model_substeps.map_or(0, u64::from));
         self.f64s(velocity);
         self.f64s(pressure);
     }
@@ -127,7 +133,7 @@ impl Reader<'_> {
         (0..n).map(|_| self.f64()).collect()
     }
 
-    fn flow(&mut self) -> Result<FlowSection, SolverError> {
+    fn flow(&mut self, version: u32) -> Result<FlowSection, SolverError> {
         let mut boundaries = [[FlowBoundary::NoSlip; 2]; 2];
         for sides in boundaries.iter_mut() {
             for b in sides.iter_mut() {
@@ -157,7 +163,16 @@ impl Reader<'_> {
             surface_tension: self.opt_f64()?,
             ceiling: self.opt_f64()?,
             regrid_every: self.u64()?,
-            model_substeps: None,
+            model_substeps: if version > VERSION_WITHOUT_SUBSTEPS {
+                match self.u64()? {
+                    0 => None,
+                    n => {
+                        Some(u32::try_from(n).map_err(|_| bad(format!("model sub-step cap {n}")))?)
+                    }
+                }
+            } else {
+                None
+            },
         };
         Ok(FlowSection {
             settings,
@@ -385,9 +400,10 @@ pub fn from_bytes_with<const D: usize, M: Model<D>>(
     }
     let mut r = Reader { b: body, at: 8 };
     let version = r.u32()?;
-    if version != VERSION && version != VERSION_WITHOUT_FLOW {
+    if !(VERSION_WITHOUT_FLOW..=VERSION).contains(&version) {
         return Err(bad(format!(
-            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_FLOW}, without flow)"
+            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_SUBSTEPS}, or \
+             {VERSION_WITHOUT_FLOW} without flow)"
         )));
     }
     let dim = r.u32()? as usize;
@@ -478,8 +494,8 @@ pub fn from_bytes_with<const D: usize, M: Model<D>>(
         }
         blocks.push(b);
     }
-    let flow = if version == VERSION && r.u8()? != 0 {
-        Some(r.flow()?)
+    let flow = if version > VERSION_WITHOUT_FLOW && r.u8()? != 0 {
+        Some(r.flow(version)?)
     } else {
         None
     };

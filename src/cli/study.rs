@@ -126,6 +126,37 @@ fn prepare(dir: &Path, text: &str) -> Result<(Option<MemberOutcome>, bool), CliE
     }
 }
 
+/// A member directory held by one study process: `.lock` created exclusively, removed
+/// on drop (also when the run fails or is interrupted).
+struct MemberLock(PathBuf);
+
+impl MemberLock {
+    fn take(dir: &Path) -> Result<Self, CliError> {
+        std::fs::create_dir_all(dir).map_err(|e| cli_error!("{}: {e}", dir.display()))?;
+        let path = dir.join(".lock");
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(_) => Ok(MemberLock(path)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Err(cli_error!(
+                "{} is in use by another study (the base and flow-near-tj studies share \
+                 their member); remove {} if no study is running",
+                dir.display(),
+                path.display()
+            )),
+            Err(e) => Err(cli_error!("{}: {e}", path.display())),
+        }
+    }
+}
+
+impl Drop for MemberLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// Run one member (its directory prepared) with `bar` following it.
 fn run_member(
     entry: &ModelEntry,
@@ -135,6 +166,7 @@ fn run_member(
     bar: &ProgressBar,
 ) -> Result<MemberOutcome, CliError> {
     let (done, resume) = prepare(dir, text)?;
+    let _lock = MemberLock::take(dir)?;
     if let Some(outcome) = done {
         bar.finish_with_message(format!("{}: done earlier", member.name));
         return Ok(outcome);
@@ -265,6 +297,12 @@ pub fn run(models: &[ModelEntry], args: &StudyArgs) -> Result<String, CliError> 
         ));
     }
     let root = args.out.join(args.study.name());
+    // The flow near the junction is the base set's at its last frame: that study's
+    // member is shared (run by whichever study comes first, reused by the other).
+    let member_dir = |m: &Member| match args.study {
+        StudyKind::FlowNearTj => args.out.join(StudyKind::Base.name()).join(&m.name),
+        StudyKind::Base | StudyKind::Diffusivity | StudyKind::Hydrodynamic => root.join(&m.name),
+    };
     let texts = plan
         .iter()
         .map(|(m, t, f)| member_config(&base_text, m, *t, *f).map_err(|e| cli_error!("{e}")))
@@ -315,7 +353,7 @@ pub fn run(models: &[ModelEntry], args: &StudyArgs) -> Result<String, CliError> 
                         member.name
                     );
                 }
-                let r = run_member(entry, member, &root.join(&member.name), &texts[i], &bars[i]);
+                let r = run_member(entry, member, &member_dir(member), &texts[i], &bars[i]);
                 if lines {
                     match &r {
                         Ok(o) => eprintln!(
@@ -413,9 +451,10 @@ pub fn run(models: &[ModelEntry], args: &StudyArgs) -> Result<String, CliError> 
         .iter()
         .map(|(m, _, _)| MemberRun {
             member: m.clone(),
-            dir: root.join(&m.name),
+            dir: member_dir(m),
         })
         .collect();
+    std::fs::create_dir_all(&root).map_err(|e| cli_error!("{}: {e}", root.display()))?;
     let mut comparison = None;
     let figures: Vec<Figure> = match args.study {
         StudyKind::Base => figures::base(&root, &runs[0], runs.get(1), &ctx),

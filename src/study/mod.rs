@@ -267,8 +267,8 @@ impl EndTime {
 pub fn default_capillary_times(kind: StudyKind, resolution: Resolution) -> f64 {
     match (resolution, kind) {
         (Resolution::Paper, _) => 100.0,
-        (Resolution::Default, StudyKind::Base) => 100.0,
-        (Resolution::Default, StudyKind::FlowNearTj) => 30.0,
+        // The flow study draws the base study's member: the same end time.
+        (Resolution::Default, StudyKind::Base | StudyKind::FlowNearTj) => 100.0,
         (Resolution::Default, StudyKind::Hydrodynamic) => 30.0,
         (Resolution::Default, StudyKind::Diffusivity) => 10.0,
     }

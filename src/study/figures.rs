@@ -408,40 +408,39 @@ fn near_junction_map(
                 samples.push((x, u, hs));
             }
         }
-        let umax = samples
-            .iter()
-            .flat_map(|s| {
-                let a = s.1[0].hypot(s.1[1]);
-                let b = s.2.map_or(0.0, |v| v[0].hypot(v[1]));
-                [a, b]
-            })
-            .fold(0.0f64, f64::max);
-        if umax > 0.0 {
-            let scale = 0.9 * spacing / umax * nm;
-            for (x, u, hs) in &samples {
-                let foot = (x[0] * nm, x[1] * nm);
-                arrows.push((foot, (u[0] * scale, u[1] * scale)));
-                if let Some(v) = hs {
-                    reference_arrows.push((foot, (v[0] * scale, v[1] * scale)));
-                }
-                let hs_text = hs.map_or(",".to_string(), |v| format!("{:e},{:e}", v[0], v[1]));
-                let _ = writeln!(
-                    rows,
-                    "{:e},{:e},{:e},{:e},{hs_text}",
-                    x[0] * nm,
-                    x[1] * nm,
-                    u[0],
-                    u[1]
-                );
+        // Each arrow set scaled by its own longest arrow, so that directions compare
+        // even where the speeds differ by orders of magnitude (both maxima noted).
+        let longest = |f: &dyn Fn(&([f64; 2], [f64; 2], Option<[f64; 2]>)) -> f64| {
+            samples.iter().map(f).fold(0.0f64, f64::max)
+        };
+        let umax = longest(&|s| s.1[0].hypot(s.1[1]));
+        let vmax = longest(&|s| s.2.map_or(0.0, |v| v[0].hypot(v[1])));
+        let scale = |m: f64| if m > 0.0 { 0.9 * spacing / m * nm } else { 0.0 };
+        let (su, sv) = (scale(umax), scale(vmax));
+        for (x, u, hs) in &samples {
+            let foot = (x[0] * nm, x[1] * nm);
+            arrows.push((foot, (u[0] * su, u[1] * su)));
+            if let Some(v) = hs {
+                reference_arrows.push((foot, (v[0] * sv, v[1] * sv)));
             }
+            let hs_text = hs.map_or(",".to_string(), |v| format!("{:e},{:e}", v[0], v[1]));
+            let _ = writeln!(
+                rows,
+                "{:e},{:e},{:e},{:e},{hs_text}",
+                x[0] * nm,
+                x[1] * nm,
+                u[0],
+                u[1]
+            );
+        }
+        let _ = write!(
+            note,
+            "; white arrows ∝ u (lab frame), the longest {umax:.3e} m/s"
+        );
+        if theory.is_some() {
             let _ = write!(
                 note,
-                "; arrows ∝ u (lab frame), the longest {umax:.3e} m/s{}",
-                if theory.is_some() {
-                    "; red: Huh–Scriven"
-                } else {
-                    ""
-                }
+                "; red: Huh–Scriven (lab frame, U = U_CL), scaled to its own longest {vmax:.3e} m/s"
             );
         }
     }
@@ -508,7 +507,10 @@ fn theta_against_ca(out: &Path, runs: &[MemberRun], ctx: &Context) -> Result<Fig
     let mut ca_max = 0.0f64;
     for run in runs {
         let s = run.series()?;
-        let points = s.points("capillary_number", "theta_1", |c| c, |t| t)?;
+        // The series' Ca uses the probes' σ_LV (the §7 estimate); the axis the 1D
+        // profile's, as t_c and Cox's θ_e do.
+        let to_1d = ctx.scales.sigma_lv / ctx.sigma_lv;
+        let points = s.points("capillary_number", "theta_1", |c| c * to_1d, |t| t)?;
         ca_max = points.iter().map(|p| p.0).fold(ca_max, f64::max);
         curves.push(Curve {
             label: run.member.label.clone(),
@@ -526,7 +528,7 @@ fn theta_against_ca(out: &Path, runs: &[MemberRun], ctx: &Context) -> Result<Fig
         "theta_1_against_ca",
         Chart {
             title: "θ₁ against the capillary number".into(),
-            x_label: "Ca = μ_L U_CL/σ_LV".into(),
+            x_label: "Ca = μ_L U_CL/σ_LV (σ_LV of the 1D profile)".into(),
             y_label: "θ₁ (°)".into(),
             curves,
             reference_lines: references(ctx, false),

@@ -15,11 +15,13 @@
 //! - `couette`: two layers of viscosities 1 and 1e5 (each one below in turn) between a
 //!   wall at rest and one moving at `U`, on the three adapted layouts, each of which
 //!   crosses the layer interface `y = 1/2` with coarse–fine faces; the profile is
-//!   piecewise linear. One check (`couette`): the largest `|u − u_exact| / U` over
-//!   layouts, layer orders and sizes, ≤ 1e-3.
+//!   piecewise linear and lies in the discrete space, so the error is the solve's
+//!   residual. One check (`couette`): the largest `|u − u_exact| / U` over layouts,
+//!   layer orders and sizes, ≤ `COUETTE_TOLERANCE` = 1e-8 (measured ≤ 1.8e-9).
 //! - `adapted_vs_uniform`: the same problem on the adapted forest and on the uniform
 //!   forest at the adapted forest's finest depth. Couette (strip layout, both layer
-//!   orders): `max |u_adapted − u_uniform| / U ≤ 1e-3` (`adapted_vs_uniform_couette`).
+//!   orders): `max |u_adapted − u_uniform| / U ≤ COUETTE_TOLERANCE` (both answers are
+//!   exact up to the solve; measured 2.0e-10) (`adapted_vs_uniform_couette`).
 //!   Poiseuille, plane and pipe (patch layout, two levels): the relative L2 distance from the
 //!   adapted to the uniform answer is at most the discretisation error of the uniform
 //!   forest at the adapted forest's coarsest depth; the figure is their ratio, ≤ 1
@@ -50,7 +52,7 @@ pub const CASES: &[Case] = &[
         name: "couette",
         summary: "two-layer shear flow, viscosity ratio 1e5, on adapted forests whose \
                   refinement crosses the layer interface, against the piecewise-linear \
-                  profile: max error ≤ 1e-3 of the wall speed",
+                  profile: max error ≤ 1e-8 of the wall speed (exact up to the solve)",
         run: couette,
         judged_small: true,
     },

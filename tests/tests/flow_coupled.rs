@@ -13,7 +13,7 @@ use onsager_models::{BinaryFluid, CahnHilliard};
 use onsager_runtime::flow::coupled::{CoupledError, CoupledSettings, CoupledSimulation};
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::Limit;
-use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
+use onsager_runtime::mesh::{BlockId, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
 use onsager_runtime::solver::{Integrator, RegridPolicy, Simulation};
 use onsager_runtime::{ForcingForm, ModelDescription};
 use std::f64::consts::PI;
@@ -475,7 +475,7 @@ fn capillary_face_force_matches_the_hand_evaluation_at_second_order() {
     let (w, kappa) = (3.0 * sigma / ell, 6.0 * sigma * ell);
     for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
         let mut errors = Vec::new();
-        for level in [1u8, 2] {
+        for level in [1u8, 2, 3] {
             let d = domain(geometry, false);
             let base = Forest::uniform(d, [2, 2], BlockLayout::new(8), level).unwrap();
             let mut phase = Simulation::with_initial(
@@ -533,13 +533,20 @@ fn capillary_face_force_matches_the_hand_evaluation_at_second_order() {
             errors.push([worst[0] / scale[0], worst[1] / scale[1]]);
         }
         println!("{geometry:?}: relative max errors {errors:?}");
-        for (form, (coarse, fine)) in errors[0].iter().zip(&errors[1]).enumerate() {
-            assert!(*fine < 5e-3, "{geometry:?} form {form}: error {fine}");
-            // Second order: halving h divides the error by ≈ 4 (at least 3).
-            assert!(
-                coarse / fine > 3.0,
-                "{geometry:?} form {form}: {coarse} → {fine}"
-            );
+        for form in 0..2 {
+            // The face force is a product of centred two-point differences and face
+            // averages of smooth fields: O(h²). Measured from 32 to 64 to 128 cells:
+            // orders 1.97–1.99 in both forms and geometries, the finest errors 1.8e-4
+            // to 3.0e-4 of the largest force.
+            let fine = errors[2][form];
+            assert!(fine < 5e-4, "{geometry:?} form {form}: error {fine}");
+            for w in errors.windows(2) {
+                let order = (w[0][form] / w[1][form]).log2();
+                assert!(
+                    (order - 2.0).abs() <= 0.1,
+                    "{geometry:?} form {form}: order {order} ({errors:?})"
+                );
+            }
         }
     }
 }
@@ -588,7 +595,7 @@ fn coupled_steps_are_byte_identical_with_one_and_two_threads() {
 }
 
 #[test]
-fn a_non_finite_field_stops_the_run_naming_the_field() {
+fn a_non_finite_field_stops_the_run_naming_the_field_cell_and_time() {
     let ell = 1.0 / 32.0;
     let mut sim = Setup {
         domain: domain(Geometry::Cartesian, false),
@@ -601,14 +608,44 @@ fn a_non_finite_field_stops_the_run_naming_the_field() {
     }
     .build(drop_at([0.5, 0.5], 0.25, ell), 0);
     sim.step().unwrap();
-    sim.phase_mut().blocks_mut()[1].set(0, IVec([3, 4]), f64::NAN);
+    let (block, cell) = (1, IVec([3, 4]));
+    let forest = sim.phase().forest();
+    let h = forest.cell_size(0)[0];
+    // The poisoned cell's centre from the forest's geometry, not from the error;
+    // by hand: leaf 1 is the root block at x ∈ [½, 1), y ∈ [0, ½) (Morton order), so
+    // the cell is the root level's (11, 4).
+    let centre = forest.geometry(BlockId(block)).cell_centre(cell);
+    assert_eq!(centre, [11.5 * h, 4.5 * h]);
+    let t_before = sim.time();
+    sim.phase_mut().blocks_mut()[block].set(0, cell, f64::NAN);
     let e = sim.step().unwrap_err();
     let text = e.to_string();
     assert!(text.contains("`c`"), "{text}");
+    // The advection step meets the NaN first: the first non-finite rate in (leaf,
+    // cell) order is the poisoned cell's or a face neighbour's (its upwind flux
+    // reads the poisoned value), in the first stage, at the step's start.
+    let CoupledError::Advection { field, error } = &e else {
+        panic!("not the advection's non-finite rate: {e:?}");
+    };
+    assert_eq!(field, "c");
+    assert_eq!(error.block, block, "{error:?}");
+    let offset: i64 = (0..2).map(|a| (error.cell[a] - cell.0[a]).abs()).sum();
+    assert!(offset <= 1, "cell {:?} vs poisoned {cell:?}", error.cell);
+    let distance: f64 = (0..2).map(|a| (error.centre[a] - centre[a]).abs()).sum();
     assert!(
-        matches!(e, CoupledError::Advection { .. } | CoupledError::Model(_)),
-        "{e:?}"
+        (distance - offset as f64 * h).abs() < 1e-12,
+        "centre {:?} vs poisoned {centre:?}",
+        error.centre
     );
+    assert_eq!(error.time, t_before, "{error:?}");
+    // The message names them.
+    for part in [
+        format!("{:?}", error.cell),
+        format!("leaf {block}"),
+        format!("t = {t_before}"),
+    ] {
+        assert!(text.contains(&part), "{part} not in: {text}");
+    }
 }
 
 #[test]

@@ -12,10 +12,11 @@
 //!   centre are free-slip walls, exact symmetry planes of the mode; the far walls
 //!   (free-slip) are at `R/0.3 ≈ 3.3R`, where the outer velocity of mode 2 (potential
 //!   `∝ r^{−2}` in 2D, `r^{−3}` in 3D) has decayed to `0.3³` resp. `0.3⁴` of its value
-//!   at the interface. The interface band is refined two levels above the root
-//!   grid (`R/h = 24` there, `ℓ = h`): the period error is an `O(ℓ/R)` effect of
-//!   the diffuse interface (measurements in [`DROP_ELL_CELLS`]'s documentation). One
-//!   check per geometry: `T_measured / T_theory` within 1 ± 0.05.
+//!   at the interface. A convergence study: the interface band refined 0, 1, 2
+//!   levels above the root grid (full size; `R/h = 6, 12, 24` there, `ℓ = h`); the
+//!   period error is an `O(ℓ/R)` effect of the diffuse interface (measurements in
+//!   [`DROP_ELL_CELLS`]'s documentation). Two checks per geometry: `T_measured / T_theory` within 1 ± 0.05 at the finest,
+//!   and the observed order of `|T/T_theory − 1|` within [`DROP_ORDER_BAND`].
 //! - `rising_bubble`: Hysing et al. (2009) test case 1, `c = 1` the bubble
 //!   (`ρ₁ = 100`, `μ₁ = 1`) in the liquid `c = 0` (`ρ₀ = 1000`, `μ₀ = 10`), `σ = 24.5`,
 //!   `g = 0.98`, `[0, 1] × [0, 2]`, no-slip top and bottom, free-slip sides, bubble
@@ -23,13 +24,17 @@
 //!   within 2 %: the largest rise velocity `∫ c u_y / ∫ c`, the smallest circularity of
 //!   the `c = ½` contour, the centroid height `∫ c y / ∫ c` at `t = 3`. The interface
 //!   band is refined two levels above an `h = 1/16` base (`h = 1/64` there), and the
-//!   explicit Cahn–Hilliard step runs in model sub-steps of the coupled step.
+//!   explicit Cahn–Hilliard step runs in model sub-steps of the coupled step. A
+//!   convergence study over `h = 1/16, 1/32, 1/64` (full size), `ℓ = h/2`, `M` fixed:
+//!   three more checks, the observed order of each figure within
+//!   [`BUBBLE_ORDER_BAND`].
 //!
 //! Choices (the reasons and the measurements are in the constants' documentation):
 //! the interface length `ℓ` in finest cells; the Cahn–Hilliard mobility `M` of the
 //! drop from the diffusive relaxation time of the interface, that of the bubble fixed
-//! by a measured sweep; viscosities of the drop small enough that viscous damping
-//! leaves the period unchanged to well under 1 %.
+//! by a measured sweep at h = 1/64 and held at every resolution; viscosities of the
+//! drop small enough that viscous damping leaves the period unchanged to well under
+//! 1 %.
 
 use onsager_models::BinaryFluid;
 use onsager_runtime::flow::coupled::{CoupledSettings, CoupledSimulation, CoupledStepReport};
@@ -412,12 +417,21 @@ fn drop_setup(geometry: Geometry, levels: u8) -> DropSetup {
     }
 }
 
-/// The `drop_oscillation` case.
+/// The band of the drop's observed order of convergence of the period error in `h`
+/// (`ℓ = h`, so in `ℓ/R`): the error is the diffuse interface's `O(ℓ/R)` (see
+/// [`DROP_ELL_CELLS`]), first order. Measured at R/h = 6, 12, 24 (dev-profile binary,
+/// 113 s of CPU for the six runs): 2D errors 16.3 %, 7.8 %, 3.6 % (orders 1.07,
+/// 1.12), axisymmetric 21.1 %, 8.8 %, 3.5 % (1.27, 1.33); above 1 at the coarse end,
+/// where `O((ℓ/R)²)` still counts.
+const DROP_ORDER_BAND: [f64; 2] = [0.8, 1.6];
+
+/// The `drop_oscillation` case: a convergence study in the refinement of the
+/// interface band, the root grid fixed (full: `R/h = 6, 12, 24` at the interface,
+/// zero to two levels; small: the first two).
 pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
-    // Full: the band at R/h = 24 (two levels); small: R/h = 12 (one level).
-    let levels = match size {
-        Size::Small => 1,
-        Size::Full => 2,
+    let levels: &[u8] = match size {
+        Size::Small => &[0, 1],
+        Size::Full => &[0, 1, 2],
     };
     let mut report = CaseReport::default();
     for geometry in [Geometry::Cartesian, Geometry::Axisymmetric] {
@@ -425,50 +439,103 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
             Geometry::Cartesian => "2d",
             Geometry::Axisymmetric => "axisymmetric",
         };
-        let setup = drop_setup(geometry, levels);
-        let r = drop_run(setup)?;
-        let measured = r.period_extrema.ok_or_else(|| {
-            format!("{label}: fewer than three extrema of the quadrupole moment in {DROP_PERIODS} periods")
-        })?;
-        let ratio = measured / r.period_theory;
+        let mut ratios = Vec::new();
+        for &level in levels {
+            let setup = drop_setup(geometry, level);
+            let r = drop_run(setup)?;
+            let measured = r.period_extrema.ok_or_else(|| {
+                format!(
+                    "{label}, {level} levels: fewer than three extrema of the quadrupole moment \
+                     in {DROP_PERIODS} periods"
+                )
+            })?;
+            ratios.push(measured / r.period_theory);
+            report.details.push(format!(
+                "{label} h = R/{:.1} at the interface, refined {} times from R/{:.1} ({} steps, \
+                 ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from extrema (at {}), {} from \
+                 crossings, {} from the contour's mode 2, theory {:.5}; quadrupole {:.3e} → \
+                 {:.3e}; {}",
+                (setup.cells << setup.levels) as f64 * DROP_RADIUS / DROP_DOMAIN,
+                setup.levels,
+                setup.cells as f64 * DROP_RADIUS / DROP_DOMAIN,
+                r.steps,
+                setup.ell_cells,
+                setup.mobility,
+                r.extrema
+                    .iter()
+                    .map(|t| format!("{t:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                r.period_crossings
+                    .map_or("none".to_string(), |p| format!("{p:.5}")),
+                r.period_contour
+                    .map_or("none".to_string(), |p| format!("{p:.5}")),
+                r.period_theory,
+                r.amplitude[0],
+                r.amplitude[1],
+                r.stats.summary(),
+            ));
+        }
+        let errors: Vec<f64> = ratios.iter().map(|r| (r - 1.0).abs()).collect();
+        let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
         report.details.push(format!(
-            "{label} h = R/{:.1} at the interface, refined {} times from R/{:.1} ({} steps, \
-             ℓ = {:.2} h, M = {:.3e}): period {measured:.5} from extrema (at {}), {} from \
-             crossings, {} from the contour's mode 2, theory {:.5}; quadrupole {:.3e} → \
-             {:.3e}; {}",
-            (setup.cells << setup.levels) as f64 * DROP_RADIUS / DROP_DOMAIN,
-            setup.levels,
-            setup.cells as f64 * DROP_RADIUS / DROP_DOMAIN,
-            r.steps,
-            setup.ell_cells,
-            setup.mobility,
-            r.extrema
+            "{label}: period errors {} at R/h = {}; observed orders {}",
+            errors
                 .iter()
-                .map(|t| format!("{t:.4}"))
+                .map(|e| format!("{e:.4}"))
                 .collect::<Vec<_>>()
                 .join(", "),
-            r.period_crossings
-                .map_or("none".to_string(), |p| format!("{p:.5}")),
-            r.period_contour
-                .map_or("none".to_string(), |p| format!("{p:.5}")),
-            r.period_theory,
-            r.amplitude[0],
-            r.amplitude[1],
-            r.stats.summary(),
+            levels
+                .iter()
+                .map(|&l| format!(
+                    "{}",
+                    (DROP_ROOT_CELLS << l) as f64 * DROP_RADIUS / DROP_DOMAIN
+                ))
+                .collect::<Vec<_>>()
+                .join(", "),
+            orders
+                .iter()
+                .map(|o| format!("{o:.3}"))
+                .collect::<Vec<_>>()
+                .join(", ")
         ));
+        let theory = match geometry {
+            Geometry::Cartesian => "Rayleigh",
+            Geometry::Axisymmetric => "Lamb",
+        };
+        let finest = *ratios.last().expect("at least one level");
         report.checks.push(Check {
             name: format!("drop_oscillation_{label}"),
-            figure: ratio,
+            figure: finest,
             criterion: format!(
-                "measured period over {}'s mode-2 period within 1 ± 0.05 (ε = {DROP_EPSILON}, \
-                 ρ_i/ρ_o = {}, ν = {DROP_NU:e})",
-                match geometry {
-                    Geometry::Cartesian => "Rayleigh",
-                    Geometry::Axisymmetric => "Lamb",
-                },
+                "measured period over {theory}'s mode-2 period within 1 ± 0.05 at the finest \
+                 R/h = {} (ε = {DROP_EPSILON}, ρ_i/ρ_o = {}, ν = {DROP_NU:e})",
+                (DROP_ROOT_CELLS << levels[levels.len() - 1]) as f64 * DROP_RADIUS / DROP_DOMAIN,
                 DROP_RHO / OUTER_RHO
             ),
-            pass: (ratio - 1.0).abs() <= 0.05,
+            pass: (finest - 1.0).abs() <= 0.05,
+        });
+        // The order farthest from the band's centre.
+        let centre = 0.5 * (DROP_ORDER_BAND[0] + DROP_ORDER_BAND[1]);
+        let worst = orders.iter().copied().fold(centre, |w, o| {
+            if (o - centre).abs() > (w - centre).abs() {
+                o
+            } else {
+                w
+            }
+        });
+        report.checks.push(Check {
+            name: format!("drop_oscillation_{label}_order"),
+            figure: worst,
+            criterion: format!(
+                "observed order of the period error between successive refinements of the \
+                 interface band within [{}, {}] (the diffuse interface's O(ℓ/R), ℓ = h; \
+                 figure: the order farthest from {centre})",
+                DROP_ORDER_BAND[0], DROP_ORDER_BAND[1]
+            ),
+            pass: orders
+                .iter()
+                .all(|o| (DROP_ORDER_BAND[0]..=DROP_ORDER_BAND[1]).contains(o)),
         });
     }
     Ok(report)
@@ -671,77 +738,150 @@ const BUBBLE_LEVELS: u8 = 2;
 /// centroid at the edge (−1.998 %). A profile thinner than `ℓ = h/2` is not resolved
 /// (the bubble stalls), and h = 1/96 (10 minutes here) overshoots the velocity,
 /// whose maximum then comes late (t = 1.6 against Hysing's 0.92).
+///
+/// Its scaling: `M` is held fixed at every resolution (`M ∝ ℓ⁰`, a property of the
+/// fluid pair, the diffusion length `√(M μ₀) ≈ 7.1e-3 ≈ R/35`, not of the mesh), so
+/// the convergence study in `h` (with `ℓ = h/2`) converges to the Cahn–Hilliard–
+/// Navier–Stokes solution at that `M`. The value itself is the sweep's at `h = 1/64`
+/// above: it was chosen against the benchmark at that resolution. With the
+/// sharp-interface scaling `M ∝ ℓ²` through the same value at `h = 1/64` (`M` =
+/// 8e-5, 2e-5, 5e-6 at `h` = 1/16, 1/32, 1/64; dev binary) the figures were 0.1952,
+/// 0.2235, 0.2371 (velocity), 0.9728, 0.9203, 0.9094 (circularity) and 1.0757,
+/// 1.0562, 1.0597 (centroid): the centroid does not converge monotonically there (the
+/// larger coarse `M` relaxes the profile further and lifts it, against the coarse
+/// mesh's lag), so that scaling is not the one the study uses.
 const BUBBLE_MOBILITY: f64 = 5e-6;
 
 /// The most model sub-steps per coupled step the bubble allows (at `M = 1e-5`,
 /// h = 1/64 it takes 39).
 const BUBBLE_MAX_SUBSTEPS: u32 = 1000;
 
-/// The `rising_bubble` case.
+/// Refinement levels of the bubble's interface band at `cells` per unit length at
+/// the finest level: [`BUBBLE_LEVELS`] over a base of at least one
+/// [`BUBBLE_BLOCK`]-cell block per unit length, fewer where that base would be finer.
+fn bubble_levels(cells: usize) -> u8 {
+    let mut levels = BUBBLE_LEVELS;
+    while levels > 0 && (cells >> levels) < BUBBLE_BLOCK {
+        levels -= 1;
+    }
+    levels
+}
+
+/// The band of the bubble's observed orders of convergence (`p = log₂(|f₁ − f₂| /
+/// |f₂ − f₃|)` over three resolutions, reference-free, the successive differences of
+/// one sign): between the diffuse interface's first order in `ℓ ∝ h` and the
+/// discretisation's second. Measured over h = 1/16, 1/32, 1/64 (dev-profile binary,
+/// 56 s of CPU for the three runs): velocity 0.1953, 0.2245, 0.2371 (order 1.21),
+/// circularity 0.9346, 0.9146, 0.9094 (1.94), centroid 0.9710, 1.0311, 1.0597 (1.07).
+/// Richardson's extrapolation from these puts h = 1/128 at about 0.2426 (+0.4 %),
+/// 0.908 (+0.8 %) and 1.073 (−0.7 %), inside the 2 % with margin; not run here.
+const BUBBLE_ORDER_BAND: [f64; 2] = [0.8, 2.2];
+
+/// The `rising_bubble` case: a convergence study over the finest cell size (full:
+/// `h = 1/16, 1/32, 1/64` at the interface; small: the first two), `ℓ = h/2`, the
+/// mobility [`BUBBLE_MOBILITY`] the same at every resolution; the figures of the
+/// finest against Hysing et al.
 pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
-    // Full: h = 1/64 at the interface (R/h = 16), about 3 minutes here under load.
-    let cells = match size {
-        Size::Small => 32,
-        Size::Full => 64,
+    // Full: the finest h = 1/64 at the interface (R/h = 16).
+    let resolutions: &[usize] = match size {
+        Size::Small => &[16, 32],
+        Size::Full => &[16, 32, 64],
     };
-    let setup = BubbleSetup {
-        cells,
-        levels: BUBBLE_LEVELS,
-        ell_cells: BUBBLE_ELL_CELLS,
-        mobility: BUBBLE_MOBILITY,
-        model_substeps: Some(BUBBLE_MAX_SUBSTEPS),
-        t_end: hysing::T_END,
-    };
-    let r = bubble_run(setup)?;
     let mut report = CaseReport::default();
-    report.details.push(format!(
-        "h = 1/{cells} at the interface ({} levels; {} of {} cells finest at the end), {} \
-         steps, ℓ = {} h, M = {:.3e}, {} model sub-steps (at most {} per step): max rise \
-         velocity {:.4} at t = {:.3}, min circularity {:.4} at t = {:.3}, centroid y(3) = \
-         {:.4}; {}",
-        setup.levels,
-        r.cells.0,
-        r.cells.1,
-        r.steps,
-        setup.ell_cells,
-        setup.mobility,
-        r.substeps.0,
-        r.substeps.1,
-        r.max_rise_velocity.0,
-        r.max_rise_velocity.1,
-        r.min_circularity.0,
-        r.min_circularity.1,
-        r.final_centroid,
-        r.stats.summary()
-    ));
-    for (name, figure, reference, what) in [
-        (
-            "rising_bubble_velocity",
+    let mut figures: Vec<[f64; 3]> = Vec::new();
+    for &cells in resolutions {
+        let setup = BubbleSetup {
+            cells,
+            levels: bubble_levels(cells),
+            ell_cells: BUBBLE_ELL_CELLS,
+            mobility: BUBBLE_MOBILITY,
+            model_substeps: Some(BUBBLE_MAX_SUBSTEPS),
+            t_end: hysing::T_END,
+        };
+        let r = bubble_run(setup)?;
+        report.details.push(format!(
+            "h = 1/{cells} at the interface ({} levels; {} of {} cells finest at the end), {} \
+             steps, ℓ = {} h, M = {:.3e}, {} model sub-steps (at most {} per step): max rise \
+             velocity {:.4} at t = {:.3}, min circularity {:.4} at t = {:.3}, centroid y(3) = \
+             {:.4}; {}",
+            setup.levels,
+            r.cells.0,
+            r.cells.1,
+            r.steps,
+            setup.ell_cells,
+            setup.mobility,
+            r.substeps.0,
+            r.substeps.1,
             r.max_rise_velocity.0,
+            r.max_rise_velocity.1,
+            r.min_circularity.0,
+            r.min_circularity.1,
+            r.final_centroid,
+            r.stats.summary()
+        ));
+        figures.push([r.max_rise_velocity.0, r.min_circularity.0, r.final_centroid]);
+    }
+    let finest_cells = resolutions[resolutions.len() - 1];
+    let finest = figures[figures.len() - 1];
+    let what = [
+        (
+            "velocity",
             hysing::MAX_RISE_VELOCITY,
             "largest rise velocity",
         ),
         (
-            "rising_bubble_circularity",
-            r.min_circularity.0,
+            "circularity",
             hysing::MIN_CIRCULARITY,
             "smallest circularity",
         ),
         (
-            "rising_bubble_centroid",
-            r.final_centroid,
+            "centroid",
             hysing::FINAL_CENTROID_Y,
             "centroid height at t = 3",
         ),
-    ] {
+    ];
+    for (k, (name, reference, description)) in what.into_iter().enumerate() {
+        let deviation = finest[k] / reference - 1.0;
+        report.details.push(format!(
+            "{description}: {} against {reference}; at h = 1/{finest_cells} {:+.2} %, margin \
+             to the 2 % band {:.2} %",
+            figures
+                .iter()
+                .map(|f| format!("{:.4}", f[k]))
+                .collect::<Vec<_>>()
+                .join(", "),
+            100.0 * deviation,
+            100.0 * (0.02 - deviation.abs())
+        ));
         report.checks.push(Check {
-            name: name.to_string(),
-            figure,
+            name: format!("rising_bubble_{name}"),
+            figure: finest[k],
             criterion: format!(
-                "{what} within 2 % of Hysing et al. (2009) test case 1, {reference}, at h = 1/{cells}"
+                "{description} within 2 % of Hysing et al. (2009) test case 1, {reference}, at \
+                 h = 1/{finest_cells}"
             ),
-            pass: (figure / reference - 1.0).abs() <= 0.02,
+            pass: deviation.abs() <= 0.02,
         });
+        if let [coarse, middle, fine] = &figures[figures.len().saturating_sub(3)..] {
+            // Richardson's observed order from three solutions at h, h/2, h/4; defined
+            // only when the successive differences have one sign (monotone convergence).
+            let (d1, d2) = (coarse[k] - middle[k], middle[k] - fine[k]);
+            let order = (d1 / d2).abs().log2();
+            report.checks.push(Check {
+                name: format!("rising_bubble_{name}_order"),
+                figure: order,
+                criterion: format!(
+                    "observed order log₂(|f(h) − f(h/2)| / |f(h/2) − f(h/4)|) of the \
+                     {description} over h = 1/{} to 1/{finest_cells} within [{}, {}], the \
+                     differences of one sign (ℓ = h/2, M fixed)",
+                    finest_cells / 4,
+                    BUBBLE_ORDER_BAND[0],
+                    BUBBLE_ORDER_BAND[1]
+                ),
+                pass: d1 * d2 > 0.0
+                    && (BUBBLE_ORDER_BAND[0]..=BUBBLE_ORDER_BAND[1]).contains(&order),
+            });
+        }
     }
     Ok(report)
 }

@@ -32,3 +32,29 @@ pub fn print_report(result: Result<Verdict, CliError>) -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The exit status of a verdict: what `.ci/run` relies on to fail on a failing
+    //! `onsager verify flow` case (the verdict of a registry with a failing case is
+    //! tested in `verify`).
+
+    use super::*;
+
+    fn verdict(pass: bool) -> Result<Verdict, CliError> {
+        Ok(Verdict {
+            output: String::new(),
+            pass,
+        })
+    }
+
+    #[test]
+    fn a_failed_check_or_an_error_exits_non_zero() {
+        assert_eq!(print_report(verdict(true)), ExitCode::SUCCESS);
+        assert_eq!(print_report(verdict(false)), ExitCode::FAILURE);
+        assert_eq!(
+            print_report(Err(CliError("the solve did not converge".to_string()))),
+            ExitCode::FAILURE
+        );
+    }
+}

@@ -3,15 +3,17 @@
 //! `{"cases": [{"name", "figure", "criterion", "pass", "judged"}, …]}`); the exit
 //! status is non-zero when any judged check fails. At `--size small` the cases judged
 //! at full size only (the dynamic benchmarks) run and report their figures labelled
-//! not judged, and do not decide the exit status.
+//! not judged, and do not decide the exit status. The selected cases run side by side
+//! on rayon's pool and are reported in registry order.
 
 use clap::builder::{PossibleValue, PossibleValuesParser};
 use clap::{Args, Subcommand};
+use rayon::prelude::*;
 use std::fmt::Write;
 
 use super::verdict::Verdict;
 use super::{cli_error, CliError};
-use crate::verify::{flow, Case, Check, Size};
+use crate::verify::{flow, Case, CaseReport, Check, Size};
 
 /// Arguments of `onsager verify`.
 #[derive(Args, Debug)]
@@ -66,12 +68,18 @@ fn run_suite(registry: &[Case], args: &SuiteArgs) -> Result<Verdict, CliError> {
         .iter()
         .filter(|c| args.cases.is_empty() || args.cases.iter().any(|n| n == c.name))
         .collect();
+    // The cases side by side on the pool's threads (each is mostly serial; their
+    // figures do not depend on the thread count), reported in registry order.
+    let reports: Vec<Result<CaseReport, String>> = selected
+        .par_iter()
+        .map(|case| (case.run)(args.size))
+        .collect();
     let mut text = String::new();
     // Every check with whether it is judged at this size.
     let mut checks: Vec<(Check, bool)> = Vec::new();
     let mut unjudged_cases = Vec::new();
-    for case in selected {
-        let report = (case.run)(args.size).map_err(|e| cli_error!("case `{}`: {e}", case.name))?;
+    for (case, report) in selected.into_iter().zip(reports) {
+        let report = report.map_err(|e| cli_error!("case `{}`: {e}", case.name))?;
         if let Some(bad) = report.checks.iter().find(|c| !c.figure.is_finite()) {
             return Err(cli_error!(
                 "case `{}`: check `{}` has a non-finite figure {}",
@@ -165,7 +173,6 @@ mod tests {
     //! The verdict of a suite against registries of cases with known outcomes.
 
     use super::*;
-    use crate::verify::CaseReport;
 
     fn check(name: &str, figure: f64, pass: bool) -> Check {
         Check {

@@ -330,6 +330,10 @@ fn phase_change(out: &Path, early: &MemberRun, ctx: &Context) -> Result<Figure, 
     )
 }
 
+/// A sample of the velocity field: the point, the simulated velocity and the
+/// theory's (where its wedges cover the point).
+type VelocitySample = ([f64; 2], [f64; 2], Option<[f64; 2]>);
+
 /// The half-width of the window about the junction, in units of δ.
 const WINDOW_DELTAS: f64 = 6.0;
 
@@ -393,7 +397,7 @@ fn near_junction_map(
     if let (Some(ku), Some(kv)) = (fields.index("u_0"), fields.index("u_1")) {
         let m = 13;
         let spacing = (x1 - x0).min(y1 - y0) / m as f64;
-        let mut samples = Vec::new();
+        let mut samples: Vec<VelocitySample> = Vec::new();
         for j in 0..m {
             for i in 0..m {
                 let x = [
@@ -410,9 +414,8 @@ fn near_junction_map(
         }
         // Each arrow set scaled by its own longest arrow, so that directions compare
         // even where the speeds differ by orders of magnitude (both maxima noted).
-        let longest = |f: &dyn Fn(&([f64; 2], [f64; 2], Option<[f64; 2]>)) -> f64| {
-            samples.iter().map(f).fold(0.0f64, f64::max)
-        };
+        let longest =
+            |f: &dyn Fn(&VelocitySample) -> f64| samples.iter().map(f).fold(0.0f64, f64::max);
         let umax = longest(&|s| s.1[0].hypot(s.1[1]));
         let vmax = longest(&|s| s.2.map_or(0.0, |v| v[0].hypot(v[1])));
         let scale = |m: f64| if m > 0.0 { 0.9 * spacing / m * nm } else { 0.0 };

@@ -282,9 +282,21 @@ pub fn base(
     }
     let early_t = ctx.t_c;
     let (t0, p0) = nearest(&frames, early_t);
-    figures.push(near_junction_map(out, "x_B_early", p0, *t0, ctx, None)?);
+    figures.push(near_junction_map(
+        out,
+        "x_B_early",
+        &junction_frame(p0, *t0, ctx)?,
+        ctx,
+        None,
+    )?);
     let (t1, p1) = frames.last().expect("frames");
-    figures.push(near_junction_map(out, "x_B_late", p1, *t1, ctx, None)?);
+    figures.push(near_junction_map(
+        out,
+        "x_B_late",
+        &junction_frame(p1, *t1, ctx)?,
+        ctx,
+        None,
+    )?);
     if let Some(early) = early {
         figures.push(phase_change(out, early, ctx)?);
     }
@@ -337,23 +349,44 @@ type VelocitySample = ([f64; 2], [f64; 2], Option<[f64; 2]>);
 /// The half-width of the window about the junction, in units of δ.
 const WINDOW_DELTAS: f64 = 6.0;
 
-/// x_B about the junction of the frame at `path` with the velocity, and, with
-/// `theory`, the Huh–Scriven velocity (red arrows).
-fn near_junction_map(
-    out: &Path,
-    name: &str,
-    path: &Path,
+/// A frame's fields with its triple junction.
+struct JunctionFrame {
+    fields: CellFields,
+    junction: [f64; 2],
     time: f64,
-    ctx: &Context,
-    theory: Option<&(HuhScriven, f64)>,
-) -> Result<Figure, String> {
+}
+
+/// Read the frame at `path` (time `time`) and find its triple junction.
+fn junction_frame(path: &Path, time: f64, ctx: &Context) -> Result<JunctionFrame, String> {
     let fields = fields_of(path, ctx.geometry)?;
     let d = frame_diagnostics(&fields, &ctx.spec, &ctx.scales, time, None)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    let tj = d
+    let junction = d
         .junction
         .ok_or_else(|| format!("{}: no triple junction in the frame", path.display()))?
         .position;
+    Ok(JunctionFrame {
+        fields,
+        junction,
+        time,
+    })
+}
+
+/// x_B about the junction of `frame` with the velocity, and, with `theory` (the
+/// solved wedges and U_CL), the Huh–Scriven velocity (red arrows).
+fn near_junction_map(
+    out: &Path,
+    name: &str,
+    frame: &JunctionFrame,
+    ctx: &Context,
+    theory: Option<(&HuhScriven, f64)>,
+) -> Result<Figure, String> {
+    let JunctionFrame {
+        fields,
+        junction: tj,
+        time,
+    } = frame;
+    let (tj, time) = (*tj, *time);
     let w = WINDOW_DELTAS * ctx.scales.delta;
     let (lo, hi) = fields.bounds();
     let x0 = (tj[0] - w).max(lo[0]);
@@ -726,19 +759,10 @@ pub fn flow_near_tj(
     let a2 = std::f64::consts::PI - a1;
     let hs = HuhScriven::solve(a1, a2, beta, ctx.viscosity_ratio)
         .map_err(|e| format!("Huh–Scriven at θ₁ = {theta_1:.2}°, θ₂ = {theta_2:.2}°: {e}"))?;
-    let figure = near_junction_map(
-        out,
-        "flow_near_tj",
-        path,
-        *time,
-        ctx,
-        Some(&(hs.clone(), speed)),
-    )?;
+    let frame = junction_frame(path, *time, ctx)?;
+    let figure = near_junction_map(out, "flow_near_tj", &frame, ctx, Some((&hs, speed)))?;
     // The comparison over an annulus outside the diffuse interfaces.
-    let fields = fields_of(path, ctx.geometry)?;
-    let d = frame_diagnostics(&fields, &ctx.spec, &ctx.scales, *time, None)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    let tj = d.junction.ok_or("no junction in the last frame")?.position;
+    let (fields, tj) = (&frame.fields, frame.junction);
     let (ku, kv) = (
         fields.require("u_0").map_err(|e| e.to_string())?,
         fields.require("u_1").map_err(|e| e.to_string())?,

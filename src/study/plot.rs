@@ -155,6 +155,19 @@ fn atomic_png(
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The legend of a chart's labelled series, in its upper right corner.
+fn draw_legend<'a, CT: plotters::coord::CoordTranslate>(
+    ctx: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
+) -> Result<(), String> {
+    ctx.configure_series_labels()
+        .label_font(("sans-serif", 15))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(err)
+}
+
 /// Draw `chart` as a PNG at `path`; an error if no curve has a finite point.
 pub fn line_chart(chart: &Chart, path: &Path) -> Result<(), String> {
     let xs = chart
@@ -240,13 +253,7 @@ pub fn line_chart(chart: &Chart, path: &Path) -> Result<(), String> {
                     }
                 });
         }
-        ctx.configure_series_labels()
-            .label_font(("sans-serif", 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut ctx)?;
         if let Some(note) = &chart.note {
             draw_note(&strip, note, 120)?;
         }
@@ -468,13 +475,7 @@ pub fn ternary_chart(
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
         }
-        ctx.configure_series_labels()
-            .label_font(("sans-serif", 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut ctx)?;
         if let Some(note) = note {
             draw_note(&strip, note, 105)?;
         }

@@ -540,6 +540,156 @@ fn bad_flow_values_are_refused_before_anything_is_written() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The named columns of a run's CSV, an empty cell (no triple junction) as `None`.
+fn csv_columns(path: &std::path::Path, names: &[&str]) -> Vec<Vec<Option<f64>>> {
+    let csv = std::fs::read_to_string(path).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .unwrap_or_else(|| panic!("no column {n}"))
+        })
+        .collect();
+    lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            at.iter()
+                .map(|&k| (!cells[k].is_empty()).then(|| cells[k].parse().unwrap()))
+                .collect()
+        })
+        .collect()
+}
+
+/// The accuracy guard of the Galusinski–Vigneaux capillary limit at unit scale
+/// (issue 13): the reference drop of `SHORT_FLOW_RUN` (R0 = 3 nm, 0.5 nm cells,
+/// t_c = μ_L R0/σ_LV = 6.38e-12 s) to 3 t_c with the wetting diagnostics in every
+/// row, under Brackbill's limit (the reference: it binds at 1.8e-13 s) and under
+/// Galusinski & Vigneaux's, whose step the model's phase-field limit then binds
+/// (6e-13 s), at that step and at half of it (a ceiling of half its mean step).
+/// - The larger step is stable: every run's free plus kinetic energy falls from row
+///   to row (to round-off), and the criterion takes at most 1/2.5 of the reference's
+///   steps (measured 32 against 107).
+/// - It converges to the reference: the largest deviations of θ_L and of the base
+///   radius from the reference's (linear in time between its rows), over the rows
+///   where both have a triple junction, shrink by at least 2^0.8 when the step is
+///   halved (first order or better; measured 1.07° → 0.24° and 1.01 % → 0.28 %),
+///   and at half the step lie within the guard of the issue, 1° and 1 %. At its
+///   full step the deviations (1.07°, 1.01 %) are just above the guard at this scale;
+///   the time error, not stability, is what binds there.
+#[test]
+fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_reference() {
+    let dir = scratch("capillary-limit");
+    std::fs::create_dir_all(&dir).unwrap();
+    let wetting = "\n[wetting]\nliquid = \"phi_L\"\nsolid = \"phi_S\"\nvapour = \"phi_V\"\n";
+    let three_tc = SHORT_FLOW_RUN
+        .replace("t_end = 1e-9", "t_end = 1.914e-11")
+        .replace("max_steps = 8", "max_steps = 100000")
+        + wetting;
+    let gv = three_tc.replace(
+        "surface_tension = 2.98",
+        "surface_tension = 2.98\ncapillary_limit = \"galusinski_vigneaux\"",
+    );
+    let columns = [
+        "time",
+        "dt",
+        "free_energy",
+        "kinetic_energy",
+        "theta_L",
+        "base_radius",
+    ];
+    let run = |name: &str, text: &str| {
+        let o = run_config(&dir, name, text, &[]);
+        assert!(
+            o.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        csv_columns(&dir.join(name).join("series.csv"), &columns)
+    };
+    let reference = run("brackbill", &three_tc);
+    let full = run("gv", &gv);
+    let mean_dt = 1.914e-11 / (full.len() - 1) as f64;
+    let half = run(
+        "gv-half",
+        &gv.replacen(
+            "[time]\n",
+            &format!("[time]\ndt_max = {:e}\n", 0.5 * mean_dt),
+            1,
+        ),
+    );
+    for (name, rows) in [("brackbill", &reference), ("gv", &full), ("gv-half", &half)] {
+        let energy: Vec<f64> = rows.iter().map(|r| r[2].unwrap() + r[3].unwrap()).collect();
+        for (k, w) in energy.windows(2).enumerate() {
+            assert!(
+                w[1] <= w[0] + 1e-12 * energy[0].abs(),
+                "{name}: the energy rises from row {k} to {}: {} → {}",
+                k + 1,
+                w[0],
+                w[1]
+            );
+        }
+    }
+    // One row per step (csv_every = 1) and the first row at t = 0.
+    assert!(
+        2.5 * (full.len() - 1) as f64 <= (reference.len() - 1) as f64,
+        "{} steps against the reference's {}",
+        full.len() - 1,
+        reference.len() - 1
+    );
+    let interpolate = |t: f64, column: usize| -> Option<f64> {
+        let k = reference.iter().position(|r| r[0].unwrap() >= t)?;
+        if k == 0 {
+            return reference[0][column];
+        }
+        let (a, b) = (&reference[k - 1], &reference[k]);
+        let (ta, tb) = (a[0].unwrap(), b[0].unwrap());
+        let w = (t - ta) / (tb - ta);
+        Some(a[column]? * (1.0 - w) + b[column]? * w)
+    };
+    let deviation = |rows: &[Vec<Option<f64>>]| {
+        let mut worst = [0.0f64; 2];
+        let mut compared = 0;
+        for r in rows {
+            let t = r[0].unwrap();
+            let (Some(theta), Some(radius)) = (r[4], r[5]) else {
+                continue;
+            };
+            let (Some(theta_ref), Some(radius_ref)) = (interpolate(t, 4), interpolate(t, 5)) else {
+                continue;
+            };
+            worst[0] = worst[0].max((theta - theta_ref).abs());
+            worst[1] = worst[1].max((radius / radius_ref - 1.0).abs());
+            compared += 1;
+        }
+        assert!(
+            compared >= 10,
+            "only {compared} rows with a triple junction in both"
+        );
+        worst
+    };
+    let (at_full, at_half) = (deviation(&full), deviation(&half));
+    let shrink = 2f64.powf(0.8);
+    assert!(
+        at_half[0] * shrink <= at_full[0] && at_half[1] * shrink <= at_full[1],
+        "halving the step: θ_L {:.3}° → {:.3}°, R {:.3} % → {:.3} %",
+        at_full[0],
+        at_half[0],
+        100.0 * at_full[1],
+        100.0 * at_half[1]
+    );
+    assert!(
+        at_half[0] <= 1.0 && at_half[1] <= 0.01,
+        "at half the step: θ_L within {:.3}°, R within {:.3} %",
+        at_half[0],
+        100.0 * at_half[1]
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// FNV-1a 64, the checkpoints' checksum.
 fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf29ce484222325u64, |h, &b| {
@@ -547,13 +697,20 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-/// A coupled run's version-4 checkpoint rewritten as version 3 wrote it: the model
-/// sub-step cap (the `u64` before the face velocities' count) removed, checksum
-/// renewed. The flow section ends with two counted `f64` arrays (velocities, then
-/// pressures), found from the end: the count `n` precedes its `8 n` bytes.
-fn as_version_3(v4: &[u8]) -> Vec<u8> {
-    let body = &v4[..v4.len() - 8];
-    assert_eq!(&body[8..12], &4u32.to_le_bytes(), "a version-4 file");
+/// A coupled run's checkpoint of `version` rewritten as the version before wrote it:
+/// the flow section's last setting before the face velocities' count removed (from
+/// version 5, the capillary criterion's code `u8` and its smallest viscosity, an
+/// optional `f64` as a flag byte and 8 bytes; from version 4, the model sub-step cap,
+/// a `u64`), checksum renewed. The flow section ends with two counted `f64` arrays
+/// (velocities, then pressures), found from the end: the count `n` precedes its `8 n`
+/// bytes.
+fn as_previous_version(file: &[u8], version: u32) -> Vec<u8> {
+    let body = &file[..file.len() - 8];
+    assert_eq!(
+        &body[8..12],
+        &version.to_le_bytes(),
+        "a version-{version} file"
+    );
     let u64_at = |at: usize| u64::from_le_bytes(body[at..at + 8].try_into().unwrap());
     let counted_start = |end: usize| {
         (0..end / 8)
@@ -563,21 +720,25 @@ fn as_version_3(v4: &[u8]) -> Vec<u8> {
     };
     let pressure = counted_start(body.len());
     let velocity = counted_start(pressure);
-    let cap = velocity - 8;
-    let mut v3 = [&body[..cap], &body[velocity..]].concat();
-    v3[8..12].copy_from_slice(&3u32.to_le_bytes());
-    let sum = fnv1a(&v3);
-    v3.extend_from_slice(&sum.to_le_bytes());
-    v3
+    let removed = match version {
+        5 => 1 + 1 + 8,
+        4 => 8,
+        _ => panic!("no older layout of version {version}"),
+    };
+    let mut older = [&body[..velocity - removed], &body[velocity..]].concat();
+    older[8..12].copy_from_slice(&(version - 1).to_le_bytes());
+    let sum = fnv1a(&older);
+    older.extend_from_slice(&sum.to_le_bytes());
+    older
 }
 
 #[test]
-fn the_model_sub_step_cap_is_kept_by_a_restart_and_version_3_coupled_checkpoints_resume() {
+fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoints_resume() {
     let dir = scratch("flow-substeps");
     std::fs::create_dir_all(&dir).unwrap();
     let capped = SHORT_FLOW_RUN.replace(
         "surface_tension = 2.98",
-        "surface_tension = 2.98\nmodel_substeps = 50",
+        "surface_tension = 2.98\nmodel_substeps = 50\ncapillary_limit = \"galusinski_vigneaux\"",
     );
     let half = capped.replace("max_steps = 8", "max_steps = 4");
     assert!(run_config(&dir, "straight", &capped, &[]).status.success());
@@ -595,8 +756,8 @@ fn the_model_sub_step_cap_is_kept_by_a_restart_and_version_3_coupled_checkpoints
         String::from_utf8_lossy(&resumed.stderr)
     );
     let bytes = |name: &str| std::fs::read(dir.join(name).join("checkpoint.bin")).unwrap();
-    // The cap is in the final checkpoint's bytes: a restart that dropped it would
-    // write 0 there.
+    // The cap and the criterion are in the final checkpoint's bytes: a restart that
+    // dropped them would write 0 there.
     assert!(
         bytes("straight") == bytes("split"),
         "the restarted sub-stepped run differs"
@@ -604,12 +765,32 @@ fn the_model_sub_step_cap_is_kept_by_a_restart_and_version_3_coupled_checkpoints
     assert!(run_config(&dir, "uncapped", SHORT_FLOW_RUN, &[])
         .status
         .success());
-    // A version-3 file of a run without sub-steps resumes as its version-4 twin.
+    // Version-4 and version-3 files of a run without sub-steps (and the Brackbill
+    // capillary criterion) resume as their version-5 twin.
     let half_plain = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
-    assert!(run_config(&dir, "v4", &half_plain, &[]).status.success());
-    let v4 = dir.join("v4").join("checkpoint.bin");
+    assert!(run_config(&dir, "v5", &half_plain, &[]).status.success());
+    let v5 = std::fs::read(dir.join("v5").join("checkpoint.bin")).unwrap();
+    let v4 = as_previous_version(&v5, 5);
     let v3 = dir.join("v3.bin");
-    std::fs::write(&v3, as_version_3(&std::fs::read(&v4).unwrap())).unwrap();
+    std::fs::write(&v3, as_previous_version(&v4, 4)).unwrap();
+    let v4_path = dir.join("v4.bin");
+    std::fs::write(&v4_path, &v4).unwrap();
+    assert!(run_config(&dir, "v4run", &half_plain, &[]).status.success());
+    let from_v4 = run_config(
+        &dir,
+        "v4run",
+        SHORT_FLOW_RUN,
+        &["--resume", v4_path.to_str().unwrap()],
+    );
+    assert!(
+        from_v4.status.success(),
+        "{}",
+        String::from_utf8_lossy(&from_v4.stderr)
+    );
+    assert!(
+        bytes("v4run") == bytes("uncapped"),
+        "the version-4 restart differs"
+    );
     assert!(run_config(&dir, "v3run", &half_plain, &[]).status.success());
     let from_v3 = run_config(
         &dir,
@@ -633,6 +814,14 @@ fn the_model_sub_step_cap_is_kept_by_a_restart_and_version_3_coupled_checkpoints
     let o = run_config(&dir, "zero", &bad, &[]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("flow.model_substeps must be at least 1"));
+    let no_sigma = SHORT_FLOW_RUN.replace(
+        "surface_tension = 2.98",
+        "capillary_limit = \"galusinski_vigneaux\"",
+    );
+    let o = run_config(&dir, "no-sigma", &no_sigma, &[]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("flow.capillary_limit = \"galusinski_vigneaux\" needs flow.surface_tension"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

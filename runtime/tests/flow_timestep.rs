@@ -1,10 +1,10 @@
 //! The stable step of the coupled flow step against hand-computed limits: the
-//! advective CFL per face with its own leaf's cell size, Brackbill's capillary limit
-//! on the finest cell, the explicit viscous limit only when asked, the model's
+//! advective CFL per face with its own leaf's cell size, Brackbill's and Galusinski
+//! & Vigneaux's capillary limits on the finest cell, the explicit viscous limit only when asked, the model's
 //! limits as given, the binding one named, and clear errors.
 
 use onsager_runtime::flow::timestep::{
-    stable_step, Limit, StableStep, TimestepError, TimestepOptions, ViscousLimit,
+    stable_step, CapillaryLimit, Limit, StableStep, TimestepError, TimestepOptions, ViscousLimit,
 };
 use onsager_runtime::mesh::{
     BlockKey, BlockLayout, Boundary, Domain, FaceData, Forest, Geometry, IVec, Mark,
@@ -139,6 +139,57 @@ fn ties_bind_in_report_order_and_numbers_pass_through() {
     assert_eq!((s.binding, s.dt), (Limit::PhaseField, 1.0));
     assert_eq!(s.limit(Limit::Advective), None);
     assert_eq!(s.limit(Limit::Capillary), Some(2.0));
+}
+
+/// Galusinski & Vigneaux's bound is the positive root of
+/// `Δt² − C₂ τ_μ Δt − C₁ τ_ρ² = 0`, `τ_μ = μ_min h/σ`, `τ_ρ² = ρ̄ h³/σ`: values by hand
+/// (Python) on the uniform case's h = 1/8, the root's residual, and its two limits.
+#[test]
+fn galusinski_vigneaux_capillary_limit() {
+    let (f, u) = uniform_case();
+    let options = TimestepOptions {
+        cfl: 0.5,
+        rho: [1.0, 1000.0],
+        surface_tension: Some(0.07),
+        capillary: CapillaryLimit::GalusinskiVigneaux,
+        ..TimestepOptions::default()
+    };
+    for (mu, by_hand) in [(1e-3, 0.38273086795409456), (0.1, 1.860763292776142)] {
+        let s = stable_step(
+            &f,
+            &u,
+            &TimestepOptions {
+                mu_min: Some(mu),
+                ..options
+            },
+        )
+        .unwrap();
+        let dt = s.limit(Limit::Capillary).unwrap();
+        assert!((dt - by_hand).abs() < 1e-14 * by_hand, "μ {mu}: {dt}");
+        let (tau_mu, tau_rho_sq) = (mu / 8.0 / 0.07, 500.5 / 512.0 / 0.07);
+        let residual =
+            dt * dt - CapillaryLimit::GV_C2 * tau_mu * dt - CapillaryLimit::GV_C1 * tau_rho_sq;
+        assert!(
+            residual.abs() < 1e-14 * dt * dt,
+            "μ {mu}: residual {residual}"
+        );
+    }
+    let bound = |mu: f64| CapillaryLimit::GalusinskiVigneaux.bound(0.07, 500.5, mu, 0.125);
+    // Inviscid: sqrt(C₁) τ_ρ = 0.1 τ_ρ, a quarter of Brackbill's τ_ρ/sqrt(2π) = 0.399 τ_ρ.
+    let inviscid = (CapillaryLimit::GV_C1 * 500.5 / 512.0 / 0.07).sqrt();
+    assert!((bound(0.0) - inviscid).abs() < 1e-15 * inviscid);
+    let brackbill = CapillaryLimit::Brackbill.bound(0.07, 500.5, 0.0, 0.125);
+    assert!((brackbill - 1.4908299407774381).abs() < 1e-14);
+    // Viscous: C₂ μ h/σ to first order in τ_ρ²/τ_μ².
+    let mu = 1e3;
+    let viscous = CapillaryLimit::GV_C2 * mu * 0.125 / 0.07;
+    assert!((bound(mu) / viscous - 1.0).abs() < 1e-8);
+    // Without the smallest viscosity the criterion cannot be evaluated.
+    let e = stable_step(&f, &u, &options).unwrap_err();
+    assert!(
+        matches!(e, TimestepError::BadParameter { name: "mu_min", .. }),
+        "{e}"
+    );
 }
 
 #[test]

@@ -41,7 +41,7 @@ pub use schema::{DomainConfig, FlowConfig, MeshConfig, OutputConfig, RunConfig, 
 pub use stepper::{CellValues, PhaseSeconds, StepReport, StepSolves, Stepper};
 pub use validate::ConfigError;
 
-use crate::flow::coupled::{density_range, CoupledError, CoupledSimulation};
+use crate::flow::coupled::{density_range, viscosity_range, CoupledError, CoupledSimulation};
 use crate::io::checkpoint;
 use crate::model::Model;
 use crate::solver::{Simulation, SolverError};
@@ -226,7 +226,7 @@ impl Coupling<2> for Dim<2> {
         }
         let phase = initial_simulation::<2, M>(model, config)?;
         let settings = config
-            .coupled_settings(density_range(&phase))
+            .coupled_settings(density_range(&phase), viscosity_range(&phase))
             .ok_or_else(|| {
                 RunError::Config(ConfigError(vec![
                     "flow: the coupled stepper needs a [flow] section with a boundary per axis \

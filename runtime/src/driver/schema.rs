@@ -48,6 +48,7 @@ use super::validate::ConfigError;
 use crate::flow::advection::Limiter;
 use crate::flow::coupled::CoupledSettings;
 use crate::flow::mac::FlowBoundary;
+use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, GHOSTS};
 use crate::model::{ForcingForm, Model};
 use crate::solver::{Integrator, RegridPolicy, StepOptions};
@@ -323,6 +324,14 @@ pub struct FlowConfig {
     /// (`onsager interfaces <model>`). Default: no capillary limit.
     #[serde(default)]
     pub surface_tension: Option<f64>,
+    /// The criterion of the capillary limit (needs `surface_tension`):
+    /// `brackbill` (default), the inviscid `sqrt(ρ̄ h³/(2π σ))`, or
+    /// `galusinski_vigneaux`, `½ (C₂ τ_μ + sqrt((C₂ τ_μ)² + 4 C₁ τ_ρ²))` with
+    /// `τ_μ = μ_min h/σ`, `τ_ρ = sqrt(ρ̄ h³/σ)`, `C₁ = 0.01`, `C₂ = 10` (Galusinski &
+    /// Vigneaux 2008; the implicit viscous step damps the shortest capillary waves),
+    /// `μ_min` the smallest viscosity of the initial state (`runtime::flow::timestep`).
+    #[serde(default)]
+    pub capillary_limit: CapillaryLimit,
     /// Uniform initial velocity `[u_r, u_z]` (or `[u_x, u_y]`) on every interior
     /// face, m/s, then projected onto the divergence-free fields (its normal
     /// component vanishes on walls and the axis). Default `[0, 0]`.
@@ -362,6 +371,7 @@ impl Default for FlowConfig {
             max_iterations: default_max_iterations(),
             limiter: default_limiter(),
             surface_tension: None,
+            capillary_limit: CapillaryLimit::Brackbill,
             initial_velocity: [0.0; 2],
             model_substeps: None,
         }
@@ -435,9 +445,9 @@ impl RunConfig {
     }
 
     /// The coupling's settings of a `[flow]` section (call [`RunConfig::validate`]
-    /// first), with `rho`, the density range of the capillary time-step limit, from
-    /// the initial state; `None` without a `[flow]` section.
-    pub fn coupled_settings(&self, rho: [f64; 2]) -> Option<CoupledSettings> {
+    /// first), with `rho` and `mu`, the density and viscosity ranges of the capillary
+    /// time-step limit, from the initial state; `None` without a `[flow]` section.
+    pub fn coupled_settings(&self, rho: [f64; 2], mu: [f64; 2]) -> Option<CoupledSettings> {
         let f = self.flow.as_ref()?;
         Some(CoupledSettings {
             boundary: self.flow_boundaries()?,
@@ -450,6 +460,11 @@ impl RunConfig {
             cfl: f.cfl,
             rho,
             surface_tension: f.surface_tension,
+            capillary: f.capillary_limit,
+            mu_min: match f.capillary_limit {
+                CapillaryLimit::Brackbill => None,
+                CapillaryLimit::GalusinskiVigneaux => Some(mu[0]),
+            },
             ceiling: self.time.dt_max,
             regrid_every: self.step_options().regrid_every,
             model_substeps: f.model_substeps,

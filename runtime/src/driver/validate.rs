@@ -8,6 +8,7 @@
 use super::initial::Shape;
 use super::schema::RunConfig;
 use crate::flow::mac::FlowBoundary;
+use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{self, Boundary, Geometry, GHOSTS};
 use crate::model::{Model, ModelInfo, ParamInfo};
 
@@ -597,6 +598,12 @@ impl RunConfig {
             if !positive(s) {
                 e.push(format!("flow.surface_tension {s} J/m² must be positive"));
             }
+        }
+        if f.capillary_limit != CapillaryLimit::Brackbill && f.surface_tension.is_none() {
+            e.push(format!(
+                "flow.capillary_limit = \"{}\" needs flow.surface_tension (the largest σ, J/m²)",
+                f.capillary_limit.name()
+            ));
         }
         let u = f.initial_velocity;
         if u.iter().any(|v| !v.is_finite()) {

@@ -29,7 +29,8 @@
 //!
 //! Model sub-steps ([`CoupledSettings::model_substeps`]): an explicit Cahn–Hilliard
 //! step is stable only for `Δt ≲ C h⁴/(Mκ)`, which at a useful mobility `M` lies far
-//! below the flow's own limits (capillary `√(ρ̄h³/(2πσ))`, advective `Ch/|u|`). With
+//! below the flow's own limits (capillary `√(ρ̄h³/(2πσ))` or Galusinski & Vigneaux's
+//! viscous-capillary bound, [`CapillaryLimit`], advective `Ch/|u|`). With
 //! sub-steps on, `Δt` is the flow limits' alone and step 2 integrates
 //! `∂ψ/∂t = R_ψ(ψ)` over `[tⁿ, tⁿ + Δt]` by `n = ⌈Δt/Δt_model⌉` equal steps of
 //! `Δt/n ≤ Δt_model` (`Δt_model` the model solver's stable step at the start of the
@@ -81,7 +82,9 @@ use super::forest_projection::{
     ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport,
 };
 use super::mac::FlowBoundary;
-use super::timestep::{stable_step, Limit, StableStep, TimestepError, TimestepOptions};
+use super::timestep::{
+    stable_step, CapillaryLimit, Limit, StableStep, TimestepError, TimestepOptions,
+};
 use crate::mesh::{fill_ghosts, BlockData, BlockLayout, FaceData, Forest, IVec};
 use crate::model::{ForcingForm, Model, Point};
 use crate::solver::integrate::{step as integrate_step, Stages};
@@ -119,6 +122,15 @@ pub struct CoupledSettings {
     pub rho: [f64; 2],
     /// Surface tension `σ` of the capillary limit (`None`: no capillary limit).
     pub surface_tension: Option<f64>,
+    /// The capillary limit's criterion (Brackbill, Kothe & Zemach unless a
+    /// configuration asks for Galusinski & Vigneaux's); checkpoints store it from
+    /// version 5.
+    #[serde(default)]
+    pub capillary: CapillaryLimit,
+    /// The smallest viscosity of [`CapillaryLimit::GalusinskiVigneaux`], the caller's
+    /// (as `rho`; [`viscosity_range`] of the initial state in a run).
+    #[serde(default)]
+    pub mu_min: Option<f64>,
     /// The largest step the caller allows.
     pub ceiling: Option<f64>,
     /// Regrid every this many coupled steps (0: never), by the phase simulation's
@@ -154,6 +166,8 @@ impl CoupledSettings {
             cfl: timestep.cfl,
             rho: timestep.rho,
             surface_tension: timestep.surface_tension,
+            capillary: timestep.capillary,
+            mu_min: timestep.mu_min,
             ceiling: timestep.ceiling,
             regrid_every: 0,
             model_substeps: None,
@@ -177,6 +191,8 @@ impl CoupledSettings {
             cfl: self.cfl,
             rho: self.rho,
             surface_tension: self.surface_tension,
+            capillary: self.capillary,
+            mu_min: self.mu_min,
             viscous: None,
             phase_field,
             diffusion: None,
@@ -1118,6 +1134,21 @@ impl<M: Model<2>> CoupledSimulation<M> {
 /// `phase` (the capillary limit's `ρ̄`, [`CoupledSettings::rho`]); density depends on
 /// the field values only.
 pub fn density_range<M: Model<2>>(phase: &Simulation<2, M>) -> [f64; 2] {
+    cell_range(phase, |model, p| model.density(p))
+}
+
+/// The smallest and largest viscosity `μ(ψ)` of the model over the interior cells of
+/// `phase` (the smallest is [`CoupledSettings::mu_min`] of the Galusinski–Vigneaux
+/// capillary limit); viscosity depends on the field values only.
+pub fn viscosity_range<M: Model<2>>(phase: &Simulation<2, M>) -> [f64; 2] {
+    cell_range(phase, |model, p| model.viscosity(p))
+}
+
+/// The range of a material property of the field values over the interior cells.
+fn cell_range<M: Model<2>>(
+    phase: &Simulation<2, M>,
+    property: impl Fn(&M, &Point<2>) -> f64,
+) -> [f64; 2] {
     let n = phase.n_fields();
     let zero_grad = vec![[0.0; 2]; n];
     let zeros = vec![0.0; n];
@@ -1137,8 +1168,8 @@ pub fn density_range<M: Model<2>>(phase: &Simulation<2, M>) -> [f64; 2] {
                 grad_potential: &zero_grad,
                 coord: geom.cell_centroid(c),
             };
-            let rho = phase.model.density(&p);
-            range = [range[0].min(rho), range[1].max(rho)];
+            let q = property(&phase.model, &p);
+            range = [range[0].min(q), range[1].max(q)];
         }
     }
     range

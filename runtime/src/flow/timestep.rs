@@ -4,8 +4,20 @@
 //!   of the face's leaf along its normal, so the finest cells bind where they carry
 //!   the fastest flow; a coarse face at a coarse–fine interface holds the mean of the
 //!   fine ones and never binds before them);
-//! - capillary (Brackbill, Kothe & Zemach 1992, eq. 61)
-//!   `Δt ≤ sqrt(ρ̄ h³/(2π σ))`, `ρ̄ = (ρ_min + ρ_max)/2`, `h` the finest cell size;
+//! - capillary, one of two criteria for an explicit capillary force ([`CapillaryLimit`]),
+//!   `h` the finest cell size, `ρ̄ = (ρ_min + ρ_max)/2`:
+//!   - Brackbill, Kothe & Zemach (1992, eq. 61), the inviscid bound of the shortest
+//!     capillary wave, `Δt ≤ sqrt(ρ̄ h³/(2π σ))`;
+//!   - Galusinski & Vigneaux (2008, J. Comput. Phys. 227, 6140), for an explicit
+//!     capillary force with an implicit viscous step, which damps the shortest
+//!     capillary waves: `Δt ≤ ½ (C₂ τ_μ + sqrt((C₂ τ_μ)² + 4 C₁ τ_ρ²))` with
+//!     `τ_μ = μ_min h/σ`, `τ_ρ = sqrt(ρ̄ h³/σ)` and their constants `C₁ = 0.01`,
+//!     `C₂ = 10`. It tends to `sqrt(C₁) τ_ρ` (a quarter of the first) when viscosity
+//!     is negligible at the grid scale and to `C₂ μ_min h/σ` when it dominates, the
+//!     regime of an Ohnesorge number `μ/sqrt(ρσh)` of order one or more at the cell
+//!     size. `μ_min` is the smallest viscosity in the domain: the least damped
+//!     interface binds (a mean would credit a fluid–solid viscosity contrast of 1e5
+//!     with damping that the fluid–fluid interfaces do not have);
 //! - explicit viscous, only when asked (the viscous step is implicit):
 //!   `Δt ≤ ρ_min/(4 μ_max Σ_a 1/h_a²)`, the forward-Euler bound `2/λ` with
 //!   `λ = 2 (μ/ρ) Σ_a 4/h_a²` bounding the spectrum of the discrete stress operator
@@ -59,6 +71,48 @@ impl Limit {
     }
 }
 
+/// Which criterion bounds the step of the explicit capillary force (see the module
+/// documentation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CapillaryLimit {
+    /// `sqrt(ρ̄ h³/(2π σ))` (Brackbill, Kothe & Zemach 1992).
+    #[default]
+    Brackbill,
+    /// `½ (C₂ τ_μ + sqrt((C₂ τ_μ)² + 4 C₁ τ_ρ²))` (Galusinski & Vigneaux 2008).
+    GalusinskiVigneaux,
+}
+
+impl CapillaryLimit {
+    /// Galusinski & Vigneaux's constant of the inertial time `τ_ρ²`.
+    pub const GV_C1: f64 = 0.01;
+    /// Galusinski & Vigneaux's constant of the viscous time `τ_μ`.
+    pub const GV_C2: f64 = 10.0;
+
+    /// The criterion's name in reports and configurations.
+    pub fn name(self) -> &'static str {
+        match self {
+            CapillaryLimit::Brackbill => "brackbill",
+            CapillaryLimit::GalusinskiVigneaux => "galusinski_vigneaux",
+        }
+    }
+
+    /// The bound for surface tension `sigma`, mean density `rho_mean`, smallest
+    /// viscosity `mu_min` and cell size `h` (all positive).
+    pub fn bound(self, sigma: f64, rho_mean: f64, mu_min: f64, h: f64) -> f64 {
+        match self {
+            CapillaryLimit::Brackbill => {
+                (rho_mean * h.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt()
+            }
+            CapillaryLimit::GalusinskiVigneaux => {
+                let viscous = Self::GV_C2 * mu_min * h / sigma;
+                let inertial_sq = rho_mean * h.powi(3) / sigma;
+                0.5 * (viscous + (viscous * viscous + 4.0 * Self::GV_C1 * inertial_sq).sqrt())
+            }
+        }
+    }
+}
+
 /// The explicit viscous limit's inputs (only when the viscous step is explicit).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ViscousLimit {
@@ -78,6 +132,10 @@ pub struct TimestepOptions {
     pub rho: [f64; 2],
     /// Surface tension `σ` (`None` or `0`: no capillary limit).
     pub surface_tension: Option<f64>,
+    /// The capillary criterion.
+    pub capillary: CapillaryLimit,
+    /// The smallest viscosity in the domain, for [`CapillaryLimit::GalusinskiVigneaux`].
+    pub mu_min: Option<f64>,
     /// The explicit viscous limit, if the viscous step is explicit.
     pub viscous: Option<ViscousLimit>,
     /// The model's phase-field limit.
@@ -94,6 +152,8 @@ impl Default for TimestepOptions {
             cfl: 0.25,
             rho: [1.0, 1.0],
             surface_tension: None,
+            capillary: CapillaryLimit::Brackbill,
+            mu_min: None,
             viscous: None,
             phase_field: None,
             diffusion: None,
@@ -305,7 +365,20 @@ pub fn stable_step<const D: usize>(
                 });
             }
             let rho_mean = 0.5 * (rho_min + rho_max);
-            Some((rho_mean * h_min.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
+            let mu_min = match options.capillary {
+                CapillaryLimit::Brackbill => 0.0,
+                CapillaryLimit::GalusinskiVigneaux => match options.mu_min {
+                    Some(mu) => positive("mu_min", mu)?,
+                    None => {
+                        return Err(TimestepError::BadParameter {
+                            name: "mu_min",
+                            value: f64::NAN,
+                            expected: "given for the Galusinski–Vigneaux capillary limit",
+                        })
+                    }
+                },
+            };
+            Some(options.capillary.bound(sigma, rho_mean, mu_min, h_min))
         }
     };
     let viscous = match options.viscous {

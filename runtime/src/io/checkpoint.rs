@@ -2,13 +2,15 @@
 //! size, leaves in forest order), every leaf's interior cell data, the clock (time,
 //! step, last and cached automatic Δt) and the stepping and regridding options, then
 //! (version 3) a flag and, for a coupled run, the flow's section: the coupling's
-//! [`CoupledSettings`] field by field (version 4: with the model's sub-step cap), the
-//! face velocities and the cell pressures; followed by an FNV-1a 64 checksum.
+//! [`CoupledSettings`] field by field (version 4: with the model's sub-step cap;
+//! version 5: with the capillary criterion and its smallest viscosity), the face
+//! velocities and the cell pressures; followed by an FNV-1a 64 checksum.
 //! Restoring rebuilds the same forest (checked by [`Forest::from_leaves`]) and the
 //! ghosts are refilled from the interiors before any use, so a restarted run
 //! continues bit for bit.
 //!
-//! Version 3 files load with no model sub-steps (they had no slot for them). Version 2
+//! Version 4 files load with the Brackbill capillary criterion, version 3 files also
+//! with no model sub-steps (they had no slot for them). Version 2
 //! files (no flow section) still load, as runs without flow; a run with flow refuses
 //! them with a message saying so.
 
@@ -16,13 +18,16 @@ use super::write_atomic;
 use crate::flow::advection::Limiter;
 use crate::flow::coupled::{CoupledSettings, CoupledSimulation};
 use crate::flow::mac::FlowBoundary;
+use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
 use crate::model::{ForcingForm, Model};
 use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptions};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ONSGCKPT";
-const VERSION: u32 = 4;
+const VERSION: u32 = 5;
+/// The last version whose flow section has no capillary criterion, still read.
+const VERSION_WITHOUT_CAPILLARY: u32 = 4;
 /// The last version whose flow section has no model sub-step cap, still read.
 const VERSION_WITHOUT_SUBSTEPS: u32 = 3;
 /// The last version without a flow section, still read.
@@ -48,6 +53,21 @@ fn flow_boundary_code(b: FlowBoundary) -> u8 {
         FlowBoundary::FreeSlip => 1,
         FlowBoundary::SymmetryAxis => 2,
         FlowBoundary::Periodic => 3,
+    }
+}
+
+fn capillary_code(c: CapillaryLimit) -> u8 {
+    match c {
+        CapillaryLimit::Brackbill => 0,
+        CapillaryLimit::GalusinskiVigneaux => 1,
+    }
+}
+
+fn capillary_from(c: u8) -> Result<CapillaryLimit, SolverError> {
+    match c {
+        0 => Ok(CapillaryLimit::Brackbill),
+        1 => Ok(CapillaryLimit::GalusinskiVigneaux),
+        _ => Err(bad(format!("capillary limit code {c}"))),
     }
 }
 
@@ -119,6 +139,8 @@ impl Writer {
         self.u64(f.regrid_every);
         // 0: no sub-steps (a cap is at least 1).
         self.u64(f.model_substeps.map_or(0, u64::from));
+        self.u8(capillary_code(f.capillary));
+        self.opt_f64(f.mu_min);
         self.f64s(velocity);
         self.f64s(pressure);
     }
@@ -173,6 +195,17 @@ impl Reader<'_> {
             } else {
                 None
             },
+            capillary: CapillaryLimit::Brackbill,
+            mu_min: None,
+        };
+        let settings = if version > VERSION_WITHOUT_CAPILLARY {
+            CoupledSettings {
+                capillary: capillary_from(self.u8()?)?,
+                mu_min: self.opt_f64()?,
+                ..settings
+            }
+        } else {
+            settings
         };
         Ok(FlowSection {
             settings,
@@ -402,8 +435,8 @@ pub fn from_bytes_with<const D: usize, M: Model<D>>(
     let version = r.u32()?;
     if !(VERSION_WITHOUT_FLOW..=VERSION).contains(&version) {
         return Err(bad(format!(
-            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_SUBSTEPS}, or \
-             {VERSION_WITHOUT_FLOW} without flow)"
+            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_CAPILLARY}, \
+             {VERSION_WITHOUT_SUBSTEPS}, or {VERSION_WITHOUT_FLOW} without flow)"
         )));
     }
     let dim = r.u32()? as usize;

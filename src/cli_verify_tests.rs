@@ -119,6 +119,39 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
     }
 }
 
+/// The static drop under Galusinski & Vigneaux's capillary criterion (issue 13's
+/// guard: the static and the oscillating drop still pass with it; the oscillating
+/// drop, judged at full size only, is measured in the README): the same checks, the
+/// Laplace jump within 2 % and the spurious capillary number within 1e-4, and a
+/// criterion the option does not know is refused.
+#[test]
+fn the_static_drop_passes_under_the_galusinski_vigneaux_criterion() {
+    let cases = cases_json(&[
+        "verify",
+        "flow",
+        "--size",
+        "small",
+        "--json",
+        "--case",
+        "static_drop",
+        "--capillary-limit",
+        "galusinski_vigneaux",
+    ]);
+    assert_eq!(cases.len(), 4);
+    for c in &cases {
+        let name = c["name"].as_str().unwrap();
+        let figure = c["figure"].as_f64().unwrap();
+        let bound = if name.ends_with("_jump") { 0.02 } else { 1e-4 };
+        assert!(
+            c["pass"] == true && (0.0..=bound).contains(&figure),
+            "{name}: {figure:e} against {bound:e}"
+        );
+    }
+    let o = onsager(&["verify", "flow", "--capillary-limit", "implicit"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("galusinski_vigneaux"));
+}
+
 #[test]
 fn case_selects_a_subset_once_and_the_text_report_names_the_verdicts() {
     let cases = cases_json(&[

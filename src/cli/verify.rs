@@ -13,7 +13,8 @@ use std::fmt::Write;
 
 use super::verdict::Verdict;
 use super::{cli_error, CliError};
-use crate::verify::{flow, Case, CaseReport, Check, Size};
+use crate::verify::{flow, Case, CaseReport, Check, Options, Size};
+use onsager_runtime::flow::timestep::CapillaryLimit;
 
 /// Arguments of `onsager verify`.
 #[derive(Args, Debug)]
@@ -43,6 +44,24 @@ pub struct SuiteArgs {
     /// Resolutions: the tests' (small) or finer sequences (full).
     #[arg(long, value_enum, default_value_t = Size::Full)]
     pub size: Size,
+    /// The capillary criterion of the step of the cases with surface tension:
+    /// `brackbill` (the published bands' runs) or `galusinski_vigneaux`.
+    #[arg(long, value_name = "CRITERION", default_value = "brackbill",
+          value_parser = PossibleValuesParser::new(["brackbill", "galusinski_vigneaux"]))]
+    pub capillary_limit: String,
+}
+
+impl SuiteArgs {
+    /// The cases' options.
+    fn options(&self) -> Options {
+        Options {
+            size: self.size,
+            capillary: match self.capillary_limit.as_str() {
+                "galusinski_vigneaux" => CapillaryLimit::GalusinskiVigneaux,
+                _ => CapillaryLimit::Brackbill,
+            },
+        }
+    }
 }
 
 /// The registered flow cases as the values `--case` accepts, with their summaries.
@@ -72,7 +91,7 @@ fn run_suite(registry: &[Case], args: &SuiteArgs) -> Result<Verdict, CliError> {
     // figures do not depend on the thread count), reported in registry order.
     let reports: Vec<Result<CaseReport, String>> = selected
         .par_iter()
-        .map(|case| (case.run)(args.size))
+        .map(|case| (case.run)(args.options()))
         .collect();
     let mut text = String::new();
     // Every check with whether it is judged at this size.
@@ -183,32 +202,32 @@ mod tests {
         }
     }
 
-    fn one_fails(_: Size) -> Result<CaseReport, String> {
+    fn one_fails(_: Options) -> Result<CaseReport, String> {
         Ok(CaseReport {
             checks: vec![check("met", 1e-4, true), check("missed", 2e-3, false)],
             details: vec!["n = 8: 2e-3".to_string()],
         })
     }
 
-    fn all_pass(_: Size) -> Result<CaseReport, String> {
+    fn all_pass(_: Options) -> Result<CaseReport, String> {
         Ok(CaseReport {
             checks: vec![check("met", 1e-4, true)],
             details: Vec::new(),
         })
     }
 
-    fn errs(_: Size) -> Result<CaseReport, String> {
+    fn errs(_: Options) -> Result<CaseReport, String> {
         Err("the solve did not converge".to_string())
     }
 
-    fn not_finite(_: Size) -> Result<CaseReport, String> {
+    fn not_finite(_: Options) -> Result<CaseReport, String> {
         Ok(CaseReport {
             checks: vec![check("nan", f64::NAN, false)],
             details: Vec::new(),
         })
     }
 
-    const fn case(name: &'static str, run: fn(Size) -> Result<CaseReport, String>) -> Case {
+    const fn case(name: &'static str, run: fn(Options) -> Result<CaseReport, String>) -> Case {
         Case {
             name,
             summary: "a case with a known outcome",
@@ -222,6 +241,7 @@ mod tests {
             json,
             cases: cases.iter().map(|c| c.to_string()).collect(),
             size: Size::Small,
+            capillary_limit: "brackbill".to_string(),
         }
     }
 

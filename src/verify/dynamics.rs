@@ -45,14 +45,14 @@ use onsager_runtime::flow::diagnostics::{
 };
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::mac::FlowBoundary;
-use onsager_runtime::flow::timestep::Limit;
+use onsager_runtime::flow::timestep::{CapillaryLimit, Limit};
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
 use onsager_runtime::solver::{RegridPolicy, Simulation};
 use onsager_runtime::ModelDescription;
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
 
-use super::{Case, CaseReport, Check, Size};
+use super::{Case, CaseReport, Check, Options, Size};
 
 /// The `drop_oscillation` case for the flow registry.
 pub const DROP_OSCILLATION: Case = Case {
@@ -180,6 +180,8 @@ pub struct DropSetup {
     pub periods: f64,
     /// Largest step, if below the stable one.
     pub dt_ceiling: Option<f64>,
+    /// The capillary criterion of the step.
+    pub capillary: CapillaryLimit,
 }
 
 /// What a drop-oscillation run measured.
@@ -308,6 +310,8 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
     }
     settings.surface_tension = Some(DROP_SIGMA);
     settings.rho = [OUTER_RHO, DROP_RHO];
+    settings.capillary = setup.capillary;
+    settings.mu_min = Some((OUTER_RHO * DROP_NU).min(DROP_RHO * DROP_NU));
     settings.ceiling = setup.dt_ceiling;
     let mut sim = CoupledSimulation::new(phase, settings).map_err(|e| e.to_string())?;
 
@@ -404,7 +408,7 @@ fn drop_mobility(ell: f64) -> f64 {
 }
 
 /// The drop set-up at `levels` refinement levels of the interface band.
-fn drop_setup(geometry: Geometry, levels: u8) -> DropSetup {
+fn drop_setup(geometry: Geometry, levels: u8, capillary: CapillaryLimit) -> DropSetup {
     let h = DROP_DOMAIN / (DROP_ROOT_CELLS << levels) as f64;
     DropSetup {
         geometry,
@@ -415,6 +419,7 @@ fn drop_setup(geometry: Geometry, levels: u8) -> DropSetup {
         mobility: drop_mobility(DROP_ELL_CELLS * h),
         periods: DROP_PERIODS,
         dt_ceiling: None,
+        capillary,
     }
 }
 
@@ -429,8 +434,8 @@ const DROP_ORDER_BAND: [f64; 2] = [0.8, 1.6];
 /// The `drop_oscillation` case: a convergence study in the refinement of the
 /// interface band, the root grid fixed (full: `R/h = 6, 12, 24` at the interface,
 /// zero to two levels; small: the first two).
-pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
-    let levels: &[u8] = match size {
+pub fn drop_oscillation(options: Options) -> Result<CaseReport, String> {
+    let levels: &[u8] = match options.size {
         Size::Small => &[0, 1],
         Size::Full => &[0, 1, 2],
     };
@@ -445,7 +450,7 @@ pub fn drop_oscillation(size: Size) -> Result<CaseReport, String> {
         // from the extrema's, per level.
         let mut spreads = Vec::new();
         for &level in levels {
-            let setup = drop_setup(geometry, level);
+            let setup = drop_setup(geometry, level, options.capillary);
             let r = drop_run(setup)?;
             let measured = r.period_extrema.ok_or_else(|| {
                 format!(
@@ -589,6 +594,8 @@ pub struct BubbleSetup {
     pub model_substeps: Option<u32>,
     /// End time.
     pub t_end: f64,
+    /// The capillary criterion of the step.
+    pub capillary: CapillaryLimit,
 }
 
 /// What a rising-bubble run measured.
@@ -678,6 +685,8 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
     settings.surface_tension = Some(hysing::SIGMA);
     settings.rho = [hysing::RHO_BUBBLE, hysing::RHO_LIQUID];
     settings.model_substeps = setup.model_substeps;
+    settings.capillary = setup.capillary;
+    settings.mu_min = Some(hysing::MU_BUBBLE.min(hysing::MU_LIQUID));
     let mut sim = CoupledSimulation::new(phase, settings).map_err(|e| e.to_string())?;
 
     let mut samples: Vec<(f64, f64, f64, f64)> = Vec::new();
@@ -809,9 +818,9 @@ const BUBBLE_ORDER_BAND: [f64; 2] = [0.8, 2.2];
 /// `h = 1/16, 1/32, 1/64` at the interface; small: the first two), `ℓ = h/2`, the
 /// mobility [`BUBBLE_MOBILITY`] the same at every resolution; the figures of the
 /// finest against Hysing et al.
-pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
+pub fn rising_bubble(options: Options) -> Result<CaseReport, String> {
     // Full: the finest h = 1/64 at the interface (R/h = 16).
-    let resolutions: &[usize] = match size {
+    let resolutions: &[usize] = match options.size {
         Size::Small => &[16, 32],
         Size::Full => &[16, 32, 64],
     };
@@ -825,6 +834,7 @@ pub fn rising_bubble(size: Size) -> Result<CaseReport, String> {
             mobility: BUBBLE_MOBILITY,
             model_substeps: Some(BUBBLE_MAX_SUBSTEPS),
             t_end: hysing::T_END,
+            capillary: options.capillary,
         };
         let r = bubble_run(setup)?;
         report.details.push(format!(

@@ -37,7 +37,7 @@ use onsager_runtime::flow::validation::{
     COUETTE_TOLERANCE, COUETTE_WALL_SPEED,
 };
 
-use super::{Case, CaseReport, Check, Size};
+use super::{Case, CaseReport, Check, Options, Size};
 
 /// The registered flow cases, in the order they run.
 pub const CASES: &[Case] = &[
@@ -100,7 +100,8 @@ fn join<T: ToString>(v: &[T]) -> String {
         .join(", ")
 }
 
-fn poiseuille(size: Size) -> Result<CaseReport, String> {
+fn poiseuille(options: Options) -> Result<CaseReport, String> {
+    let size = options.size;
     let mut report = CaseReport::default();
     let sizes = block_sizes(size, &[4, 8, 16], &[8, 16, 32, 64]);
     let layouts: Vec<&str> = Layout::ADAPTED.iter().map(|l| l.name()).collect();
@@ -165,7 +166,8 @@ fn poiseuille(size: Size) -> Result<CaseReport, String> {
 /// The layer viscosities `(below, above)`: ratio 1e5 either way up.
 const LAYERS: [(f64, f64); 2] = [(1.0, 1e5), (1e5, 1.0)];
 
-fn couette(size: Size) -> Result<CaseReport, String> {
+fn couette(options: Options) -> Result<CaseReport, String> {
+    let size = options.size;
     let mut report = CaseReport::default();
     let sizes = block_sizes(size, &[4, 8], &[4, 8, 16, 32]);
     let mut worst = 0.0f64;
@@ -201,7 +203,8 @@ fn couette(size: Size) -> Result<CaseReport, String> {
     Ok(report)
 }
 
-fn adapted_vs_uniform(size: Size) -> Result<CaseReport, String> {
+fn adapted_vs_uniform(options: Options) -> Result<CaseReport, String> {
+    let size = options.size;
     let mut report = CaseReport::default();
     let n = match size {
         Size::Small => 8,
@@ -271,6 +274,6 @@ fn adapted_vs_uniform(size: Size) -> Result<CaseReport, String> {
             pass: ratio <= 1.0,
         });
     }
-    super::two_phase::adapted_vs_uniform_drop(size, &mut report)?;
+    super::two_phase::adapted_vs_uniform_drop(options, &mut report)?;
     Ok(report)
 }

@@ -12,6 +12,8 @@ pub mod dynamics;
 pub mod flow;
 pub mod two_phase;
 
+use onsager_runtime::flow::timestep::CapillaryLimit;
+
 /// How large the resolutions of a case are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Size {
@@ -19,6 +21,17 @@ pub enum Size {
     Small,
     /// Finer sequences of resolutions (up to a minute or two per case).
     Full,
+}
+
+/// How the cases run: their resolutions, and the capillary criterion of the step of
+/// those with surface tension (`static_drop`, `adapted_vs_uniform`'s drop,
+/// `drop_oscillation`, `rising_bubble`), Brackbill's unless asked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Options {
+    /// The resolutions.
+    pub size: Size,
+    /// The capillary criterion.
+    pub capillary: CapillaryLimit,
 }
 
 /// One figure against its criterion.
@@ -52,7 +65,7 @@ pub struct Case {
     pub summary: &'static str,
     /// Solve it at a size; an error when a solve fails (e.g. the Krylov solver does
     /// not reach its tolerance), which is not a figure.
-    pub run: fn(Size) -> Result<CaseReport, String>,
+    pub run: fn(Options) -> Result<CaseReport, String>,
     /// Whether its criteria are judged at [`Size::Small`] too; a case judged at
     /// [`Size::Full`] only (a dynamic benchmark whose criteria hold at its reference
     /// resolution) still runs and reports its figures at the small size, labelled

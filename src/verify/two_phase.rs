@@ -42,7 +42,8 @@ use onsager_runtime::model::Point;
 use onsager_runtime::solver::{RegridPolicy, Simulation};
 use onsager_runtime::{ForcingForm, Model, ModelDescription};
 
-use super::{CaseReport, Check, Size};
+use super::{CaseReport, Check, Options, Size};
+use onsager_runtime::flow::timestep::CapillaryLimit;
 
 /// Surface tension σ of the drop.
 const SIGMA: f64 = 1.0;
@@ -119,6 +120,8 @@ struct DropSetup {
     ell: f64,
     /// Refinement levels above the 32 × 32 root level.
     levels: u8,
+    /// The capillary criterion of the step.
+    capillary: CapillaryLimit,
 }
 
 impl DropSetup {
@@ -163,8 +166,13 @@ impl DropSetup {
         )
     }
 
+    /// The viscosity of both fluids, `Oh sqrt(ρσR)`.
+    fn viscosity() -> f64 {
+        OHNESORGE * (DENSITY * SIGMA * RADIUS).sqrt()
+    }
+
     fn model(&self, mobility: f64) -> Result<BinaryFluid, String> {
-        let viscosity = OHNESORGE * (DENSITY * SIGMA * RADIUS).sqrt();
+        let viscosity = Self::viscosity();
         let mut m = BinaryFluid::default();
         for (name, v) in [
             ("sigma", SIGMA),
@@ -209,6 +217,8 @@ impl DropSetup {
         options.forcing = ForcingForm::MuGradPhi;
         options.surface_tension = Some(SIGMA);
         options.rho = [DENSITY, DENSITY];
+        options.capillary = self.capillary;
+        options.mu_min = Some(Self::viscosity());
         let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
         // The model's stable step, a finite-difference linearisation at every cell,
         // changes slowly with the nearly static field: every 10 steps.
@@ -397,8 +407,8 @@ fn balanced_mobility(setup: &DropSetup) -> Result<f64, String> {
 /// the adapted forest's first step): the pressure jump on the adapted forest must be
 /// closer to the uniform finest answer than the uniform coarsest one is (figure: the
 /// ratio of the two distances, ≤ 1). Adds its checks to `report`.
-pub fn adapted_vs_uniform_drop(size: Size, report: &mut CaseReport) -> Result<(), String> {
-    let (divisions, levels) = match size {
+pub fn adapted_vs_uniform_drop(options: Options, report: &mut CaseReport) -> Result<(), String> {
+    let (divisions, levels) = match options.size {
         Size::Small => (8.0, 1),
         Size::Full => (16.0, 2),
     };
@@ -407,6 +417,7 @@ pub fn adapted_vs_uniform_drop(size: Size, report: &mut CaseReport) -> Result<()
             geometry,
             ell: RADIUS / divisions,
             levels,
+            capillary: options.capillary,
         };
         let label = setup.label();
         let mobility = balanced_mobility(&setup)?;
@@ -447,9 +458,9 @@ pub fn adapted_vs_uniform_drop(size: Size, report: &mut CaseReport) -> Result<()
 }
 
 /// The `static_drop` case (see the module documentation).
-pub fn static_drop(size: Size) -> Result<CaseReport, String> {
+pub fn static_drop(options: Options) -> Result<CaseReport, String> {
     let mut report = CaseReport::default();
-    let (divisions, levels) = match size {
+    let (divisions, levels) = match options.size {
         Size::Small => (8.0, 1),
         Size::Full => (16.0, 2),
     };
@@ -458,6 +469,7 @@ pub fn static_drop(size: Size) -> Result<CaseReport, String> {
             geometry,
             ell: RADIUS / divisions,
             levels,
+            capillary: options.capillary,
         };
         let label = setup.label();
         let law = match geometry {

@@ -775,38 +775,25 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
     std::fs::write(&v3, as_previous_version(&v4, 4)).unwrap();
     let v4_path = dir.join("v4.bin");
     std::fs::write(&v4_path, &v4).unwrap();
-    assert!(run_config(&dir, "v4run", &half_plain, &[]).status.success());
-    let from_v4 = run_config(
-        &dir,
-        "v4run",
-        SHORT_FLOW_RUN,
-        &["--resume", v4_path.to_str().unwrap()],
-    );
-    assert!(
-        from_v4.status.success(),
-        "{}",
-        String::from_utf8_lossy(&from_v4.stderr)
-    );
-    assert!(
-        bytes("v4run") == bytes("uncapped"),
-        "the version-4 restart differs"
-    );
-    assert!(run_config(&dir, "v3run", &half_plain, &[]).status.success());
-    let from_v3 = run_config(
-        &dir,
-        "v3run",
-        SHORT_FLOW_RUN,
-        &["--resume", v3.to_str().unwrap()],
-    );
-    assert!(
-        from_v3.status.success(),
-        "{}",
-        String::from_utf8_lossy(&from_v3.stderr)
-    );
-    assert!(
-        bytes("v3run") == bytes("uncapped"),
-        "the version-3 restart differs"
-    );
+    for (version, file) in [(4, &v4_path), (3, &v3)] {
+        let name = format!("v{version}run");
+        assert!(run_config(&dir, &name, &half_plain, &[]).status.success());
+        let resumed = run_config(
+            &dir,
+            &name,
+            SHORT_FLOW_RUN,
+            &["--resume", file.to_str().unwrap()],
+        );
+        assert!(
+            resumed.status.success(),
+            "{}",
+            String::from_utf8_lossy(&resumed.stderr)
+        );
+        assert!(
+            bytes(&name) == bytes("uncapped"),
+            "the version-{version} restart differs"
+        );
+    }
     let bad = SHORT_FLOW_RUN.replace(
         "surface_tension = 2.98",
         "surface_tension = 2.98\nmodel_substeps = 0",

@@ -8,19 +8,23 @@
 //! 3. [`solver`]: the finite-volume phase-field [`solver::Simulation`];
 //!    [`interface`], the 1D equilibrium tool; and [`harness`], the verification a
 //!    generated model runs on itself;
-//! 4. [`flow`]: incompressible flow on the forest and a model coupled to it
+//! 4. `distributed` (feature `mpi`): the forest split over MPI ranks — ghost
+//!    exchange, repartition, ordered reductions;
+//! 5. [`flow`]: incompressible flow on the forest and a model coupled to it
 //!    ([`flow::coupled`]); [`registry`], a model named for the command line (its
 //!    constructors per dimension, its harness, its embedded configuration);
-//! 5. [`io`]: VTU frames, CSV series, checkpoints;
-//! 6. [`analysis`]: diagnostics of a run's frames (the triple junction of three
+//! 6. [`io`]: VTU frames, CSV series, checkpoints;
+//! 7. [`analysis`]: diagnostics of a run's frames (the triple junction of three
 //!    phases, circle probes, interface angles, the wetting tracker, VTU frames read
 //!    back) and the sharp-interface theories they are compared with;
-//! 7. [`driver`]: the run configuration, the [`driver::Stepper`] trait and the one
+//! 8. [`driver`]: the run configuration, the [`driver::Stepper`] trait and the one
 //!    schedule loop behind [`driver::run`].
 
 #![warn(missing_docs)]
 
 pub mod analysis;
+#[cfg(feature = "mpi")]
+pub mod distributed;
 pub mod driver;
 pub mod flow;
 pub mod harness;

@@ -1,5 +1,6 @@
 //! The runtime's layers point one way: mesh → model → solver (and the 1D interface
-//! tool, the model verification harness) → flow → io → analysis → driver. Every `crate::…` path in the code (comments aside) of a
+//! tool, the model verification harness) → distributed (feature `mpi`) → flow → io
+//! → analysis → driver. Every `crate::…` path in the code (comments aside) of a
 //! top-level module may name only its own module or one of a lower layer, and every
 //! top-level module has a layer.
 
@@ -7,10 +8,11 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 /// The layers, lowest first; modules of one layer may not import each other.
-const LAYERS: [&[&str]; 7] = [
+const LAYERS: [&[&str]; 8] = [
     &["mesh"],
     &["model"],
     &["solver", "interface", "harness"],
+    &["distributed"],
     &["flow", "registry"],
     &["io"],
     &["analysis"],

@@ -239,3 +239,92 @@ fn the_block_fill_equals_cell_by_cell_composite_ghost_values_bitwise() {
         }
     }
 }
+
+/// One part's fill by [`GhostPlan::for_leaves`] from its own leaves and a halo that
+/// holds the listed cells only (every other halo value NaN): the owned blocks after
+/// the fill, as the distributed fill sees them.
+fn local_fill<const D: usize>(
+    f: &Forest<D>,
+    plain: &[BlockData<D>],
+    owned: std::ops::Range<usize>,
+    comps: &[(usize, Parity)],
+) -> Vec<BlockData<D>> {
+    use onsager_runtime::mesh::GhostPlan;
+    let local = GhostPlan::for_leaves(f, owned.clone());
+    let mut slots: Vec<BlockData<D>> = plain[owned.clone()].to_vec();
+    for (leaf, cells) in &local.halo {
+        assert!(!owned.contains(leaf), "a halo leaf is not owned");
+        let mut b = plain[*leaf].clone();
+        b.as_mut_slice().fill(f64::NAN);
+        for &(k, _) in comps {
+            for &o in cells {
+                b.component_mut(k)[o as usize] = plain[*leaf].component(k)[o as usize];
+            }
+        }
+        slots.push(b);
+    }
+    for (i, leaf) in owned.clone().enumerate() {
+        assert_eq!(local.slot(leaf), Some(i));
+    }
+    local.plan.fill(&mut slots, comps, &mut Vec::new());
+    slots.truncate(owned.len());
+    slots
+}
+
+#[test]
+fn per_part_plans_with_their_halo_cells_fill_as_the_whole_forest_bitwise() {
+    // Parts of 1–4 contiguous leaf ranges over random adapted forests (2:1 balanced,
+    // axis, walls and periodic sides), and a 3D forest: every value of every owned
+    // block after the part's fill equals the serial fill's, ghosts and interior.
+    use onsager_runtime::mesh::Partition;
+    let comps = [(0, Parity::EVEN), (1, Parity::odd_across(0))];
+    let cases_2d = [
+        random_forest(axisymmetric(), [3, 4], 4, 3, 4, 31),
+        random_forest(cartesian_periodic(), [3, 4], 4, 2, 3, 32),
+        Forest::uniform(
+            cartesian_periodic(),
+            [3, 2],
+            onsager_runtime::mesh::BlockLayout::new(4),
+            1,
+        )
+        .unwrap(),
+    ];
+    for (case, f) in cases_2d.iter().enumerate() {
+        let mut plain = random_field(f, 2, 40 + case as u64);
+        for b in &mut plain {
+            // Ghosts start as a value no fill produces.
+            for off in neighbour_offsets::<2>() {
+                for c in ghost_region(f.layout(), off).iter() {
+                    b.set(0, c, -7.0);
+                    b.set(1, c, -7.0);
+                }
+            }
+        }
+        let mut serial = plain.clone();
+        fill_ghosts(f, &mut serial, &comps);
+        for parts in 1..=4 {
+            let partition = Partition::by_cells(f, parts);
+            for p in 0..parts {
+                let owned = partition.range(p);
+                let got = local_fill(f, &plain, owned.clone(), &comps);
+                for (i, leaf) in owned.clone().enumerate() {
+                    assert_eq!(
+                        bits(&got[i..i + 1]),
+                        bits(&serial[leaf..leaf + 1]),
+                        "case {case}, {parts} parts, part {p}, leaf {leaf}"
+                    );
+                }
+            }
+        }
+    }
+    let f = random_forest(cube(), [2, 2, 2], 4, 2, 2, 33);
+    let plain = random_field(&f, 2, 34);
+    let mut serial = plain.clone();
+    fill_ghosts(&f, &mut serial, &comps);
+    let partition = Partition::by_cells(&f, 3);
+    for p in 0..3 {
+        let owned = partition.range(p);
+        let got = local_fill(&f, &plain, owned.clone(), &comps);
+        assert_eq!(bits(&got), bits(&serial[owned]), "3D part {p}");
+    }
+}

@@ -9,6 +9,11 @@
 //! followed by the same floating-point operations in the same order as the
 //! cell-by-cell evaluation of [`Composite::ghost_value`](super::Composite) (equal bit
 //! for bit, `tests/solver_blocks.rs`).
+//!
+//! [`GhostPlan::for_leaves`] plans one contiguous range of leaves (a rank's) over
+//! local slots — the owned leaves, then a halo of the other leaves whose interior
+//! cells the plan reads, listed with those cells — so a distributed fill needs only
+//! those cells' values sent and then runs this same plan.
 
 use super::block::BlockData;
 use super::forest::{BlockKey, Forest, Touching};
@@ -17,7 +22,8 @@ use super::ghost::{ghost_region, mirror_image, Mirrors, Parity};
 use super::index::{neighbour_offsets, IVec};
 use super::transfer::{restrict_conservative, LinearReconstruction};
 use rayon::prelude::*;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Range;
 
 /// Where the composite average of one cell of one level comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -208,6 +214,101 @@ impl<const D: usize> Builder<'_, D> {
     }
 }
 
+/// Calls `f(leaf, offset)` for every leaf cell the average reads.
+fn average_cells(a: &Average, f: &mut impl FnMut(u32, u32)) {
+    match a {
+        Average::Cell(b, o) => f(*b, *o),
+        Average::Mean(children) => {
+            for (_, c) in children {
+                average_cells(c, f);
+            }
+        }
+    }
+}
+
+/// Renames the leaves the average reads by `slot`.
+fn remap_average(a: &mut Average, slot: &impl Fn(u32) -> u32) {
+    match a {
+        Average::Cell(b, _) => *b = slot(*b),
+        Average::Mean(children) => {
+            for (_, c) in children {
+                remap_average(c, slot);
+            }
+        }
+    }
+}
+
+impl<const D: usize> BlockPlan<D> {
+    /// Calls `f(leaf, offset)` for every leaf cell the fill of this block reads.
+    fn source_cells(&self, f: &mut impl FnMut(u32, u32)) {
+        for &(_, leaf, o) in &self.copies {
+            f(leaf, o);
+        }
+        for (_, r) in &self.cells {
+            match r {
+                Recipe::Value(_, a) => average_cells(a, f),
+                Recipe::SubCell { .. } => {}
+            }
+        }
+        for r in &self.reconstructions {
+            average_cells(&r.mean, f);
+            for (_, _, a) in r.lower.iter().chain(&r.upper) {
+                average_cells(a, f);
+            }
+        }
+    }
+
+    /// Renames every leaf the fill reads by `slot`.
+    fn remap(&mut self, slot: &impl Fn(u32) -> u32) {
+        for (_, leaf, _) in &mut self.copies {
+            *leaf = slot(*leaf);
+        }
+        for (_, leaf, _, _) in &mut self.runs {
+            *leaf = slot(*leaf);
+        }
+        for (_, r) in &mut self.cells {
+            match r {
+                Recipe::Value(_, a) => remap_average(a, slot),
+                Recipe::SubCell { .. } => {}
+            }
+        }
+        for r in &mut self.reconstructions {
+            remap_average(&mut r.mean, slot);
+            for (_, _, a) in r.lower.iter_mut().chain(&mut r.upper) {
+                remap_average(a, slot);
+            }
+        }
+    }
+}
+
+/// The ghost fill of one contiguous range of leaves over local slots
+/// ([`GhostPlan::for_leaves`]).
+#[derive(Clone, Debug)]
+pub struct LocalGhostPlan<const D: usize> {
+    /// The plan over the slots: slot `i < owned.len()` is leaf `owned.start + i`,
+    /// slot `owned.len() + j` is `halo[j]` (whose ghosts it does not fill).
+    pub plan: GhostPlan<D>,
+    /// The owned leaves.
+    pub owned: Range<usize>,
+    /// The other leaves the fill reads, in leaf order, each with the offsets
+    /// ([`BlockLayout::offset`](super::BlockLayout::offset), ascending) of the
+    /// interior cells read; the same in every component.
+    pub halo: Vec<(usize, Vec<u32>)>,
+}
+
+impl<const D: usize> LocalGhostPlan<D> {
+    /// The slot of leaf `leaf`, if it is owned or in the halo.
+    pub fn slot(&self, leaf: usize) -> Option<usize> {
+        if self.owned.contains(&leaf) {
+            return Some(leaf - self.owned.start);
+        }
+        self.halo
+            .binary_search_by_key(&leaf, |(l, _)| *l)
+            .ok()
+            .map(|j| self.owned.len() + j)
+    }
+}
+
 fn eval_average<const D: usize>(a: &Average, data: &[BlockData<D>], k: usize) -> f64 {
     match a {
         Average::Cell(b, o) => data[*b as usize].component(k)[*o as usize],
@@ -230,6 +331,56 @@ impl<const D: usize> GhostPlan<D> {
                 .into_par_iter()
                 .map(|i| b.block(i))
                 .collect(),
+        }
+    }
+
+    /// The plan of the leaves `owned` alone, over local slots (see
+    /// [`LocalGhostPlan`]): the same recipes as [`GhostPlan::new`] for those
+    /// leaves, with every leaf they read renamed to its slot, so a fill from slots
+    /// holding the same values as the leaves gives the same ghosts bit for bit.
+    ///
+    /// # Panics
+    /// If `owned` is not a range of `forest`'s leaves.
+    pub fn for_leaves(forest: &Forest<D>, owned: Range<usize>) -> LocalGhostPlan<D> {
+        assert!(owned.end <= forest.len(), "owned leaves outside the forest");
+        let b = Builder {
+            forest,
+            n: forest.layout().n as i64,
+        };
+        let mut plans: Vec<BlockPlan<D>> =
+            owned.clone().into_par_iter().map(|i| b.block(i)).collect();
+        let mut read: BTreeMap<u32, BTreeSet<u32>> = BTreeMap::new();
+        for plan in &plans {
+            plan.source_cells(&mut |leaf, o| {
+                if !owned.contains(&(leaf as usize)) {
+                    read.entry(leaf).or_default().insert(o);
+                }
+            });
+        }
+        let halo: Vec<(usize, Vec<u32>)> = read
+            .into_iter()
+            .map(|(leaf, cells)| (leaf as usize, cells.into_iter().collect()))
+            .collect();
+        let (start, count) = (owned.start as u32, owned.len() as u32);
+        let slot = |leaf: u32| -> u32 {
+            if (start..start + count).contains(&leaf) {
+                leaf - start
+            } else {
+                let j = halo
+                    .binary_search_by_key(&(leaf as usize), |(l, _)| *l)
+                    .expect("every leaf read is owned or in the halo");
+                count + j as u32
+            }
+        };
+        plans.par_iter_mut().for_each(|p| p.remap(&slot));
+        plans.extend(halo.iter().map(|_| BlockPlan::default()));
+        LocalGhostPlan {
+            plan: GhostPlan {
+                geometry: forest.domain().geometry,
+                plans,
+            },
+            owned,
+            halo,
         }
     }
 

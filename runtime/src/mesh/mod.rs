@@ -2,7 +2,8 @@
 //! ([`index`]), the metric of cells ([`geometry`]), one block with ghost layers and
 //! its views ([`block`]), the 2^D-tree forest in Morton order ([`forest`]), ghost
 //! filling ([`ghost`], from a plan compiled once per forest, [`ghost_plan`]),
-//! conservative transfer between levels ([`transfer`]), refinement indicators and regridding ([`adapt`]), and plain slow twins of the
+//! conservative transfer between levels ([`transfer`]), refinement indicators and regridding ([`adapt`]), the
+//! partition of the leaves over ranks ([`partition`]), and plain slow twins of the
 //! optimised operations for testing ([`reference`]).
 //!
 //! The forest owns no field data: the caller keeps one [`BlockData`] per leaf, in
@@ -59,6 +60,7 @@ pub mod geometry;
 pub mod ghost;
 pub mod ghost_plan;
 pub mod index;
+pub mod partition;
 pub mod reference;
 pub mod transfer;
 
@@ -72,8 +74,9 @@ pub use forest::{
 };
 pub use geometry::{BlockGeometry, Geometry};
 pub use ghost::{fill_ghosts, fill_ghosts_cellwise, mirror_image, Composite, Mirrors, Parity};
-pub use ghost_plan::GhostPlan;
+pub use ghost_plan::{GhostPlan, LocalGhostPlan};
 pub use index::{Face, IBox, IVec, Side, MAX_LEVEL};
+pub use partition::{cell_weights, Partition, PartitionError, RepartitionRule};
 pub use transfer::{
     prolong_conservative, restrict_conservative, restrict_faces_conservative, LinearReconstruction,
 };

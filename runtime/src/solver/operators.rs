@@ -1016,18 +1016,26 @@ pub fn volume_sum<const D: usize>(
     forest: &Forest<D>,
     g: impl Fn(usize, IVec<D>) -> f64 + Sync,
 ) -> f64 {
-    let layout = forest.layout();
     let partial: Vec<f64> = (0..forest.len())
         .into_par_iter()
-        .map(|b| {
-            let geom = forest.geometry(crate::mesh::BlockId(b));
-            layout
-                .interior()
-                .iter()
-                .fold(0.0, |acc, c| acc + geom.cell_volume(c) * g(b, c))
-        })
+        .map(|b| block_volume_sum(forest, b, |c| g(b, c)))
         .collect();
     partial.iter().sum()
+}
+
+/// `Σ_c V_c g(c)` over the interior of leaf `b`, in cell order: the per-block
+/// partial of [`volume_sum`].
+pub fn block_volume_sum<const D: usize>(
+    forest: &Forest<D>,
+    b: usize,
+    g: impl Fn(IVec<D>) -> f64,
+) -> f64 {
+    let geom = forest.geometry(crate::mesh::BlockId(b));
+    forest
+        .layout()
+        .interior()
+        .iter()
+        .fold(0.0, |acc, c| acc + geom.cell_volume(c) * g(c))
 }
 
 /// Whether block `roles` owns its face `i` normal to `axis` in the energy sum: every
@@ -1063,60 +1071,70 @@ pub fn total_energy<const D: usize, M: Model<D>>(
     u: &[BlockData<D>],
     roles: &[[FaceRole; 12]],
 ) -> f64 {
-    let n = model.info().fields.len();
-    let layout = forest.layout();
     let partial: Vec<f64> = (0..forest.len())
         .into_par_iter()
-        .map(|b| {
-            let geom = forest.geometry(crate::mesh::BlockId(b));
-            let ub = &u[b];
-            let zeros = [0.0; MAX_FIELDS];
-            let zgrad = [[0.0; D]; MAX_FIELDS];
-            let mut value = [0.0; MAX_FIELDS];
-            let mut g = [[0.0; D]; MAX_FIELDS];
-            let mut e = 0.0;
-            for c in layout.interior().iter() {
-                let o = layout.offset(c);
-                for (k, v) in value[..n].iter_mut().enumerate() {
-                    *v = ub.component(k)[o];
-                }
-                let p = Point {
-                    value: &value[..n],
-                    grad: &zgrad[..n],
-                    potential: &zeros[..n],
-                    grad_potential: &zgrad[..n],
-                    coord: geom.cell_centroid(c),
-                };
-                e += geom.cell_volume(c) * model.bulk_energy(&p);
-            }
-            for axis in 0..D {
-                let s = layout.stride(axis);
-                for i in face_box(layout, axis).iter() {
-                    if !owns_face(&roles[b], layout, axis, i) {
-                        continue;
-                    }
-                    let hi = layout.offset(i);
-                    let lo = hi - s;
-                    for k in 0..n {
-                        let (a, z) = (ub.component(k)[lo], ub.component(k)[hi]);
-                        value[k] = 0.5 * (a + z);
-                        g[k] = [0.0; D];
-                        g[k][axis] = (z - a) / geom.dx[axis];
-                    }
-                    let p = Point {
-                        value: &value[..n],
-                        grad: &g[..n],
-                        potential: &zeros[..n],
-                        grad_potential: &zgrad[..n],
-                        coord: face_point(&geom, i, axis),
-                    };
-                    e += geom.face_area(i, axis)
-                        * geom.dx[axis]
-                        * (model.energy_density(&p) - model.bulk_energy(&p));
-                }
-            }
-            e
-        })
+        .map(|b| block_energy(model, forest, b, &u[b], &roles[b]))
         .collect();
     partial.iter().sum()
+}
+
+/// The free energy of leaf `b` with data `ub` (ghosts filled) and face roles
+/// `roles`: its cells' bulk terms in cell order, then the face terms it owns, axis
+/// by axis — the per-block partial of [`total_energy`].
+pub fn block_energy<const D: usize, M: Model<D>>(
+    model: &M,
+    forest: &Forest<D>,
+    b: usize,
+    ub: &BlockData<D>,
+    roles: &[FaceRole; 12],
+) -> f64 {
+    let n = model.info().fields.len();
+    let layout = forest.layout();
+    let geom = forest.geometry(crate::mesh::BlockId(b));
+    let zeros = [0.0; MAX_FIELDS];
+    let zgrad = [[0.0; D]; MAX_FIELDS];
+    let mut value = [0.0; MAX_FIELDS];
+    let mut g = [[0.0; D]; MAX_FIELDS];
+    let mut e = 0.0;
+    for c in layout.interior().iter() {
+        let o = layout.offset(c);
+        for (k, v) in value[..n].iter_mut().enumerate() {
+            *v = ub.component(k)[o];
+        }
+        let p = Point {
+            value: &value[..n],
+            grad: &zgrad[..n],
+            potential: &zeros[..n],
+            grad_potential: &zgrad[..n],
+            coord: geom.cell_centroid(c),
+        };
+        e += geom.cell_volume(c) * model.bulk_energy(&p);
+    }
+    for axis in 0..D {
+        let s = layout.stride(axis);
+        for i in face_box(layout, axis).iter() {
+            if !owns_face(roles, layout, axis, i) {
+                continue;
+            }
+            let hi = layout.offset(i);
+            let lo = hi - s;
+            for k in 0..n {
+                let (a, z) = (ub.component(k)[lo], ub.component(k)[hi]);
+                value[k] = 0.5 * (a + z);
+                g[k] = [0.0; D];
+                g[k][axis] = (z - a) / geom.dx[axis];
+            }
+            let p = Point {
+                value: &value[..n],
+                grad: &g[..n],
+                potential: &zeros[..n],
+                grad_potential: &zgrad[..n],
+                coord: face_point(&geom, i, axis),
+            };
+            e += geom.face_area(i, axis)
+                * geom.dx[axis]
+                * (model.energy_density(&p) - model.bulk_energy(&p));
+        }
+    }
+    e
 }

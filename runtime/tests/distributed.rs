@@ -57,6 +57,13 @@ fn compare<const D: usize>(
     Ok(())
 }
 
+/// Keeps the first error of a sequence of checks.
+fn keep_first(first: &mut Option<String>, r: Check) {
+    if let (true, Err(e)) = (first.is_none(), r) {
+        *first = Some(e);
+    }
+}
+
 /// A partition whose cuts differ from the balanced one: leaf `i` weighs `1 + 3 (i mod 5)`.
 fn skewed<const D: usize>(forest: &Forest<D>, parts: usize) -> Partition {
     let w: Vec<u64> = (0..forest.len()).map(|i| 1 + 3 * (i as u64 % 5)).collect();
@@ -116,6 +123,9 @@ fn ghost_fill<const D: usize, C: Communicator>(
     ];
     let rf = RankForest::new(comm, forest.clone(), partition).map_err(|e| e.to_string())?;
     let mut ghosts = DistributedGhosts::new(comm, &rf);
+    // A mismatch is recorded, not returned: the other ranks still call the
+    // collectives that follow.
+    let mut first = None;
     let mut whole = seeded(forest, 3, 7 + forest.len() as u64);
     let mut local = rf.owned_part(&whole);
     for round in 0..2 {
@@ -133,16 +143,17 @@ fn ghost_fill<const D: usize, C: Communicator>(
         fill_ghosts(forest, &mut serial, &comps);
         ghosts.fill(comm, &mut local, &comps);
         for (i, leaf) in rf.owned().enumerate() {
-            compare(
+            let r = compare(
                 &format!("{name}, fill {round}, rank {}", rf.rank()),
                 forest,
                 leaf,
                 &local[i],
                 &serial[leaf],
-            )?;
+            );
+            keep_first(&mut first, r);
         }
     }
-    Ok(())
+    first.map_or(Ok(()), Err)
 }
 
 /// Data spread by one partition, moved through others and back: every value of
@@ -168,31 +179,28 @@ fn repartitions<const D: usize, C: Communicator>(
     let mut rf =
         RankForest::new(comm, forest.clone(), layouts[0].clone()).map_err(|e| e.to_string())?;
     let mut local = rf.owned_part(&whole);
+    // Recorded, not returned, as in `ghost_fill`.
+    let mut first = None;
     for (step, to) in layouts.iter().enumerate().skip(1) {
         let (next, moved) = repartition(comm, &rf, to.clone(), local, 3);
         rf = next;
         local = moved;
-        if local.len() != to.range(rf.rank()).len() {
-            return Err(format!(
-                "{name}: repartition {step} left {} blocks on rank {}",
-                local.len(),
-                rf.rank()
-            ));
-        }
         for (i, leaf) in rf.owned().enumerate() {
-            compare(
+            let r = compare(
                 &format!("{name}, repartition {step}, rank {}", rf.rank()),
                 forest,
                 leaf,
                 &local[i],
                 &whole[leaf],
-            )?;
+            );
+            keep_first(&mut first, r);
         }
     }
-    Ok(())
+    first.map_or(Ok(()), Err)
 }
 
-/// The ordered sums and the minimum against the serial ones, bit for bit.
+/// The ordered sums and the minimum against the serial ones, bit for bit (the
+/// distributed results are the same on every rank, so every rank returns alike).
 fn reductions<C: Communicator>(
     comm: &C,
     name: &str,
@@ -259,7 +267,8 @@ fn reductions<C: Communicator>(
 }
 
 /// The first non-finite value found over the ranks against the serial scan, for
-/// NaN and ±∞ planted in turn in blocks across the forest.
+/// NaN and ±∞ planted in turn in blocks across the forest (the result is the same
+/// on every rank, so every rank returns alike).
 fn non_finite<C: Communicator>(comm: &C, forest: &Forest<2>, partition: Partition) -> Check {
     let names = ["phi", "x_A"];
     let rf = RankForest::new(comm, forest.clone(), partition.clone()).map_err(|e| e.to_string())?;

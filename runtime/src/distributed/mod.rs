@@ -1,15 +1,15 @@
 //! The block forest split across MPI ranks (feature `mpi`, rsmpi over the system's
 //! MPI): every rank keeps the whole forest's topology (a few words per leaf) and
 //! owns the field data of one contiguous Morton range of leaves
-//! ([`Partition`](crate::mesh::Partition)), [`RankForest`]. On top of it:
+//! ([`Partition`]), [`RankForest`]. On top of it:
 //!
 //! - [`ghost`]: the ghost fill of the owned blocks, equal bit for bit to the serial
 //!   [`fill_ghosts`](crate::mesh::fill_ghosts) — the serial plan of the owned leaves
 //!   ([`GhostPlan::for_leaves`](crate::mesh::GhostPlan::for_leaves)) run after
 //!   non-blocking sends and receives of exactly the interior cells it reads on
 //!   other ranks (no second copy of the interpolation rules);
-//! - [`repartition`]: block data (every component, ghosts included) moved to the
-//!   owners of a new partition;
+//! - [`repartition`](mod@repartition): block data (every component, ghosts
+//!   included) moved to the owners of a new partition;
 //! - [`reduce`]: sums whose terms are per-block partials gathered and added in
 //!   Morton order (bit-identical to the serial sums, which add the same partials in
 //!   the same order), exact minima, and the first non-finite value naming its rank,

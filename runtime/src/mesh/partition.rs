@@ -342,7 +342,7 @@ mod tests {
             })
         );
         assert_eq!(
-            Partition::from_ranges(Vec::from([0..2]), 5),
+            Partition::from_ranges(std::iter::once(0..2).collect(), 5),
             Err(PartitionError::Coverage {
                 covered: 2,
                 leaves: 5

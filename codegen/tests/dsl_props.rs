@@ -16,7 +16,7 @@
 //!   any depth) give `Ok` or an error with a message, never a panic. Outside a
 //!   procedural macro `proc_macro2` spans carry no location (the `span-locations`
 //!   feature is off in this workspace), so that the error sits on the offending
-//!   token is pinned by the trybuild cases of `tests/tests/ui`, not here.
+//!   token is pinned by the trybuild cases of `compile-fail/tests/ui`, not here.
 
 use std::cell::Cell;
 use std::str::FromStr;

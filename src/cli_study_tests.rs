@@ -1,11 +1,13 @@
-//! `onsager study` end to end: a short base study whose figure numbers are the
+//! `onsager study` end to end: a short base study, interrupted and resumed by running
+//! it again as its message says, whose figure numbers are the
 //! member run's own CSV series (scaled as the axes say), a second invocation that
 //! reuses the finished members and rewrites byte-identical figure data, a refusal
 //! to mix members of another end time into the same directory, and a non-zero exit
 //! with a message (and nothing written) for every class of bad input.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 fn onsager(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_onsager"))
@@ -131,13 +133,56 @@ fn a_short_base_study_draws_its_runs_own_numbers_and_reuses_finished_members() {
     let out = scratch("base");
     let o = out.to_str().unwrap();
     let args = ["study", "base", "--t-end", "0.1tc", "--out", o, "--quiet"];
+    let root = out.join("base");
+    // Interrupted while a member runs: the member's checkpoint is written and the
+    // message says to rerun the study (which resumes it), not to pass `--resume`,
+    // which `onsager study` does not take.
+    let child = Command::new(env!("CARGO_BIN_EXE_onsager"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = root.join("base").join("series.csv");
+    let start = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "the first member never started"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let stopped = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&stopped.stderr);
+    assert!(
+        !stopped.status.success(),
+        "the study finished before the interrupt: {err}"
+    );
+    assert!(
+        err.contains("interrupted at t =")
+            && err.contains("run the same `onsager study base` command again to resume it")
+            && !err.contains("--resume"),
+        "{err}"
+    );
+    let interrupted = err
+        .split("member `")
+        .nth(1)
+        .and_then(|m| m.split('`').next())
+        .expect("the message names the member")
+        .to_string();
+    assert!(root.join(&interrupted).join("checkpoint.bin").exists());
+    // Rerun as the message says: the interrupted member resumes from its checkpoint.
     let first = onsager(&args);
     assert!(
         first.status.success(),
         "{}",
         String::from_utf8_lossy(&first.stderr)
     );
-    let root = out.join("base");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(root.join("summary.json")).unwrap()).unwrap();
     let r0 = summary["R0"].as_f64().unwrap();
@@ -148,6 +193,7 @@ fn a_short_base_study_draws_its_runs_own_numbers_and_reuses_finished_members() {
     for m in members {
         assert!((m["time"].as_f64().unwrap() / (0.1 * t_c) - 1.0).abs() < 1e-12);
         assert_eq!(m["reused"], false);
+        assert_eq!(m["resumed"], m["name"] == interrupted.as_str(), "{m}");
     }
     for f in summary["figures"].as_array().unwrap() {
         let png = std::fs::read(f["png"].as_str().unwrap()).unwrap();

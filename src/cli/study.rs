@@ -18,7 +18,7 @@ use std::time::Instant;
 use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use onsager_runtime::analysis::WettingScales;
-use onsager_runtime::driver::{Progress, RunConfig};
+use onsager_runtime::driver::{Progress, RunConfig, RunError};
 use serde_json::json;
 
 use super::run::{install_stop_handler, interface_report, STOP};
@@ -160,6 +160,7 @@ impl Drop for MemberLock {
 /// Run one member (its directory prepared) with `bar` following it.
 fn run_member(
     entry: &ModelEntry,
+    study: &str,
     member: &Member,
     dir: &Path,
     text: &str,
@@ -188,7 +189,21 @@ fn run_member(
         },
         Some(&STOP),
     )
-    .map_err(|e| cli_error!("member `{}`: {e}", member.name))?;
+    .map_err(|e| match e {
+        // The run's own message says `--resume`; a study resumes its members itself.
+        RunError::Interrupted {
+            checkpoint,
+            time,
+            step,
+        } => cli_error!(
+            "member `{}` interrupted at t = {time:e} s (step {step}); its state is in the \
+             checkpoint {}: run the same `onsager study {study}` command again to resume it \
+             (finished members are reused)",
+            member.name,
+            checkpoint.display()
+        ),
+        e => cli_error!("member `{}`: {e}", member.name),
+    })?;
     let outcome = MemberOutcome {
         name: member.name.clone(),
         time: summary.time,
@@ -353,7 +368,14 @@ pub fn run(models: &[ModelEntry], args: &StudyArgs) -> Result<String, CliError> 
                         member.name
                     );
                 }
-                let r = run_member(entry, member, &member_dir(member), &texts[i], &bars[i]);
+                let r = run_member(
+                    entry,
+                    args.study.name(),
+                    member,
+                    &member_dir(member),
+                    &texts[i],
+                    &bars[i],
+                );
                 if lines {
                     match &r {
                         Ok(o) => eprintln!(

@@ -277,7 +277,15 @@ fn analyze_refuses_bad_input() {
         &["analyze", cap.to_str().unwrap(), "--radius-factor", "-1"],
         "must be > 0",
     );
-    for d in [empty, two, cap] {
+    // Without frames a `.bin` is read as a checkpoint, and refused if it is none.
+    let junk = temp_dir("junk");
+    std::fs::create_dir_all(&junk).unwrap();
+    std::fs::write(junk.join("checkpoint.bin"), b"not a checkpoint at all").unwrap();
+    fails_with(
+        &["analyze", junk.to_str().unwrap()],
+        "not an onsager checkpoint",
+    );
+    for d in [empty, two, cap, junk] {
         let _ = std::fs::remove_dir_all(d);
     }
 }
@@ -386,7 +394,12 @@ fn csv_row(csv: &str, time: f64) -> std::collections::BTreeMap<String, String> {
 /// columns, and `onsager analyze` on the run's frames gives the same junction,
 /// angles and centre composition as the CSV row at each frame's time (both from the
 /// same state; the VTU values round-trip). The rates are left out: the run's
-/// tracker differences consecutive rows, `analyze` consecutive frames.
+/// tracker differences consecutive rows, `analyze` consecutive frames. The run's
+/// final checkpoint, alone in a directory, is analysed as the final frame is, bit for
+/// bit: the same f64 field values (the frame's binary arrays hold the state's bits,
+/// the checkpoint too), and the frame's domain, rebuilt from its points, comes out
+/// as the checkpoint's to the last bit for this domain; only the rates, which need a
+/// previous frame, and the tracking flag differ.
 #[test]
 fn analyze_agrees_with_the_runs_csv_columns_on_its_frames() {
     let dir = temp_dir("run");
@@ -465,6 +478,58 @@ fn analyze_agrees_with_the_runs_csv_columns_on_its_frames() {
             );
         }
     }
+    let only = dir.join("checkpoint_only");
+    std::fs::create_dir_all(&only).unwrap();
+    std::fs::copy(out.join("checkpoint.bin"), only.join("checkpoint.bin")).unwrap();
+    let c = json_of(&["analyze", only.to_str().unwrap(), "--json"]);
+    assert_eq!(c["source"], "checkpoints");
+    assert_eq!(v["source"], "frames");
+    let checkpoints = c["frames"].as_array().unwrap();
+    assert_eq!(checkpoints.len(), 1);
+    let (from_checkpoint, last) = (&checkpoints[0], &frames[2]);
+    assert_eq!(from_checkpoint["time"], last["time"]);
+    assert_eq!(from_checkpoint["tj_exact"], last["tj_exact"]);
+    let number = |x: &serde_json::Value, k: &str| {
+        x.as_f64()
+            .unwrap_or_else(|| panic!("{k} undefined in {from_checkpoint}"))
+    };
+    let mut compared = 0;
+    for (k, a, b) in [
+        ("tj_r", &from_checkpoint["tj"][0], &last["tj"][0]),
+        ("tj_z", &from_checkpoint["tj"][1], &last["tj"][1]),
+        (
+            "tj_residual",
+            &from_checkpoint["tj_residual"],
+            &last["tj_residual"],
+        ),
+    ]
+    .into_iter()
+    .chain(
+        [
+            "theta_1",
+            "theta_2",
+            "theta_3",
+            "theta_L",
+            "base_radius",
+            "theta_apparent",
+        ]
+        .map(|k| (k, &from_checkpoint[k], &last[k])),
+    )
+    .chain(
+        ["x_A", "x_B", "x_C"].map(|s| (s, &from_checkpoint["x_centre"][s], &last["x_centre"][s])),
+    )
+    .chain(
+        ["x_A", "x_B", "x_C"].map(|s| (s, &from_checkpoint["x_near_tj"][s], &last["x_near_tj"][s])),
+    )
+    .chain(
+        ["liquid", "solid", "vapour"]
+            .map(|p| (p, &from_checkpoint["volumes"][p], &last["volumes"][p])),
+    ) {
+        let (a, b) = (number(a, k), number(b, k));
+        assert_eq!(a, b, "{k}: checkpoint {a:e}, final frame {b:e}");
+        compared += 1;
+    }
+    assert_eq!(compared, 18);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

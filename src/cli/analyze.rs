@@ -3,7 +3,8 @@
 //! by backward differences over consecutive frames, compositions at the drop's
 //! centre and near the junction, the fitted cap's apparent angle, phase volumes)
 //! recomputed from the `.vtu` frames a run wrote, one record per frame, in the
-//! order of their file names. δ, σ_LV and μ_L are the §7 estimates from the
+//! order of their file names — or, in a directory without frames, from its
+//! checkpoints (`.bin`), one record per checkpoint in the order of their times. δ, σ_LV and μ_L are the §7 estimates from the
 //! model's parameters unless given.
 
 use std::fmt::Write;
@@ -12,7 +13,8 @@ use std::path::{Path, PathBuf};
 use clap::{Args, ValueEnum};
 use onsager_runtime::analysis::vtu_read::read_vtu;
 use onsager_runtime::analysis::{
-    AnalysisError, FrameDiagnostics, FrameRates, WettingProbeSpec, WettingScales, WettingTracker,
+    read_checkpoint, AnalysisError, CellFields, FrameDiagnostics, FrameRates, WettingProbeSpec,
+    WettingScales, WettingTracker,
 };
 use onsager_runtime::mesh::Geometry;
 use serde_json::{json, Value};
@@ -32,7 +34,7 @@ pub enum GeometryArg {
 /// Arguments of `onsager analyze`.
 #[derive(Args, Debug)]
 pub struct AnalyzeArgs {
-    /// A run's output directory (its `.vtu` frames).
+    /// A run's output directory (its `.vtu` frames, or without frames its checkpoints).
     pub out_dir: PathBuf,
     /// Print one JSON object (SI units, angles in degrees, null where undefined).
     #[arg(long)]
@@ -50,27 +52,66 @@ pub struct AnalyzeArgs {
     /// `dissolutive-wetting` for the built-in one).
     #[arg(long)]
     pub model: Option<String>,
-    /// The frames' geometry.
+    /// The frames' geometry (a `.vtu` file does not record it; a checkpoint does, and
+    /// is read in its own).
     #[arg(long, value_enum, default_value_t = GeometryArg::Axisymmetric)]
     pub geometry: GeometryArg,
 }
 
-/// The `.vtu` files of `dir`, sorted by name.
-fn frames(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
+/// What a run's directory holds to analyse: its `.vtu` frames (sorted by name), or,
+/// with none, its checkpoints (`.bin`, e.g. the run's `checkpoint.bin` and copies).
+enum Sources {
+    Frames(Vec<PathBuf>),
+    Checkpoints(Vec<PathBuf>),
+}
+
+/// The frames of `dir`, else its checkpoints.
+fn sources(dir: &Path) -> Result<Sources, CliError> {
     let entries = std::fs::read_dir(dir)
         .map_err(|e| cli_error!("cannot read the output directory {}: {e}", dir.display()))?;
-    let mut out: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "vtu"))
-        .collect();
-    out.sort();
-    if out.is_empty() {
-        return Err(cli_error!(
-            "{} holds no .vtu frames (a run writes fields_NNNNN.vtu there)",
-            dir.display()
-        ));
+    let paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let with = |ext: &str| {
+        let mut out: Vec<PathBuf> = paths
+            .iter()
+            .filter(|p| p.is_file() && p.extension().is_some_and(|x| x == ext))
+            .cloned()
+            .collect();
+        out.sort();
+        out
+    };
+    let frames = with("vtu");
+    if !frames.is_empty() {
+        return Ok(Sources::Frames(frames));
     }
-    Ok(out)
+    let checkpoints = with("bin");
+    if !checkpoints.is_empty() {
+        return Ok(Sources::Checkpoints(checkpoints));
+    }
+    Err(cli_error!(
+        "{} holds no .vtu frames (a run writes fields_NNNNN.vtu there) and no checkpoint \
+         (.bin)",
+        dir.display()
+    ))
+}
+
+/// The time and fields of one source.
+fn read_source(
+    entry: &ModelEntry,
+    path: &Path,
+    checkpoint: bool,
+    geometry: Geometry,
+) -> Result<(f64, CellFields), CliError> {
+    if checkpoint {
+        let c = read_checkpoint((entry.new_2d)(), path).map_err(|e| {
+            cli_error!("{e} (read with model `{}`; another is --model)", entry.name)
+        })?;
+        return Ok((c.time, c.fields));
+    }
+    let frame = read_vtu(path).map_err(|e| analysis_error(path, e))?;
+    let fields = frame
+        .cell_fields(geometry, path)
+        .map_err(|e| analysis_error(path, e))?;
+    Ok((frame.time, fields))
 }
 
 fn analysis_error(path: &Path, e: AnalysisError) -> CliError {
@@ -126,7 +167,7 @@ pub fn run(models: &[ModelEntry], args: &AnalyzeArgs) -> Result<String, CliError
     if let Some(d) = args.delta.filter(|d| !(d.is_finite() && *d > 0.0)) {
         return Err(cli_error!("--delta {d}: must be > 0 (m)"));
     }
-    let paths = frames(&args.out_dir)?;
+    let sources = sources(&args.out_dir)?;
     let entry = find_model(models, args.model.as_deref())?;
     let model = (entry.new_2d)();
     let spec = WettingProbeSpec {
@@ -144,12 +185,27 @@ pub fn run(models: &[ModelEntry], args: &AnalyzeArgs) -> Result<String, CliError
         GeometryArg::Axisymmetric => Geometry::Axisymmetric,
         GeometryArg::Cartesian => Geometry::Cartesian,
     };
+    // Frames in the order of their names (a run numbers them in time); checkpoints
+    // in the order of the times they hold (their names need not say it), read once
+    // for the time and again in turn, so that one source's fields are held at a time.
+    let (checkpoints, paths) = match sources {
+        Sources::Frames(paths) => (false, paths),
+        Sources::Checkpoints(paths) => {
+            let mut timed = paths
+                .into_iter()
+                .map(|p| Ok((read_source(entry, &p, true, geometry)?.0, p)))
+                .collect::<Result<Vec<_>, CliError>>()?;
+            timed.sort_by(|a, b| a.0.total_cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+            (true, timed.into_iter().map(|(_, p)| p).collect())
+        }
+    };
+    let kind = if checkpoints { "checkpoints" } else { "frames" };
     let mut tracker = WettingTracker::new(spec.clone(), scales);
     let mut records = Vec::with_capacity(paths.len());
     let mut text = String::new();
     writeln!(
         text,
-        "# wetting diagnostics of {} ({} frames): δ = {:.4e} m, circle {} δ, σ_LV = {:.4} J/m², μ_L = {:.3e} Pa s",
+        "# wetting diagnostics of {} ({} {kind}): δ = {:.4e} m, circle {} δ, σ_LV = {:.4} J/m², μ_L = {:.3e} Pa s",
         args.out_dir.display(),
         paths.len(),
         scales.delta,
@@ -164,12 +220,9 @@ pub fn run(models: &[ModelEntry], args: &AnalyzeArgs) -> Result<String, CliError
     )
     .unwrap();
     for path in &paths {
-        let frame = read_vtu(path).map_err(|e| analysis_error(path, e))?;
-        let fields = frame
-            .cell_fields(geometry, path)
-            .map_err(|e| analysis_error(path, e))?;
+        let (time, fields) = read_source(entry, path, checkpoints, geometry)?;
         let (d, rates) = tracker
-            .frame(&fields, frame.time)
+            .frame(&fields, time)
             .map_err(|e| analysis_error(path, e))?;
         let f = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3}"));
         let e = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.3e}"));
@@ -202,6 +255,7 @@ pub fn run(models: &[ModelEntry], args: &AnalyzeArgs) -> Result<String, CliError
         records.push(record(&spec, &d, &rates));
     }
     let value = json!({
+        "source": kind,
         "delta": scales.delta,
         "radius": args.radius_factor * scales.delta,
         "sigma_lv": scales.sigma_lv,

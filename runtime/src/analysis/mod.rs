@@ -2,8 +2,10 @@
 //! fields as continuous functions of position ([`fields`]), the triple junction of
 //! three phases ([`junction`]), circle probes and interface angles ([`probe`]), the
 //! diagnostics of a drop wetting a substrate over consecutive frames ([`wetting`]),
-//! the frames a run wrote read back ([`vtu_read`]), and the sharp-interface theories they are compared with ([`theory`]).
+//! the frames a run wrote read back ([`vtu_read`]) and its checkpoints read as frames
+//! ([`checkpoint_read`]), and the sharp-interface theories they are compared with ([`theory`]).
 
+pub mod checkpoint_read;
 pub mod fields;
 pub mod junction;
 pub mod probe;
@@ -11,6 +13,7 @@ pub mod theory;
 pub mod vtu_read;
 pub mod wetting;
 
+pub use checkpoint_read::{read_checkpoint, CheckpointFrame};
 pub use fields::CellFields;
 pub use junction::{find_junction, Junction, JunctionSearch};
 pub use probe::{circle_crossings, CircleCrossings, Crossing, InterfaceAngles, Phases};

@@ -817,19 +817,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
     /// coarse–fine interface holds the area-weighted mean of the fine ones; wall and
     /// axis faces hold zero).
     pub fn cell_velocity(&self) -> Vec<f64> {
-        let faces = self.grid.faces_to_blocks(&self.u);
-        let layout = self.phase.forest().layout();
-        let mut out = vec![0.0; 3 * self.grid.cell_count()];
-        for (leaf, fd) in faces.iter().enumerate() {
-            for i in layout.interior().iter() {
-                let c = self.grid.block_cell(leaf, i);
-                for a in 0..2 {
-                    let hi = i + IVec::unit(a, 1);
-                    out[3 * c + a] = 0.5 * (fd.get(0, a, i) + fd.get(0, a, hi));
-                }
-            }
-        }
-        out
+        self.grid.cell_velocity(&self.u)
     }
 
     /// `Σ ½ ρ |u|² V` over the cells (per radian in axisymmetric geometry), `u` the

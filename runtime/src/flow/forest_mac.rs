@@ -679,6 +679,25 @@ impl CompositeGrid {
             .collect()
     }
 
+    /// The cell-centred velocity `[u_0, u_1, 0]` of every cell (the cell order, three
+    /// components per cell) from the velocity unknowns `u`: each component the mean of
+    /// the cell's two faces normal to it, as [`Self::faces_to_blocks`] holds them.
+    pub fn cell_velocity(&self, u: &[f64]) -> Vec<f64> {
+        let faces = self.faces_to_blocks(u);
+        let layout = crate::mesh::BlockLayout::<2>::new(self.block_map().n);
+        let mut out = vec![0.0; 3 * self.cells.len()];
+        for (leaf, fd) in faces.iter().enumerate() {
+            for i in layout.interior().iter() {
+                let c = self.block_cell(leaf, i);
+                for a in 0..2 {
+                    let hi = i + IVec::unit(a, 1);
+                    out[3 * c + a] = 0.5 * (fd.get(0, a, i) + fd.get(0, a, hi));
+                }
+            }
+        }
+        out
+    }
+
     /// The velocity unknowns read from per-leaf face data (each from the finer side
     /// at a coarse–fine interface).
     pub fn faces_from_blocks(&self, data: &[FaceData<2>]) -> Vec<f64> {

@@ -812,12 +812,13 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// The checkpoint with its version set to 2 and the version-3 flow flag (0) removed,
-/// checksum renewed: what the previous format wrote for a run without flow.
-fn as_version_2(v3: &[u8]) -> Vec<u8> {
+/// A current checkpoint of a run without flow with its version set to 2 and the
+/// flow flag (0, from version 3 on) removed, checksum renewed: what version 2 wrote
+/// for such a run (versions 3 to 5 differ only in the flow section).
+fn as_version_2(current: &[u8]) -> Vec<u8> {
     let fnv = fnv1a;
-    let body = &v3[..v3.len() - 8];
-    assert_eq!(&body[8..12], &4u32.to_le_bytes(), "a version-4 file");
+    let body = &current[..current.len() - 8];
+    assert_eq!(&body[8..12], &5u32.to_le_bytes(), "a version-5 file");
     assert_eq!(*body.last().unwrap(), 0, "no flow section");
     let mut v2 = body[..body.len() - 1].to_vec();
     v2[8..12].copy_from_slice(&2u32.to_le_bytes());

@@ -7,9 +7,12 @@
 //! checkpoint, starting a new series in a fresh directory, and refusing a changed
 //! mesh; progress lines when stderr is not a terminal.
 
+#[path = "cli_test_support.rs"]
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("onsager-robust-{}-{name}", std::process::id()));
@@ -339,35 +342,22 @@ fn sigint_checkpoints_and_the_resumed_run_matches_the_uninterrupted_one_byte_for
     let cfg = dir.join("split.toml");
     std::fs::write(&cfg, &text).unwrap();
     let out = dir.join("split");
-    let child = Command::new(env!("CARGO_BIN_EXE_onsager"))
-        .args([
+    // Interrupt once the run is under way (a few rows written).
+    let csv = out.join("series.csv");
+    let o = support::interrupt_once_under_way(
+        &[
             "run",
             "--config",
             cfg.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
-        ])
-        .arg("--quiet")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Interrupt once the run is under way (a few rows written).
-    let csv = out.join("series.csv");
-    let start = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 12 {
-        assert!(
-            start.elapsed() < Duration::from_secs(120),
-            "the run never started"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let o = child.wait_with_output().unwrap();
+            "--quiet",
+        ],
+        &csv,
+        12,
+        Duration::from_secs(120),
+        "the run",
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         !o.status.success(),

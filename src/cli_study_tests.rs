@@ -5,9 +5,12 @@
 //! to mix members of another end time into the same directory, and a non-zero exit
 //! with a message (and nothing written) for every class of bad input.
 
+#[path = "cli_test_support.rs"]
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Output};
+use std::time::Duration;
 
 fn onsager(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_onsager"))
@@ -137,27 +140,14 @@ fn a_short_base_study_draws_its_runs_own_numbers_and_reuses_finished_members() {
     // Interrupted while a member runs: the member's checkpoint is written and the
     // message says to rerun the study (which resumes it), not to pass `--resume`,
     // which `onsager study` does not take.
-    let child = Command::new(env!("CARGO_BIN_EXE_onsager"))
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
     let csv = root.join("base").join("series.csv");
-    let start = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 3 {
-        assert!(
-            start.elapsed() < Duration::from_secs(300),
-            "the first member never started"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let stopped = child.wait_with_output().unwrap();
+    let stopped = support::interrupt_once_under_way(
+        &args,
+        &csv,
+        3,
+        Duration::from_secs(300),
+        "the first member",
+    );
     let err = String::from_utf8_lossy(&stopped.stderr);
     assert!(
         !stopped.status.success(),

@@ -226,8 +226,10 @@ fn coarse_fine_faces_tile_each_coarse_face() {
 
 #[test]
 fn partition_is_contiguous_and_covers_the_leaves() {
+    // Every leaf has the same cells, so the cell-weighted cut is the equal one.
     let f = random_forest(axisymmetric(), [3, 4], 4, 3, 4, 9);
-    let parts = f.partition(5);
+    let partition = onsager_runtime::mesh::Partition::by_cells(&f, 5);
+    let parts = partition.ranges();
     assert_eq!(parts[0].start, 0);
     assert_eq!(parts[4].end, f.len());
     for w in parts.windows(2) {

@@ -811,13 +811,4 @@ impl<const D: usize> Forest<D> {
         }
         out
     }
-
-    /// Cuts the leaves into `parts` contiguous ranges of (as nearly as possible)
-    /// equal size: a partition across MPI ranks that keeps each piece compact.
-    pub fn partition(&self, parts: usize) -> Vec<Range<usize>> {
-        let n = self.len();
-        (0..parts)
-            .map(|p| (p * n / parts)..((p + 1) * n / parts))
-            .collect()
-    }
 }

@@ -6,7 +6,7 @@
 //! not judged, and do not decide the exit status. The selected cases run side by side
 //! on rayon's pool and are reported in registry order.
 
-use clap::builder::{PossibleValue, PossibleValuesParser};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Subcommand};
 use rayon::prelude::*;
 use std::fmt::Write;
@@ -47,8 +47,18 @@ pub struct SuiteArgs {
     /// The capillary criterion of the step of the cases with surface tension:
     /// `brackbill` (the published bands' runs) or `galusinski_vigneaux`.
     #[arg(long, value_name = "CRITERION", default_value = "brackbill",
-          value_parser = PossibleValuesParser::new(["brackbill", "galusinski_vigneaux"]))]
-    pub capillary_limit: String,
+          value_parser = capillary_limits())]
+    pub capillary_limit: CapillaryLimit,
+}
+
+/// The capillary criteria by their configuration names.
+fn capillary_limits() -> impl TypedValueParser<Value = CapillaryLimit> {
+    PossibleValuesParser::new(CapillaryLimit::ALL.map(CapillaryLimit::name)).map(|name| {
+        *CapillaryLimit::ALL
+            .iter()
+            .find(|c| c.name() == name)
+            .expect("the parser admits the criteria's names only")
+    })
 }
 
 impl SuiteArgs {
@@ -56,10 +66,7 @@ impl SuiteArgs {
     fn options(&self) -> Options {
         Options {
             size: self.size,
-            capillary: match self.capillary_limit.as_str() {
-                "galusinski_vigneaux" => CapillaryLimit::GalusinskiVigneaux,
-                _ => CapillaryLimit::Brackbill,
-            },
+            capillary: self.capillary_limit,
         }
     }
 }
@@ -241,7 +248,7 @@ mod tests {
             json,
             cases: cases.iter().map(|c| c.to_string()).collect(),
             size: Size::Small,
-            capillary_limit: "brackbill".to_string(),
+            capillary_limit: CapillaryLimit::Brackbill,
         }
     }
 

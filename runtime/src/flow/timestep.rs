@@ -84,6 +84,12 @@ pub enum CapillaryLimit {
 }
 
 impl CapillaryLimit {
+    /// Every criterion.
+    pub const ALL: [CapillaryLimit; 2] = [
+        CapillaryLimit::Brackbill,
+        CapillaryLimit::GalusinskiVigneaux,
+    ];
+
     /// Galusinski & Vigneaux's constant of the inertial time `τ_ρ²`.
     pub const GV_C1: f64 = 0.01;
     /// Galusinski & Vigneaux's constant of the viscous time `τ_μ`.

@@ -580,6 +580,11 @@ fn csv_columns(path: &std::path::Path, names: &[&str]) -> Vec<Vec<Option<f64>>> 
 ///   and at half the step lie within the guard of the issue, 1° and 1 %. At its
 ///   full step the deviations (1.07°, 1.01 %) are just above the guard at this scale;
 ///   the time error, not stability, is what binds there.
+/// - The second-order splitting at Galusinski & Vigneaux's step (32 steps) lies
+///   within the guard of the time-converged solution (the Richardson extrapolation
+///   of Brackbill's runs at its step and at half of it), and closer to it than the Lie
+///   splitting at the same step (measured 0.23° and 0.89 % against 1.42° and 1.49 %;
+///   Brackbill's run itself 0.37° and 0.49 %).
 #[test]
 fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_reference() {
     let dir = scratch("capillary-limit");
@@ -621,7 +626,19 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
             1,
         ),
     );
-    for (name, rows) in [("brackbill", &reference), ("gv", &full), ("gv-half", &half)] {
+    let second = run(
+        "gv-second-order",
+        &gv.replace(
+            "capillary_limit = \"galusinski_vigneaux\"",
+            "capillary_limit = \"galusinski_vigneaux\"\nsplitting = \"second_order\"",
+        ),
+    );
+    for (name, rows) in [
+        ("brackbill", &reference),
+        ("gv", &full),
+        ("gv-half", &half),
+        ("gv-second-order", &second),
+    ] {
         let energy: Vec<f64> = rows.iter().map(|r| r[2].unwrap() + r[3].unwrap()).collect();
         for (k, w) in energy.windows(2).enumerate() {
             assert!(
@@ -640,7 +657,7 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
         full.len() - 1,
         reference.len() - 1
     );
-    let interpolate = |t: f64, column: usize| -> Option<f64> {
+    let interpolate = |reference: &[Vec<Option<f64>>], t: f64, column: usize| -> Option<f64> {
         let k = reference.iter().position(|r| r[0].unwrap() >= t)?;
         if k == 0 {
             return reference[0][column];
@@ -650,7 +667,7 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
         let w = (t - ta) / (tb - ta);
         Some(a[column]? * (1.0 - w) + b[column]? * w)
     };
-    let deviation = |rows: &[Vec<Option<f64>>]| {
+    let deviation = |rows: &[Vec<Option<f64>>], reference: &[Vec<Option<f64>>]| {
         let mut worst = [0.0f64; 2];
         let mut compared = 0;
         for r in rows {
@@ -658,7 +675,9 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
             let (Some(theta), Some(radius)) = (r[4], r[5]) else {
                 continue;
             };
-            let (Some(theta_ref), Some(radius_ref)) = (interpolate(t, 4), interpolate(t, 5)) else {
+            let (Some(theta_ref), Some(radius_ref)) =
+                (interpolate(reference, t, 4), interpolate(reference, t, 5))
+            else {
                 continue;
             };
             worst[0] = worst[0].max((theta - theta_ref).abs());
@@ -671,7 +690,7 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
         );
         worst
     };
-    let (at_full, at_half) = (deviation(&full), deviation(&half));
+    let (at_full, at_half) = (deviation(&full, &reference), deviation(&half, &reference));
     let shrink = 2f64.powf(0.8);
     assert!(
         at_half[0] * shrink <= at_full[0] && at_half[1] * shrink <= at_full[1],
@@ -687,6 +706,62 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
         at_half[0],
         100.0 * at_half[1]
     );
+    // The second-order splitting against the time-converged solution. The Lie
+    // reference has a first-order time error of its own (the deviations above shrink
+    // as Δt), so the reference here is the Richardson extrapolation of Brackbill's
+    // runs at its step and at half of it, `2 q(Δt/2) − q(Δt)`, on the rows of the
+    // finer one (both linear in time between rows).
+    let reference_half = run(
+        "brackbill-half",
+        &three_tc.replacen(
+            "[time]\n",
+            &format!(
+                "[time]\ndt_max = {:e}\n",
+                0.5 * 1.914e-11 / (reference.len() - 1) as f64
+            ),
+            1,
+        ),
+    );
+    let richardson: Vec<Vec<Option<f64>>> = reference_half
+        .iter()
+        .map(|r| {
+            let t = r[0].unwrap();
+            let mut e = r.clone();
+            for c in [4, 5] {
+                e[c] = match (r[c], interpolate(&reference, t, c)) {
+                    (Some(fine), Some(coarse)) => Some(2.0 * fine - coarse),
+                    _ => None,
+                };
+            }
+            e
+        })
+        .collect();
+    let (lie, second_order) = (
+        deviation(&full, &richardson),
+        deviation(&second, &richardson),
+    );
+    let brackbill = deviation(&reference, &richardson);
+    println!(
+        "from the extrapolated reference: Lie {:.3}° {:.3} %, second order {:.3}° {:.3} % \
+         ({} steps), Brackbill {:.3}° {:.3} %",
+        lie[0],
+        100.0 * lie[1],
+        second_order[0],
+        100.0 * second_order[1],
+        second.len() - 1,
+        brackbill[0],
+        100.0 * brackbill[1],
+    );
+    assert!(
+        second_order[0] <= 1.0 && second_order[1] <= 0.01,
+        "second order at Galusinski & Vigneaux's step: θ_L within {:.3}°, R within {:.3} %",
+        second_order[0],
+        100.0 * second_order[1]
+    );
+    assert!(
+        second_order[0] < lie[0] && second_order[1] < lie[1],
+        "second order {second_order:?} against Lie {lie:?} at the same step"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -699,11 +774,12 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// A coupled run's checkpoint of `version` rewritten as the version before wrote it:
 /// the flow section's last setting before the face velocities' count removed (from
-/// version 5, the capillary criterion's code `u8` and its smallest viscosity, an
-/// optional `f64` as a flag byte and 8 bytes; from version 4, the model sub-step cap,
-/// a `u64`), checksum renewed. The flow section ends with two counted `f64` arrays
-/// (velocities, then pressures), found from the end: the count `n` precedes its `8 n`
-/// bytes.
+/// version 6, the splitting's code `u8`, and the flag byte 0 of no step before at the
+/// end of the section; from version 5, the capillary criterion's code `u8` and its
+/// smallest viscosity, an optional `f64` as a flag byte and 8 bytes; from version 4,
+/// the model sub-step cap, a `u64`), checksum renewed. The flow section then ends
+/// with two counted `f64` arrays (velocities, then pressures), found from the end:
+/// the count `n` precedes its `8 n` bytes.
 fn as_previous_version(file: &[u8], version: u32) -> Vec<u8> {
     let body = &file[..file.len() - 8];
     assert_eq!(
@@ -711,6 +787,17 @@ fn as_previous_version(file: &[u8], version: u32) -> Vec<u8> {
         &version.to_le_bytes(),
         "a version-{version} file"
     );
+    let body = match version {
+        6 => {
+            assert_eq!(
+                body.last(),
+                Some(&0),
+                "a version-6 file without a step before"
+            );
+            &body[..body.len() - 1]
+        }
+        _ => body,
+    };
     let u64_at = |at: usize| u64::from_le_bytes(body[at..at + 8].try_into().unwrap());
     let counted_start = |end: usize| {
         (0..end / 8)
@@ -721,6 +808,7 @@ fn as_previous_version(file: &[u8], version: u32) -> Vec<u8> {
     let pressure = counted_start(body.len());
     let velocity = counted_start(pressure);
     let removed = match version {
+        6 => 1,
         5 => 1 + 1 + 8,
         4 => 8,
         _ => panic!("no older layout of version {version}"),
@@ -738,7 +826,8 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
     std::fs::create_dir_all(&dir).unwrap();
     let capped = SHORT_FLOW_RUN.replace(
         "surface_tension = 2.98",
-        "surface_tension = 2.98\nmodel_substeps = 50\ncapillary_limit = \"galusinski_vigneaux\"",
+        "surface_tension = 2.98\nmodel_substeps = 50\ncapillary_limit = \"galusinski_vigneaux\"\n\
+         splitting = \"second_order\"",
     );
     let half = capped.replace("max_steps = 8", "max_steps = 4");
     assert!(run_config(&dir, "straight", &capped, &[]).status.success());
@@ -756,26 +845,31 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
         String::from_utf8_lossy(&resumed.stderr)
     );
     let bytes = |name: &str| std::fs::read(dir.join(name).join("checkpoint.bin")).unwrap();
-    // The cap and the criterion are in the final checkpoint's bytes: a restart that
-    // dropped them would write 0 there.
+    // The cap, the criterion and the splitting are in the final checkpoint's bytes: a
+    // restart that dropped them would write 0 there; one that dropped the step before
+    // would take a first-order step after the restart.
     assert!(
         bytes("straight") == bytes("split"),
-        "the restarted sub-stepped run differs"
+        "the restarted sub-stepped second-order run differs"
     );
     assert!(run_config(&dir, "uncapped", SHORT_FLOW_RUN, &[])
         .status
         .success());
-    // Version-4 and version-3 files of a run without sub-steps (and the Brackbill
-    // capillary criterion) resume as their version-5 twin.
+    // Version-5, 4 and 3 files of a run without sub-steps (with the Brackbill
+    // capillary criterion and the Lie splitting) resume as their version-6 twin.
     let half_plain = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
-    assert!(run_config(&dir, "v5", &half_plain, &[]).status.success());
-    let v5 = std::fs::read(dir.join("v5").join("checkpoint.bin")).unwrap();
+    assert!(run_config(&dir, "v6", &half_plain, &[]).status.success());
+    let v6 = std::fs::read(dir.join("v6").join("checkpoint.bin")).unwrap();
+    let v5 = as_previous_version(&v6, 6);
     let v4 = as_previous_version(&v5, 5);
-    let v3 = dir.join("v3.bin");
-    std::fs::write(&v3, as_previous_version(&v4, 4)).unwrap();
-    let v4_path = dir.join("v4.bin");
-    std::fs::write(&v4_path, &v4).unwrap();
-    for (version, file) in [(4, &v4_path), (3, &v3)] {
+    let v3 = as_previous_version(&v4, 4);
+    let mut files = Vec::new();
+    for (version, older) in [(5, &v5), (4, &v4), (3, &v3)] {
+        let path = dir.join(format!("v{version}.bin"));
+        std::fs::write(&path, older).unwrap();
+        files.push((version, path));
+    }
+    for (version, file) in &files {
         let name = format!("v{version}run");
         assert!(run_config(&dir, &name, &half_plain, &[]).status.success());
         let resumed = run_config(
@@ -814,11 +908,11 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
 
 /// A current checkpoint of a run without flow with its version set to 2 and the
 /// flow flag (0, from version 3 on) removed, checksum renewed: what version 2 wrote
-/// for such a run (versions 3 to 5 differ only in the flow section).
+/// for such a run (versions 3 to 6 differ only in the flow section).
 fn as_version_2(current: &[u8]) -> Vec<u8> {
     let fnv = fnv1a;
     let body = &current[..current.len() - 8];
-    assert_eq!(&body[8..12], &5u32.to_le_bytes(), "a version-5 file");
+    assert_eq!(&body[8..12], &6u32.to_le_bytes(), "a version-6 file");
     assert_eq!(*body.last().unwrap(), 0, "no flow section");
     let mut v2 = body[..body.len() - 1].to_vec();
     v2[8..12].copy_from_slice(&2u32.to_le_bytes());

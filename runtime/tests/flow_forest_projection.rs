@@ -4,7 +4,8 @@
 //! to the pressure tolerance (Cartesian and axisymmetric, ρ ratio 10, μ ratio 1e5);
 //! a hydrostatic state (ρ ratio 10) that stays at rest with the analytic discrete
 //! hydrostatic pressure; the Taylor–Green decay against the analytic solution of the
-//! backward-Euler viscous step, second order in space, and on an adapted forest;
+//! backward-Euler viscous step, second order in space, and on an adapted forest, and
+//! against the recurrence of the variable-step BDF2 step the same way;
 //! two-layer Couette start-up (μ ratio 1e5) converging to the analytic
 //! piecewise-linear profile; byte-identical steps for 1, 2 and 4 threads.
 
@@ -14,7 +15,7 @@ use flow_forest_common::{bits, cases, grid, in_pools, random_forest, random_vec}
 use onsager_runtime::flow::advection::Limiter;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_projection::{
-    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport,
+    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport, PreviousStep,
 };
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::momentum::{rate_reference, MomentumAdvection};
@@ -212,6 +213,7 @@ fn step_leaves_the_velocity_divergence_free_to_the_solver_tolerance() {
                 body_force: &force,
                 dt: 1e-3,
                 time: step as f64 * 1e-3,
+                previous: None,
             };
             let r = flow.step(&mut u, &mut p, input).expect("step");
             print_report(case.name, step, &r);
@@ -282,6 +284,7 @@ fn hydrostatic_state_stays_at_rest() {
                 body_force: &force,
                 dt,
                 time: step as f64 * dt,
+                previous: None,
             };
             let r = flow.step(&mut u, &mut p, input).expect("step");
             if step % 10 == 0 {
@@ -322,6 +325,7 @@ fn taylor_green_decay(
             body_force: &force,
             dt,
             time: step as f64 * dt,
+            previous: None,
         };
         let r = flow.step(&mut u, &mut p, input).expect("step");
         vit = vit.max(r.viscous.iterations);
@@ -386,6 +390,99 @@ fn taylor_green_decays_at_the_analytic_rate_to_second_order() {
     }
 }
 
+/// Kinetic-energy ratio of the Taylor–Green vortex (ρ = 1, viscosity `nu`) after the
+/// steps `dts`, the first by backward Euler, every later one by the variable-step
+/// BDF2 (the step before passed as [`PreviousStep`]).
+fn taylor_green_decay_bdf2(g: &CompositeGrid, amplitude: f64, nu: f64, dts: &[f64]) -> f64 {
+    let w = g.face_volumes();
+    let ke = |u: &[f64]| 0.5 * u.iter().zip(&w).map(|(u, w)| w * u * u).sum::<f64>();
+    let mut u: Vec<f64> = taylor_green(g).iter().map(|v| amplitude * v).collect();
+    let ke0 = ke(&u);
+    let mut p = vec![0.0; g.cell_count()];
+    let rho = vec![1.0; g.cell_count()];
+    let mu = vec![nu; g.cell_count()];
+    let force = vec![0.0; g.velocity_len()];
+    let mut flow = ForestFlow::new(g, ForestFlowOptions::default());
+    let mut previous: Option<(Vec<f64>, f64)> = None;
+    let mut time = 0.0;
+    for &dt in dts {
+        let start = u.clone();
+        let input = ForestStepInput {
+            rho: &rho,
+            mu: &mu,
+            body_force: &force,
+            dt,
+            time,
+            previous: previous
+                .as_ref()
+                .map(|(velocity, dt)| PreviousStep { velocity, dt: *dt }),
+        };
+        flow.step(&mut u, &mut p, input).expect("step");
+        previous = Some((start, dt));
+        time += dt;
+    }
+    ke(&u) / ke0
+}
+
+#[test]
+fn taylor_green_decays_as_the_variable_step_bdf2_recurrence_to_second_order_in_space() {
+    let nu = 0.02;
+    let k2 = 8.0 * PI * PI;
+    let t = 0.25 / (nu * k2);
+    // 40 steps whose lengths alternate by a ratio of 1.5 (ω = 1.5, then 1/1.5).
+    let steps = 40;
+    let base = t / steps as f64;
+    let dts: Vec<f64> = (0..steps)
+        .map(|k| if k % 2 == 0 { 1.2 * base } else { 0.8 * base })
+        .collect();
+    // The amplitude a of the mode under the scheme in time and exact space, with
+    // λ = νk²: a¹ = a⁰/(1 + λΔt₀), then
+    // [(1+2ω)/(1+ω) + λΔt] aⁿ⁺¹ = (1+ω) aⁿ − ω²/(1+ω) aⁿ⁻¹, ω = Δtₙ/Δtₙ₋₁.
+    let lambda = nu * k2;
+    let mut a = [1.0, 1.0 / (1.0 + lambda * dts[0])];
+    for w in dts.windows(2) {
+        let omega = w[1] / w[0];
+        let next = ((1.0 + omega) * a[1] - omega * omega / (1.0 + omega) * a[0])
+            / ((1.0 + 2.0 * omega) / (1.0 + omega) + lambda * w[1]);
+        a = [a[1], next];
+    }
+    let exact = a[1] * a[1];
+    let backward_euler = dts
+        .iter()
+        .map(|dt| (1.0 + lambda * dt).powi(-2))
+        .product::<f64>();
+    let continuous = (-2.0 * lambda * dts.iter().sum::<f64>()).exp();
+    println!(
+        "BDF2 ratio {exact:.6}, backward Euler {backward_euler:.6}, continuous in time \
+         {continuous:.6}"
+    );
+    // The scheme's time error is 20 times smaller than backward Euler's here.
+    assert!((exact - continuous).abs() * 20.0 < (backward_euler - continuous).abs());
+    let relative_error = |g: &CompositeGrid, name: &str| {
+        let ratio = taylor_green_decay_bdf2(g, 0.1, nu, &dts);
+        let e = (ratio - exact) / exact;
+        println!("{name}: KE ratio {ratio:.6}, relative error {e:.3e}");
+        e
+    };
+    // The spatial error alone, second order: a step that were not this BDF2 would
+    // leave its time error, which does not shrink with h.
+    let errors: Vec<f64> = [16, 32, 64]
+        .iter()
+        .map(|&n| relative_error(&uniform_periodic(n), &format!("uniform {n}")))
+        .collect();
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).abs().log2();
+        println!("order {order:.2}");
+        assert!((order - 2.0).abs() < 0.2, "order {order}");
+    }
+    let e = relative_error(&adapted_periodic(32), "adapted 32/64");
+    assert!(
+        e.abs() < errors[1].abs(),
+        "{e:e} vs uniform 32 {:e}",
+        errors[1]
+    );
+}
+
 #[test]
 fn two_layer_couette_start_up_reaches_the_analytic_profile() {
     // A solid layer (μ = 1e5) under a liquid (μ = 1), the top wall moving at U.
@@ -446,6 +543,7 @@ fn two_layer_couette_start_up_reaches_the_analytic_profile() {
             body_force: &force,
             dt,
             time: step as f64 * dt,
+            previous: None,
         };
         let r = flow.step(&mut u, &mut p, input).expect("step");
         let e = error(&u);
@@ -481,6 +579,7 @@ fn steps_are_byte_identical_for_one_two_and_four_threads() {
                 body_force: &force,
                 dt: 1e-3,
                 time: step as f64 * 1e-3,
+                previous: None,
             };
             flow.step(&mut u, &mut p, input).expect("step");
         }
@@ -509,6 +608,7 @@ fn a_non_finite_force_is_a_named_error_and_leaves_the_state() {
         body_force: &force,
         dt: 1e-3,
         time: 0.5,
+        previous: None,
     };
     let err = flow.step(&mut u, &mut p, input).expect_err("NaN force");
     println!("{err}");
@@ -567,6 +667,7 @@ fn drifting_steps(
             body_force: &force,
             dt: 1e-3,
             time: step as f64 * 1e-3,
+            previous: None,
         };
         reports.push(flow.step(&mut u, &mut p, input).expect("step"));
         us.push(u.clone());

@@ -202,6 +202,7 @@ fn steps_on_a_large_grid_are_byte_identical_for_one_and_two_threads() {
                 body_force: &force,
                 dt: 1e-3 / scale,
                 time: step as f64 * 1e-3,
+                previous: None,
             };
             let r = flow.step(&mut u, &mut p, input).expect("step");
             iterations.push((r.viscous.iterations, r.pressure.iterations));

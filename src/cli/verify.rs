@@ -14,6 +14,7 @@ use std::fmt::Write;
 use super::verdict::Verdict;
 use super::{cli_error, CliError};
 use crate::verify::{flow, Case, CaseReport, Check, Options, Size};
+use onsager_runtime::flow::coupled::Splitting;
 use onsager_runtime::flow::timestep::CapillaryLimit;
 
 /// Arguments of `onsager verify`.
@@ -49,6 +50,21 @@ pub struct SuiteArgs {
     #[arg(long, value_name = "CRITERION", default_value = "brackbill",
           value_parser = capillary_limits())]
     pub capillary_limit: CapillaryLimit,
+    /// The coupled step's splitting in the cases with surface tension: `lie` (the
+    /// published bands' runs) or `second_order`.
+    #[arg(long, value_name = "SPLITTING", default_value = "lie",
+          value_parser = splittings())]
+    pub splitting: Splitting,
+}
+
+/// The splittings by their configuration names.
+fn splittings() -> impl TypedValueParser<Value = Splitting> {
+    PossibleValuesParser::new(Splitting::ALL.map(Splitting::name)).map(|name| {
+        *Splitting::ALL
+            .iter()
+            .find(|s| s.name() == name)
+            .expect("the parser admits the splittings' names only")
+    })
 }
 
 /// The capillary criteria by their configuration names.
@@ -67,6 +83,7 @@ impl SuiteArgs {
         Options {
             size: self.size,
             capillary: self.capillary_limit,
+            splitting: self.splitting,
         }
     }
 }
@@ -249,6 +266,7 @@ mod tests {
             cases: cases.iter().map(|c| c.to_string()).collect(),
             size: Size::Small,
             capillary_limit: CapillaryLimit::Brackbill,
+            splitting: Splitting::Lie,
         }
     }
 

@@ -38,7 +38,9 @@
 //! 1 %.
 
 use onsager_models::BinaryFluid;
-use onsager_runtime::flow::coupled::{CoupledSettings, CoupledSimulation, CoupledStepReport};
+use onsager_runtime::flow::coupled::{
+    CoupledSettings, CoupledSimulation, CoupledStepReport, Splitting,
+};
 use onsager_runtime::flow::diagnostics::{
     self as diag, extremum_times, hysing, lamb_frequency, period_from_crossings,
     period_from_events, rayleigh_frequency,
@@ -182,6 +184,8 @@ pub struct DropSetup {
     pub dt_ceiling: Option<f64>,
     /// The capillary criterion of the step.
     pub capillary: CapillaryLimit,
+    /// The coupled step's splitting.
+    pub splitting: Splitting,
 }
 
 /// What a drop-oscillation run measured.
@@ -311,6 +315,7 @@ pub fn drop_run(setup: DropSetup) -> Result<DropResult, String> {
     settings.surface_tension = Some(DROP_SIGMA);
     settings.rho = [OUTER_RHO, DROP_RHO];
     settings.capillary = setup.capillary;
+    settings.splitting = setup.splitting;
     settings.mu_min = Some((OUTER_RHO * DROP_NU).min(DROP_RHO * DROP_NU));
     settings.ceiling = setup.dt_ceiling;
     let mut sim = CoupledSimulation::new(phase, settings).map_err(|e| e.to_string())?;
@@ -408,7 +413,7 @@ fn drop_mobility(ell: f64) -> f64 {
 }
 
 /// The drop set-up at `levels` refinement levels of the interface band.
-fn drop_setup(geometry: Geometry, levels: u8, capillary: CapillaryLimit) -> DropSetup {
+fn drop_setup(geometry: Geometry, levels: u8, options: Options) -> DropSetup {
     let h = DROP_DOMAIN / (DROP_ROOT_CELLS << levels) as f64;
     DropSetup {
         geometry,
@@ -419,7 +424,8 @@ fn drop_setup(geometry: Geometry, levels: u8, capillary: CapillaryLimit) -> Drop
         mobility: drop_mobility(DROP_ELL_CELLS * h),
         periods: DROP_PERIODS,
         dt_ceiling: None,
-        capillary,
+        capillary: options.capillary,
+        splitting: options.splitting,
     }
 }
 
@@ -450,7 +456,7 @@ pub fn drop_oscillation(options: Options) -> Result<CaseReport, String> {
         // from the extrema's, per level.
         let mut spreads = Vec::new();
         for &level in levels {
-            let setup = drop_setup(geometry, level, options.capillary);
+            let setup = drop_setup(geometry, level, options);
             let r = drop_run(setup)?;
             let measured = r.period_extrema.ok_or_else(|| {
                 format!(
@@ -596,6 +602,8 @@ pub struct BubbleSetup {
     pub t_end: f64,
     /// The capillary criterion of the step.
     pub capillary: CapillaryLimit,
+    /// The coupled step's splitting.
+    pub splitting: Splitting,
 }
 
 /// What a rising-bubble run measured.
@@ -686,6 +694,7 @@ pub fn bubble_run(setup: BubbleSetup) -> Result<BubbleResult, String> {
     settings.rho = [hysing::RHO_BUBBLE, hysing::RHO_LIQUID];
     settings.model_substeps = setup.model_substeps;
     settings.capillary = setup.capillary;
+    settings.splitting = setup.splitting;
     settings.mu_min = Some(hysing::MU_BUBBLE.min(hysing::MU_LIQUID));
     let mut sim = CoupledSimulation::new(phase, settings).map_err(|e| e.to_string())?;
 
@@ -835,6 +844,7 @@ pub fn rising_bubble(options: Options) -> Result<CaseReport, String> {
             model_substeps: Some(BUBBLE_MAX_SUBSTEPS),
             t_end: hysing::T_END,
             capillary: options.capillary,
+            splitting: options.splitting,
         };
         let r = bubble_run(setup)?;
         report.details.push(format!(

@@ -12,6 +12,7 @@ pub mod dynamics;
 pub mod flow;
 pub mod two_phase;
 
+use onsager_runtime::flow::coupled::Splitting;
 use onsager_runtime::flow::timestep::CapillaryLimit;
 
 /// How large the resolutions of a case are.
@@ -23,15 +24,18 @@ pub enum Size {
     Full,
 }
 
-/// How the cases run: their resolutions, and the capillary criterion of the step of
-/// those with surface tension (`static_drop`, `adapted_vs_uniform`'s drop,
-/// `drop_oscillation`, `rising_bubble`), Brackbill's unless asked.
+/// How the cases run: their resolutions, and the capillary criterion of the step and
+/// the splitting of the coupled step of those with surface tension (`static_drop`,
+/// `adapted_vs_uniform`'s drop, `drop_oscillation`, `rising_bubble`), Brackbill's and
+/// Lie's unless asked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Options {
     /// The resolutions.
     pub size: Size,
     /// The capillary criterion.
     pub capillary: CapillaryLimit,
+    /// The coupled step's splitting.
+    pub splitting: Splitting,
 }
 
 /// One figure against its criterion.

@@ -34,7 +34,7 @@
 //!   reported in capillary times.
 
 use onsager_models::BinaryFluid;
-use onsager_runtime::flow::coupled::{CoupledSettings, CoupledSimulation};
+use onsager_runtime::flow::coupled::{CoupledSettings, CoupledSimulation, Splitting};
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::timestep::{Limit, StableStep};
 use onsager_runtime::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry};
@@ -122,6 +122,8 @@ struct DropSetup {
     levels: u8,
     /// The capillary criterion of the step.
     capillary: CapillaryLimit,
+    /// The coupled step's splitting.
+    splitting: Splitting,
 }
 
 impl DropSetup {
@@ -218,6 +220,7 @@ impl DropSetup {
         options.surface_tension = Some(SIGMA);
         options.rho = [DENSITY, DENSITY];
         options.capillary = self.capillary;
+        options.splitting = self.splitting;
         options.mu_min = Some(Self::viscosity());
         let mut sim = CoupledSimulation::new(phase, options).map_err(|e| e.to_string())?;
         // The model's stable step, a finite-difference linearisation at every cell,
@@ -418,6 +421,7 @@ pub fn adapted_vs_uniform_drop(options: Options, report: &mut CaseReport) -> Res
             ell: RADIUS / divisions,
             levels,
             capillary: options.capillary,
+            splitting: options.splitting,
         };
         let label = setup.label();
         let mobility = balanced_mobility(&setup)?;
@@ -470,6 +474,7 @@ pub fn static_drop(options: Options) -> Result<CaseReport, String> {
             ell: RADIUS / divisions,
             levels,
             capillary: options.capillary,
+            splitting: options.splitting,
         };
         let label = setup.label();
         let law = match geometry {

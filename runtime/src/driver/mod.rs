@@ -214,14 +214,19 @@ impl Coupling<2> for Dim<2> {
                 )))
             })?;
             check_resume(config, &phase, p)?;
-            let sim =
-                CoupledSimulation::restore(phase, flow.settings, &flow.velocity, &flow.pressure)
-                    .map_err(|e| {
-                        RunError::Solver(SolverError::Invalid(format!(
-                            "checkpoint {}: {e}",
-                            p.display()
-                        )))
-                    })?;
+            let sim = CoupledSimulation::restore(
+                phase,
+                flow.settings,
+                &flow.velocity,
+                &flow.pressure,
+                flow.previous.as_ref().map(|(u, dt)| (u.as_slice(), *dt)),
+            )
+            .map_err(|e| {
+                RunError::Solver(SolverError::Invalid(format!(
+                    "checkpoint {}: {e}",
+                    p.display()
+                )))
+            })?;
             return Ok(Box::new(sim));
         }
         let phase = initial_simulation::<2, M>(model, config)?;

@@ -46,7 +46,7 @@
 use super::initial::InitialConfig;
 use super::validate::ConfigError;
 use crate::flow::advection::Limiter;
-use crate::flow::coupled::CoupledSettings;
+use crate::flow::coupled::{CoupledSettings, Splitting};
 use crate::flow::mac::FlowBoundary;
 use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, GHOSTS};
@@ -344,6 +344,13 @@ pub struct FlowConfig {
     /// Default: none, the model's stable step binds `Δt` too.
     #[serde(default)]
     pub model_substeps: Option<u32>,
+    /// How a step composes advection, model and flow (`runtime::flow::coupled`,
+    /// `Splitting`): `lie` (default: advection by the step's starting velocity, the
+    /// backward-Euler flow step; first order in Δt) or `second_order` (the flow
+    /// step's variable-step BDF2, advection by the velocity extrapolated to the
+    /// middle of each model sub-step, alternating with them).
+    #[serde(default)]
+    pub splitting: Splitting,
 }
 
 fn default_flow_cfl() -> f64 {
@@ -374,6 +381,7 @@ impl Default for FlowConfig {
             capillary_limit: CapillaryLimit::Brackbill,
             initial_velocity: [0.0; 2],
             model_substeps: None,
+            splitting: Splitting::Lie,
         }
     }
 }
@@ -468,6 +476,7 @@ impl RunConfig {
             ceiling: self.time.dt_max,
             regrid_every: self.step_options().regrid_every,
             model_substeps: f.model_substeps,
+            splitting: f.splitting,
         })
     }
 

@@ -7,7 +7,8 @@
 //!
 //! One step of `Δt = min(flow limits, the model's stable step)` (the binding one
 //! reported; with model sub-steps, see below, the flow limits only), split in this
-//! order (Lie splitting, first order in Δt between the parts):
+//! order (by default; [`Splitting::Lie`], first order in Δt between the parts;
+//! [`Splitting::SecondOrder`] below):
 //! 1. advection of every model field by the face velocity `uⁿ` (conservative refluxed
 //!    TVD fluxes, [`super::advection`], with the phase simulation's SSP integrator):
 //!    `Σ V ψ` is conserved to round-off whatever `u`, and `uⁿ` is the velocity the
@@ -37,6 +38,15 @@
 //! step). The splitting is unchanged: the sub-steps resolve only the model's own
 //! stiffness, the coupling between advection, model and flow stays first order in
 //! `Δt`. `Σ V ψ` of a conserved field is conserved by every sub-step as by one step.
+//!
+//! [`Splitting::SecondOrder`] keeps the order of steps 1–3 and makes each second
+//! order: the flow step is the variable-step BDF2 of [`ForestFlow::step`] (with
+//! `uⁿ⁻¹`), and steps 1–2 alternate over the model's `n` sub-steps with the velocity
+//! extrapolated linearly in time from `uⁿ⁻¹`, `uⁿ` to the middle of each. In the
+//! spreading drop (Ohnesorge number ≈ 0.3, the cell's viscous time `ρh²/μ` near Δt)
+//! the flow is not quasi-static, so the backward-Euler step's lag of the velocity
+//! behind the force is a first-order error of the contact line's motion that
+//! extrapolating the advecting velocity alone does not remove.
 //!
 //! The capillary force on every velocity unknown `f` (normal axis `a`, cells `−`/`+`)
 //! is the model's [`Model::capillary_forcing`] kernel at a point gathered on the face:
@@ -79,7 +89,7 @@
 use super::advection::{Advection, AdvectionError, AdvectionForm, Limiter};
 use super::forest_mac::{CompositeError, CompositeGrid, Form, Slot};
 use super::forest_projection::{
-    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport,
+    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport, PreviousStep,
 };
 use super::mac::FlowBoundary;
 use super::timestep::{
@@ -145,6 +155,52 @@ pub struct CoupledSettings {
     /// version 4 (a version-3 file restores `None`).
     #[serde(default)]
     pub model_substeps: Option<u32>,
+    /// How a step composes advection, the model's evolution and the flow step
+    /// ([`Splitting`]); checkpoints store it from version 6.
+    #[serde(default)]
+    pub splitting: Splitting,
+}
+
+/// How one coupled step of `Δt` composes the advection `A(τ; u)` of the model fields
+/// by a face velocity `u` over `τ`, the model's own evolution `M(τ)` and the flow step
+/// `F` (whose force and coefficients are those of the fields it is given).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Splitting {
+    /// `F ∘ M(Δt) ∘ A(Δt; uⁿ)` with the backward-Euler flow step: first order in `Δt`.
+    #[default]
+    Lie,
+    /// The flow step's variable-step BDF2 ([`ForestFlow::step`] with the step
+    /// before), and advection and model by `n` alternating sub-steps of `τ = Δt/n`
+    /// (`n` the model's sub-steps, 1 without), `M(τ) ∘ A(τ; u(tⁿ + (k + ½)τ))`, the
+    /// velocity linear in time through `uⁿ` with the slope of the last step,
+    /// `u(tⁿ + s) = uⁿ + min(s/Δtⁿ⁻¹, 1)(uⁿ − uⁿ⁻¹)` (the midpoint value, second order
+    /// for a velocity smooth in time; a linear combination of two discretely
+    /// divergence-free fields on one grid, hence divergence-free itself). The first
+    /// step of a run has no step before and is the Lie step (a restart and a regrid
+    /// carry `uⁿ⁻¹`).
+    SecondOrder,
+}
+
+impl Splitting {
+    /// Every splitting.
+    pub const ALL: [Splitting; 2] = [Splitting::Lie, Splitting::SecondOrder];
+
+    /// The splitting's name in reports and configurations.
+    pub fn name(self) -> &'static str {
+        match self {
+            Splitting::Lie => "lie",
+            Splitting::SecondOrder => "second_order",
+        }
+    }
+
+    /// Whether the step needs the step before (`uⁿ⁻¹`, `Δtⁿ⁻¹`).
+    fn keeps_previous(self) -> bool {
+        match self {
+            Splitting::Lie => false,
+            Splitting::SecondOrder => true,
+        }
+    }
 }
 
 impl CoupledSettings {
@@ -171,6 +227,7 @@ impl CoupledSettings {
             ceiling: timestep.ceiling,
             regrid_every: 0,
             model_substeps: None,
+            splitting: Splitting::Lie,
         }
     }
 
@@ -577,6 +634,8 @@ pub struct CoupledSimulation<M: Model<2>> {
     stages: Stages<2>,
     u: Vec<f64>,
     p: Vec<f64>,
+    /// `(uⁿ⁻¹, Δtⁿ⁻¹)` on the current grid, for [`Splitting::Extrapolated`].
+    previous: Option<(Vec<f64>, f64)>,
     steps: u64,
 }
 
@@ -642,6 +701,7 @@ impl<M: Model<2>> CoupledSimulation<M> {
             stages,
             u: vec![0.0; nu],
             p: vec![0.0; nc],
+            previous: None,
             steps,
         };
         s.rebalance_pressure()?;
@@ -678,26 +738,47 @@ impl<M: Model<2>> CoupledSimulation<M> {
     }
 
     /// A coupled run restored from a checkpoint: `phase` and `settings` as
-    /// [`CoupledSimulation::new`] couples them, then the stored face velocities and
-    /// cell pressures, whose lengths must be the grid's.
+    /// [`CoupledSimulation::new`] couples them, then the stored face velocities, cell
+    /// pressures and the step before ([`CoupledSimulation::previous_step`]), whose
+    /// lengths must be the grid's.
     pub fn restore(
         phase: Simulation<2, M>,
         settings: CoupledSettings,
         velocity: &[f64],
         pressure: &[f64],
+        previous: Option<(&[f64], f64)>,
     ) -> Result<Self, CoupledError> {
         let mut sim = Self::new(phase, settings)?;
         let (nu, nc) = (sim.grid.velocity_len(), sim.grid.cell_count());
-        if velocity.len() != nu || pressure.len() != nc {
+        if velocity.len() != nu
+            || pressure.len() != nc
+            || previous.is_some_and(|(u, _)| u.len() != nu)
+        {
             return Err(CoupledError::BadInput(format!(
-                "{} velocities and {} pressures for a grid of {nu} faces and {nc} cells",
+                "{} velocities, {} pressures and {} previous velocities for a grid of {nu} \
+                 faces and {nc} cells",
                 velocity.len(),
-                pressure.len()
+                pressure.len(),
+                previous.map_or(0, |(u, _)| u.len())
+            )));
+        }
+        if let Some((_, dt)) = previous.filter(|(_, dt)| !(dt.is_finite() && *dt > 0.0)) {
+            return Err(CoupledError::BadInput(format!(
+                "the step before has Δt = {dt}"
             )));
         }
         sim.u.copy_from_slice(velocity);
         sim.p.copy_from_slice(pressure);
+        sim.previous = previous
+            .filter(|_| settings.splitting.keeps_previous())
+            .map(|(u, dt)| (u.to_vec(), dt));
         Ok(sim)
+    }
+
+    /// The step before, `(uⁿ⁻¹, Δtⁿ⁻¹)`, that [`Splitting::SecondOrder`] keeps
+    /// (`None` before the first step, and with [`Splitting::Lie`]).
+    pub fn previous_step(&self) -> Option<(&[f64], f64)> {
+        self.previous.as_ref().map(|(u, dt)| (u.as_slice(), *dt))
     }
 
     /// The flow's composite grid of the forest.
@@ -717,6 +798,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
 
     /// Face velocities, mutable (initial conditions).
     pub fn velocity_mut(&mut self) -> &mut [f64] {
+        // A velocity set by hand has no step before.
+        self.previous = None;
         &mut self.u
     }
 
@@ -913,8 +996,26 @@ impl<M: Model<2>> CoupledSimulation<M> {
     /// The stable step now: the flow limits of the options and, without model
     /// sub-steps, the model's own.
     pub fn stable_step(&mut self) -> Result<StableStep, CoupledError> {
-        let velocity = self.gather.blocks(&self.u);
+        let velocity = self.gather.blocks(&self.advective_bound());
         Ok(self.stable_step_of(&velocity)?.0)
+    }
+
+    /// The velocity whose size bounds every velocity the next step advects by: `uⁿ`,
+    /// or with [`Splitting::SecondOrder`] and a step before, facewise the larger of
+    /// `|uⁿ|` and `|2uⁿ − uⁿ⁻¹|` (every `uⁿ + w(uⁿ − uⁿ⁻¹)` with `w ∈ [0, 1]` is a
+    /// convex combination of `uⁿ` and `2uⁿ − uⁿ⁻¹`), so that the advective limit
+    /// holds for every velocity that advects.
+    fn advective_bound(&self) -> std::borrow::Cow<'_, [f64]> {
+        match &self.previous {
+            Some((previous, _)) => self
+                .u
+                .iter()
+                .zip(previous)
+                .map(|(un, uo)| un.abs().max((2.0 * un - uo).abs()))
+                .collect::<Vec<f64>>()
+                .into(),
+            None => self.u.as_slice().into(),
+        }
     }
 
     /// The limits of the step and the model's stable step.
@@ -992,6 +1093,45 @@ impl<M: Model<2>> CoupledSimulation<M> {
         Ok(())
     }
 
+    /// Advection and model over `[tⁿ, tⁿ + Δt]` by [`Splitting::SecondOrder`]'s `n`
+    /// alternating sub-steps (`uⁿ` throughout without a step before): the advection
+    /// sees the model's sub-steps as it would without sub-steps, with the velocity
+    /// centred on each. The phase clock advances by one step of `Δt`, as
+    /// [`Simulation::advance_by`] does.
+    fn advance_interleaved(
+        &mut self,
+        dt: f64,
+        substeps: u32,
+        seconds: &mut StepSeconds,
+    ) -> Result<(), CoupledError> {
+        let (time, step) = (self.phase.time(), self.phase.step_count());
+        let tau = dt / f64::from(substeps);
+        for k in 0..substeps {
+            let clock = Instant::now();
+            let velocity = match &self.previous {
+                Some((previous, dt_previous)) => {
+                    let w = ((f64::from(k) + 0.5) * tau / dt_previous).min(1.0);
+                    let star: Vec<f64> = self
+                        .u
+                        .iter()
+                        .zip(previous)
+                        .map(|(un, uo)| un + w * (un - uo))
+                        .collect();
+                    self.gather.blocks(&star)
+                }
+                None => self.gather.blocks(&self.u),
+            };
+            self.advect(&velocity, tau)?;
+            seconds.advection += clock.elapsed().as_secs_f64();
+            let clock = Instant::now();
+            self.phase.advance_by(tau, 1)?;
+            seconds.model += clock.elapsed().as_secs_f64();
+        }
+        // `n · τ` summed may miss `tⁿ + Δt` by round-off.
+        self.phase.set_clock(time + dt, step + 1, dt);
+        Ok(())
+    }
+
     /// Take one step (see the module documentation).
     pub fn step(&mut self) -> Result<CoupledStepReport, CoupledError> {
         self.step_limited(f64::INFINITY)
@@ -1001,8 +1141,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
     pub fn step_limited(&mut self, dt_limit: f64) -> Result<CoupledStepReport, CoupledError> {
         let mut seconds = StepSeconds::default();
         let clock = Instant::now();
-        let velocity = self.gather.blocks(&self.u);
-        let (limits, model_dt) = self.stable_step_of(&velocity)?;
+        let bound = self.gather.blocks(&self.advective_bound());
+        let (limits, model_dt) = self.stable_step_of(&bound)?;
         let (dt, binding) = if dt_limit < limits.dt {
             (dt_limit, Limit::Ceiling)
         } else {
@@ -1015,17 +1155,27 @@ impl<M: Model<2>> CoupledSimulation<M> {
         let time = self.phase.time();
         seconds.timestep = clock.elapsed().as_secs_f64();
 
-        let clock = Instant::now();
-        self.advect(&velocity, dt)?;
-        seconds.advection = clock.elapsed().as_secs_f64();
-
-        let clock = Instant::now();
-        self.phase.advance_by(dt, substeps)?;
-        seconds.model = clock.elapsed().as_secs_f64();
+        let splitting = self.settings.splitting;
+        match splitting {
+            Splitting::Lie => {
+                let clock = Instant::now();
+                self.advect(&bound, dt)?;
+                seconds.advection = clock.elapsed().as_secs_f64();
+                let clock = Instant::now();
+                self.phase.advance_by(dt, substeps)?;
+                seconds.model = clock.elapsed().as_secs_f64();
+            }
+            Splitting::SecondOrder => self.advance_interleaved(dt, substeps, &mut seconds)?,
+        }
 
         let clock = Instant::now();
         let forcing = self.forcing()?;
         seconds.forcing = clock.elapsed().as_secs_f64();
+        let start = splitting.keeps_previous().then(|| self.u.clone());
+        let previous = self
+            .previous
+            .as_ref()
+            .map(|(velocity, dt)| PreviousStep { velocity, dt: *dt });
         let flow = self.flow.step(
             &mut self.u,
             &mut self.p,
@@ -1035,11 +1185,13 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 body_force: &forcing.force,
                 dt,
                 time,
+                previous,
             },
         )?;
         let solve = self.flow.last_seconds();
         seconds.viscous = solve.viscous;
         seconds.pressure = solve.pressure;
+        self.previous = start.map(|u| (u, dt));
         self.steps += 1;
 
         let mut regridded = false;
@@ -1091,15 +1243,17 @@ impl<M: Model<2>> CoupledSimulation<M> {
             return Ok(false);
         }
         let grid = CompositeGrid::from_forest(self.phase.forest(), self.settings.boundary)?;
-        let mut u: Vec<f64> = grid
-            .faces()
-            .par_iter()
-            .map(|f| {
-                self.grid
-                    .velocity_form(f.axis, f.depth, f.index)
-                    .eval(&self.u)
-            })
-            .collect();
+        let carry = |old: &CompositeGrid, values: &[f64]| -> Vec<f64> {
+            grid.faces()
+                .par_iter()
+                .map(|f| old.velocity_form(f.axis, f.depth, f.index).eval(values))
+                .collect()
+        };
+        let mut u = carry(&self.grid, &self.u);
+        let mut previous = self
+            .previous
+            .take()
+            .map(|(values, dt)| (carry(&self.grid, &values), dt));
         let p = carry_cells(&self.grid, &grid, &self.p);
         self.grid = grid;
         self.gather = FaceGather::new(&self.grid, self.phase.forest());
@@ -1112,8 +1266,14 @@ impl<M: Model<2>> CoupledSimulation<M> {
         self.stages = Stages::like(self.phase.blocks());
         let forcing = self.forcing()?;
         project(&mut self.flow, &forcing.rho, &mut u, self.phase.time())?;
+        // `uⁿ⁻¹` carried and projected as `uⁿ` is, so that `uⁿ − uⁿ⁻¹` is the change
+        // of one velocity over a step on the new grid.
+        if let Some((values, _)) = previous.as_mut() {
+            project(&mut self.flow, &forcing.rho, values, self.phase.time())?;
+        }
         self.u = u;
         self.p = p;
+        self.previous = previous;
         Ok(true)
     }
 }

@@ -205,6 +205,19 @@ pub struct ForestStepInput<'a> {
     pub dt: f64,
     /// Simulated time at the start of the step (for messages).
     pub time: f64,
+    /// The step before (`uⁿ⁻¹`, `Δtⁿ⁻¹`): with it the step is the variable-step
+    /// second-order backward difference (BDF2) with the momentum advection
+    /// extrapolated to `tⁿ⁺¹`; without it, backward Euler (see [`ForestFlow::step`]).
+    pub previous: Option<PreviousStep<'a>>,
+}
+
+/// The velocity and step of the step before, for the second-order step.
+#[derive(Clone, Copy, Debug)]
+pub struct PreviousStep<'a> {
+    /// `uⁿ⁻¹` on the grid's velocity unknowns.
+    pub velocity: &'a [f64],
+    /// `Δtⁿ⁻¹ > 0`.
+    pub dt: f64,
 }
 
 struct Cached<T> {
@@ -536,21 +549,60 @@ impl ForestFlow {
             .map(|(f, v)| v.abs() * dt / self.grid.cell_size(f.depth)[f.axis])
             .fold(0.0f64, f64::max);
 
-        // 1–2: advection and the implicit viscous step.
+        // 1–2: advection and the implicit viscous step. Backward Euler,
+        // `ρ(u* − uⁿ)/Δt = −ρN(uⁿ) − Gpⁿ + ∇·μ(∇u*+∇u*ᵀ) + F`; or, with the step
+        // before (ω = Δt/Δtⁿ⁻¹), the variable-step BDF2
+        // `ρ[(1+2ω)u* − (1+ω)²uⁿ + ω²uⁿ⁻¹]/((1+ω)Δt) = −ρN(u_e) − Gpⁿ + ∇·μ(…) + F`,
+        // `u_e = (1+ω)uⁿ − ωuⁿ⁻¹`: the same system as backward Euler from
+        // `û = [(1+ω)²uⁿ − ω²uⁿ⁻¹]/(1+2ω)` over `Δt_e = Δt(1+ω)/(1+2ω)` (2Δt/3 at
+        // ω = 1), whose projection then uses `Δt_e` too (the incremental
+        // pressure-correction of Guermond, Minev & Shen 2006, second order in the
+        // velocity).
         let started = std::time::Instant::now();
-        let advection = self.momentum.rate(u);
+        let (start, extrapolated, dt) = match input.previous {
+            None => (None, None, dt),
+            Some(previous) => {
+                if previous.velocity.len() != nu || !(previous.dt.is_finite() && previous.dt > 0.0)
+                {
+                    return Err(ForestFlowError::BadInput(format!(
+                        "the previous step has {} velocities (the grid {nu}) and Δt = {}",
+                        previous.velocity.len(),
+                        previous.dt
+                    )));
+                }
+                let w = dt / previous.dt;
+                let (now, before) = ((1.0 + w) * (1.0 + w), w * w);
+                let start: Vec<f64> = u
+                    .iter()
+                    .zip(previous.velocity)
+                    .map(|(un, uo)| (now * un - before * uo) / (1.0 + 2.0 * w))
+                    .collect();
+                let extrapolated: Vec<f64> = u
+                    .iter()
+                    .zip(previous.velocity)
+                    .map(|(un, uo)| (1.0 + w) * un - w * uo)
+                    .collect();
+                (
+                    Some(start),
+                    Some(extrapolated),
+                    dt * (1.0 + w) / (1.0 + 2.0 * w),
+                )
+            }
+        };
+        let advection = self.momentum.rate(extrapolated.as_deref().unwrap_or(u));
+        let start = start.as_deref().unwrap_or(u);
         let grad_p = self.grid.gradient(p);
         self.prepare_viscous(input.rho, input.mu, dt);
         let vop = self.viscous.as_ref().expect("prepared").value.operator();
         // ρ_f/Δt is the operator's mass term.
         let source: Vec<f64> = (0..nu)
             .map(|k| {
-                vop.face_mass[k] * (u[k] - dt * advection[k]) - grad_p[k] + input.body_force[k]
+                vop.face_mass[k] * (start[k] - dt * advection[k]) - grad_p[k] + input.body_force[k]
             })
             .collect();
         self.check_finite("explicit momentum", &source, time)?;
         let b = vop.rhs(&source);
-        let mut u_star = u.to_vec();
+        let mut u_star = extrapolated.unwrap_or_else(|| u.to_vec());
         let viscous = self.viscous_mg.as_ref().expect("prepared").solve(
             &vop.matrix,
             &b,

@@ -16,7 +16,7 @@
 
 use super::write_atomic;
 use crate::flow::advection::Limiter;
-use crate::flow::coupled::{CoupledSettings, CoupledSimulation};
+use crate::flow::coupled::{CoupledSettings, CoupledSimulation, Splitting};
 use crate::flow::mac::FlowBoundary;
 use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
@@ -25,7 +25,10 @@ use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptio
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ONSGCKPT";
-const VERSION: u32 = 5;
+const VERSION: u32 = 6;
+/// The last version whose flow section has no splitting and no step before, still
+/// read.
+const VERSION_WITHOUT_SPLITTING: u32 = 5;
 /// The last version whose flow section has no capillary criterion, still read.
 const VERSION_WITHOUT_CAPILLARY: u32 = 4;
 /// The last version whose flow section has no model sub-step cap, still read.
@@ -45,6 +48,9 @@ pub struct FlowSection {
     pub velocity: Vec<f64>,
     /// Cell pressures.
     pub pressure: Vec<f64>,
+    /// The step before (`uⁿ⁻¹`, `Δtⁿ⁻¹`) of [`Splitting::SecondOrder`] (from
+    /// version 6; `None` before, and for a run that keeps none).
+    pub previous: Option<(Vec<f64>, f64)>,
 }
 
 fn flow_boundary_code(b: FlowBoundary) -> u8 {
@@ -60,6 +66,21 @@ fn capillary_code(c: CapillaryLimit) -> u8 {
     match c {
         CapillaryLimit::Brackbill => 0,
         CapillaryLimit::GalusinskiVigneaux => 1,
+    }
+}
+
+fn splitting_code(s: Splitting) -> u8 {
+    match s {
+        Splitting::Lie => 0,
+        Splitting::SecondOrder => 1,
+    }
+}
+
+fn splitting_from(c: u8) -> Result<Splitting, SolverError> {
+    match c {
+        0 => Ok(Splitting::Lie),
+        1 => Ok(Splitting::SecondOrder),
+        _ => Err(bad(format!("splitting code {c}"))),
     }
 }
 
@@ -118,7 +139,13 @@ impl Writer {
 
     /// The flow section: the settings field by field, then the velocities and
     /// pressures.
-    fn flow(&mut self, f: &CoupledSettings, velocity: &[f64], pressure: &[f64]) {
+    fn flow(
+        &mut self,
+        f: &CoupledSettings,
+        velocity: &[f64],
+        pressure: &[f64],
+        previous: Option<(&[f64], f64)>,
+    ) {
         for sides in &f.boundary {
             for &b in sides {
                 self.u8(flow_boundary_code(b));
@@ -141,8 +168,17 @@ impl Writer {
         self.u64(f.model_substeps.map_or(0, u64::from));
         self.u8(capillary_code(f.capillary));
         self.opt_f64(f.mu_min);
+        self.u8(splitting_code(f.splitting));
         self.f64s(velocity);
         self.f64s(pressure);
+        match previous {
+            None => self.u8(0),
+            Some((u, dt)) => {
+                self.u8(1);
+                self.f64s(u);
+                self.f64(dt);
+            }
+        }
     }
 }
 
@@ -197,6 +233,7 @@ impl Reader<'_> {
             },
             capillary: CapillaryLimit::Brackbill,
             mu_min: None,
+            splitting: Splitting::Lie,
         };
         let settings = if version > VERSION_WITHOUT_CAPILLARY {
             CoupledSettings {
@@ -207,10 +244,25 @@ impl Reader<'_> {
         } else {
             settings
         };
+        let with_splitting = version > VERSION_WITHOUT_SPLITTING;
+        let settings = if with_splitting {
+            CoupledSettings {
+                splitting: splitting_from(self.u8()?)?,
+                ..settings
+            }
+        } else {
+            settings
+        };
+        let (velocity, pressure) = (self.f64s()?, self.f64s()?);
+        let previous = match (with_splitting, with_splitting && self.u8()? != 0) {
+            (true, true) => Some((self.f64s()?, self.f64()?)),
+            _ => None,
+        };
         Ok(FlowSection {
             settings,
-            velocity: self.f64s()?,
-            pressure: self.f64s()?,
+            velocity,
+            pressure,
+            previous,
         })
     }
 }
@@ -321,7 +373,14 @@ pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> 
 pub fn to_bytes_coupled<M: Model<2>>(sim: &CoupledSimulation<M>) -> Vec<u8> {
     encode(
         sim.phase(),
-        Some(|w: &mut Writer| w.flow(sim.settings(), sim.velocity(), sim.pressure())),
+        Some(|w: &mut Writer| {
+            w.flow(
+                sim.settings(),
+                sim.velocity(),
+                sim.pressure(),
+                sim.previous_step(),
+            )
+        }),
     )
 }
 
@@ -435,8 +494,9 @@ pub fn from_bytes_with<const D: usize, M: Model<D>>(
     let version = r.u32()?;
     if !(VERSION_WITHOUT_FLOW..=VERSION).contains(&version) {
         return Err(bad(format!(
-            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_CAPILLARY}, \
-             {VERSION_WITHOUT_SUBSTEPS}, or {VERSION_WITHOUT_FLOW} without flow)"
+            "version {version}, expected {VERSION} (or {VERSION_WITHOUT_SPLITTING}, \
+             {VERSION_WITHOUT_CAPILLARY}, {VERSION_WITHOUT_SUBSTEPS}, or \
+             {VERSION_WITHOUT_FLOW} without flow)"
         )));
     }
     let dim = r.u32()? as usize;

@@ -119,37 +119,45 @@ fn every_flow_case_passes_and_reports_its_figure_and_criterion() {
     }
 }
 
-/// The static drop under Galusinski & Vigneaux's capillary criterion (issue 13's
-/// guard: the static and the oscillating drop still pass with it; the oscillating
-/// drop, judged at full size only, is measured in the README): the same checks, the
-/// Laplace jump within 2 % and the spurious capillary number within 1e-4, and a
-/// criterion the option does not know is refused.
+/// The static drop under Galusinski & Vigneaux's capillary criterion, with either
+/// splitting of the coupled step (issue 13's guard: the static and the oscillating
+/// drop still pass with them; the oscillating drop, judged at full size only, is
+/// measured in the README): the same checks, the Laplace jump within 2 % and the
+/// spurious capillary number within 1e-4, and a criterion or splitting the options
+/// do not know is refused.
 #[test]
 fn the_static_drop_passes_under_the_galusinski_vigneaux_criterion() {
-    let cases = cases_json(&[
-        "verify",
-        "flow",
-        "--size",
-        "small",
-        "--json",
-        "--case",
-        "static_drop",
-        "--capillary-limit",
-        "galusinski_vigneaux",
-    ]);
-    assert_eq!(cases.len(), 4);
-    for c in &cases {
-        let name = c["name"].as_str().unwrap();
-        let figure = c["figure"].as_f64().unwrap();
-        let bound = if name.ends_with("_jump") { 0.02 } else { 1e-4 };
-        assert!(
-            c["pass"] == true && (0.0..=bound).contains(&figure),
-            "{name}: {figure:e} against {bound:e}"
-        );
+    for splitting in ["lie", "second_order"] {
+        let cases = cases_json(&[
+            "verify",
+            "flow",
+            "--size",
+            "small",
+            "--json",
+            "--case",
+            "static_drop",
+            "--capillary-limit",
+            "galusinski_vigneaux",
+            "--splitting",
+            splitting,
+        ]);
+        assert_eq!(cases.len(), 4);
+        for c in &cases {
+            let name = c["name"].as_str().unwrap();
+            let figure = c["figure"].as_f64().unwrap();
+            let bound = if name.ends_with("_jump") { 0.02 } else { 1e-4 };
+            assert!(
+                c["pass"] == true && (0.0..=bound).contains(&figure),
+                "{splitting}: {name}: {figure:e} against {bound:e}"
+            );
+        }
     }
     let o = onsager(&["verify", "flow", "--capillary-limit", "implicit"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("galusinski_vigneaux"));
+    let o = onsager(&["verify", "flow", "--splitting", "strang"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("second_order"));
 }
 
 #[test]

@@ -5,7 +5,10 @@
 //! coarse–fine faces across rank boundaries, axis, walls and periodic sides; every
 //! value of every block after repartitions; the ordered sums (volume integral, free
 //! energy) and the minimum; the first non-finite value with its rank, block, cell
-//! and field. A harness-less binary: MPI is initialised once per process. Exits 1,
+//! and field; N explicit steps of a Cahn–Hilliard and an Allen–Cahn model (2D
+//! axisymmetric and periodic, 3D) against the serial `Simulation` — every Δt, every
+//! value, the totals and their conservation — and the step's non-finite stop and
+//! input check. A harness-less binary: MPI is initialised once per process. Exits 1,
 //! naming the block and cell, if any check fails on any rank.
 
 mod mesh_common;
@@ -16,7 +19,7 @@ use mpi::collective::SystemOperation;
 use mpi::traits::{Communicator, CommunicatorCollectives};
 use onsager_runtime::distributed::{
     distributed_total_energy, distributed_volume_sum, first_non_finite, global_min, repartition,
-    DistributedGhosts, RankForest,
+    DistributedGhosts, DistributedSimulation, RankForest,
 };
 use onsager_runtime::mesh::ghost::ghost_region;
 use onsager_runtime::mesh::index::neighbour_offsets;
@@ -24,6 +27,8 @@ use onsager_runtime::mesh::{
     fill_ghosts, BlockData, BlockLayout, Forest, IVec, Neighbour, Parity, Partition,
 };
 use onsager_runtime::solver::operators::{face_roles, total_energy, volume_sum};
+use onsager_runtime::solver::{Integrator, Simulation, SolverError, Totals};
+use onsager_runtime::Model;
 
 type Check = Result<(), String>;
 
@@ -326,6 +331,170 @@ fn non_finite<C: Communicator>(comm: &C, forest: &Forest<2>, partition: Partitio
     Ok(())
 }
 
+/// The bits of the totals that must agree: `∫ f dV`, then `∫ ψ_k dV` per species.
+fn total_bits(t: &Totals) -> Vec<u64> {
+    std::iter::once(t.free_energy)
+        .chain(t.species.iter().map(|(_, v)| *v))
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// `steps` steps of `model` from `whole` on `forest` split by `partition`
+/// ([`DistributedSimulation`]) against the serial [`Simulation`] on every rank:
+/// each step's Δt, every value of every owned block (ghosts included) and the
+/// totals, bit for bit; the species totals conserved to 1e-12 relative (the
+/// refluxed fluxes telescope), as serially.
+#[allow(clippy::too_many_arguments)]
+fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
+    comm: &C,
+    name: &str,
+    model: M,
+    forest: &Forest<D>,
+    partition: Partition,
+    integrator: Integrator,
+    steps: usize,
+    whole: Vec<BlockData<D>>,
+) -> Check {
+    let rf = RankForest::new(comm, forest.clone(), partition).map_err(|e| e.to_string())?;
+    let owned = rf.owned_part(&whole);
+    let mut serial =
+        Simulation::new(model.clone(), forest.clone(), whole).map_err(|e| e.to_string())?;
+    serial.options.integrator = integrator;
+    let mut dist =
+        DistributedSimulation::new(comm, model, rf, owned).map_err(|e| format!("{name}: {e}"))?;
+    dist.options.integrator = integrator;
+    let rank = dist.rank_forest().rank();
+    // Mismatches are recorded, not returned: the other ranks still call the
+    // collectives that follow.
+    let mut first = None;
+    let mut crossing = 0u64;
+    comm.all_reduce_into(
+        &(dist.received_fine_fluxes() as u64),
+        &mut crossing,
+        SystemOperation::sum(),
+    );
+    if comm.size() > 1 && crossing == 0 {
+        keep_first(
+            &mut first,
+            Err(format!("{name}: no fine face flux crosses a rank boundary")),
+        );
+    }
+    let initial = serial.totals();
+    if total_bits(&dist.totals(comm)) != total_bits(&initial) {
+        keep_first(
+            &mut first,
+            Err(format!("{name}, rank {rank}: initial totals differ")),
+        );
+    }
+    for s in 1..=steps {
+        let want = serial
+            .advance(f64::INFINITY)
+            .map_err(|e| format!("{name}: serial step {s}: {e}"))?;
+        let got = dist
+            .advance(comm, f64::INFINITY)
+            .map_err(|e| format!("{name}: distributed step {s}: {e}"))?;
+        if got.to_bits() != want.to_bits() {
+            keep_first(
+                &mut first,
+                Err(format!(
+                    "{name}, rank {rank}: step {s} Δt {got:e}, serial {want:e}"
+                )),
+            );
+        }
+        for (i, leaf) in dist.rank_forest().owned().enumerate() {
+            let r = compare(
+                &format!("{name}, step {s}, rank {rank}"),
+                forest,
+                leaf,
+                &dist.blocks()[i],
+                &serial.blocks()[leaf],
+            );
+            keep_first(&mut first, r);
+        }
+        let (got, want) = (dist.totals(comm), serial.totals());
+        if total_bits(&got) != total_bits(&want) || got.cells_per_level != want.cells_per_level {
+            keep_first(
+                &mut first,
+                Err(format!(
+                    "{name}, rank {rank}: step {s} totals {:?}, serial {:?}",
+                    (got.free_energy, &got.species),
+                    (want.free_energy, &want.species)
+                )),
+            );
+        }
+        for ((species, now), (_, then)) in got.species.iter().zip(&initial.species) {
+            let drift = (now - then).abs() / then.abs();
+            if drift.is_nan() || drift > 1e-12 {
+                keep_first(
+                    &mut first,
+                    Err(format!(
+                        "{name}: ∫ {species} dV drifted by {drift:e} (relative) in {s} steps"
+                    )),
+                );
+            }
+        }
+    }
+    if dist.time().to_bits() != serial.time().to_bits() || dist.step_count() != steps as u64 {
+        keep_first(
+            &mut first,
+            Err(format!(
+                "{name}: clock {} after {} steps, serial {}",
+                dist.time(),
+                dist.step_count(),
+                serial.time()
+            )),
+        );
+    }
+    first.map_or(Ok(()), Err)
+}
+
+/// A NaN planted in the initial state: the distributed step stops with the serial
+/// step's error (field, cell, block, coordinates, time, step), on every rank.
+fn non_finite_step<C: Communicator>(comm: &C, forest: &Forest<2>, partition: Partition) -> Check {
+    let model = solver_models::CahnHilliard {
+        w: 1.0,
+        kappa: 0.5,
+        l: 1.0,
+    };
+    let mut whole = random_field(forest, 1, 41);
+    let leaf = 2 * forest.len() / 3;
+    whole[leaf].set(0, IVec([1, 2]), f64::NAN);
+    let rf = RankForest::new(comm, forest.clone(), partition).map_err(|e| e.to_string())?;
+    let owned = rf.owned_part(&whole);
+    let mut serial = Simulation::new(model.clone(), forest.clone(), whole).unwrap();
+    serial.options.dt_fixed = Some(1e-3);
+    let mut dist = DistributedSimulation::new(comm, model, rf, owned).map_err(|e| e.to_string())?;
+    dist.options.dt_fixed = Some(1e-3);
+    let want = serial
+        .advance(f64::INFINITY)
+        .expect_err("a NaN in the state stops the serial step");
+    match dist.advance(comm, f64::INFINITY) {
+        Err(got @ SolverError::NonFinite { .. }) if got.to_string() == want.to_string() => Ok(()),
+        Err(got) => Err(format!("distributed error «{got}», serial «{want}»")),
+        Ok(dt) => Err(format!("a step of {dt:e} over a NaN, serial «{want}»")),
+    }
+}
+
+/// Block data that do not fit on one rank: an error on every rank, naming it.
+fn invalid_data<C: Communicator>(comm: &C, forest: &Forest<2>, partition: Partition) -> Check {
+    let model = solver_models::AllenCahn {
+        w: 1.3,
+        kappa: 0.02,
+        m: 1.0,
+    };
+    let rf = RankForest::new(comm, forest.clone(), partition).map_err(|e| e.to_string())?;
+    let last = rf.rank() + 1 == rf.partition().parts();
+    let mut owned = rf.owned_part(&random_field(forest, 1, 3));
+    if last {
+        owned.pop();
+    }
+    match DistributedSimulation::new(comm, model, rf, owned) {
+        Err(SolverError::Invalid(m)) if !last || m.contains("blocks of data") => Ok(()),
+        Err(e) => Err(format!("unexpected error «{e}»")),
+        Ok(_) => Err("missing block data accepted".into()),
+    }
+}
+
 fn main() {
     let universe = mpi::initialize().expect("MPI is initialised once per process");
     let world = universe.world();
@@ -397,6 +566,97 @@ fn main() {
     check(
         "non-finite check",
         non_finite(&world, &adapted_periodic, skewed(&adapted_periodic, parts)),
+    );
+
+    // The phase-field step on adapted forests whose coarse–fine faces cross rank
+    // boundaries (checked above for these forests and cuts).
+    let cahn_hilliard = solver_models::CahnHilliard {
+        w: 1.0,
+        kappa: 0.5,
+        l: 1.0,
+    };
+    let allen_cahn = solver_models::AllenCahn {
+        w: 1.3,
+        kappa: 0.5,
+        m: 1.0,
+    };
+    for (cut, p) in [
+        ("balanced", Partition::by_cells(&adapted_axi, parts)),
+        ("skewed", skewed(&adapted_axi, parts)),
+    ] {
+        let label = format!("Cahn–Hilliard steps, SSP-RK3, adapted axisymmetric, {cut}");
+        let r = phase_field_steps(
+            &world,
+            &label,
+            cahn_hilliard.clone(),
+            &adapted_axi,
+            p,
+            Integrator::SspRk3,
+            6,
+            random_field(&adapted_axi, 1, 51),
+        );
+        check(&label, r);
+    }
+    for (cut, p) in [
+        ("balanced", Partition::by_cells(&adapted_periodic, parts)),
+        ("skewed", skewed(&adapted_periodic, parts)),
+    ] {
+        let label = format!("Allen–Cahn steps, SSP-RK2, adapted periodic, {cut}");
+        let r = phase_field_steps(
+            &world,
+            &label,
+            allen_cahn.clone(),
+            &adapted_periodic,
+            p,
+            Integrator::SspRk2,
+            6,
+            random_field(&adapted_periodic, 1, 52),
+        );
+        check(&label, r);
+    }
+    let label = "Allen–Cahn steps, forward Euler, adapted axisymmetric, skewed";
+    let r = phase_field_steps(
+        &world,
+        label,
+        allen_cahn.clone(),
+        &adapted_axi,
+        skewed(&adapted_axi, parts),
+        Integrator::ForwardEuler,
+        4,
+        random_field(&adapted_axi, 1, 53),
+    );
+    check(label, r);
+    let p = Partition::by_cells(&adapted_cube, parts);
+    let label = "Cahn–Hilliard steps, SSP-RK3, adapted 3D cube, balanced";
+    if parts > 1 && crossing_coarse_fine(&adapted_cube, &p) == 0 {
+        check(
+            label,
+            Err("no coarse–fine face crosses a rank boundary".into()),
+        );
+    } else {
+        let r = phase_field_steps(
+            &world,
+            label,
+            cahn_hilliard.clone(),
+            &adapted_cube,
+            p,
+            Integrator::SspRk3,
+            3,
+            random_field(&adapted_cube, 1, 54),
+        );
+        check(label, r);
+    }
+    check(
+        "phase-field step, non-finite value",
+        non_finite_step(&world, &adapted_axi, skewed(&adapted_axi, parts)),
+    );
+    check(
+        "phase-field step, invalid block data",
+        invalid_data(
+            &world,
+            &adapted_axi,
+            Partition::by_cells(&adapted_axi, parts),
+        ),
     );
     // A check fails if it fails on any rank.
     let local: Vec<u32> = results.iter().map(|(_, r)| u32::from(r.is_err())).collect();

@@ -138,6 +138,17 @@ impl<const D: usize> DistributedGhosts<D> {
         self.receives.iter().map(|e| e.len(1)).sum()
     }
 
+    /// The plan of the owned leaves over local slots (owned, then halo).
+    pub fn local_plan(&self) -> &LocalGhostPlan<D> {
+        &self.local
+    }
+
+    /// The halo blocks after [`DistributedGhosts::exchange`]: the cells the local
+    /// plan reads hold the owners' values, the others are unspecified.
+    pub fn halo(&self) -> &[BlockData<D>] {
+        &self.halo
+    }
+
     /// Fills the ghost cells of the owned blocks `data` (one per owned leaf, in
     /// leaf order) for components `comps` (index, parity): the same values as
     /// [`fill_ghosts`](crate::mesh::fill_ghosts) on the whole forest, bit for bit.
@@ -148,7 +159,25 @@ impl<const D: usize> DistributedGhosts<D> {
     pub fn fill<C: Communicator>(
         &mut self,
         comm: &C,
-        data: &mut Vec<BlockData<D>>,
+        data: &mut [BlockData<D>],
+        comps: &[(usize, Parity)],
+    ) {
+        self.exchange(comm, data, comps);
+        self.local
+            .plan
+            .fill_with_halo(data, &self.halo, comps, &mut self.scratch);
+    }
+
+    /// Sends the interior cells of `data` (the owned blocks) that other ranks' plans
+    /// read and receives those this rank's plan reads into the halo blocks, for
+    /// components `comps`: the exchange half of [`DistributedGhosts::fill`].
+    ///
+    /// # Panics
+    /// If `data` does not have one block per owned leaf.
+    pub fn exchange<C: Communicator>(
+        &mut self,
+        comm: &C,
+        data: &[BlockData<D>],
         comps: &[(usize, Parity)],
     ) {
         assert_eq!(
@@ -221,9 +250,5 @@ impl<const D: usize> DistributedGhosts<D> {
                 j += 1;
             }
         }
-        let owned = data.len();
-        data.append(&mut self.halo);
-        self.local.plan.fill(data, comps, &mut self.scratch);
-        self.halo = data.split_off(owned);
     }
 }

@@ -12,8 +12,12 @@
 //!   included) moved to the owners of a new partition;
 //! - [`reduce`]: sums whose terms are per-block partials gathered and added in
 //!   Morton order (bit-identical to the serial sums, which add the same partials in
-//!   the same order), exact minima, and the first non-finite value naming its rank,
-//!   block, cell and field.
+//!   the same order), exact minima and maxima, and the first non-finite value
+//!   naming its rank, block, cell and field;
+//! - [`simulation`]: the explicit phase-field step of the owned blocks
+//!   ([`DistributedSimulation`]), the serial integrator and right-hand side with
+//!   ghosts and fine fluxes exchanged, equal bit for bit to the serial
+//!   [`Simulation`](crate::solver::Simulation).
 //!
 //! Every collective here is called by every rank of the communicator, in the same
 //! order, with the same forest and partition.
@@ -21,13 +25,15 @@
 pub mod ghost;
 pub mod reduce;
 pub mod repartition;
+pub mod simulation;
 
 pub use ghost::DistributedGhosts;
 pub use reduce::{
-    distributed_total_energy, distributed_volume_sum, first_non_finite, global_min, ordered_sum,
-    NonFiniteCell,
+    distributed_total_energy, distributed_volume_sum, first_non_finite, global_max, global_min,
+    ordered_sum, NonFiniteCell,
 };
 pub use repartition::repartition;
+pub use simulation::DistributedSimulation;
 
 use crate::mesh::{BlockData, Forest, Partition};
 use mpi::traits::Communicator;
@@ -39,6 +45,8 @@ pub(crate) mod tags {
     pub const GHOST_VALUES: i32 = 18_02;
     /// Whole blocks moving to a new owner.
     pub const BLOCKS: i32 = 18_03;
+    /// Fine face fluxes sent to the owner of the coarse side (refluxing).
+    pub const FINE_FLUXES: i32 = 18_04;
 }
 
 /// One rank's view of a partitioned forest: the whole topology, the partition and

@@ -66,6 +66,13 @@ pub fn global_min<C: Communicator>(comm: &C, x: f64) -> f64 {
     out
 }
 
+/// The maximum of `x` over the ranks (exact: the order does not matter).
+pub fn global_max<C: Communicator>(comm: &C, x: f64) -> f64 {
+    let mut out = 0.0;
+    comm.all_reduce_into(&x, &mut out, SystemOperation::max());
+    out
+}
+
 /// `Σ_c V_c g(leaf, c)` over every interior cell, `g` evaluated on the owned
 /// leaves: the per-block partials of
 /// [`volume_sum`](crate::solver::operators::volume_sum) in its order, so the same

@@ -309,9 +309,27 @@ impl<const D: usize> LocalGhostPlan<D> {
     }
 }
 
-fn eval_average<const D: usize>(a: &Average, data: &[BlockData<D>], k: usize) -> f64 {
+/// The slots a fill reads: the blocks whose ghosts it fills, then the halo blocks
+/// whose interiors it only reads (slot `filled.len() + j` is `halo[j]`).
+#[derive(Clone, Copy)]
+struct Slots<'a, const D: usize> {
+    filled: &'a [BlockData<D>],
+    halo: &'a [BlockData<D>],
+}
+
+impl<const D: usize> Slots<'_, D> {
+    #[inline]
+    fn get(&self, slot: usize) -> &BlockData<D> {
+        match self.filled.get(slot) {
+            Some(b) => b,
+            None => &self.halo[slot - self.filled.len()],
+        }
+    }
+}
+
+fn eval_average<const D: usize>(a: &Average, data: Slots<'_, D>, k: usize) -> f64 {
     match a {
-        Average::Cell(b, o) => data[*b as usize].component(k)[*o as usize],
+        Average::Cell(b, o) => data.get(*b as usize).component(k)[*o as usize],
         Average::Mean(children) => {
             restrict_conservative(children.iter().map(|(v, c)| (*v, eval_average(c, data, k))))
         }
@@ -386,13 +404,7 @@ impl<const D: usize> GhostPlan<D> {
 
     /// The ghost values of leaf `i`, component after component of `comps`, copies
     /// then cells.
-    fn values(
-        &self,
-        i: usize,
-        data: &[BlockData<D>],
-        comps: &[(usize, Parity)],
-        out: &mut Vec<f64>,
-    ) {
+    fn values(&self, i: usize, data: Slots<'_, D>, comps: &[(usize, Parity)], out: &mut Vec<f64>) {
         let plan = &self.plans[i];
         out.clear();
         let mut recs = Vec::with_capacity(plan.reconstructions.len());
@@ -401,7 +413,7 @@ impl<const D: usize> GhostPlan<D> {
             for &(_, b, o, len) in &plan.runs {
                 // Runs of two (the side columns of two ghost layers) are most of
                 // them: two moves, not a call into `memcpy`.
-                match &data[b as usize].component(k)[o as usize..][..len as usize] {
+                match &data.get(b as usize).component(k)[o as usize..][..len as usize] {
                     [x, y] => {
                         out.push(*x);
                         out.push(*y);
@@ -454,13 +466,41 @@ impl<const D: usize> GhostPlan<D> {
         scratch: &mut Vec<Vec<f64>>,
     ) {
         assert_eq!(data.len(), self.plans.len(), "one block per leaf");
+        self.fill_with_halo(data, &[], comps, scratch);
+    }
+
+    /// [`GhostPlan::fill`] of a plan over slots ([`GhostPlan::for_leaves`]): fills
+    /// the ghost cells of `data` (the owned slots) reading the interiors of `data`
+    /// and of `halo` (the halo slots, whose ghosts are left as they are).
+    ///
+    /// # Panics
+    /// If `data` and `halo` together do not have one block per slot, or `halo`
+    /// blocks are not halo slots (their plans are not empty).
+    pub fn fill_with_halo(
+        &self,
+        data: &mut [BlockData<D>],
+        halo: &[BlockData<D>],
+        comps: &[(usize, Parity)],
+        scratch: &mut Vec<Vec<f64>>,
+    ) {
+        assert_eq!(
+            data.len() + halo.len(),
+            self.plans.len(),
+            "one block per slot"
+        );
+        debug_assert!(self.plans[data.len()..]
+            .iter()
+            .all(|p| p.copies.is_empty() && p.cells.is_empty()));
         scratch.resize(data.len(), Vec::new());
         {
-            let data: &[BlockData<D>] = data;
+            let slots = Slots {
+                filled: &*data,
+                halo,
+            };
             scratch
                 .par_iter_mut()
                 .enumerate()
-                .for_each(|(i, out)| self.values(i, data, comps, out));
+                .for_each(|(i, out)| self.values(i, slots, comps, out));
         }
         data.par_iter_mut()
             .zip(scratch.par_iter())

@@ -269,6 +269,25 @@ pub fn stable_dt<const D: usize, M: Model<D>>(
     u: &[BlockData<D>],
     cfl: f64,
 ) -> Option<f64> {
+    dt_of_stiffness(max_stiffness(model, forest, u, 0), cfl)
+}
+
+/// `cfl · 2/λ` for the bound `λ` of [`max_stiffness`]; `None` unless `λ` is
+/// positive and finite.
+pub fn dt_of_stiffness(lambda: f64, cfl: f64) -> Option<f64> {
+    (lambda > 0.0 && lambda.is_finite()).then(|| cfl * 2.0 / lambda)
+}
+
+/// `λ_max`, the largest [`point_stiffness`] over the interior cells of the blocks
+/// `u` (ghosts filled) of leaves `first, first + 1, …`, with `Λ` of the forest's
+/// finest cells; 0 without blocks. A maximum, exact in any order: the maximum over
+/// all leaves is the maximum of the maxima over any split of them.
+pub fn max_stiffness<const D: usize, M: Model<D>>(
+    model: &M,
+    forest: &Forest<D>,
+    u: &[BlockData<D>],
+    first: usize,
+) -> f64 {
     let n = model.info().fields.len();
     let layout = forest.layout();
     let h = forest.cell_size(forest.max_level());
@@ -277,7 +296,7 @@ pub fn stable_dt<const D: usize, M: Model<D>>(
         .par_iter()
         .enumerate()
         .map(|(b, ub)| {
-            let geom = forest.geometry(BlockId(b));
+            let geom = forest.geometry(BlockId(first + b));
             let mut value = vec![0.0; n];
             let mut grad = vec![[0.0; D]; n];
             layout.interior().iter().fold(0.0, |acc: f64, c| {
@@ -293,6 +312,5 @@ pub fn stable_dt<const D: usize, M: Model<D>>(
             })
         })
         .collect();
-    let lam = partial.iter().copied().fold(0.0, f64::max);
-    (lam > 0.0 && lam.is_finite()).then(|| cfl * 2.0 / lam)
+    partial.iter().copied().fold(0.0, f64::max)
 }

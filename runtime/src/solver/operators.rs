@@ -26,11 +26,13 @@
 //! face fluxes the refluxing reads.
 
 use crate::mesh::{
-    BlockData, BlockGeometry, BlockLayout, Boundary, Face, Forest, GhostPlan, IBox, IVec,
+    BlockData, BlockGeometry, BlockId, BlockLayout, Boundary, Face, Forest, GhostPlan, IBox, IVec,
     Neighbour, Parity, Side,
 };
 use crate::model::{FieldKind, Model, Point, SweepBlock};
 use rayon::prelude::*;
+use std::collections::BTreeSet;
+use std::ops::Range;
 
 /// Largest number of independent fields the point-kernel stack arrays hold.
 pub const MAX_FIELDS: usize = 32;
@@ -60,6 +62,59 @@ struct RefluxFace {
     coarse: usize,
     /// `(fine leaf, index of the fine face within its axis' face array)`.
     fine: Vec<(usize, usize)>,
+}
+
+/// One fine face flux on a coarse–fine face between an evaluated leaf and another
+/// (another rank's).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct FluxLink {
+    /// The other side's leaf: the fine leaf of a flux read, the coarse leaf of a
+    /// flux sent.
+    pub foreign_leaf: usize,
+    /// The flux array holding it: a foreign slot (`owned + j`) when read, an owned
+    /// slot when sent.
+    pub slot: usize,
+    /// The flux's index in that array, `(axis · n + k) · faces + face`.
+    pub index: usize,
+}
+
+/// What a right-hand side evaluated on some leaves (one rank's) needs from the
+/// others: the ghost fill of the evaluated blocks, and on the coarse–fine faces
+/// between them the fine leaves' face fluxes, sent to the coarse side.
+pub(crate) trait Exchange<const D: usize> {
+    /// Fills the ghost cells of `data` (one block per evaluated leaf) for
+    /// components `comps` with `plan`, the workspace's plan over slots.
+    fn fill_ghosts(
+        &mut self,
+        plan: &GhostPlan<D>,
+        data: &mut [BlockData<D>],
+        comps: &[(usize, Parity)],
+        scratch: &mut Vec<Vec<f64>>,
+    );
+
+    /// Sends the face fluxes of `own` (the evaluated blocks' flux arrays) that
+    /// the workspace's `flux_sends` list and sets those its `flux_reads` list in
+    /// `foreign` (the foreign fine leaves' flux arrays).
+    fn fine_fluxes(&mut self, own: &[&[f64]], foreign: &mut [Vec<f64>]);
+}
+
+/// The whole forest evaluated in one place: the plan's own fill, nothing foreign.
+struct Whole;
+
+impl<const D: usize> Exchange<D> for Whole {
+    fn fill_ghosts(
+        &mut self,
+        plan: &GhostPlan<D>,
+        data: &mut [BlockData<D>],
+        comps: &[(usize, Parity)],
+        scratch: &mut Vec<Vec<f64>>,
+    ) {
+        plan.fill(data, comps, scratch);
+    }
+
+    fn fine_fluxes(&mut self, _own: &[&[f64]], foreign: &mut [Vec<f64>]) {
+        debug_assert!(foreign.is_empty(), "the whole forest has no foreign leaves");
+    }
 }
 
 /// Which implementation evaluates the right-hand side.
@@ -166,6 +221,16 @@ pub struct Workspace<const D: usize> {
     /// `roles[block][2 · axis + side]`.
     pub roles: Vec<[FaceRole; 12]>,
     reflux: Vec<Vec<RefluxFace>>,
+    /// The flux arrays of the other ranks' fine leaves whose face fluxes the owned
+    /// coarse blocks reflux, in leaf order (flux slot `owned + j`), set on the
+    /// faces refluxing reads.
+    foreign_flux: Vec<Vec<f64>>,
+    /// The foreign fine fluxes the owned coarse blocks read.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub(crate) flux_reads: Vec<FluxLink>,
+    /// The owned fine fluxes coarse blocks elsewhere read.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub(crate) flux_sends: Vec<FluxLink>,
     scratch: Vec<BlockScratch<D>>,
     /// Potentials μ: after [`potentials`], and after [`rates`] of a model with
     /// conserved fields (ghosts filled); after [`rates`] of a model without, only
@@ -221,17 +286,52 @@ impl<const D: usize> Workspace<D> {
     /// # Panics
     /// If `n > MAX_FIELDS`.
     pub fn new(forest: &Forest<D>, n: usize) -> Self {
+        Self::for_leaves(forest, n, 0..forest.len(), GhostPlan::new(forest))
+    }
+
+    /// Sized for the leaves `owned` of `forest` alone (one rank's: every per-leaf
+    /// array is indexed by `leaf − owned.start`), with `ghosts` the ghost plan of
+    /// those leaves over slots ([`GhostPlan::for_leaves`]). The coarse–fine faces
+    /// between owned and other leaves are listed as [`FluxLink`]s, in the order of
+    /// [`Forest::coarse_fine_faces`], field by field, fine face by fine face.
+    ///
+    /// # Panics
+    /// If `n > MAX_FIELDS` or `owned` is not a range of leaves.
+    pub(crate) fn for_leaves(
+        forest: &Forest<D>,
+        n: usize,
+        owned: Range<usize>,
+        ghosts: GhostPlan<D>,
+    ) -> Self {
         assert!(n <= MAX_FIELDS, "at most {MAX_FIELDS} fields");
+        assert!(owned.end <= forest.len(), "owned leaves outside the forest");
         let layout = forest.layout();
-        let mut reflux: Vec<Vec<RefluxFace>> = vec![Vec::new(); forest.len()];
-        for cf in forest.coarse_fine_faces() {
+        let nf = faces_per_axis(layout);
+        let faces = forest.coarse_fine_faces();
+        let foreign_fine: Vec<usize> = faces
+            .iter()
+            .filter(|cf| owned.contains(&cf.coarse.0))
+            .flat_map(|cf| cf.fine.iter().map(|(fid, _)| fid.0))
+            .filter(|leaf| !owned.contains(leaf))
+            .collect::<BTreeSet<usize>>()
+            .into_iter()
+            .collect();
+        let slot = |leaf: usize| -> usize {
+            if owned.contains(&leaf) {
+                leaf - owned.start
+            } else {
+                owned.len()
+                    + foreign_fine
+                        .binary_search(&leaf)
+                        .expect("every foreign fine leaf is listed")
+            }
+        };
+        let mut reflux: Vec<Vec<RefluxFace>> = vec![Vec::new(); owned.len()];
+        let (mut flux_reads, mut flux_sends) = (Vec::new(), Vec::new());
+        for cf in &faces {
             let a = cf.face.axis;
             let fb = face_box(layout, a);
-            let coarse_face = match cf.face.side {
-                Side::Lo => cf.coarse_cell,
-                Side::Hi => cf.coarse_cell + IVec::unit(a, 1),
-            };
-            let fine = cf
+            let fine: Vec<(usize, usize)> = cf
                 .fine
                 .iter()
                 .map(|&(fid, cell)| {
@@ -242,10 +342,36 @@ impl<const D: usize> Workspace<D> {
                     (fid.0, fb.linear_index(f))
                 })
                 .collect();
-            reflux[cf.coarse.0].push(RefluxFace {
+            let coarse_owned = owned.contains(&cf.coarse.0);
+            for k in 0..n {
+                for &(leaf, f) in &fine {
+                    let index = (a * n + k) * nf + f;
+                    match (coarse_owned, owned.contains(&leaf)) {
+                        (true, false) => flux_reads.push(FluxLink {
+                            foreign_leaf: leaf,
+                            slot: slot(leaf),
+                            index,
+                        }),
+                        (false, true) => flux_sends.push(FluxLink {
+                            foreign_leaf: cf.coarse.0,
+                            slot: slot(leaf),
+                            index,
+                        }),
+                        (true, true) | (false, false) => {}
+                    }
+                }
+            }
+            if !coarse_owned {
+                continue;
+            }
+            let coarse_face = match cf.face.side {
+                Side::Lo => cf.coarse_cell,
+                Side::Hi => cf.coarse_cell + IVec::unit(a, 1),
+            };
+            reflux[cf.coarse.0 - owned.start].push(RefluxFace {
                 axis: a,
                 coarse: fb.linear_index(coarse_face),
-                fine,
+                fine: fine.into_iter().map(|(leaf, f)| (slot(leaf), f)).collect(),
             });
         }
         let cells = layout.cells_with_ghosts();
@@ -259,7 +385,8 @@ impl<const D: usize> Workspace<D> {
                 rows: Vec::new(),
             })
             .collect();
-        let geometry: Vec<BlockGeometry<D>> = forest.ids().map(|id| forest.geometry(id)).collect();
+        let geometry: Vec<BlockGeometry<D>> =
+            owned.clone().map(|b| forest.geometry(BlockId(b))).collect();
         let cell_metric = geometry
             .iter()
             .map(|g| {
@@ -289,12 +416,15 @@ impl<const D: usize> Workspace<D> {
             geometry,
             cell_metric,
             face_metric,
-            roles: face_roles(forest),
+            roles: face_roles(forest)[owned.clone()].to_vec(),
             reflux,
+            foreign_flux: vec![vec![0.0; D * n * nf]; foreign_fine.len()],
+            flux_reads,
+            flux_sends,
             scratch,
-            potential: vec![BlockData::zeros(layout, n); forest.len()],
-            ghosts: GhostPlan::new(forest),
-            ghost_scratch: vec![Vec::new(); forest.len()],
+            potential: vec![BlockData::zeros(layout, n); owned.len()],
+            ghosts,
+            ghost_scratch: vec![Vec::new(); owned.len()],
             sweep_metric,
             path: RhsPath::default(),
         }
@@ -503,11 +633,22 @@ fn block_fluxes<const D: usize, M: Model<D>>(
     }
 }
 
-/// The refluxed coarse fluxes of every coarse–fine face of every block.
-fn gather_reflux<const D: usize>(ws: &mut Workspace<D>) {
+/// The refluxed coarse fluxes of every coarse–fine face of every block: the fine
+/// face fluxes covering each coarse face added in face order, those of foreign
+/// fine leaves received first.
+fn gather_reflux<const D: usize>(ws: &mut Workspace<D>, x: &mut impl Exchange<D>) {
     let n = ws.n;
     let nf = faces_per_axis(ws.layout);
-    let fluxes: Vec<&[f64]> = ws.scratch.iter().map(|s| &s.flux[..]).collect();
+    {
+        let own: Vec<&[f64]> = ws.scratch.iter().map(|s| &s.flux[..]).collect();
+        x.fine_fluxes(&own, &mut ws.foreign_flux);
+    }
+    let fluxes: Vec<&[f64]> = ws
+        .scratch
+        .iter()
+        .map(|s| &s.flux[..])
+        .chain(ws.foreign_flux.iter().map(|f| &f[..]))
+        .collect();
     let values: Vec<Vec<f64>> = ws
         .reflux
         .par_iter()
@@ -689,10 +830,9 @@ pub fn potentials<const D: usize, M: Model<D>>(
 ) {
     debug_assert_eq!(u.len(), forest.len());
     let n = ws.n;
-    ws.ghosts
-        .fill(u, &even_components(n), &mut ws.ghost_scratch);
+    Whole.fill_ghosts(&ws.ghosts, u, &even_components(n), &mut ws.ghost_scratch);
     let swept = swept_blocks(model, ws);
-    potentials_filled(model, u, ws, &swept, true);
+    potentials_filled(model, u, ws, &mut Whole, &swept, true);
 }
 
 /// [`potentials`] on `u` with its ghosts filled: the blocks `swept` by the model's
@@ -702,6 +842,7 @@ fn potentials_filled<const D: usize, M: Model<D>>(
     model: &M,
     u: &[BlockData<D>],
     ws: &mut Workspace<D>,
+    x: &mut impl Exchange<D>,
     swept: &[bool],
     sweep_swept: bool,
 ) {
@@ -765,7 +906,7 @@ fn potentials_filled<const D: usize, M: Model<D>>(
     if !gradient_energy {
         return;
     }
-    gather_reflux(ws);
+    gather_reflux(ws, x);
     ws.potential
         .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
@@ -890,15 +1031,30 @@ pub fn rates<const D: usize, M: Model<D>>(
     rate: &mut [BlockData<D>],
 ) {
     debug_assert_eq!(u.len(), forest.len());
+    rates_on(model, u, time, source, ws, &mut Whole, rate);
+}
+
+/// [`rates`] of the blocks `u` of the workspace's leaves (one rank's, see
+/// [`Workspace::for_leaves`]), the ghosts and foreign fine fluxes brought by `x`:
+/// the same operations as on the whole forest.
+pub(crate) fn rates_on<const D: usize, M: Model<D>>(
+    model: &M,
+    u: &mut [BlockData<D>],
+    time: f64,
+    source: Option<&Source<D>>,
+    ws: &mut Workspace<D>,
+    x: &mut impl Exchange<D>,
+    rate: &mut [BlockData<D>],
+) {
+    debug_assert_eq!(u.len(), ws.geometry.len());
     let n = ws.n;
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (_, conserved) = needs(model);
-    ws.ghosts
-        .fill(u, &even_components(n), &mut ws.ghost_scratch);
+    x.fill_ghosts(&ws.ghosts, u, &even_components(n), &mut ws.ghost_scratch);
     let swept = swept_blocks(model, ws);
     let u: &[BlockData<D>] = u;
-    potentials_filled(model, u, ws, &swept, conserved);
+    potentials_filled(model, u, ws, x, &swept, conserved);
     if !conserved {
         let mu = &ws.potential;
         rate.par_iter_mut()
@@ -936,7 +1092,8 @@ pub fn rates<const D: usize, M: Model<D>>(
             );
         return;
     }
-    ws.ghosts.fill(
+    x.fill_ghosts(
+        &ws.ghosts,
         &mut ws.potential,
         &even_components(n),
         &mut ws.ghost_scratch,
@@ -993,7 +1150,7 @@ pub fn rates<const D: usize, M: Model<D>>(
                 }
             },
         );
-    gather_reflux(ws);
+    gather_reflux(ws, x);
     let mu = &ws.potential;
     rate.par_iter_mut()
         .zip(ws.scratch.par_iter_mut())

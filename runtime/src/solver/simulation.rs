@@ -271,6 +271,29 @@ pub fn adapted_initial<const D: usize, E>(
     Ok((forest, blocks))
 }
 
+/// The regrid of `forest` with data `blocks` (one per leaf, ghosts filled) by
+/// `policy` for a model with fields `info`: mark leaves ([`refinement_marks`],
+/// keeping families whose parent would be flagged again, [`stable_coarsening`]),
+/// adapt the forest (2:1 balanced) and move the data conservatively
+/// ([`transfer`]); `None` if the forest does not change.
+pub fn regridded<const D: usize>(
+    info: &ModelInfo,
+    forest: &Forest<D>,
+    blocks: &[BlockData<D>],
+    policy: &RegridPolicy,
+) -> Option<(Forest<D>, Vec<BlockData<D>>)> {
+    let criteria = policy.criteria(info);
+    let parities = vec![Parity::EVEN; info.fields.len()];
+    let mut marks = refinement_marks(forest, blocks, &criteria);
+    stable_coarsening(forest, blocks, &parities, &criteria, &mut marks);
+    let new = forest.adapt(&marks);
+    if new == *forest {
+        return None;
+    }
+    let blocks = transfer(forest, blocks, &new, &parities);
+    Some((new, blocks))
+}
+
 impl<const D: usize, M: Model<D>> Simulation<D, M> {
     /// A run on `forest` with one block of data per leaf (`n` components, the model's
     /// independent fields in order; interiors are used, ghosts are refilled).
@@ -529,18 +552,11 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         let Some(policy) = self.regrid else {
             return Ok(());
         };
-        let n = self.n_fields();
         self.fill_state_ghosts();
-        let criteria = policy.criteria(self.model.info());
-        let parities = vec![Parity::EVEN; n];
-        let mut marks = refinement_marks(&self.forest, &self.blocks, &criteria);
-        stable_coarsening(&self.forest, &self.blocks, &parities, &criteria, &mut marks);
-        let new = self.forest.adapt(&marks);
-        if new == self.forest {
-            return Ok(());
+        match regridded(self.model.info(), &self.forest, &self.blocks, &policy) {
+            Some((new, blocks)) => self.replace(new, blocks),
+            None => Ok(()),
         }
-        let blocks = transfer(&self.forest, &self.blocks, &new, &parities);
-        self.replace(new, blocks)
     }
 
     /// Replace forest and data (regrid, restart).

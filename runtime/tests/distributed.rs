@@ -7,8 +7,8 @@
 //! energy) and the minimum; the first non-finite value with its rank, block, cell
 //! and field; N explicit steps of a Cahn–Hilliard and an Allen–Cahn model (2D
 //! axisymmetric and periodic, 3D) against the serial `Simulation` — every Δt, every
-//! value, the totals and their conservation — and the step's non-finite stop and
-//! input check. A harness-less binary: MPI is initialised once per process. Exits 1,
+//! value, the totals and their conservation, also with regrids and repartitions
+//! every other step — and the step's non-finite stop and input check. A harness-less binary: MPI is initialised once per process. Exits 1,
 //! naming the block and cell, if any check fails on any rank.
 
 mod mesh_common;
@@ -27,7 +27,7 @@ use onsager_runtime::mesh::{
     fill_ghosts, BlockData, BlockLayout, Forest, IVec, Neighbour, Parity, Partition,
 };
 use onsager_runtime::solver::operators::{face_roles, total_energy, volume_sum};
-use onsager_runtime::solver::{Integrator, Simulation, SolverError, Totals};
+use onsager_runtime::solver::{Integrator, RegridPolicy, Simulation, SolverError, Totals};
 use onsager_runtime::Model;
 
 type Check = Result<(), String>;
@@ -354,6 +354,7 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
     integrator: Integrator,
     steps: usize,
     whole: Vec<BlockData<D>>,
+    regrid: Option<(RegridPolicy, u64)>,
 ) -> Check {
     let rf = RankForest::new(comm, forest.clone(), partition).map_err(|e| e.to_string())?;
     let owned = rf.owned_part(&whole);
@@ -363,6 +364,14 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
     let mut dist =
         DistributedSimulation::new(comm, model, rf, owned).map_err(|e| format!("{name}: {e}"))?;
     dist.options.integrator = integrator;
+    if let Some((policy, every)) = regrid {
+        serial.regrid = Some(policy);
+        serial.options.regrid_every = every;
+        dist.regrid = Some(policy);
+        dist.options.regrid_every = every;
+    }
+    // Regrids that changed the forest, and the leaves of the forests stepped.
+    let (mut changes, mut repartitions, mut leaves) = (0, 0, vec![forest.len()]);
     let rank = dist.rank_forest().rank();
     // Mismatches are recorded, not returned: the other ranks still call the
     // collectives that follow.
@@ -387,6 +396,8 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
         );
     }
     for s in 1..=steps {
+        let previous = serial.forest().clone();
+        let previous_partition = dist.rank_forest().partition().clone();
         let want = serial
             .advance(f64::INFINITY)
             .map_err(|e| format!("{name}: serial step {s}: {e}"))?;
@@ -400,6 +411,21 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
                     "{name}, rank {rank}: step {s} Δt {got:e}, serial {want:e}"
                 )),
             );
+        }
+        if dist.rank_forest().forest() != serial.forest() {
+            return Err(format!(
+                "{name}, rank {rank}: after step {s} a forest of {} leaves, serial {}",
+                dist.rank_forest().forest().len(),
+                serial.forest().len()
+            ));
+        }
+        if *serial.forest() != previous {
+            changes += 1;
+            leaves.push(serial.forest().len());
+            let inherited = previous_partition.inherited(&previous, serial.forest());
+            if *dist.rank_forest().partition() != inherited {
+                repartitions += 1;
+            }
         }
         for (i, leaf) in dist.rank_forest().owned().enumerate() {
             let r = compare(
@@ -433,6 +459,31 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
                 );
             }
         }
+        // Every rank stops after the first step with a mismatch on any rank: the
+        // runs have parted, and later steps (regrids included) would only repeat it.
+        let mut parted = 0u32;
+        comm.all_reduce_into(
+            &u32::from(first.is_some()),
+            &mut parted,
+            SystemOperation::max(),
+        );
+        if parted > 0 {
+            break;
+        }
+    }
+    if regrid.is_some() && (changes == 0 || (comm.size() > 1 && repartitions == 0)) {
+        keep_first(
+            &mut first,
+            Err(format!(
+                "{name}: {changes} regrids changed the forest, {repartitions} repartitioned it"
+            )),
+        );
+    }
+    if rank == 0 && regrid.is_some() {
+        println!(
+            "  {name}: {changes} regrids changed the forest (leaves {leaves:?}), \
+             {repartitions} repartitioned it"
+        );
     }
     if dist.time().to_bits() != serial.time().to_bits() || dist.step_count() != steps as u64 {
         keep_first(
@@ -446,6 +497,23 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
         );
     }
     first.map_or(Ok(()), Err)
+}
+
+/// `c = ½ + 0.4 tanh((30 − |x − centre|)/3)` at every interior cell centroid.
+fn drop_field(forest: &Forest<2>, centre: [f64; 2]) -> Vec<BlockData<2>> {
+    forest
+        .ids()
+        .map(|id| {
+            let geom = forest.geometry(id);
+            let mut b = BlockData::zeros(forest.layout(), 1);
+            for c in forest.layout().interior().iter() {
+                let x = geom.cell_centroid(c);
+                let r = ((x[0] - centre[0]).powi(2) + (x[1] - centre[1]).powi(2)).sqrt();
+                b.set(0, c, 0.5 + 0.4 * ((30.0 - r) / 3.0).tanh());
+            }
+            b
+        })
+        .collect()
 }
 
 /// A NaN planted in the initial state: the distributed step stops with the serial
@@ -594,6 +662,7 @@ fn main() {
             Integrator::SspRk3,
             6,
             random_field(&adapted_axi, 1, 51),
+            None,
         );
         check(&label, r);
     }
@@ -611,6 +680,7 @@ fn main() {
             Integrator::SspRk2,
             6,
             random_field(&adapted_periodic, 1, 52),
+            None,
         );
         check(&label, r);
     }
@@ -624,6 +694,7 @@ fn main() {
         Integrator::ForwardEuler,
         4,
         random_field(&adapted_axi, 1, 53),
+        None,
     );
     check(label, r);
     let p = Partition::by_cells(&adapted_cube, parts);
@@ -643,9 +714,44 @@ fn main() {
             Integrator::SspRk3,
             3,
             random_field(&adapted_cube, 1, 54),
+            None,
         );
         check(label, r);
     }
+    // With regrids every other step: a drop `c = ½ + 0.4 tanh((30 − |x − x₀|)/3)`
+    // (smooth, refined at its rim, coarsened elsewhere) on the random forests.
+    let policy = RegridPolicy {
+        max_level: 3,
+        band: [0.0, 0.0],
+        gradient_threshold: Some(0.05),
+        buffer: 1,
+    };
+    let label = "Cahn–Hilliard steps with regrids, SSP-RK3, adapted axisymmetric, skewed";
+    let r = phase_field_steps(
+        &world,
+        label,
+        cahn_hilliard.clone(),
+        &adapted_axi,
+        skewed(&adapted_axi, parts),
+        Integrator::SspRk3,
+        6,
+        drop_field(&adapted_axi, [0.0, 40.0]),
+        Some((policy, 2)),
+    );
+    check(label, r);
+    let label = "Allen–Cahn steps with regrids, SSP-RK2, adapted periodic, skewed";
+    let r = phase_field_steps(
+        &world,
+        label,
+        allen_cahn.clone(),
+        &adapted_periodic,
+        skewed(&adapted_periodic, parts),
+        Integrator::SspRk2,
+        6,
+        drop_field(&adapted_periodic, [-5.0, 40.0]),
+        Some((policy, 2)),
+    );
+    check(label, r);
     check(
         "phase-field step, non-finite value",
         non_finite_step(&world, &adapted_axi, skewed(&adapted_axi, parts)),

@@ -1,5 +1,5 @@
 //! The explicit phase-field step `∂ψ/∂t = R(ψ, t)` on one rank's blocks: the serial
-//! integrator ([`step`]) and right-hand side ([`rates_on`], the operators of
+//! integrator ([`step`]) and right-hand side (`rates_on`, the operators of
 //! [`Simulation`](crate::solver::Simulation)) on the owned leaves, with the ghosts of
 //! every stage filled across ranks ([`DistributedGhosts`]) and, on a coarse–fine
 //! face whose fine side lies on another rank, the fine face fluxes `A F·n` sent to

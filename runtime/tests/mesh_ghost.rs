@@ -328,3 +328,116 @@ fn per_part_plans_with_their_halo_cells_fill_as_the_whole_forest_bitwise() {
         assert_eq!(bits(&got), bits(&serial[owned]), "3D part {p}");
     }
 }
+
+/// Ghosts of components `comps` set to a value no fill produces.
+fn poison_ghosts<const D: usize>(f: &Forest<D>, data: &mut [BlockData<D>], ncomp: usize) {
+    for b in data {
+        for off in neighbour_offsets::<D>() {
+            for c in ghost_region(f.layout(), off).iter() {
+                for k in 0..ncomp {
+                    b.set(k, c, -7.0);
+                }
+            }
+        }
+    }
+}
+
+/// [`GhostPlan::fill_each`] on `plan`: the blocks after the fill and, per block,
+/// the bits of the block as the per-block computation received it.
+fn fused_fill<const D: usize>(
+    plan: &onsager_runtime::mesh::GhostPlan<D>,
+    data: &[BlockData<D>],
+    comps: &[(usize, Parity)],
+) -> (Vec<BlockData<D>>, Vec<Vec<u64>>) {
+    use rayon::prelude::*;
+    let mut d = data.to_vec();
+    let mut seen = vec![Vec::new(); d.len()];
+    plan.fill_each(&mut d, comps, seen.par_iter_mut(), |block, out| {
+        *out = bits(std::slice::from_ref(block));
+    });
+    (d, seen)
+}
+
+#[test]
+fn the_fused_fill_equals_the_two_pass_fill_bitwise_and_hands_over_filled_blocks() {
+    // Uniform and adapted (coarse–fine ghosts: means of finer cells, sub-cell averages
+    // of coarser reconstructions), periodic Cartesian and axisymmetric (axis and
+    // walls: mirror images with the parities), 2D and 3D; components in an order
+    // that is not their own, scalars and vector components odd across their axis.
+    use onsager_runtime::mesh::{fill_ghosts_cellwise, BlockLayout, GhostPlan};
+    let comps = [
+        (2, Parity::odd_across(1)),
+        (0, Parity::EVEN),
+        (1, Parity::odd_across(0)),
+    ];
+    let cases_2d = [
+        Forest::uniform(cartesian_periodic(), [3, 2], BlockLayout::new(4), 1).unwrap(),
+        Forest::uniform(axisymmetric(), [3, 4], BlockLayout::new(6), 0).unwrap(),
+        Forest::uniform(cartesian_periodic(), [1, 1], BlockLayout::new(4), 0).unwrap(),
+        random_forest(axisymmetric(), [3, 4], 4, 3, 4, 51),
+        random_forest(cartesian_periodic(), [3, 4], 4, 2, 3, 52),
+        random_forest(axisymmetric(), [2, 3], 8, 2, 3, 53),
+    ];
+    for (case, f) in cases_2d.iter().enumerate() {
+        let mut plain = random_field(f, 3, 60 + case as u64);
+        poison_ghosts(f, &mut plain, 3);
+        let plan = GhostPlan::new(f);
+        let mut two_pass = plain.clone();
+        plan.fill(&mut two_pass, &comps, &mut Vec::new());
+        let mut cellwise = plain.clone();
+        fill_ghosts_cellwise(f, &mut cellwise, &comps);
+        assert_eq!(bits(&two_pass), bits(&cellwise), "case {case}: the twins");
+        let levels: std::collections::BTreeSet<u8> = f.leaves().iter().map(|k| k.level).collect();
+        assert_eq!(
+            levels.len() > 1,
+            case >= 3,
+            "case {case}: adapted or uniform"
+        );
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let (fused, seen) = pool.install(|| fused_fill(&plan, &plain, &comps));
+            assert_eq!(
+                bits(&fused),
+                bits(&two_pass),
+                "case {case}, {threads} threads: the fused fill"
+            );
+            for (i, s) in seen.iter().enumerate() {
+                assert_eq!(
+                    *s,
+                    bits(&two_pass[i..i + 1]),
+                    "case {case}, {threads} threads: block {i} handed over unfilled"
+                );
+            }
+        }
+    }
+    let f = random_forest(cube(), [2, 2, 2], 4, 2, 2, 54);
+    let mut plain = random_field(&f, 3, 70);
+    poison_ghosts(&f, &mut plain, 3);
+    let plan = GhostPlan::new(&f);
+    let mut two_pass = plain.clone();
+    plan.fill(&mut two_pass, &comps, &mut Vec::new());
+    let (fused, _) = fused_fill(&plan, &plain, &comps);
+    assert_eq!(bits(&fused), bits(&two_pass), "3D");
+}
+
+#[test]
+fn the_fused_fill_of_a_part_equals_its_two_pass_fill_bitwise() {
+    // The plan of one part over its slots (owned leaves, then the halo), as the
+    // distributed fill runs it.
+    use onsager_runtime::mesh::GhostPlan;
+    let comps = [(0, Parity::EVEN), (1, Parity::odd_across(0))];
+    let f = random_forest(axisymmetric(), [3, 4], 4, 3, 4, 81);
+    let plain = random_field(&f, 2, 82);
+    for owned in [0..f.len() / 2, f.len() / 3..f.len()] {
+        let local = GhostPlan::for_leaves(&f, owned.clone());
+        let mut slots: Vec<BlockData<2>> = plain[owned.clone()].to_vec();
+        slots.extend(local.halo.iter().map(|(leaf, _)| plain[*leaf].clone()));
+        let mut two_pass = slots.clone();
+        local.plan.fill(&mut two_pass, &comps, &mut Vec::new());
+        let (fused, _) = fused_fill(&local.plan, &slots, &comps);
+        assert_eq!(bits(&fused), bits(&two_pass), "owned {owned:?}");
+    }
+}

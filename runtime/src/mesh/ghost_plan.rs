@@ -10,12 +10,19 @@
 //! cell-by-cell evaluation of [`Composite::ghost_value`](super::Composite) (equal bit
 //! for bit, `tests/solver_blocks.rs`).
 //!
+//! [`GhostPlan::fill`] gathers every block's ghost values into buffers and then
+//! writes them, two passes over the forest; [`GhostPlan::fill_each`] fills each
+//! block's ghosts straight from its neighbours' interiors and hands the block to
+//! the caller's computation in the same task, one pass with the block and its
+//! neighbours' edges still in cache (equal bit for bit: the same values by the same
+//! operations, only stored without the detour through a buffer).
+//!
 //! [`GhostPlan::for_leaves`] plans one contiguous range of leaves (a rank's) over
 //! local slots — the owned leaves, then a halo of the other leaves whose interior
 //! cells the plan reads, listed with those cells — so a distributed fill needs only
 //! those cells' values sent and then runs this same plan.
 
-use super::block::BlockData;
+use super::block::{BlockData, BlockLayout};
 use super::forest::{BlockKey, Forest, Touching};
 use super::geometry::{BlockGeometry, Geometry};
 use super::ghost::{ghost_region, mirror_image, Mirrors, Parity};
@@ -77,6 +84,8 @@ struct BlockPlan<const D: usize> {
 #[derive(Clone, Debug)]
 pub struct GhostPlan<const D: usize> {
     geometry: Geometry,
+    /// Values per component of a block, ghosts included.
+    cells: usize,
     plans: Vec<BlockPlan<D>>,
 }
 
@@ -239,6 +248,31 @@ fn remap_average(a: &mut Average, slot: &impl Fn(u32) -> u32) {
 }
 
 impl<const D: usize> BlockPlan<D> {
+    /// Asserts what [`GhostPlan::fill_each`] relies on: every value written is a
+    /// ghost cell and every value read an interior cell of a block of `layout`.
+    fn check(&self, layout: BlockLayout<D>) {
+        let mut interior = vec![false; layout.cells_with_ghosts()];
+        for c in layout.interior().iter() {
+            interior[layout.offset(c)] = true;
+        }
+        let ghost = |o: u32| (o as usize) < interior.len() && !interior[o as usize];
+        for &(g, _, o, len) in &self.runs {
+            assert!(
+                (0..len).all(|j| ghost(g + j) && interior[(o + j) as usize]),
+                "a same-level run writes a ghost cell from an interior cell"
+            );
+        }
+        for (g, _) in &self.cells {
+            assert!(ghost(*g), "a recipe writes a ghost cell");
+        }
+        self.source_cells(&mut |_, o| {
+            assert!(
+                (o as usize) < interior.len() && interior[o as usize],
+                "a ghost value reads an interior cell"
+            );
+        });
+    }
+
     /// Calls `f(leaf, offset)` for every leaf cell the fill of this block reads.
     fn source_cells(&self, f: &mut impl FnMut(u32, u32)) {
         for &(_, leaf, o) in &self.copies {
@@ -309,14 +343,103 @@ impl<const D: usize> LocalGhostPlan<D> {
     }
 }
 
-fn eval_average<const D: usize>(a: &Average, data: &[BlockData<D>], k: usize) -> f64 {
+/// The composite average `a` of the interior values `value(leaf, offset)`.
+fn eval_average(a: &Average, value: &impl Fn(u32, u32) -> f64) -> f64 {
     match a {
-        Average::Cell(b, o) => data[*b as usize].component(k)[*o as usize],
+        Average::Cell(b, o) => value(*b, *o),
         Average::Mean(children) => {
-            restrict_conservative(children.iter().map(|(v, c)| (*v, eval_average(c, data, k))))
+            restrict_conservative(children.iter().map(|(v, c)| (*v, eval_average(c, value))))
         }
     }
 }
+
+/// The limited linear reconstructions of `plan` for component parity `parity`
+/// from the interior values `value(leaf, offset)`, appended to `out`.
+fn eval_reconstructions<const D: usize>(
+    geometry: Geometry,
+    plan: &BlockPlan<D>,
+    parity: Parity,
+    value: &impl Fn(u32, u32) -> f64,
+    out: &mut Vec<LinearReconstruction<D>>,
+) {
+    out.extend(plan.reconstructions.iter().map(|r| {
+        let side = |s: &[(f64, Mirrors, Average)]| -> [(f64, f64); D] {
+            std::array::from_fn(|a| {
+                let (x, mirrors, avg) = &s[a];
+                (*x, mirrors.sign(parity) * eval_average(avg, value))
+            })
+        };
+        LinearReconstruction::new(
+            geometry,
+            r.lo,
+            r.hi,
+            eval_average(&r.mean, value),
+            side(&r.lower),
+            side(&r.upper),
+        )
+    }));
+}
+
+/// The value of one ghost cell by `recipe` (see [`Recipe`]).
+fn eval_recipe<const D: usize>(
+    geometry: Geometry,
+    recipe: &Recipe<D>,
+    parity: Parity,
+    recs: &[LinearReconstruction<D>],
+    value: &impl Fn(u32, u32) -> f64,
+) -> f64 {
+    match recipe {
+        Recipe::Value(mirrors, a) => mirrors.sign(parity) * eval_average(a, value),
+        Recipe::SubCell {
+            mirrors,
+            index,
+            lo,
+            hi,
+        } => mirrors.sign(parity) * recs[*index as usize].sub_cell_average(geometry, *lo, *hi),
+    }
+}
+
+/// The values of every block during [`GhostPlan::fill_each`], by the base pointer
+/// of each block's storage: the task of block `i` writes only ghost cells of
+/// block `i` and reads only interior cells (of any block) — every plan is checked
+/// for it when built ([`BlockPlan::check`]) — so no value is written by one task
+/// while another reads or writes it.
+struct SharedValues {
+    base: Vec<*mut f64>,
+    cells: usize,
+}
+
+// SAFETY: the tasks sharing the pointers touch disjoint values for writing and
+// never read a written one (see the type's documentation).
+unsafe impl Sync for SharedValues {}
+
+impl SharedValues {
+    /// Interior value `offset` of component `k` of block `b`.
+    ///
+    /// # Safety
+    /// `(b, offset)` an interior cell of a block of the plan, `k` one of its
+    /// components.
+    #[inline]
+    unsafe fn interior(&self, b: u32, k: usize, offset: u32) -> f64 {
+        self.base[b as usize]
+            .add(k * self.cells + offset as usize)
+            .read()
+    }
+
+    /// The start of component `k` of block `b`.
+    #[inline]
+    fn component(&self, b: u32, k: usize) -> *mut f64 {
+        self.base[b as usize].wrapping_add(k * self.cells)
+    }
+}
+
+/// A pointer to the blocks themselves, shared by the tasks of
+/// [`GhostPlan::fill_each`] after their own block's ghosts are written.
+struct SharedBlocks<const D: usize>(*const BlockData<D>);
+
+// SAFETY: a task turns the pointer into a shared reference to its own block only
+// once no task writes that block's values any more.
+unsafe impl<const D: usize> Sync for SharedBlocks<D> {}
 
 impl<const D: usize> GhostPlan<D> {
     /// The plan of `forest`.
@@ -325,12 +448,16 @@ impl<const D: usize> GhostPlan<D> {
             forest,
             n: forest.layout().n as i64,
         };
+        let layout = forest.layout();
+        let plans: Vec<BlockPlan<D>> = (0..forest.len())
+            .into_par_iter()
+            .map(|i| b.block(i))
+            .collect();
+        plans.par_iter().for_each(|p| p.check(layout));
         GhostPlan {
             geometry: forest.domain().geometry,
-            plans: (0..forest.len())
-                .into_par_iter()
-                .map(|i| b.block(i))
-                .collect(),
+            cells: layout.cells_with_ghosts(),
+            plans,
         }
     }
 
@@ -374,9 +501,11 @@ impl<const D: usize> GhostPlan<D> {
         };
         plans.par_iter_mut().for_each(|p| p.remap(&slot));
         plans.extend(halo.iter().map(|_| BlockPlan::default()));
+        plans.par_iter().for_each(|p| p.check(forest.layout()));
         LocalGhostPlan {
             plan: GhostPlan {
                 geometry: forest.domain().geometry,
+                cells: forest.layout().cells_with_ghosts(),
                 plans,
             },
             owned,
@@ -409,35 +538,14 @@ impl<const D: usize> GhostPlan<D> {
                     run => out.extend_from_slice(run),
                 }
             }
+            let value = |b: u32, o: u32| data[b as usize].component(k)[o as usize];
             recs.clear();
-            recs.extend(plan.reconstructions.iter().map(|r| {
-                let side = |s: &[(f64, Mirrors, Average)]| -> [(f64, f64); D] {
-                    std::array::from_fn(|a| {
-                        let (x, mirrors, avg) = &s[a];
-                        (*x, mirrors.sign(parity) * eval_average(avg, data, k))
-                    })
-                };
-                LinearReconstruction::new(
-                    self.geometry,
-                    r.lo,
-                    r.hi,
-                    eval_average(&r.mean, data, k),
-                    side(&r.lower),
-                    side(&r.upper),
-                )
-            }));
-            out.extend(plan.cells.iter().map(|(_, r)| match r {
-                Recipe::Value(mirrors, a) => mirrors.sign(parity) * eval_average(a, data, k),
-                Recipe::SubCell {
-                    mirrors,
-                    index,
-                    lo,
-                    hi,
-                } => {
-                    mirrors.sign(parity)
-                        * recs[*index as usize].sub_cell_average(self.geometry, *lo, *hi)
-                }
-            }));
+            eval_reconstructions(self.geometry, plan, parity, &value, &mut recs);
+            out.extend(
+                plan.cells
+                    .iter()
+                    .map(|(_, r)| eval_recipe(self.geometry, r, parity, &recs, &value)),
+            );
         }
     }
 
@@ -486,6 +594,97 @@ impl<const D: usize> GhostPlan<D> {
                         dst[*o as usize] = x;
                     }
                 }
+            });
+    }
+    /// The ghosts of block `i` for `comps`, written in place from the interiors.
+    ///
+    /// # Safety
+    /// `values` holds the blocks of this plan (each with `self.cells` values per
+    /// component and every component of `comps`), and no other task writes block
+    /// `i` or any interior value meanwhile.
+    unsafe fn fill_block(&self, i: usize, values: &SharedValues, comps: &[(usize, Parity)]) {
+        let plan = &self.plans[i];
+        let mut recs = Vec::new();
+        for &(k, parity) in comps {
+            let dst = values.component(i as u32, k);
+            for &(g, b, o, len) in &plan.runs {
+                let src = values.component(b, k).add(o as usize);
+                let to = dst.add(g as usize);
+                // Runs of two (the side columns of two ghost layers) are most of
+                // them: two moves, not a call into `memcpy`.
+                if len == 2 {
+                    to.write(src.read());
+                    to.add(1).write(src.add(1).read());
+                } else {
+                    std::ptr::copy_nonoverlapping(src, to, len as usize);
+                }
+            }
+            if plan.cells.is_empty() {
+                continue;
+            }
+            let value = |b: u32, o: u32| values.interior(b, k, o);
+            recs.clear();
+            eval_reconstructions(self.geometry, plan, parity, &value, &mut recs);
+            for (g, r) in &plan.cells {
+                dst.add(*g as usize)
+                    .write(eval_recipe(self.geometry, r, parity, &recs, &value));
+            }
+        }
+    }
+
+    /// Fills the ghost cells of every leaf for components `comps` (index, parity)
+    /// and calls `f(block, item)` on each leaf's block (ghosts filled) with its item
+    /// of `per_block`, in the same task: one pass over the forest, each block's
+    /// ghosts copied straight from its neighbours' interiors. The ghosts are those
+    /// of [`GhostPlan::fill`] bit for bit. Parallel over blocks; nothing depends on
+    /// the thread count.
+    ///
+    /// # Panics
+    /// If `data` or `per_block` does not have one entry per leaf of the planned
+    /// forest, or a block has another layout or lacks a component of `comps`.
+    pub fn fill_each<T, I, F>(
+        &self,
+        data: &mut [BlockData<D>],
+        comps: &[(usize, Parity)],
+        per_block: I,
+        f: F,
+    ) where
+        T: Send,
+        I: IndexedParallelIterator<Item = T>,
+        F: Fn(&BlockData<D>, T) + Sync + Send,
+    {
+        assert_eq!(data.len(), self.plans.len(), "one block per leaf");
+        assert_eq!(per_block.len(), data.len(), "one item per leaf");
+        let components = comps.iter().map(|&(k, _)| k + 1).max().unwrap_or(0);
+        for b in data.iter() {
+            assert!(
+                b.layout().cells_with_ghosts() == self.cells && b.ncomp() >= components,
+                "every block has the planned layout and the components filled"
+            );
+        }
+        let values = SharedValues {
+            base: data
+                .iter_mut()
+                .map(|b| b.as_mut_slice().as_mut_ptr())
+                .collect(),
+            cells: self.cells,
+        };
+        let blocks = SharedBlocks(data.as_ptr());
+        let (values, blocks) = (&values, &blocks);
+        (0..self.plans.len())
+            .into_par_iter()
+            .zip(per_block)
+            .for_each(|(i, item)| {
+                // SAFETY: the plans were checked to write only ghost cells of their
+                // own block and to read only interior cells; the blocks were checked
+                // to hold every component at the planned layout; only this task
+                // writes block `i`, and it has finished writing before the shared
+                // reference to it is made.
+                let block = unsafe {
+                    self.fill_block(i, values, comps);
+                    &*blocks.0.add(i)
+                };
+                f(block, item);
             });
     }
 }

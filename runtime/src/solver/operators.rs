@@ -688,19 +688,17 @@ pub fn potentials<const D: usize, M: Model<D>>(
     ws: &mut Workspace<D>,
 ) {
     debug_assert_eq!(u.len(), forest.len());
-    let n = ws.n;
-    ws.ghosts
-        .fill(u, &even_components(n), &mut ws.ghost_scratch);
     let swept = swept_blocks(model, ws);
-    potentials_filled(model, u, ws, &swept, true);
+    fill_and_potentials(model, u, ws, &swept, true);
 }
 
-/// [`potentials`] on `u` with its ghosts filled: the blocks `swept` by the model's
-/// potential sweep when `sweep_swept`, skipped otherwise (their potentials are
-/// then left to a fused rate sweep), the others by the point kernels.
-fn potentials_filled<const D: usize, M: Model<D>>(
+/// [`potentials`], block by block filling the ghosts of `u` and computing the
+/// potentials in one task ([`GhostPlan::fill_each`]): the blocks `swept` by the
+/// model's potential sweep when `sweep_swept`, skipped otherwise (their potentials
+/// are then left to a fused rate sweep), the others by the point kernels.
+fn fill_and_potentials<const D: usize, M: Model<D>>(
     model: &M,
-    u: &[BlockData<D>],
+    u: &mut [BlockData<D>],
     ws: &mut Workspace<D>,
     swept: &[bool],
     sweep_swept: bool,
@@ -709,59 +707,58 @@ fn potentials_filled<const D: usize, M: Model<D>>(
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (gradient_energy, _) = needs(model);
-    ws.potential
+    let per_block = ws
+        .potential
         .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
-        .zip(u.par_iter())
         .zip(ws.geometry.par_iter())
         .zip(ws.face_metric.par_iter())
         .zip(ws.roles.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
         .zip(ws.sweep_metric.par_iter())
-        .zip(swept.par_iter())
-        .for_each(
-            |(((((((((mu, s), ub), geom), fm), roles), cm), entries), sm), &swept)| {
-                if swept {
-                    if sweep_swept {
-                        let b = sm.block(layout, geom, roles);
-                        let ran = model.sweep_potentials(
-                            &b,
-                            ub.as_slice(),
-                            mu.as_mut_slice(),
-                            &mut s.rows,
-                        );
-                        assert!(ran, "a model with block sweeps sweeps its potentials");
-                    }
-                    return;
+        .zip(swept.par_iter());
+    ws.ghosts.fill_each(
+        u,
+        &even_components(n),
+        per_block,
+        |ub, ((((((((mu, s), geom), fm), roles), cm), entries), sm), &swept)| {
+            if swept {
+                if sweep_swept {
+                    let b = sm.block(layout, geom, roles);
+                    let ran =
+                        model.sweep_potentials(&b, ub.as_slice(), mu.as_mut_slice(), &mut s.rows);
+                    assert!(ran, "a model with block sweeps sweeps its potentials");
                 }
-                centre_gradients(ub, geom, n, &mut s.grad);
-                if gradient_energy {
-                    with_field_count!(
+                return;
+            }
+            centre_gradients(ub, geom, n, &mut s.grad);
+            if gradient_energy {
+                with_field_count!(
+                    n,
+                    block_fluxes(
+                        model,
+                        FluxKind::GradientEnergy,
+                        ub,
+                        &s.grad,
+                        ub,
+                        &s.grad,
+                        geom,
+                        fm,
+                        roles,
                         n,
-                        block_fluxes(
-                            model,
-                            FluxKind::GradientEnergy,
-                            ub,
-                            &s.grad,
-                            ub,
-                            &s.grad,
-                            geom,
-                            fm,
-                            roles,
-                            n,
-                            &mut s.flux,
-                        )
-                    );
-                }
-                if !gradient_energy || entries.is_empty() {
-                    with_field_count!(
-                        n,
-                        potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
-                    );
-                }
-            },
-        );
+                        &mut s.flux,
+                    )
+                );
+            }
+            if !gradient_energy || entries.is_empty() {
+                with_field_count!(
+                    n,
+                    potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
+                );
+            }
+        },
+    );
     if !gradient_energy {
         return;
     }
@@ -894,11 +891,9 @@ pub fn rates<const D: usize, M: Model<D>>(
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (_, conserved) = needs(model);
-    ws.ghosts
-        .fill(u, &even_components(n), &mut ws.ghost_scratch);
     let swept = swept_blocks(model, ws);
+    fill_and_potentials(model, u, ws, &swept, conserved);
     let u: &[BlockData<D>] = u;
-    potentials_filled(model, u, ws, &swept, conserved);
     if !conserved {
         let mu = &ws.potential;
         rate.par_iter_mut()
@@ -936,63 +931,61 @@ pub fn rates<const D: usize, M: Model<D>>(
             );
         return;
     }
-    ws.ghosts.fill(
-        &mut ws.potential,
-        &even_components(n),
-        &mut ws.ghost_scratch,
-    );
-    let mu = &ws.potential;
-    rate.par_iter_mut()
+    // The ghosts of μ, filled block by block in the task of its rates.
+    let per_block = rate
+        .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
         .zip(u.par_iter())
-        .zip(mu.par_iter())
         .zip(ws.geometry.par_iter())
         .zip(ws.face_metric.par_iter())
         .zip(ws.roles.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
         .zip(ws.sweep_metric.par_iter())
-        .zip(swept.par_iter())
-        .for_each(
-            |((((((((((rb, s), ub), mb), geom), fm), roles), cm), entries), sm), &swept)| {
-                if swept {
-                    let b = sm.block(layout, geom, roles);
-                    let ran = model.sweep_rates(
-                        &b,
-                        ub.as_slice(),
-                        Some(mb.as_slice()),
-                        rb.as_mut_slice(),
-                        &mut s.rows,
-                    );
-                    assert!(ran, "a model with block sweeps sweeps its rates");
-                    add_source(layout, n, time, source, cm, rb);
-                    return;
-                }
-                centre_gradients(mb, geom, n, &mut s.grad_mu);
+        .zip(swept.par_iter());
+    ws.ghosts.fill_each(
+        &mut ws.potential,
+        &even_components(n),
+        per_block,
+        |mb, (((((((((rb, s), ub), geom), fm), roles), cm), entries), sm), &swept)| {
+            if swept {
+                let b = sm.block(layout, geom, roles);
+                let ran = model.sweep_rates(
+                    &b,
+                    ub.as_slice(),
+                    Some(mb.as_slice()),
+                    rb.as_mut_slice(),
+                    &mut s.rows,
+                );
+                assert!(ran, "a model with block sweeps sweeps its rates");
+                add_source(layout, n, time, source, cm, rb);
+                return;
+            }
+            centre_gradients(mb, geom, n, &mut s.grad_mu);
+            with_field_count!(
+                n,
+                block_fluxes(
+                    model,
+                    FluxKind::Conserved,
+                    ub,
+                    &s.grad,
+                    mb,
+                    &s.grad_mu,
+                    geom,
+                    fm,
+                    roles,
+                    n,
+                    &mut s.flux,
+                )
+            );
+            if entries.is_empty() {
                 with_field_count!(
                     n,
-                    block_fluxes(
-                        model,
-                        FluxKind::Conserved,
-                        ub,
-                        &s.grad,
-                        mb,
-                        &s.grad_mu,
-                        geom,
-                        fm,
-                        roles,
-                        n,
-                        &mut s.flux,
-                    )
+                    rate_cells(model, true, layout, n, time, source, s, ub, mb, cm, rb)
                 );
-                if entries.is_empty() {
-                    with_field_count!(
-                        n,
-                        rate_cells(model, true, layout, n, time, source, s, ub, mb, cm, rb)
-                    );
-                }
-            },
-        );
+            }
+        },
+    );
     gather_reflux(ws);
     let mu = &ws.potential;
     rate.par_iter_mut()

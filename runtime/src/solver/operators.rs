@@ -9,7 +9,8 @@
 //!
 //! Every block is swept with structured loops over its interior, reading its ghost
 //! layers ([`GhostPlan`] of [`crate::mesh`], the values of [`crate::mesh::fill_ghosts`] with every field
-//! even across walls and the axis); centre
+//! even across walls and the axis), filled by [`GhostPlan::fill_each`] in the task
+//! that then computes the block, while its lines are in cache; centre
 //! gradients are taken on the interior and its first ghost ring, and the potentials'
 //! ghosts are filled before `∇μ`. Walls and the symmetry axis have zero normal flux
 //! (the natural boundary condition `n·∂f/∂∇ψ = 0`, `n·J = 0`). On a coarse–fine face
@@ -689,24 +690,32 @@ pub fn potentials<const D: usize, M: Model<D>>(
 ) {
     debug_assert_eq!(u.len(), forest.len());
     let swept = swept_blocks(model, ws);
-    fill_and_potentials(model, u, ws, &swept, true);
+    fill_and_potentials(model, u, ws, &swept, None);
 }
 
-/// [`potentials`], block by block filling the ghosts of `u` and computing the
-/// potentials in one task ([`GhostPlan::fill_each`]): the blocks `swept` by the
-/// model's potential sweep when `sweep_swept`, skipped otherwise (their potentials
-/// are then left to a fused rate sweep), the others by the point kernels.
+/// The rates a fused sweep writes: the output blocks, the time and the source.
+type FusedRates<'a, const D: usize> = (&'a mut [BlockData<D>], f64, Option<&'a Source<D>>);
+
+/// [`potentials`], block by block filling the ghosts of `u` and computing in one
+/// task ([`GhostPlan::fill_each`]): on the blocks `swept`, the model's potential
+/// sweep, or with `fused` (a model without conserved fields) its fused rate sweep
+/// into the rate blocks (then μ is not stored there); the others' potentials by
+/// the point kernels.
 fn fill_and_potentials<const D: usize, M: Model<D>>(
     model: &M,
     u: &mut [BlockData<D>],
     ws: &mut Workspace<D>,
     swept: &[bool],
-    sweep_swept: bool,
+    fused: Option<FusedRates<'_, D>>,
 ) {
     let n = ws.n;
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (gradient_energy, _) = needs(model);
+    let (mut rate_of, time, source): (Vec<Option<&mut BlockData<D>>>, _, _) = match fused {
+        Some((rate, time, source)) => (rate.iter_mut().map(Some).collect(), time, source),
+        None => (u.iter().map(|_| None).collect(), 0.0, None),
+    };
     let per_block = ws
         .potential
         .par_iter_mut()
@@ -717,18 +726,39 @@ fn fill_and_potentials<const D: usize, M: Model<D>>(
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
         .zip(ws.sweep_metric.par_iter())
-        .zip(swept.par_iter());
+        .zip(swept.par_iter())
+        .zip(rate_of.par_iter_mut());
     ws.ghosts.fill_each(
         u,
         &even_components(n),
         per_block,
-        |ub, ((((((((mu, s), geom), fm), roles), cm), entries), sm), &swept)| {
+        |ub, (((((((((mu, s), geom), fm), roles), cm), entries), sm), &swept), rb)| {
             if swept {
-                if sweep_swept {
-                    let b = sm.block(layout, geom, roles);
-                    let ran =
-                        model.sweep_potentials(&b, ub.as_slice(), mu.as_mut_slice(), &mut s.rows);
-                    assert!(ran, "a model with block sweeps sweeps its potentials");
+                let b = sm.block(layout, geom, roles);
+                match rb {
+                    Some(rb) => {
+                        let ran = model.sweep_rates(
+                            &b,
+                            ub.as_slice(),
+                            None,
+                            rb.as_mut_slice(),
+                            &mut s.rows,
+                        );
+                        assert!(
+                            ran,
+                            "a model without conserved fields sweeps its rates fused"
+                        );
+                        add_source(layout, n, time, source, cm, rb);
+                    }
+                    None => {
+                        let ran = model.sweep_potentials(
+                            &b,
+                            ub.as_slice(),
+                            mu.as_mut_slice(),
+                            &mut s.rows,
+                        );
+                        assert!(ran, "a model with block sweeps sweeps its potentials");
+                    }
                 }
                 return;
             }
@@ -892,45 +922,27 @@ pub fn rates<const D: usize, M: Model<D>>(
     let nf = faces_per_axis(layout);
     let (_, conserved) = needs(model);
     let swept = swept_blocks(model, ws);
-    fill_and_potentials(model, u, ws, &swept, conserved);
-    let u: &[BlockData<D>] = u;
     if !conserved {
+        fill_and_potentials(model, u, ws, &swept, Some((&mut *rate, time, source)));
+        let u: &[BlockData<D>] = u;
         let mu = &ws.potential;
         rate.par_iter_mut()
             .zip(ws.scratch.par_iter_mut())
             .zip(u.par_iter())
             .zip(mu.par_iter())
             .zip(ws.cell_metric.par_iter())
-            .zip(ws.geometry.par_iter())
-            .zip(ws.roles.par_iter())
-            .zip(ws.sweep_metric.par_iter())
             .zip(swept.par_iter())
-            .for_each(
-                |((((((((rb, s), ub), mb), cm), geom), roles), sm), &swept)| {
-                    if swept {
-                        let b = sm.block(layout, geom, roles);
-                        let ran = model.sweep_rates(
-                            &b,
-                            ub.as_slice(),
-                            None,
-                            rb.as_mut_slice(),
-                            &mut s.rows,
-                        );
-                        assert!(
-                            ran,
-                            "a model without conserved fields sweeps its rates fused"
-                        );
-                        add_source(layout, n, time, source, cm, rb);
-                        return;
-                    }
-                    with_field_count!(
-                        n,
-                        rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
-                    );
-                },
-            );
+            .filter(|(_, &swept)| !swept)
+            .for_each(|(((((rb, s), ub), mb), cm), _)| {
+                with_field_count!(
+                    n,
+                    rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
+                );
+            });
         return;
     }
+    fill_and_potentials(model, u, ws, &swept, None);
+    let u: &[BlockData<D>] = u;
     // The ghosts of μ, filled block by block in the task of its rates.
     let per_block = rate
         .par_iter_mut()

@@ -17,7 +17,7 @@ use super::{
     distributed_total_energy, distributed_volume_sum, first_non_finite, tags, DistributedGhosts,
     RankForest,
 };
-use crate::mesh::{cell_weights, BlockData, BlockId, GhostPlan, IVec, Parity, RepartitionRule};
+use crate::mesh::{cell_weights, BlockData, BlockId, IVec, Parity, RepartitionRule};
 use crate::model::{FieldKind, Model, Point};
 use crate::solver::integrate::{dt_of_stiffness, max_stiffness, step, Stages};
 use crate::solver::operators::{
@@ -81,15 +81,9 @@ struct RankExchange<'a, C, const D: usize> {
 }
 
 impl<C: Communicator, const D: usize> Exchange<D> for RankExchange<'_, C, D> {
-    fn fill_ghosts(
-        &mut self,
-        plan: &GhostPlan<D>,
-        data: &mut [BlockData<D>],
-        comps: &[(usize, Parity)],
-        scratch: &mut Vec<Vec<f64>>,
-    ) {
+    fn halo(&mut self, data: &[BlockData<D>], comps: &[(usize, Parity)]) -> &[BlockData<D>] {
         self.ghosts.exchange(self.comm, data, comps);
-        plan.fill_with_halo(data, self.ghosts.halo(), comps, scratch);
+        self.ghosts.halo()
     }
 
     fn fine_fluxes(&mut self, own: &[&[f64]], foreign: &mut [Vec<f64>]) {

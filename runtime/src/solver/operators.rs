@@ -9,7 +9,8 @@
 //!
 //! Every block is swept with structured loops over its interior, reading its ghost
 //! layers ([`GhostPlan`] of [`crate::mesh`], the values of [`crate::mesh::fill_ghosts`] with every field
-//! even across walls and the axis); centre
+//! even across walls and the axis), filled by [`GhostPlan::fill_each`] in the task
+//! that then computes the block, while its lines are in cache; centre
 //! gradients are taken on the interior and its first ghost ring, and the potentials'
 //! ghosts are filled before `∇μ`. Walls and the symmetry axis have zero normal flux
 //! (the natural boundary condition `n·∂f/∂∇ψ = 0`, `n·J = 0`). On a coarse–fine face
@@ -82,15 +83,11 @@ pub(crate) struct FluxLink {
 /// others: the ghost fill of the evaluated blocks, and on the coarse–fine faces
 /// between them the fine leaves' face fluxes, sent to the coarse side.
 pub(crate) trait Exchange<const D: usize> {
-    /// Fills the ghost cells of `data` (one block per evaluated leaf) for
-    /// components `comps` with `plan`, the workspace's plan over slots.
-    fn fill_ghosts(
-        &mut self,
-        plan: &GhostPlan<D>,
-        data: &mut [BlockData<D>],
-        comps: &[(usize, Parity)],
-        scratch: &mut Vec<Vec<f64>>,
-    );
+    /// The halo of the evaluated blocks `data` for components `comps`: the blocks
+    /// of the other leaves whose interior cells the workspace's plan over slots
+    /// reads (slot `data.len() + j` is the `j`-th), their values for `comps`
+    /// received from their owners (none for the whole forest).
+    fn halo(&mut self, data: &[BlockData<D>], comps: &[(usize, Parity)]) -> &[BlockData<D>];
 
     /// Sends the face fluxes of `own` (the evaluated blocks' flux arrays) that
     /// the workspace's `flux_sends` list and sets those its `flux_reads` list in
@@ -98,18 +95,12 @@ pub(crate) trait Exchange<const D: usize> {
     fn fine_fluxes(&mut self, own: &[&[f64]], foreign: &mut [Vec<f64>]);
 }
 
-/// The whole forest evaluated in one place: the plan's own fill, nothing foreign.
+/// The whole forest evaluated in one place: no halo, nothing foreign.
 struct Whole;
 
 impl<const D: usize> Exchange<D> for Whole {
-    fn fill_ghosts(
-        &mut self,
-        plan: &GhostPlan<D>,
-        data: &mut [BlockData<D>],
-        comps: &[(usize, Parity)],
-        scratch: &mut Vec<Vec<f64>>,
-    ) {
-        plan.fill(data, comps, scratch);
+    fn halo(&mut self, _data: &[BlockData<D>], _comps: &[(usize, Parity)]) -> &[BlockData<D>] {
+        &[]
     }
 
     fn fine_fluxes(&mut self, _own: &[&[f64]], foreign: &mut [Vec<f64>]) {
@@ -829,31 +820,38 @@ pub fn potentials<const D: usize, M: Model<D>>(
     ws: &mut Workspace<D>,
 ) {
     debug_assert_eq!(u.len(), forest.len());
-    let n = ws.n;
-    Whole.fill_ghosts(&ws.ghosts, u, &even_components(n), &mut ws.ghost_scratch);
     let swept = swept_blocks(model, ws);
-    potentials_filled(model, u, ws, &mut Whole, &swept, true);
+    fill_and_potentials(model, u, ws, &mut Whole, &swept, None);
 }
 
-/// [`potentials`] on `u` with its ghosts filled: the blocks `swept` by the model's
-/// potential sweep when `sweep_swept`, skipped otherwise (their potentials are
-/// then left to a fused rate sweep), the others by the point kernels.
-fn potentials_filled<const D: usize, M: Model<D>>(
+/// The rates a fused sweep writes: the output blocks, the time and the source.
+type FusedRates<'a, const D: usize> = (&'a mut [BlockData<D>], f64, Option<&'a Source<D>>);
+
+/// [`potentials`], block by block filling the ghosts of `u` and computing in one
+/// task ([`GhostPlan::fill_each`]): on the blocks `swept`, the model's potential
+/// sweep, or with `fused` (a model without conserved fields) its fused rate sweep
+/// into the rate blocks (then μ is not stored there); the others' potentials by
+/// the point kernels.
+fn fill_and_potentials<const D: usize, M: Model<D>>(
     model: &M,
-    u: &[BlockData<D>],
+    u: &mut [BlockData<D>],
     ws: &mut Workspace<D>,
     x: &mut impl Exchange<D>,
     swept: &[bool],
-    sweep_swept: bool,
+    fused: Option<FusedRates<'_, D>>,
 ) {
     let n = ws.n;
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (gradient_energy, _) = needs(model);
-    ws.potential
+    let (mut rate_of, time, source): (Vec<Option<&mut BlockData<D>>>, _, _) = match fused {
+        Some((rate, time, source)) => (rate.iter_mut().map(Some).collect(), time, source),
+        None => (u.iter().map(|_| None).collect(), 0.0, None),
+    };
+    let per_block = ws
+        .potential
         .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
-        .zip(u.par_iter())
         .zip(ws.geometry.par_iter())
         .zip(ws.face_metric.par_iter())
         .zip(ws.roles.par_iter())
@@ -861,11 +859,33 @@ fn potentials_filled<const D: usize, M: Model<D>>(
         .zip(ws.reflux.par_iter())
         .zip(ws.sweep_metric.par_iter())
         .zip(swept.par_iter())
-        .for_each(
-            |(((((((((mu, s), ub), geom), fm), roles), cm), entries), sm), &swept)| {
-                if swept {
-                    if sweep_swept {
-                        let b = sm.block(layout, geom, roles);
+        .zip(rate_of.par_iter_mut());
+    let comps = even_components(n);
+    let halo = x.halo(u, &comps);
+    ws.ghosts.fill_each_with_halo(
+        u,
+        halo,
+        &comps,
+        per_block,
+        |ub, (((((((((mu, s), geom), fm), roles), cm), entries), sm), &swept), rb)| {
+            if swept {
+                let b = sm.block(layout, geom, roles);
+                match rb {
+                    Some(rb) => {
+                        let ran = model.sweep_rates(
+                            &b,
+                            ub.as_slice(),
+                            None,
+                            rb.as_mut_slice(),
+                            &mut s.rows,
+                        );
+                        assert!(
+                            ran,
+                            "a model without conserved fields sweeps its rates fused"
+                        );
+                        add_source(layout, n, time, source, cm, rb);
+                    }
+                    None => {
                         let ran = model.sweep_potentials(
                             &b,
                             ub.as_slice(),
@@ -874,35 +894,36 @@ fn potentials_filled<const D: usize, M: Model<D>>(
                         );
                         assert!(ran, "a model with block sweeps sweeps its potentials");
                     }
-                    return;
                 }
-                centre_gradients(ub, geom, n, &mut s.grad);
-                if gradient_energy {
-                    with_field_count!(
+                return;
+            }
+            centre_gradients(ub, geom, n, &mut s.grad);
+            if gradient_energy {
+                with_field_count!(
+                    n,
+                    block_fluxes(
+                        model,
+                        FluxKind::GradientEnergy,
+                        ub,
+                        &s.grad,
+                        ub,
+                        &s.grad,
+                        geom,
+                        fm,
+                        roles,
                         n,
-                        block_fluxes(
-                            model,
-                            FluxKind::GradientEnergy,
-                            ub,
-                            &s.grad,
-                            ub,
-                            &s.grad,
-                            geom,
-                            fm,
-                            roles,
-                            n,
-                            &mut s.flux,
-                        )
-                    );
-                }
-                if !gradient_energy || entries.is_empty() {
-                    with_field_count!(
-                        n,
-                        potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
-                    );
-                }
-            },
-        );
+                        &mut s.flux,
+                    )
+                );
+            }
+            if !gradient_energy || entries.is_empty() {
+                with_field_count!(
+                    n,
+                    potential_cells(model, gradient_energy, layout, n, s, ub, cm, mu)
+                );
+            }
+        },
+    );
     if !gradient_energy {
         return;
     }
@@ -1051,105 +1072,86 @@ pub(crate) fn rates_on<const D: usize, M: Model<D>>(
     let layout = ws.layout;
     let nf = faces_per_axis(layout);
     let (_, conserved) = needs(model);
-    x.fill_ghosts(&ws.ghosts, u, &even_components(n), &mut ws.ghost_scratch);
     let swept = swept_blocks(model, ws);
-    let u: &[BlockData<D>] = u;
-    potentials_filled(model, u, ws, x, &swept, conserved);
     if !conserved {
+        fill_and_potentials(model, u, ws, x, &swept, Some((&mut *rate, time, source)));
+        let u: &[BlockData<D>] = u;
         let mu = &ws.potential;
         rate.par_iter_mut()
             .zip(ws.scratch.par_iter_mut())
             .zip(u.par_iter())
             .zip(mu.par_iter())
             .zip(ws.cell_metric.par_iter())
-            .zip(ws.geometry.par_iter())
-            .zip(ws.roles.par_iter())
-            .zip(ws.sweep_metric.par_iter())
             .zip(swept.par_iter())
-            .for_each(
-                |((((((((rb, s), ub), mb), cm), geom), roles), sm), &swept)| {
-                    if swept {
-                        let b = sm.block(layout, geom, roles);
-                        let ran = model.sweep_rates(
-                            &b,
-                            ub.as_slice(),
-                            None,
-                            rb.as_mut_slice(),
-                            &mut s.rows,
-                        );
-                        assert!(
-                            ran,
-                            "a model without conserved fields sweeps its rates fused"
-                        );
-                        add_source(layout, n, time, source, cm, rb);
-                        return;
-                    }
-                    with_field_count!(
-                        n,
-                        rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
-                    );
-                },
-            );
+            .filter(|(_, &swept)| !swept)
+            .for_each(|(((((rb, s), ub), mb), cm), _)| {
+                with_field_count!(
+                    n,
+                    rate_cells(model, false, layout, n, time, source, s, ub, mb, cm, rb)
+                );
+            });
         return;
     }
-    x.fill_ghosts(
-        &ws.ghosts,
-        &mut ws.potential,
-        &even_components(n),
-        &mut ws.ghost_scratch,
-    );
-    let mu = &ws.potential;
-    rate.par_iter_mut()
+    fill_and_potentials(model, u, ws, x, &swept, None);
+    let u: &[BlockData<D>] = u;
+    // The ghosts of μ, filled block by block in the task of its rates.
+    let per_block = rate
+        .par_iter_mut()
         .zip(ws.scratch.par_iter_mut())
         .zip(u.par_iter())
-        .zip(mu.par_iter())
         .zip(ws.geometry.par_iter())
         .zip(ws.face_metric.par_iter())
         .zip(ws.roles.par_iter())
         .zip(ws.cell_metric.par_iter())
         .zip(ws.reflux.par_iter())
         .zip(ws.sweep_metric.par_iter())
-        .zip(swept.par_iter())
-        .for_each(
-            |((((((((((rb, s), ub), mb), geom), fm), roles), cm), entries), sm), &swept)| {
-                if swept {
-                    let b = sm.block(layout, geom, roles);
-                    let ran = model.sweep_rates(
-                        &b,
-                        ub.as_slice(),
-                        Some(mb.as_slice()),
-                        rb.as_mut_slice(),
-                        &mut s.rows,
-                    );
-                    assert!(ran, "a model with block sweeps sweeps its rates");
-                    add_source(layout, n, time, source, cm, rb);
-                    return;
-                }
-                centre_gradients(mb, geom, n, &mut s.grad_mu);
+        .zip(swept.par_iter());
+    let comps = even_components(n);
+    let halo = x.halo(&ws.potential, &comps);
+    ws.ghosts.fill_each_with_halo(
+        &mut ws.potential,
+        halo,
+        &comps,
+        per_block,
+        |mb, (((((((((rb, s), ub), geom), fm), roles), cm), entries), sm), &swept)| {
+            if swept {
+                let b = sm.block(layout, geom, roles);
+                let ran = model.sweep_rates(
+                    &b,
+                    ub.as_slice(),
+                    Some(mb.as_slice()),
+                    rb.as_mut_slice(),
+                    &mut s.rows,
+                );
+                assert!(ran, "a model with block sweeps sweeps its rates");
+                add_source(layout, n, time, source, cm, rb);
+                return;
+            }
+            centre_gradients(mb, geom, n, &mut s.grad_mu);
+            with_field_count!(
+                n,
+                block_fluxes(
+                    model,
+                    FluxKind::Conserved,
+                    ub,
+                    &s.grad,
+                    mb,
+                    &s.grad_mu,
+                    geom,
+                    fm,
+                    roles,
+                    n,
+                    &mut s.flux,
+                )
+            );
+            if entries.is_empty() {
                 with_field_count!(
                     n,
-                    block_fluxes(
-                        model,
-                        FluxKind::Conserved,
-                        ub,
-                        &s.grad,
-                        mb,
-                        &s.grad_mu,
-                        geom,
-                        fm,
-                        roles,
-                        n,
-                        &mut s.flux,
-                    )
+                    rate_cells(model, true, layout, n, time, source, s, ub, mb, cm, rb)
                 );
-                if entries.is_empty() {
-                    with_field_count!(
-                        n,
-                        rate_cells(model, true, layout, n, time, source, s, ub, mb, cm, rb)
-                    );
-                }
-            },
-        );
+            }
+        },
+    );
     gather_reflux(ws, x);
     let mu = &ws.potential;
     rate.par_iter_mut()

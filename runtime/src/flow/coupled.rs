@@ -634,7 +634,7 @@ pub struct CoupledSimulation<M: Model<2>> {
     stages: Stages<2>,
     u: Vec<f64>,
     p: Vec<f64>,
-    /// `(uⁿ⁻¹, Δtⁿ⁻¹)` on the current grid, for [`Splitting::Extrapolated`].
+    /// `(uⁿ⁻¹, Δtⁿ⁻¹)` on the current grid, for [`Splitting::SecondOrder`].
     previous: Option<(Vec<f64>, f64)>,
     steps: u64,
 }

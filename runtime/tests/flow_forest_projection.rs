@@ -299,14 +299,16 @@ fn hydrostatic_state_stays_at_rest() {
     }
 }
 
-/// Kinetic-energy ratio `KE(T)/KE(0)` of the Taylor–Green vortex after `steps`
-/// steps of `dt` with viscosity `nu` (ρ = 1), and the iteration counts.
+/// Kinetic-energy ratio `KE(T)/KE(0)` of the Taylor–Green vortex (ρ = 1, viscosity
+/// `nu`) after the steps `dts`, and the largest iteration counts: every step by
+/// backward Euler, or with `second_order` every step after the first by the
+/// variable-step BDF2 (the step before passed as [`PreviousStep`]).
 fn taylor_green_decay(
     g: &CompositeGrid,
     amplitude: f64,
     nu: f64,
-    dt: f64,
-    steps: usize,
+    dts: &[f64],
+    second_order: bool,
 ) -> (f64, usize, usize) {
     let w = g.face_volumes();
     let ke = |u: &[f64]| 0.5 * u.iter().zip(&w).map(|(u, w)| w * u * u).sum::<f64>();
@@ -318,18 +320,25 @@ fn taylor_green_decay(
     let force = vec![0.0; g.velocity_len()];
     let mut flow = ForestFlow::new(g, ForestFlowOptions::default());
     let (mut vit, mut pit) = (0, 0);
-    for step in 0..steps {
+    let mut previous: Option<(Vec<f64>, f64)> = None;
+    let mut time = 0.0;
+    for &dt in dts {
+        let start = second_order.then(|| u.clone());
         let input = ForestStepInput {
             rho: &rho,
             mu: &mu,
             body_force: &force,
             dt,
-            time: step as f64 * dt,
-            previous: None,
+            time,
+            previous: previous
+                .as_ref()
+                .map(|(velocity, dt)| PreviousStep { velocity, dt: *dt }),
         };
         let r = flow.step(&mut u, &mut p, input).expect("step");
         vit = vit.max(r.viscous.iterations);
         pit = pit.max(r.pressure.iterations);
+        previous = start.map(|u| (u, dt));
+        time += dt;
     }
     (ke(&u) / ke0, vit, pit)
 }
@@ -350,7 +359,7 @@ fn taylor_green_decays_at_the_analytic_rate_to_second_order() {
         (-2.0 * nu * k2 * t).exp()
     );
     let relative_error = |g: &CompositeGrid, amplitude: f64, name: String| {
-        let (ratio, vit, pit) = taylor_green_decay(g, amplitude, nu, dt, steps);
+        let (ratio, vit, pit) = taylor_green_decay(g, amplitude, nu, &vec![dt; steps], false);
         let e = (ratio - exact) / exact;
         println!(
             "amplitude {amplitude} {name}: KE ratio {ratio:.6}, relative error {e:.3e}, \
@@ -390,40 +399,6 @@ fn taylor_green_decays_at_the_analytic_rate_to_second_order() {
     }
 }
 
-/// Kinetic-energy ratio of the Taylor–Green vortex (ρ = 1, viscosity `nu`) after the
-/// steps `dts`, the first by backward Euler, every later one by the variable-step
-/// BDF2 (the step before passed as [`PreviousStep`]).
-fn taylor_green_decay_bdf2(g: &CompositeGrid, amplitude: f64, nu: f64, dts: &[f64]) -> f64 {
-    let w = g.face_volumes();
-    let ke = |u: &[f64]| 0.5 * u.iter().zip(&w).map(|(u, w)| w * u * u).sum::<f64>();
-    let mut u: Vec<f64> = taylor_green(g).iter().map(|v| amplitude * v).collect();
-    let ke0 = ke(&u);
-    let mut p = vec![0.0; g.cell_count()];
-    let rho = vec![1.0; g.cell_count()];
-    let mu = vec![nu; g.cell_count()];
-    let force = vec![0.0; g.velocity_len()];
-    let mut flow = ForestFlow::new(g, ForestFlowOptions::default());
-    let mut previous: Option<(Vec<f64>, f64)> = None;
-    let mut time = 0.0;
-    for &dt in dts {
-        let start = u.clone();
-        let input = ForestStepInput {
-            rho: &rho,
-            mu: &mu,
-            body_force: &force,
-            dt,
-            time,
-            previous: previous
-                .as_ref()
-                .map(|(velocity, dt)| PreviousStep { velocity, dt: *dt }),
-        };
-        flow.step(&mut u, &mut p, input).expect("step");
-        previous = Some((start, dt));
-        time += dt;
-    }
-    ke(&u) / ke0
-}
-
 #[test]
 fn taylor_green_decays_as_the_variable_step_bdf2_recurrence_to_second_order_in_space() {
     let nu = 0.02;
@@ -459,7 +434,7 @@ fn taylor_green_decays_as_the_variable_step_bdf2_recurrence_to_second_order_in_s
     // The scheme's time error is 20 times smaller than backward Euler's here.
     assert!((exact - continuous).abs() * 20.0 < (backward_euler - continuous).abs());
     let relative_error = |g: &CompositeGrid, name: &str| {
-        let ratio = taylor_green_decay_bdf2(g, 0.1, nu, &dts);
+        let (ratio, _, _) = taylor_green_decay(g, 0.1, nu, &dts, true);
         let e = (ratio - exact) / exact;
         println!("{name}: KE ratio {ratio:.6}, relative error {e:.3e}");
         e

@@ -254,9 +254,11 @@ impl Reader<'_> {
             settings
         };
         let (velocity, pressure) = (self.f64s()?, self.f64s()?);
-        let previous = match (with_splitting, with_splitting && self.u8()? != 0) {
-            (true, true) => Some((self.f64s()?, self.f64()?)),
-            _ => None,
+        // From version 6: a flag byte, then the step before if it is 1.
+        let previous = if with_splitting && self.u8()? != 0 {
+            Some((self.f64s()?, self.f64()?))
+        } else {
+            None
         };
         Ok(FlowSection {
             settings,

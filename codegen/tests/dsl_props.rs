@@ -13,10 +13,13 @@
 //!   programs' operations bit for bit, `tests/tests/emitted_vs_interp.rs`);
 //! - random mutations of a well-formed model's tokens (deletion, duplication,
 //!   replacement by a keyword, punctuation or literal, swap with the next token, at
-//!   any depth) give `Ok` or an error with a message, never a panic. Outside a
-//!   procedural macro `proc_macro2` spans carry no location (the `span-locations`
-//!   feature is off in this workspace), so that the error sits on the offending
-//!   token is pinned by the trybuild cases of `compile-fail/tests/ui`, not here.
+//!   any depth) give `Ok` or errors with a message, never a panic, and every error
+//!   starts on one of the edited model's tokens (a replacement keeps the span of
+//!   the token it replaces), never at the call site nor between tokens: with
+//!   `proc_macro2`'s `span-locations` (a dev-dependency feature of this crate) spans
+//!   parsed from text carry their line and column. That a compiler error then
+//!   sits on the offending token, not only on some token, is pinned case by case by
+//!   the trybuild cases of `compile-fail/tests/ui`.
 
 use std::cell::Cell;
 use std::str::FromStr;
@@ -288,10 +291,10 @@ enum Edit {
     SwapWithNext,
 }
 
-/// Tokens a slip of the hand could put anywhere.
-fn replacement(i: usize) -> TokenTree {
-    let s = Span::call_site();
-    match i % 14 {
+/// Tokens a slip of the hand could put anywhere, at the span `s` of the token they
+/// replace.
+fn replacement(i: usize, s: Span) -> TokenTree {
+    let mut tree = match i % 14 {
         0 => TokenTree::Punct(Punct::new(';', Spacing::Alone)),
         1 => TokenTree::Punct(Punct::new('=', Spacing::Alone)),
         2 => TokenTree::Punct(Punct::new(',', Spacing::Alone)),
@@ -306,7 +309,9 @@ fn replacement(i: usize) -> TokenTree {
         11 => TokenTree::Literal(Literal::f64_unsuffixed(0.0)),
         12 => TokenTree::Literal(Literal::string("s")),
         _ => TokenTree::Group(Group::new(Delimiter::Parenthesis, TokenStream::new())),
-    }
+    };
+    tree.set_span(s);
+    tree
 }
 
 /// `ts` with `edit` applied at the token tree numbered `target` (depth first, groups
@@ -334,7 +339,7 @@ fn edited(ts: TokenStream, target: usize, edit: Edit, counter: &mut usize) -> To
                     out.push(tree.clone());
                     out.push(tree);
                 }
-                Edit::Replace(r) => out.push(replacement(r)),
+                Edit::Replace(r) => out.push(replacement(r, tree.span())),
                 Edit::SwapWithNext if i + 1 < trees.len() => {
                     out.push(trees[i + 1].clone());
                     out.push(tree);
@@ -349,6 +354,22 @@ fn edited(ts: TokenStream, target: usize, edit: Edit, counter: &mut usize) -> To
         i += 1;
     }
     out.into_iter().collect()
+}
+
+/// Where every token of `ts` starts (a group's two delimiters both), as (line,
+/// column).
+fn token_starts(ts: TokenStream, starts: &mut Vec<(usize, usize)>) {
+    let at = |s: Span| (s.start().line, s.start().column);
+    for tree in ts {
+        match tree {
+            TokenTree::Group(g) => {
+                starts.push(at(g.span_open()));
+                starts.push(at(g.span_close()));
+                token_starts(g.stream(), starts);
+            }
+            other => starts.push(at(other.span())),
+        }
+    }
 }
 
 fn count_trees(ts: TokenStream) -> usize {
@@ -379,12 +400,17 @@ fn random_edits_of_a_model_give_an_error_or_a_model_never_a_panic() {
     let accepted = Cell::new(0usize);
     runner(256)
         .run(&strategy, |(src, edits)| {
-            let mut ts = TokenStream::from_str(&src).expect("generated source lexes");
+            // From the second line: the call site's span starts at line 1, column 0,
+            // which then no token of the model shares.
+            let mut ts =
+                TokenStream::from_str(&format!("\n{src}")).expect("generated source lexes");
             for (at, e) in &edits {
                 let n = count_trees(ts.clone());
                 ts = edited(ts, at.index(n), *e, &mut 0);
             }
             let text = ts.to_string();
+            let mut starts = Vec::new();
+            token_starts(ts.clone(), &mut starts);
             match expand(ts) {
                 Ok(expanded) => {
                     // An edit can leave a valid model (a duplicated `;` is not one,
@@ -398,6 +424,13 @@ fn random_edits_of_a_model_give_an_error_or_a_model_never_a_panic() {
                 Err(e) => {
                     for one in e {
                         prop_assert!(!one.to_string().trim().is_empty(), "{text}: empty error");
+                        let start = one.span().start();
+                        prop_assert!(
+                            starts.contains(&(start.line, start.column)),
+                            "{text}\nerror `{one}` at {}:{}, on none of the model's tokens",
+                            start.line,
+                            start.column
+                        );
                     }
                     errors.set(errors.get() + 1);
                 }

@@ -327,9 +327,32 @@ impl Parse for Item {
 
 impl Parse for ModelAst {
     fn parse(input: ParseStream) -> syn::Result<Self> {
+        // The model's last token: an item cut short by the end of the input (`evolve
+        // c = law` without its `;`) is reported there, where the missing token
+        // belongs, not on the whole macro call (syn's span at the end of a stream).
+        let mut last = None;
+        let mut cursor = input.cursor();
+        while let Some((tree, next)) = cursor.token_tree() {
+            last = Some(match &tree {
+                proc_macro2::TokenTree::Group(g) => g.span_close(),
+                other => other.span(),
+            });
+            cursor = next;
+        }
         let mut items = Vec::new();
         while !input.is_empty() {
-            items.push(input.parse()?);
+            match input.parse() {
+                Ok(item) => items.push(item),
+                Err(e) => {
+                    return Err(match last {
+                        Some(span) if input.is_empty() => syn::Error::new(
+                            span,
+                            format!("{e} after this token: the model ends in an unfinished item"),
+                        ),
+                        _ => e,
+                    })
+                }
+            }
         }
         Ok(ModelAst { items })
     }

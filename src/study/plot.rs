@@ -155,17 +155,76 @@ fn atomic_png(
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// The legend of a chart's labelled series, in its upper right corner.
+/// The legend of a chart's labelled series, in the corner `position`.
 fn draw_legend<'a, CT: plotters::coord::CoordTranslate>(
     ctx: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
+    position: SeriesLabelPosition,
 ) -> Result<(), String> {
     ctx.configure_series_labels()
         .label_font(("sans-serif", 15))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .draw()
         .map_err(err)
+}
+
+/// The corners a legend may take, in the order preferred on a tie, each with
+/// whether it is on the right and whether on the top.
+fn legend_corners() -> [(SeriesLabelPosition, bool, bool); 4] {
+    [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ]
+}
+
+/// The corner of the plot area `[x0, x1] × [y0, y1]` whose legend box (`width` and
+/// `height` as fractions of the area) covers the fewest of the chart's drawn points:
+/// every curve's points, for lines also the midpoints of their segments, and the
+/// reference lines sampled across the width.
+fn legend_corner(
+    chart: &Chart,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    (width, height): (f64, f64),
+) -> SeriesLabelPosition {
+    let mut points: Vec<(f64, f64)> = Vec::new();
+    for c in &chart.curves {
+        points.extend(c.points.iter().copied());
+        if c.mark != Mark::Points {
+            points.extend(
+                c.points
+                    .windows(2)
+                    .map(|w| (0.5 * (w[0].0 + w[1].0), 0.5 * (w[0].1 + w[1].1))),
+            );
+        }
+    }
+    for &(_, y) in &chart.reference_lines {
+        points.extend((0..=40).map(|k| (x0 + (x1 - x0) * k as f64 / 40.0, y)));
+    }
+    let covered = |right: bool, upper: bool| {
+        points
+            .iter()
+            .filter(|&&(x, y)| {
+                let u = (x - x0) / (x1 - x0);
+                let v = (y - y0) / (y1 - y0);
+                let in_x = if right { u >= 1.0 - width } else { u <= width };
+                let in_y = if upper {
+                    v >= 1.0 - height
+                } else {
+                    v <= height
+                };
+                in_x && in_y
+            })
+            .count()
+    };
+    // `min_by_key` keeps the first of equal counts: the preferred corner.
+    legend_corners()
+        .into_iter()
+        .min_by_key(|&(_, right, upper)| covered(right, upper))
+        .map_or(SeriesLabelPosition::UpperRight, |(corner, _, _)| corner)
 }
 
 /// Draw `chart` as a PNG at `path`; an error if no curve has a finite point.
@@ -253,7 +312,26 @@ pub fn line_chart(chart: &Chart, path: &Path) -> Result<(), String> {
                     }
                 });
         }
-        draw_legend(&mut ctx)?;
+        // The legend box in fractions of the plot area (about 870 × 520 pixels):
+        // 8 px per label character plus the mark, 20 px per entry.
+        let entries = chart.curves.len() + chart.reference_lines.len();
+        let longest = chart
+            .curves
+            .iter()
+            .map(|c| c.label.chars().count())
+            .chain(chart.reference_lines.iter().map(|r| r.0.chars().count()))
+            .max()
+            .unwrap_or(0);
+        let corner = legend_corner(
+            chart,
+            (x0, x1),
+            (y0, y1),
+            (
+                ((8 * longest + 50) as f64 / 870.0).min(1.0),
+                ((20 * entries + 20) as f64 / 520.0).min(1.0),
+            ),
+        );
+        draw_legend(&mut ctx, corner)?;
         if let Some(note) = &chart.note {
             draw_note(&strip, note, 120)?;
         }
@@ -475,7 +553,7 @@ pub fn ternary_chart(
                 .label(label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
         }
-        draw_legend(&mut ctx)?;
+        draw_legend(&mut ctx, SeriesLabelPosition::UpperRight)?;
         if let Some(note) = note {
             draw_note(&strip, note, 105)?;
         }
@@ -507,6 +585,61 @@ mod tests {
         assert_eq!(ternary_point(1.0, 0.0), (1.0, 0.0));
         let (x, y) = ternary_point(0.0, 1.0);
         assert!((x - 0.5).abs() < 1e-15 && (y - 0.75f64.sqrt()).abs() < 1e-15);
+    }
+
+    fn rising(label: &str, from: f64) -> Curve {
+        Curve {
+            label: label.into(),
+            points: (0..=20).map(|i| (i as f64, from + i as f64)).collect(),
+            mark: Mark::Line,
+        }
+    }
+
+    #[test]
+    fn the_legend_takes_the_corner_that_hides_the_fewest_points() {
+        let chart = |curves: Vec<Curve>, reference_lines: Vec<(String, f64)>| Chart {
+            curves,
+            reference_lines,
+            ..Chart::default()
+        };
+        let box_ = (0.3, 0.3);
+        // A rising line fills the lower left and upper right corners.
+        let up = chart(vec![rising("a", 0.0)], vec![]);
+        assert_eq!(
+            legend_corner(&up, (0.0, 20.0), (0.0, 20.0), box_),
+            SeriesLabelPosition::UpperLeft
+        );
+        // A falling one the upper left and lower right: the preferred upper right.
+        let down = Chart {
+            curves: vec![Curve {
+                points: (0..=20).map(|i| (i as f64, 20.0 - i as f64)).collect(),
+                ..rising("b", 0.0)
+            }],
+            ..Chart::default()
+        };
+        assert_eq!(
+            legend_corner(&down, (0.0, 20.0), (0.0, 20.0), box_),
+            SeriesLabelPosition::UpperRight
+        );
+        // A reference line near the top pushes a rising line's legend down.
+        let capped = chart(vec![rising("a", 0.0)], vec![("θ".into(), 19.0)]);
+        assert_eq!(
+            legend_corner(&capped, (0.0, 20.0), (0.0, 20.0), box_),
+            SeriesLabelPosition::LowerRight
+        );
+        // Isolated points count as they are, without midpoints.
+        let dots = Chart {
+            curves: vec![Curve {
+                points: vec![(19.0, 19.0), (1.0, 19.0), (19.0, 1.0)],
+                mark: Mark::Points,
+                label: "c".into(),
+            }],
+            ..Chart::default()
+        };
+        assert_eq!(
+            legend_corner(&dots, (0.0, 20.0), (0.0, 20.0), box_),
+            SeriesLabelPosition::LowerLeft
+        );
     }
 
     #[test]

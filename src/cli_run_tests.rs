@@ -585,6 +585,10 @@ fn csv_columns(path: &std::path::Path, names: &[&str]) -> Vec<Vec<Option<f64>>> 
 ///   of Brackbill's runs at its step and at half of it), and closer to it than the Lie
 ///   splitting at the same step (measured 0.23° and 0.89 % against 1.42° and 1.49 %;
 ///   Brackbill's run itself 0.37° and 0.49 %).
+/// - With model sub-steps as well (18 steps) its energy still falls in every row;
+///   its deviation is printed, not judged: at this scale the step then grows to the
+///   advective and capillary bounds and the time error is outside the guard
+///   (measured 2.78° and 4.45 %; 0.41° and 0.04 % on the paper's set-up to 2 t_c).
 #[test]
 fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_reference() {
     let dir = scratch("capillary-limit");
@@ -633,11 +637,23 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
             "capillary_limit = \"galusinski_vigneaux\"\nsplitting = \"second_order\"",
         ),
     );
+    // With model sub-steps the phase-field limit no longer binds the step, and the
+    // second-order splitting alternates advection and model in chunks of at most
+    // `INTERLEAVE_COURANT` of a cell.
+    let substepped = run(
+        "gv-second-order-substeps",
+        &gv.replace(
+            "capillary_limit = \"galusinski_vigneaux\"",
+            "capillary_limit = \"galusinski_vigneaux\"\nsplitting = \"second_order\"\n\
+             model_substeps = 1000",
+        ),
+    );
     for (name, rows) in [
         ("brackbill", &reference),
         ("gv", &full),
         ("gv-half", &half),
         ("gv-second-order", &second),
+        ("gv-second-order-substeps", &substepped),
     ] {
         let energy: Vec<f64> = rows.iter().map(|r| r[2].unwrap() + r[3].unwrap()).collect();
         for (k, w) in energy.windows(2).enumerate() {
@@ -736,19 +752,23 @@ fn the_galusinski_vigneaux_limit_is_stable_at_larger_steps_and_converges_to_the_
             e
         })
         .collect();
-    let (lie, second_order) = (
+    let (lie, second_order, with_substeps) = (
         deviation(&full, &richardson),
         deviation(&second, &richardson),
+        deviation(&substepped, &richardson),
     );
     let brackbill = deviation(&reference, &richardson);
     println!(
         "from the extrapolated reference: Lie {:.3}° {:.3} %, second order {:.3}° {:.3} % \
-         ({} steps), Brackbill {:.3}° {:.3} %",
+         ({} steps), with sub-steps {:.3}° {:.3} % ({} steps), Brackbill {:.3}° {:.3} %",
         lie[0],
         100.0 * lie[1],
         second_order[0],
         100.0 * second_order[1],
         second.len() - 1,
+        with_substeps[0],
+        100.0 * with_substeps[1],
+        substepped.len() - 1,
         brackbill[0],
         100.0 * brackbill[1],
     );

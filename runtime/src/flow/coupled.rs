@@ -171,9 +171,13 @@ pub enum Splitting {
     #[default]
     Lie,
     /// The flow step's variable-step BDF2 ([`ForestFlow::step`] with the step
-    /// before), and advection and model by `n` alternating sub-steps of `τ = Δt/n`
-    /// (`n` the model's sub-steps, 1 without), `M(τ) ∘ A(τ; u(tⁿ + (k + ½)τ))`, the
-    /// velocity linear in time through `uⁿ` with the slope of the last step,
+    /// before), and advection and model alternating over `m` chunks of the model's `n`
+    /// sub-steps of `τ = Δt/n` (`n` 1 without sub-steps), `M(τ_j) ∘ A(τ_j; u(t_j +
+    /// τ_j/2))` for chunk `j` of duration `τ_j` starting at `t_j`: as many chunks as
+    /// keep each one's advective Courant number at most [`INTERLEAVE_COURANT`],
+    /// `m = ⌈C Δt / (Δt_adv · INTERLEAVE_COURANT)⌉` in `[1, n]` (`C` the flow's CFL,
+    /// `Δt_adv` its advective limit), the sub-steps shared as evenly as integers
+    /// allow. The velocity is linear in time through `uⁿ` with the slope of the last step,
     /// `u(tⁿ + s) = uⁿ + min(s/Δtⁿ⁻¹, 1)(uⁿ − uⁿ⁻¹)` (the midpoint value, second order
     /// for a velocity smooth in time; a linear combination of two discretely
     /// divergence-free fields on one grid, hence divergence-free itself). The first
@@ -181,6 +185,13 @@ pub enum Splitting {
     /// carry `uⁿ⁻¹`).
     SecondOrder,
 }
+
+/// The advective Courant number of one chunk of the second-order splitting's
+/// alternation of advection and model sub-steps ([`Splitting::SecondOrder`]): the
+/// fields move by at most this fraction of a cell between two advections. Measured
+/// on the paper's set-up (0.25 nm, to 2 t_c, 400 sub-steps allowed) against the
+/// advection at every sub-step: see the README (issue 13, 18 Dec).
+pub const INTERLEAVE_COURANT: f64 = 0.05;
 
 impl Splitting {
     /// Every splitting.
@@ -409,6 +420,23 @@ impl From<CompositeError> for CoupledError {
 }
 
 /// The composite-grid values of component `k` of per-leaf block data (interiors).
+/// The chunks of the second-order splitting's alternation for a step `dt` of
+/// `substeps` model sub-steps: `⌈C dt / (dt_adv · INTERLEAVE_COURANT)⌉` in `[1,
+/// substeps]`, `dt_adv` the advective limit at Courant number `cfl` (`None`: the
+/// fields do not move, one chunk).
+fn interleave_chunks(dt: f64, advective_limit: Option<f64>, cfl: f64, substeps: u32) -> u32 {
+    let courant = match advective_limit {
+        Some(limit) if limit > 0.0 && limit.is_finite() => cfl * dt / limit,
+        Some(_) | None => 0.0,
+    };
+    let chunks = (courant / INTERLEAVE_COURANT).ceil();
+    if chunks >= f64::from(substeps) {
+        substeps.max(1)
+    } else {
+        (chunks as u32).max(1)
+    }
+}
+
 fn cells_of(
     grid: &CompositeGrid,
     forest: &Forest<2>,
@@ -1102,15 +1130,22 @@ impl<M: Model<2>> CoupledSimulation<M> {
         &mut self,
         dt: f64,
         substeps: u32,
+        chunks: u32,
         seconds: &mut StepSeconds,
     ) -> Result<(), CoupledError> {
         let (time, step) = (self.phase.time(), self.phase.step_count());
         let tau = dt / f64::from(substeps);
-        for k in 0..substeps {
+        let chunks = chunks.clamp(1, substeps);
+        // Chunk j holds the sub-steps ⌊j n/m⌋ .. ⌊(j + 1) n/m⌋.
+        let bound = |j: u32| (u64::from(j) * u64::from(substeps) / u64::from(chunks)) as u32;
+        for j in 0..chunks {
+            let (first, last) = (bound(j), bound(j + 1));
+            let count = last - first;
             let clock = Instant::now();
             let velocity = match &self.previous {
                 Some((previous, dt_previous)) => {
-                    let w = ((f64::from(k) + 0.5) * tau / dt_previous).min(1.0);
+                    let middle = 0.5 * f64::from(first + last) * tau;
+                    let w = (middle / dt_previous).min(1.0);
                     let star: Vec<f64> = self
                         .u
                         .iter()
@@ -1121,10 +1156,12 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 }
                 None => self.gather.blocks(&self.u),
             };
-            self.advect(&velocity, tau)?;
+            self.advect(&velocity, f64::from(count) * tau)?;
             seconds.advection += clock.elapsed().as_secs_f64();
             let clock = Instant::now();
-            self.phase.advance_by(tau, 1)?;
+            for _ in 0..count {
+                self.phase.advance_by(tau, 1)?;
+            }
             seconds.model += clock.elapsed().as_secs_f64();
         }
         // `n · τ` summed may miss `tⁿ + Δt` by round-off.
@@ -1165,7 +1202,15 @@ impl<M: Model<2>> CoupledSimulation<M> {
                 self.phase.advance_by(dt, substeps)?;
                 seconds.model = clock.elapsed().as_secs_f64();
             }
-            Splitting::SecondOrder => self.advance_interleaved(dt, substeps, &mut seconds)?,
+            Splitting::SecondOrder => {
+                let chunks = interleave_chunks(
+                    dt,
+                    limits.limit(Limit::Advective),
+                    self.settings.cfl,
+                    substeps,
+                );
+                self.advance_interleaved(dt, substeps, chunks, &mut seconds)?
+            }
         }
 
         let clock = Instant::now();
@@ -1379,6 +1424,33 @@ fn carry_cells(old: &CompositeGrid, new: &CompositeGrid, values: &[f64]) -> Vec<
 mod tests {
     use super::*;
     use crate::mesh::{Boundary, Domain, Geometry, Mark};
+
+    /// `m = ⌈C Δt/(Δt_adv K)⌉` in `[1, n]`, by hand: a step at the advective limit
+    /// (Courant number `C = 0.25`) moves the fields a quarter cell, 5 chunks of 0.05.
+    #[test]
+    fn interleave_chunks_keep_each_chunk_within_its_courant_number() {
+        let k = INTERLEAVE_COURANT;
+        assert_eq!(interleave_chunks(1.0, Some(1.0), 0.25, 400), 5);
+        assert_eq!(interleave_chunks(0.5, Some(1.0), 0.25, 400), 3);
+        assert_eq!(interleave_chunks(1.0, Some(1.0), 0.25, 3), 3);
+        assert_eq!(interleave_chunks(1e-3, Some(1.0), 0.25, 400), 1);
+        assert_eq!(interleave_chunks(1.0, None, 0.25, 400), 1);
+        assert_eq!(interleave_chunks(1.0, Some(1.0), 0.25, 1), 1);
+        for (dt, limit, substeps) in [(0.3, 0.7, 17u32), (1.0, 0.9, 1000), (2.2e-13, 5e-13, 60)] {
+            let m = interleave_chunks(dt, Some(limit), 0.25, substeps);
+            assert!((1..=substeps).contains(&m));
+            // Each chunk's Courant number is within K unless every sub-step is one.
+            let per_chunk = 0.25 * dt / limit / f64::from(m);
+            assert!(
+                per_chunk <= k * (1.0 + 1e-12) || m == substeps,
+                "{dt} {limit} {m}"
+            );
+            // And one chunk fewer would exceed it.
+            if m > 1 {
+                assert!(0.25 * dt / limit / f64::from(m - 1) > k);
+            }
+        }
+    }
 
     #[test]
     fn cached_face_gather_equals_faces_to_blocks_on_an_adapted_forest() {

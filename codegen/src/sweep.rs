@@ -22,6 +22,9 @@
 //! A model without conserved fields gets one fused sweep that keeps `μ` in
 //! registers; a model with conserved fields two, with the runtime filling the
 //! ghosts of `μ` between them (the conserved flux needs `μ` at the neighbours).
+//! The model reports which ghost cells of ψ and of μ its loops read
+//! (`sweep_reach`: the layers and whether the ring's corners, from every row read
+//! and loop range emitted), so the runtime fills only those.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -147,6 +150,40 @@ impl RowReads {
             });
         }
         t
+    }
+}
+
+/// The ghost cells the loops of the emitted sweeps read, of the state and of the
+/// potentials: `(layers, whether cells outside the interior along both axes)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Reach {
+    width: i64,
+    corners: bool,
+}
+
+impl Reach {
+    /// The reads `reads` of a loop over `i ∈ [0, n + e₀)`, `j ∈ [0, n + e₁)` (a face
+    /// loop normal to axis `a` has `e_a = 1`): read `(di, dj)` touches cells
+    /// `[di, n − 1 + e₀ + di] × [dj, n − 1 + e₁ + dj]`, so `max(−d, 0)` ghost layers
+    /// below and `max(d + e, 0)` above along each axis.
+    fn add(&mut self, reads: &RowReads, array: Array, e: (i64, i64)) {
+        for &(a, _, di, dj) in &reads.slices {
+            if a != array {
+                continue;
+            }
+            let layers = |d: i64, e: i64| (-d).max(d + e).max(0);
+            let (li, lj) = (layers(di, e.0), layers(dj, e.1));
+            self.width = self.width.max(li).max(lj);
+            self.corners |= li > 0 && lj > 0;
+        }
+    }
+
+    fn tokens(&self) -> TokenStream {
+        let width = Literal::usize_unsuffixed(self.width as usize);
+        let corners = self.corners;
+        quote! {
+            ::onsager::__private::GhostReach { width: #width, corners: #corners }
+        }
     }
 }
 
@@ -364,9 +401,18 @@ struct Emitter<'a> {
     gradient: Vec<usize>,
     conserved: Vec<usize>,
     compiled: &'a Compiled,
+    /// What the loops emitted so far read, `[state, potentials]`.
+    reach: RefCell<[Reach; 2]>,
 }
 
 impl Emitter<'_> {
+    /// Joins the reads of one loop (extent `n + e` along each axis) to the reach.
+    fn record(&self, reads: &RowReads, e: (i64, i64)) {
+        let mut r = self.reach.borrow_mut();
+        r[0].add(reads, Array::State, e);
+        r[1].add(reads, Array::Potential, e);
+    }
+
     /// The face-flux loop normal to `axis` of the fields `which` of `flux` into the
     /// row buffers `buf_g` (`A F·n`), for row `j` (axis 0, `n + 1` faces) or face
     /// row `jf` (axis 1, `n` faces).
@@ -389,6 +435,7 @@ impl Emitter<'_> {
             &reads,
         );
         let reads = reads.into_inner();
+        self.record(&reads, unit(axis));
         let (len, base, area) = if axis == 0 {
             (
                 quote!(n + 1),
@@ -630,7 +677,9 @@ impl Emitter<'_> {
             });
             (TokenStream::new(), quote!(#(#writes)*))
         };
-        let prelude = reads.into_inner().prelude(&quote!(n));
+        let reads = reads.into_inner();
+        self.record(&reads, (0, 0));
+        let prelude = reads.prelude(&quote!(n));
         let cells = quote!(#eval_local #mus #eval_mob #writes);
         self.assemble(
             false,
@@ -671,7 +720,9 @@ impl Emitter<'_> {
                 None => quote!(#w[i] = -__m[#k] * #mu;),
             }
         });
-        let prelude = reads.into_inner().prelude(&quote!(n));
+        let reads = reads.into_inner();
+        self.record(&reads, (0, 0));
+        let prelude = reads.prelude(&quote!(n));
         let cells = quote!(#eval_mob #(#mus)* #(#writes)*);
         self.assemble(true, Flux::Conserved, self.conserved.len(), prelude, cells)
     }
@@ -770,6 +821,7 @@ pub fn sweep_items(
         gradient,
         conserved,
         compiled,
+        reach: RefCell::new([Reach::default(); 2]),
     };
     // The hidden inherent function of one sweep, const-generic over the geometry:
     // `(&self, b, u, <inputs> out, rows)`.
@@ -831,9 +883,18 @@ pub fn sweep_items(
             }
         }
     };
+    // Both sweeps are emitted: the reach is that of every loop of either.
+    let [state, potential] = *e.reach.borrow();
+    let (state, potential) = (state.tokens(), potential.tokens());
     let methods = quote! {
         fn has_block_sweeps(&self) -> bool {
             true
+        }
+        fn sweep_reach(&self) -> ::onsager::__private::SweepReach {
+            ::onsager::__private::SweepReach {
+                state: #state,
+                potential: #potential,
+            }
         }
         fn sweep_potentials(
             &self,

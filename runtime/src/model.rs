@@ -18,7 +18,10 @@
 //! A generated model may also provide block sweeps ([`Model::sweep_potentials`],
 //! [`Model::sweep_rates`]): the same discretisation as the runtime's point-kernel
 //! path (`solver::operators`) on one block's interior, as straight loops over rows
-//! that read the block's values through constant strides ([`SweepBlock`]).
+//! that read the block's values through constant strides ([`SweepBlock`]), and
+//! the ghost cells those loops read ([`SweepReach`]).
+
+pub use crate::mesh::GhostReach;
 
 /// What kind of unknown a field is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -262,6 +265,24 @@ pub struct SweepBlock<'a, const D: usize> {
     pub radial: &'a [f64],
 }
 
+/// The ghost cells a model's block sweeps read ([`Model::sweep_reach`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SweepReach {
+    /// Of the state ψ (read by both sweeps).
+    pub state: GhostReach,
+    /// Of the potentials μ (read by the rate sweep of a model with conserved
+    /// fields).
+    pub potential: GhostReach,
+}
+
+impl SweepReach {
+    /// Every ghost cell of both.
+    pub const FULL: SweepReach = SweepReach {
+        state: GhostReach::FULL,
+        potential: GhostReach::FULL,
+    };
+}
+
 /// What a model is, whatever the dimension it runs in: its metadata and its
 /// parameters by name. A supertrait of [`Model<D>`], so a caller reads or sets a
 /// parameter without naming a dimension (`m.param("kappa")`, no turbofish).
@@ -314,6 +335,14 @@ pub trait Model<const D: usize>: ModelDescription {
     /// for this dimension (otherwise the runtime evaluates the point kernels).
     fn has_block_sweeps(&self) -> bool {
         false
+    }
+    /// The ghost cells [`Model::sweep_potentials`] and [`Model::sweep_rates`] read,
+    /// of the state and of the potentials: the runtime fills only those on the
+    /// blocks it sweeps. Every ghost cell by default; a generated model reports the
+    /// reach of its emitted stencils (one layer without corners for a five-point
+    /// Laplacian).
+    fn sweep_reach(&self) -> SweepReach {
+        SweepReach::FULL
     }
     /// The potentials `μ_k = ∂f/∂ψ_k − (1/V) Σ_faces ±A (∂f/∂∇ψ_k)·n` of every
     /// interior cell of one block into `mu` (same layout as `u`, ghosts of `u`
@@ -398,6 +427,9 @@ impl<const D: usize, M: Model<D> + ?Sized> Model<D> for Box<M> {
     }
     fn has_block_sweeps(&self) -> bool {
         (**self).has_block_sweeps()
+    }
+    fn sweep_reach(&self) -> SweepReach {
+        (**self).sweep_reach()
     }
     fn sweep_potentials(
         &self,

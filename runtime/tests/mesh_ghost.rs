@@ -441,3 +441,152 @@ fn the_fused_fill_of_a_part_equals_its_two_pass_fill_bitwise() {
         assert_eq!(bits(&fused), bits(&two_pass), "owned {owned:?}");
     }
 }
+
+/// `data` with, block by block, the cells of `reach(i)` taken from `filled` and the
+/// others kept: what a fill restricted to `reach` must leave.
+fn expected_restricted<const D: usize>(
+    f: &Forest<D>,
+    data: &[BlockData<D>],
+    filled: &[BlockData<D>],
+    reach: &impl Fn(usize) -> onsager_runtime::mesh::GhostReach,
+) -> Vec<BlockData<D>> {
+    let layout = f.layout();
+    let mut out = data.to_vec();
+    for (i, (o, full)) in out.iter_mut().zip(filled).enumerate() {
+        for c in layout.with_ghosts().iter() {
+            if reach(i).contains(layout, c) {
+                for k in 0..o.ncomp() {
+                    o.set(k, c, full.get(k, c));
+                }
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn restricted_plans_fill_their_reach_as_the_full_plan_and_leave_the_rest_bitwise() {
+    // A restricted plan is the full plan's recipes for the ghosts of the reach: on
+    // uniform and adapted forests (coarse–fine means and sub-cell averages among
+    // the kept ghosts), periodic Cartesian and axisymmetric (mirrors), 2D and 3D,
+    // both fills, one and two threads; every ghost outside the reach keeps its
+    // poison.
+    use onsager_runtime::mesh::{BlockLayout, GhostPlan, GhostReach};
+    let reaches = [
+        GhostReach::NONE,
+        GhostReach {
+            width: 1,
+            corners: false,
+        },
+        GhostReach {
+            width: 1,
+            corners: true,
+        },
+        GhostReach {
+            width: 2,
+            corners: false,
+        },
+        GhostReach::FULL,
+    ];
+    // Ghost cells of a block of n² in each reach: none, the four sides, with the
+    // four corners, two layers of sides, the whole ring.
+    let n = 6usize;
+    let layout = BlockLayout::<2>::new(n);
+    let counts: Vec<usize> = reaches
+        .iter()
+        .map(|r| {
+            layout
+                .with_ghosts()
+                .iter()
+                .filter(|&c| r.contains(layout, c))
+                .count()
+                - n * n
+        })
+        .collect();
+    assert_eq!(
+        counts,
+        [0, 4 * n, 4 * n + 4, 8 * n, (n + 4) * (n + 4) - n * n]
+    );
+    let comps = [
+        (2, Parity::odd_across(1)),
+        (0, Parity::EVEN),
+        (1, Parity::odd_across(0)),
+    ];
+    fn check<const D: usize>(
+        case: &str,
+        f: &Forest<D>,
+        seed: u64,
+        reaches: &[GhostReach],
+        comps: &[(usize, Parity)],
+    ) {
+        let mut plain = random_field(f, 3, seed);
+        poison_ghosts(f, &mut plain, 3);
+        let plan = GhostPlan::new(f);
+        assert_eq!(plan.clone().id(), plan.id(), "a clone is the same plan");
+        let mut full = plain.clone();
+        plan.fill(&mut full, comps, &mut Vec::new());
+        // One reach for every block, then a different one block by block.
+        let choices: Vec<Vec<GhostReach>> = reaches
+            .iter()
+            .map(|&r| vec![r; f.len()])
+            .chain(std::iter::once(
+                (0..f.len()).map(|i| reaches[i % reaches.len()]).collect(),
+            ))
+            .collect();
+        for (j, choice) in choices.iter().enumerate() {
+            let reach = |i: usize| choice[i];
+            let restricted = plan.restricted(reach);
+            assert_ne!(restricted.id(), plan.id(), "a restricted plan is another");
+            let expected = expected_restricted(f, &plain, &full, &reach);
+            let mut two_pass = plain.clone();
+            restricted.fill(&mut two_pass, comps, &mut Vec::new());
+            assert_eq!(
+                bits(&two_pass),
+                bits(&expected),
+                "{case}, choice {j}: two-pass"
+            );
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let (fused, seen) = pool.install(|| fused_fill(&restricted, &plain, comps));
+                assert_eq!(
+                    bits(&fused),
+                    bits(&expected),
+                    "{case}, choice {j}, {threads} threads: fused"
+                );
+                for (i, s) in seen.iter().enumerate() {
+                    assert_eq!(
+                        *s,
+                        bits(&expected[i..i + 1]),
+                        "{case}, choice {j}, {threads} threads: block {i} handed over"
+                    );
+                }
+            }
+        }
+    }
+    let uniform = |d, b| Forest::uniform(d, b, BlockLayout::new(n), 1).unwrap();
+    check(
+        "uniform periodic",
+        &uniform(cartesian_periodic(), [3, 2]),
+        91,
+        &reaches,
+        &comps,
+    );
+    check(
+        "uniform axisymmetric",
+        &uniform(axisymmetric(), [2, 3]),
+        92,
+        &reaches,
+        &comps,
+    );
+    let adapted = random_forest(axisymmetric(), [3, 4], 4, 3, 4, 93);
+    let levels: std::collections::BTreeSet<u8> = adapted.leaves().iter().map(|k| k.level).collect();
+    assert!(levels.len() > 1, "an adapted forest");
+    check("adapted axisymmetric", &adapted, 94, &reaches, &comps);
+    let adapted = random_forest(cartesian_periodic(), [3, 4], 8, 2, 3, 95);
+    check("adapted periodic", &adapted, 96, &reaches, &comps);
+    let cube_forest = random_forest(cube(), [2, 2, 2], 4, 2, 2, 97);
+    check("adapted 3D", &cube_forest, 98, &reaches, &comps);
+}

@@ -2,8 +2,8 @@
 //! path (`RhsPath::Point`), for every built-in model: the right-hand side
 //! `∂ψ/∂t` and the potentials μ on uniform and randomly adapted forests,
 //! Cartesian (periodic and walled) and axisymmetric, from random states inside
-//! each model's domain; and the swept right-hand side byte for byte the same on one
-//! and on two threads.
+//! each model's domain, every ghost the runtime does not fill for a sweep left NaN;
+//! and the swept right-hand side byte for byte the same on one and on two threads.
 //!
 //! Tolerance: none (`==` on every value). A sweep evaluates the same IEEE-754
 //! operations on the same operands in the same order as the point path (the same
@@ -87,8 +87,24 @@ fn random_state(model: &dyn Model<2>, f: &Forest<2>, rng: &mut impl Rng) -> Vec<
     data
 }
 
+/// Every ghost cell of every component of `data` set to NaN.
+fn poison_ghosts(f: &Forest<2>, data: &mut [BlockData<2>]) {
+    let layout = f.layout();
+    for b in data {
+        for c in layout.with_ghosts().iter() {
+            if !layout.interior().contains(c) {
+                for k in 0..b.ncomp() {
+                    b.set(k, c, f64::NAN);
+                }
+            }
+        }
+    }
+}
+
 /// The rates and potentials of `u` on `path` (the operators take a sized model, and
-/// a boxed registry model is one).
+/// a boxed registry model is one). The ghosts of `u` and of the potentials start as
+/// NaN: a sweep that read a ghost the runtime did not fill for it (outside its
+/// [`Model::sweep_reach`]) would carry a NaN into its results.
 #[allow(clippy::borrowed_box)]
 fn evaluate(
     model: &Box<dyn Model<2>>,
@@ -99,7 +115,9 @@ fn evaluate(
     let n = model.info().fields.len();
     let mut ws = Workspace::new(f, n);
     ws.path = path;
+    poison_ghosts(f, &mut ws.potential);
     let mut u = u.to_vec();
+    poison_ghosts(f, &mut u);
     let mut rate = vec![BlockData::zeros(f.layout(), n); f.len()];
     rates(model, f, &mut u, 0.0, None, &mut ws, &mut rate);
     potentials(model, f, &mut u, &mut ws);
@@ -195,6 +213,31 @@ fn sweeps_equal_the_point_path_on_adapted_axisymmetric_forests() {
 }
 
 #[test]
+fn the_built_in_sweeps_read_one_ghost_layer_and_allen_cahn_no_corner() {
+    // Every emitted stencil reaches the neighbouring cells only (face values and
+    // differences, transverse centred gradients); Allen–Cahn's five-point
+    // Laplacian reads no corner, and a model without conserved fields no μ.
+    for entry in onsager_models::builtin() {
+        let model = (entry.new_2d)();
+        let r = model.sweep_reach();
+        assert_eq!(r.state.width, 1, "{}: {r:?}", entry.name);
+        let conserved = model
+            .info()
+            .fields
+            .iter()
+            .any(|f| f.kind == onsager::runtime::model::FieldKind::Species);
+        assert_eq!(
+            r.potential.width,
+            usize::from(conserved),
+            "{}: {r:?}",
+            entry.name
+        );
+    }
+    let ac = (onsager_models::find("allen-cahn").expect("built in").new_2d)();
+    assert!(!ac.sweep_reach().state.corners, "{:?}", ac.sweep_reach());
+}
+
+#[test]
 fn swept_rates_are_byte_identical_on_one_and_two_threads() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let f = forest(Geometry::Axisymmetric, false, 2, &mut rng);
@@ -215,4 +258,118 @@ fn swept_rates_are_byte_identical_on_one_and_two_threads() {
             assert_eq!(bits(a), bits(b), "{}: 1 vs 2 threads", entry.name);
         }
     }
+}
+
+/// A model that claims its sweeps read no ghost of the state: the sweeps of the
+/// model inside, everything else passed through.
+struct ClaimsNoGhosts(Box<dyn Model<2>>);
+
+impl onsager::runtime::model::ModelDescription for ClaimsNoGhosts {
+    fn info(&self) -> &'static onsager::runtime::model::ModelInfo {
+        self.0.info()
+    }
+    fn param(&self, name: &str) -> Option<f64> {
+        self.0.param(name)
+    }
+    fn set_param(
+        &mut self,
+        name: &str,
+        value: f64,
+    ) -> Result<(), onsager::runtime::model::ParamError> {
+        self.0.set_param(name, value)
+    }
+}
+
+impl Model<2> for ClaimsNoGhosts {
+    fn bulk_energy(&self, p: &Point<2>) -> f64 {
+        self.0.bulk_energy(p)
+    }
+    fn energy_density(&self, p: &Point<2>) -> f64 {
+        self.0.energy_density(p)
+    }
+    fn local_potential(&self, p: &Point<2>, out: &mut [f64]) {
+        self.0.local_potential(p, out)
+    }
+    fn gradient_flux(&self, p: &Point<2>, out: &mut [[f64; 2]]) {
+        self.0.gradient_flux(p, out)
+    }
+    fn allen_cahn_mobility(&self, p: &Point<2>, out: &mut [f64]) {
+        self.0.allen_cahn_mobility(p, out)
+    }
+    fn conserved_flux(&self, p: &Point<2>, out: &mut [[f64; 2]]) {
+        self.0.conserved_flux(p, out)
+    }
+    fn onsager_matrix(&self, p: &Point<2>, out: &mut [f64]) {
+        self.0.onsager_matrix(p, out)
+    }
+    fn density(&self, p: &Point<2>) -> f64 {
+        self.0.density(p)
+    }
+    fn viscosity(&self, p: &Point<2>) -> f64 {
+        self.0.viscosity(p)
+    }
+    fn capillary_forcing(
+        &self,
+        p: &Point<2>,
+        form: onsager::runtime::model::ForcingForm,
+    ) -> [f64; 2] {
+        self.0.capillary_forcing(p, form)
+    }
+    fn has_block_sweeps(&self) -> bool {
+        self.0.has_block_sweeps()
+    }
+    fn sweep_reach(&self) -> onsager::runtime::model::SweepReach {
+        onsager::runtime::model::SweepReach {
+            state: onsager::runtime::model::GhostReach::NONE,
+            ..self.0.sweep_reach()
+        }
+    }
+    fn sweep_potentials(
+        &self,
+        b: &onsager::runtime::model::SweepBlock<2>,
+        u: &[f64],
+        mu: &mut [f64],
+        rows: &mut Vec<f64>,
+    ) -> bool {
+        self.0.sweep_potentials(b, u, mu, rows)
+    }
+    fn sweep_rates(
+        &self,
+        b: &onsager::runtime::model::SweepBlock<2>,
+        u: &[f64],
+        mu: Option<&[f64]>,
+        rate: &mut [f64],
+        rows: &mut Vec<f64>,
+    ) -> bool {
+        self.0.sweep_rates(b, u, mu, rate, rows)
+    }
+}
+
+#[test]
+fn a_sweep_reading_a_ghost_outside_its_reach_is_caught() {
+    // The negative twin of the NaN ghosts: with the state's ghosts left unfilled
+    // on the swept blocks, the swept rates are NaN wherever a stencil reaches the
+    // ring, while the point-path blocks of the adapted forest stay finite.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+    let f = forest(Geometry::Cartesian, true, 1, &mut rng);
+    let entry = onsager_models::find("allen-cahn").expect("built in");
+    let model: Box<dyn Model<2>> = Box::new(ClaimsNoGhosts((entry.new_2d)()));
+    let u = random_state(&*model, &f, &mut rng);
+    let (rate, _) = evaluate(&model, &f, &u, RhsPath::Sweep);
+    let ws = Workspace::new(&f, 1);
+    let mut nan_blocks = 0;
+    for (b, r) in rate.iter().zip(&ws.roles) {
+        let swept = r[..4]
+            .iter()
+            .all(|role| matches!(role, FaceRole::Boundary | FaceRole::Same));
+        let nan = f
+            .layout()
+            .interior()
+            .iter()
+            .filter(|c| c.0[0] == 0)
+            .all(|c| b.get(0, c).is_nan());
+        assert_eq!(nan, swept, "NaN rates exactly on the swept blocks' edges");
+        nan_blocks += usize::from(nan);
+    }
+    assert!(nan_blocks > 0 && nan_blocks < f.len());
 }

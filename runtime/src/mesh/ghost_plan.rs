@@ -17,12 +17,17 @@
 //! neighbours' edges still in cache (equal bit for bit: the same values by the same
 //! operations, only stored without the detour through a buffer).
 //!
+//! [`GhostPlan::restricted`] keeps, block by block, only the ghosts within a
+//! [`GhostReach`] (the cells a computation reads: one layer without corners for a
+//! five-point stencil), the same recipes with the others dropped, so what it fills
+//! equals the full fill there bit for bit and leaves the rest as it was.
+//!
 //! [`GhostPlan::for_leaves`] plans one contiguous range of leaves (a rank's) over
 //! local slots — the owned leaves, then a halo of the other leaves whose interior
 //! cells the plan reads, listed with those cells — so a distributed fill needs only
 //! those cells' values sent and then runs this same plan.
 
-use super::block::{BlockData, BlockLayout};
+use super::block::{BlockData, BlockLayout, GHOSTS};
 use super::forest::{BlockKey, Forest, Touching};
 use super::geometry::{BlockGeometry, Geometry};
 use super::ghost::{ghost_region, mirror_image, Mirrors, Parity};
@@ -31,6 +36,57 @@ use super::transfer::{restrict_conservative, LinearReconstruction};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The ghost cells of a block a computation reads: those within `width` layers of
+/// the interior along every axis, and of those the cells outside the interior along
+/// two or more axes (edges and corners of the ring) only with `corners`. A ghost
+/// cell `c` lies `d_a(c) = max(−c_a, c_a − n + 1, 0)` layers out along axis `a`; it
+/// is in the reach when `max_a d_a ≤ width` and, without `corners`, at most one
+/// `d_a > 0`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct GhostReach {
+    /// Ghost layers read, at most [`GHOSTS`].
+    pub width: usize,
+    /// Whether cells outside the interior along more than one axis are read.
+    pub corners: bool,
+}
+
+impl GhostReach {
+    /// Every ghost cell of the ring.
+    pub const FULL: GhostReach = GhostReach {
+        width: GHOSTS,
+        corners: true,
+    };
+    /// No ghost cell.
+    pub const NONE: GhostReach = GhostReach {
+        width: 0,
+        corners: false,
+    };
+
+    /// The cells read by either reach.
+    pub fn union(self, other: GhostReach) -> GhostReach {
+        GhostReach {
+            width: self.width.max(other.width),
+            corners: self.corners || other.corners,
+        }
+    }
+
+    /// Whether block-local cell `c` of `layout` (a ghost or interior cell) is in the
+    /// reach; every interior cell is.
+    pub fn contains<const D: usize>(self, layout: BlockLayout<D>, c: IVec<D>) -> bool {
+        let n = layout.n as i64;
+        let out: Vec<i64> = (0..D)
+            .map(|a| (-c.0[a]).max(c.0[a] - n + 1).max(0))
+            .collect();
+        let across = out.iter().filter(|&&d| d > 0).count();
+        out.iter().all(|&d| d <= self.width as i64) && (self.corners || across <= 1)
+    }
+}
+
+/// The source of [`GhostPlan`] identities: plans built by separate calls get
+/// different ones (a clone keeps its plan's, the same recipes).
+static NEXT_PLAN: AtomicU64 = AtomicU64::new(0);
 
 /// Where the composite average of one cell of one level comes from.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,9 +140,12 @@ struct BlockPlan<const D: usize> {
 #[derive(Clone, Debug)]
 pub struct GhostPlan<const D: usize> {
     geometry: Geometry,
+    layout: BlockLayout<D>,
     /// Values per component of a block, ghosts included.
     cells: usize,
     plans: Vec<BlockPlan<D>>,
+    /// Which build this plan is ([`GhostPlan::id`]).
+    id: u64,
 }
 
 struct Builder<'a, const D: usize> {
@@ -211,16 +270,24 @@ impl<const D: usize> Builder<'_, D> {
                 }
             }
         }
-        for &(dst, leaf, src) in &plan.copies {
-            match plan.runs.last_mut() {
-                Some((g, l, o, len)) if *l == leaf && *g + *len == dst && *o + *len == src => {
-                    *len += 1;
-                }
-                _ => plan.runs.push((dst, leaf, src, 1)),
-            }
-        }
+        plan.runs = runs_of(&plan.copies);
         plan
     }
+}
+
+/// Same-level copies `(ghost offset, source leaf, source offset)` merged into runs
+/// of consecutive ghost and source offsets from one leaf, in the same order.
+fn runs_of(copies: &[(u32, u32, u32)]) -> Vec<(u32, u32, u32, u32)> {
+    let mut runs: Vec<(u32, u32, u32, u32)> = Vec::new();
+    for &(dst, leaf, src) in copies {
+        match runs.last_mut() {
+            Some((g, l, o, len)) if *l == leaf && *g + *len == dst && *o + *len == src => {
+                *len += 1;
+            }
+            _ => runs.push((dst, leaf, src, 1)),
+        }
+    }
+    runs
 }
 
 /// Calls `f(leaf, offset)` for every leaf cell the average reads.
@@ -289,6 +356,53 @@ impl<const D: usize> BlockPlan<D> {
             for (_, _, a) in r.lower.iter().chain(&r.upper) {
                 average_cells(a, f);
             }
+        }
+    }
+
+    /// The plan of the ghosts at the offsets `keep[offset]` alone: the same copies
+    /// and recipes in the same order with the others dropped, the runs merged again
+    /// from the kept copies, and the reconstructions the kept sub-cell recipes
+    /// read, in their first use's order, renumbered (each reconstruction is
+    /// evaluated on its own, so every kept ghost gets the same value bit for bit).
+    fn restricted(&self, keep: &[bool]) -> BlockPlan<D> {
+        let copies: Vec<(u32, u32, u32)> = self
+            .copies
+            .iter()
+            .copied()
+            .filter(|&(g, _, _)| keep[g as usize])
+            .collect();
+        let mut renamed = vec![u32::MAX; self.reconstructions.len()];
+        let mut reconstructions = Vec::new();
+        let mut cells = Vec::new();
+        for (g, r) in self.cells.iter().filter(|(g, _)| keep[*g as usize]) {
+            let recipe = match r {
+                Recipe::Value(..) => r.clone(),
+                Recipe::SubCell {
+                    mirrors,
+                    index,
+                    lo,
+                    hi,
+                } => {
+                    let i = *index as usize;
+                    if renamed[i] == u32::MAX {
+                        renamed[i] = reconstructions.len() as u32;
+                        reconstructions.push(self.reconstructions[i].clone());
+                    }
+                    Recipe::SubCell {
+                        mirrors: *mirrors,
+                        index: renamed[i],
+                        lo: *lo,
+                        hi: *hi,
+                    }
+                }
+            };
+            cells.push((*g, recipe));
+        }
+        BlockPlan {
+            runs: runs_of(&copies),
+            copies,
+            cells,
+            reconstructions,
         }
     }
 
@@ -474,8 +588,10 @@ impl<const D: usize> GhostPlan<D> {
         plans.par_iter().for_each(|p| p.check(layout));
         GhostPlan {
             geometry: forest.domain().geometry,
+            layout,
             cells: layout.cells_with_ghosts(),
             plans,
+            id: NEXT_PLAN.fetch_add(1, Ordering::Relaxed),
         }
     }
 
@@ -523,12 +639,53 @@ impl<const D: usize> GhostPlan<D> {
         LocalGhostPlan {
             plan: GhostPlan {
                 geometry: forest.domain().geometry,
+                layout: forest.layout(),
                 cells: forest.layout().cells_with_ghosts(),
                 plans,
+                id: NEXT_PLAN.fetch_add(1, Ordering::Relaxed),
             },
             owned,
             halo,
         }
+    }
+
+    /// This plan filling, of leaf (or slot) `i`, only the ghosts in `reach(i)`:
+    /// what [`GhostPlan::fill`] and [`GhostPlan::fill_each`] write with it equals
+    /// what they write with this plan there, bit for bit, and the other ghosts are
+    /// left as they were. The restricted plan has an identity of its own.
+    pub fn restricted(&self, reach: impl Fn(usize) -> GhostReach + Sync) -> GhostPlan<D> {
+        let layout = self.layout;
+        let plans = self
+            .plans
+            .par_iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let r = reach(i);
+                if r == GhostReach::FULL {
+                    return p.clone();
+                }
+                let mut keep = vec![false; self.cells];
+                for c in layout.with_ghosts().iter() {
+                    keep[layout.offset(c)] = r.contains(layout, c);
+                }
+                p.restricted(&keep)
+            })
+            .collect();
+        GhostPlan {
+            geometry: self.geometry,
+            layout,
+            cells: self.cells,
+            plans,
+            id: NEXT_PLAN.fetch_add(1, Ordering::Relaxed),
+        }
+    }
+
+    /// The identity of this plan: distinct for plans built by separate calls of
+    /// [`GhostPlan::new`], [`GhostPlan::for_leaves`] or [`GhostPlan::restricted`],
+    /// shared by clones (so a cache of plans derived from this one can tell it
+    /// apart from a replacement).
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// The ghost values of leaf `i`, component after component of `comps`, copies
@@ -540,9 +697,10 @@ impl<const D: usize> GhostPlan<D> {
         for &(k, parity) in comps {
             out.reserve(plan.copies.len() + plan.cells.len());
             for &(_, b, o, len) in &plan.runs {
-                // Runs of two (the side columns of two ghost layers) are most of
-                // them: two moves, not a call into `memcpy`.
+                // Runs of one or two (the side columns of one or two ghost
+                // layers) are most of them: moves, not a call into `memcpy`.
                 match &data.get(b as usize).component(k)[o as usize..][..len as usize] {
+                    [x] => out.push(*x),
                     [x, y] => {
                         out.push(*x);
                         out.push(*y);
@@ -622,6 +780,7 @@ impl<const D: usize> GhostPlan<D> {
                     for &(o, _, _, len) in &plan.runs {
                         let (run, rest) = cv.split_at(len as usize);
                         match (&mut dst[o as usize..][..len as usize], run) {
+                            ([a], [x]) => *a = *x,
                             ([a, b], [x, y]) => {
                                 *a = *x;
                                 *b = *y;
@@ -650,13 +809,15 @@ impl<const D: usize> GhostPlan<D> {
             for &(g, b, o, len) in &plan.runs {
                 let src = values.component(b, k).add(o as usize);
                 let to = dst.add(g as usize);
-                // Runs of two (the side columns of two ghost layers) are most of
-                // them: two moves, not a call into `memcpy`.
-                if len == 2 {
-                    to.write(src.read());
-                    to.add(1).write(src.add(1).read());
-                } else {
-                    std::ptr::copy_nonoverlapping(src, to, len as usize);
+                // Runs of one or two (the side columns of one or two ghost
+                // layers) are most of them: moves, not a call into `memcpy`.
+                match len {
+                    1 => to.write(src.read()),
+                    2 => {
+                        to.write(src.read());
+                        to.add(1).write(src.add(1).read());
+                    }
+                    _ => std::ptr::copy_nonoverlapping(src, to, len as usize),
                 }
             }
             if plan.cells.is_empty() {

@@ -74,7 +74,7 @@ pub use forest::{
 };
 pub use geometry::{BlockGeometry, Geometry};
 pub use ghost::{fill_ghosts, fill_ghosts_cellwise, mirror_image, Composite, Mirrors, Parity};
-pub use ghost_plan::{GhostPlan, LocalGhostPlan};
+pub use ghost_plan::{GhostPlan, GhostReach, LocalGhostPlan};
 pub use index::{Face, IBox, IVec, Side, MAX_LEVEL};
 pub use partition::{cell_weights, Partition, PartitionError, RepartitionRule};
 pub use transfer::{

@@ -24,16 +24,20 @@
 //! its sweeps (the same discretisation, equal to the point path to the sign of a
 //! zero; [`RhsPath::Point`] forces the point path, its slow twin); blocks on a
 //! coarse–fine interface, on either side, keep the point path, which stores the
-//! face fluxes the refluxing reads.
+//! face fluxes the refluxing reads. In [`rates`] the swept blocks have only the
+//! ghosts their sweeps read filled ([`Model::sweep_reach`], a plan restricted
+//! once per forest and model, [`GhostPlan::restricted`]): for a five-point
+//! stencil one layer without corners instead of the whole two-layer ring.
 
 use crate::mesh::{
-    BlockData, BlockGeometry, BlockId, BlockLayout, Boundary, Face, Forest, GhostPlan, IBox, IVec,
-    Neighbour, Parity, Side,
+    BlockData, BlockGeometry, BlockId, BlockLayout, Boundary, Face, Forest, GhostPlan, GhostReach,
+    IBox, IVec, Neighbour, Parity, Side,
 };
-use crate::model::{FieldKind, Model, Point, SweepBlock};
+use crate::model::{FieldKind, Model, Point, SweepBlock, SweepReach};
 use rayon::prelude::*;
 use std::collections::BTreeSet;
 use std::ops::Range;
+use std::sync::Arc;
 
 /// Largest number of independent fields the point-kernel stack arrays hold.
 pub const MAX_FIELDS: usize = 32;
@@ -224,8 +228,9 @@ pub struct Workspace<const D: usize> {
     pub(crate) flux_sends: Vec<FluxLink>,
     scratch: Vec<BlockScratch<D>>,
     /// Potentials μ: after [`potentials`], and after [`rates`] of a model with
-    /// conserved fields (ghosts filled); after [`rates`] of a model without, only
-    /// on the blocks of the point path (the fused sweep keeps μ in registers).
+    /// conserved fields (ghosts filled, on the swept blocks those the sweep reads);
+    /// after [`rates`] of a model without, only on the blocks of the point path
+    /// (the fused sweep keeps μ in registers).
     pub potential: Vec<BlockData<D>>,
     /// The compiled ghost fill of the forest.
     pub ghosts: GhostPlan<D>,
@@ -235,6 +240,18 @@ pub struct Workspace<const D: usize> {
     sweep_metric: Vec<SweepMetric<D>>,
     /// Which implementation [`rates`] and [`potentials`] use.
     pub path: RhsPath,
+    /// The ghost plans of [`rates`] on the swept blocks, derived from `ghosts`.
+    sweep_ghosts: Option<SweepGhosts<D>>,
+}
+
+/// `ghosts` restricted on the swept blocks to a model's [`SweepReach`], of the
+/// state and of the potentials, with what it was derived from.
+#[derive(Clone, Debug)]
+struct SweepGhosts<const D: usize> {
+    /// `(ghosts.id(), reach, swept)`.
+    key: (u64, SweepReach, Vec<bool>),
+    state: Arc<GhostPlan<D>>,
+    potential: Arc<GhostPlan<D>>,
 }
 
 /// The faces normal to `axis` bounding interior cells: `[0, n]` along `axis`, `[0, n)`
@@ -418,6 +435,7 @@ impl<const D: usize> Workspace<D> {
             ghost_scratch: vec![Vec::new(); owned.len()],
             sweep_metric,
             path: RhsPath::default(),
+            sweep_ghosts: None,
         }
     }
 }
@@ -806,6 +824,39 @@ fn swept_blocks<const D: usize, M: Model<D>>(model: &M, ws: &Workspace<D>) -> Ve
         .collect()
 }
 
+/// The ghost plans of the state and of the potentials for [`rates`] with the
+/// blocks `swept`: `ws.ghosts` restricted on those to the model's
+/// [`Model::sweep_reach`] (built on first use and again whenever the plan, the
+/// reach or the swept blocks change); `None` when no block is swept or the sweeps
+/// read every ghost.
+fn sweep_ghost_plans<const D: usize, M: Model<D>>(
+    model: &M,
+    ws: &mut Workspace<D>,
+    swept: &[bool],
+) -> Option<(Arc<GhostPlan<D>>, Arc<GhostPlan<D>>)> {
+    let reach = model.sweep_reach();
+    if reach == SweepReach::FULL || !swept.contains(&true) {
+        return None;
+    }
+    let key = (ws.ghosts.id(), reach, swept.to_vec());
+    if ws.sweep_ghosts.as_ref().map(|g| &g.key) != Some(&key) {
+        let on = |r: GhostReach| {
+            move |i: usize| match swept.get(i) {
+                Some(true) => r,
+                Some(false) | None => GhostReach::FULL,
+            }
+        };
+        ws.sweep_ghosts = Some(SweepGhosts {
+            state: Arc::new(ws.ghosts.restricted(on(reach.state))),
+            potential: Arc::new(ws.ghosts.restricted(on(reach.potential))),
+            key,
+        });
+    }
+    ws.sweep_ghosts
+        .as_ref()
+        .map(|g| (Arc::clone(&g.state), Arc::clone(&g.potential)))
+}
+
 /// Potentials `μ_k = ∂f/∂ψ_k − ∇·(∂f/∂∇ψ_k)` at every interior cell into
 /// `ws.potential` (ghosts not filled). Fills the ghosts of `u` first; leaves the
 /// centre gradients of ψ in the workspace for the blocks on the point path.
@@ -821,14 +872,15 @@ pub fn potentials<const D: usize, M: Model<D>>(
 ) {
     debug_assert_eq!(u.len(), forest.len());
     let swept = swept_blocks(model, ws);
-    fill_and_potentials(model, u, ws, &mut Whole, &swept, None);
+    fill_and_potentials(model, u, ws, None, &mut Whole, &swept, None);
 }
 
 /// The rates a fused sweep writes: the output blocks, the time and the source.
 type FusedRates<'a, const D: usize> = (&'a mut [BlockData<D>], f64, Option<&'a Source<D>>);
 
-/// [`potentials`], block by block filling the ghosts of `u` and computing in one
-/// task ([`GhostPlan::fill_each`]): on the blocks `swept`, the model's potential
+/// [`potentials`], block by block filling the ghosts of `u` (by `ghosts`, or
+/// `ws.ghosts` if `None`) and computing in one task ([`GhostPlan::fill_each`]):
+/// on the blocks `swept`, the model's potential
 /// sweep, or with `fused` (a model without conserved fields) its fused rate sweep
 /// into the rate blocks (then μ is not stored there); the others' potentials by
 /// the point kernels.
@@ -836,6 +888,7 @@ fn fill_and_potentials<const D: usize, M: Model<D>>(
     model: &M,
     u: &mut [BlockData<D>],
     ws: &mut Workspace<D>,
+    ghosts: Option<&GhostPlan<D>>,
     x: &mut impl Exchange<D>,
     swept: &[bool],
     fused: Option<FusedRates<'_, D>>,
@@ -862,7 +915,8 @@ fn fill_and_potentials<const D: usize, M: Model<D>>(
         .zip(rate_of.par_iter_mut());
     let comps = even_components(n);
     let halo = x.halo(u, &comps);
-    ws.ghosts.fill_each_with_halo(
+    let ghosts = ghosts.unwrap_or(&ws.ghosts);
+    ghosts.fill_each_with_halo(
         u,
         halo,
         &comps,
@@ -1036,7 +1090,9 @@ fn add_source<const D: usize>(
 }
 
 /// The rate `∂ψ/∂t` of every field at every interior cell into `rate` (one block per
-/// leaf, `n` components; ghosts untouched). Fills the ghosts of `u`.
+/// leaf, `n` components; ghosts untouched). Fills the ghosts of `u`: all of them on
+/// the blocks of the point path, on the swept blocks those the sweeps read
+/// ([`Model::sweep_reach`]; the others keep their values).
 ///
 /// As in [`potentials`], a block without refluxed faces has its rates computed in
 /// the task that computes its conserved fluxes. For a model without conserved
@@ -1073,8 +1129,21 @@ pub(crate) fn rates_on<const D: usize, M: Model<D>>(
     let nf = faces_per_axis(layout);
     let (_, conserved) = needs(model);
     let swept = swept_blocks(model, ws);
+    let plans = sweep_ghost_plans(model, ws, &swept);
+    let (state_ghosts, potential_ghosts) = match &plans {
+        Some((s, p)) => (Some(&**s), Some(&**p)),
+        None => (None, None),
+    };
     if !conserved {
-        fill_and_potentials(model, u, ws, x, &swept, Some((&mut *rate, time, source)));
+        fill_and_potentials(
+            model,
+            u,
+            ws,
+            state_ghosts,
+            x,
+            &swept,
+            Some((&mut *rate, time, source)),
+        );
         let u: &[BlockData<D>] = u;
         let mu = &ws.potential;
         rate.par_iter_mut()
@@ -1092,7 +1161,7 @@ pub(crate) fn rates_on<const D: usize, M: Model<D>>(
             });
         return;
     }
-    fill_and_potentials(model, u, ws, x, &swept, None);
+    fill_and_potentials(model, u, ws, state_ghosts, x, &swept, None);
     let u: &[BlockData<D>] = u;
     // The ghosts of μ, filled block by block in the task of its rates.
     let per_block = rate
@@ -1108,7 +1177,7 @@ pub(crate) fn rates_on<const D: usize, M: Model<D>>(
         .zip(swept.par_iter());
     let comps = even_components(n);
     let halo = x.halo(&ws.potential, &comps);
-    ws.ghosts.fill_each_with_halo(
+    potential_ghosts.unwrap_or(&ws.ghosts).fill_each_with_halo(
         &mut ws.potential,
         halo,
         &comps,

@@ -833,6 +833,29 @@ impl<const D: usize> GhostPlan<D> {
         }
     }
 
+    /// Asks the cache for the lines the same-level copies of block `i` read (one
+    /// per run, and one per eight values of a longer run), so that their misses
+    /// overlap the computation of the block before it. Reads nothing.
+    #[inline]
+    fn prefetch_sources(&self, i: usize, values: &SharedValues, comps: &[(usize, Parity)]) {
+        #[cfg(target_arch = "x86_64")]
+        for &(k, _) in comps {
+            for &(_, b, o, len) in &self.plans[i].runs {
+                let src = values.component(b, k).wrapping_add(o as usize);
+                for j in (0..len as usize).step_by(8) {
+                    // SAFETY: a prefetch is a hint; it neither reads nor faults.
+                    unsafe {
+                        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                            src.wrapping_add(j).cast::<i8>(),
+                        );
+                    }
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (i, values, comps);
+    }
+
     /// Fills the ghost cells of every leaf for components `comps` (index, parity)
     /// and calls `f(block, item)` on each leaf's block (ghosts filled) with its item
     /// of `per_block`, in the same task: one pass over the forest, each block's
@@ -906,6 +929,7 @@ impl<const D: usize> GhostPlan<D> {
                 .collect(),
             cells: self.cells,
         };
+        let data_len = data.len();
         let blocks = SharedBlocks(data.as_ptr());
         let (values, blocks) = (&values, &blocks);
         (0..data.len())
@@ -921,6 +945,9 @@ impl<const D: usize> GhostPlan<D> {
                     self.fill_block(i, values, comps);
                     &*blocks.0.add(i)
                 };
+                if i + 1 < data_len {
+                    self.prefetch_sources(i + 1, values, comps);
+                }
                 f(block, item);
             });
     }

@@ -348,7 +348,8 @@ pub struct FlowConfig {
     /// `Splitting`): `lie` (default: advection by the step's starting velocity, the
     /// backward-Euler flow step; first order in Δt) or `second_order` (the flow
     /// step's variable-step BDF2, advection by the velocity extrapolated to the
-    /// middle of each model sub-step, alternating with them).
+    /// middle of each chunk of model sub-steps, alternating with them; a chunk
+    /// moves the fields at most 0.05 of a cell).
     #[serde(default)]
     pub splitting: Splitting,
 }

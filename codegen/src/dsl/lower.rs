@@ -131,7 +131,8 @@ struct HelperFn {
 #[derive(Clone)]
 enum Local {
     Let(Option<Val>),
-    Fn(HelperFn),
+    /// Boxed: a helper's body is far larger than a binding.
+    Fn(Box<HelperFn>),
 }
 
 /// The scope an expression is lowered in.

@@ -81,8 +81,9 @@ pub enum ItemKind {
     Dependent {
         /// The dependent field.
         ident: Ident,
-        /// Its linear constraint.
-        constraint: Expr,
+        /// Its linear constraint (boxed: an `Expr` is the size of the largest
+        /// variant, and with span locations this one would double the enum).
+        constraint: Box<Expr>,
         /// The declared domain of its values, if any.
         interval: Option<Expr>,
     },
@@ -260,7 +261,7 @@ impl Parse for Item {
                     let interval = interval_semi(input)?;
                     ItemKind::Dependent {
                         ident,
-                        constraint,
+                        constraint: Box::new(constraint),
                         interval,
                     }
                 }

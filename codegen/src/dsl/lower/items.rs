@@ -207,11 +207,11 @@ pub fn lower(ast: &ModelAst, dim: usize) -> syn::Result<Lowered> {
                 };
                 lw.lower(body, scope);
                 lw.local_names.push(ident.to_string());
-                lw.locals.push(Local::Fn(HelperFn {
+                lw.locals.push(Local::Fn(Box::new(HelperFn {
                     args: seen,
                     body: body.clone(),
                     visible: top.visible,
-                }));
+                })));
             }
             ItemKind::Let { ident, value } => {
                 let v = lw.lower(value, top);

@@ -419,7 +419,6 @@ impl From<CompositeError> for CoupledError {
     }
 }
 
-/// The composite-grid values of component `k` of per-leaf block data (interiors).
 /// The chunks of the second-order splitting's alternation for a step `dt` of
 /// `substeps` model sub-steps: `⌈C dt / (dt_adv · INTERLEAVE_COURANT)⌉` in `[1,
 /// substeps]`, `dt_adv` the advective limit at Courant number `cfl` (`None`: the
@@ -437,6 +436,7 @@ fn interleave_chunks(dt: f64, advective_limit: Option<f64>, cfl: f64, substeps: 
     }
 }
 
+/// The composite-grid values of component `k` of per-leaf block data (interiors).
 fn cells_of(
     grid: &CompositeGrid,
     forest: &Forest<2>,

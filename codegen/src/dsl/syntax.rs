@@ -328,30 +328,34 @@ impl Parse for Item {
 
 impl Parse for ModelAst {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        // The model's last token: an item cut short by the end of the input (`evolve
-        // c = law` without its `;`) is reported there, where the missing token
+        // An item cut short by the end of the input (`evolve c = law` without its
+        // `;`) is reported on the model's last token, where the missing token
         // belongs, not on the whole macro call (syn's span at the end of a stream).
-        let mut last = None;
-        let mut cursor = input.cursor();
-        while let Some((tree, next)) = cursor.token_tree() {
-            last = Some(match &tree {
-                proc_macro2::TokenTree::Group(g) => g.span_close(),
-                other => other.span(),
-            });
-            cursor = next;
-        }
+        let start = input.cursor();
+        let last_token = || {
+            let (mut last, mut cursor) = (None, start);
+            while let Some((tree, next)) = cursor.token_tree() {
+                last = Some(match &tree {
+                    proc_macro2::TokenTree::Group(g) => g.span_close(),
+                    other => other.span(),
+                });
+                cursor = next;
+            }
+            last
+        };
         let mut items = Vec::new();
         while !input.is_empty() {
             match input.parse() {
                 Ok(item) => items.push(item),
                 Err(e) => {
-                    return Err(match last {
-                        Some(span) if input.is_empty() => syn::Error::new(
+                    let at_end = input.is_empty();
+                    return Err(match last_token() {
+                        Some(span) if at_end => syn::Error::new(
                             span,
                             format!("{e} after this token: the model ends in an unfinished item"),
                         ),
                         _ => e,
-                    })
+                    });
                 }
             }
         }

@@ -838,8 +838,12 @@ fn sweep_ghost_plans<const D: usize, M: Model<D>>(
     if reach == SweepReach::FULL || !swept.contains(&true) {
         return None;
     }
-    let key = (ws.ghosts.id(), reach, swept.to_vec());
-    if ws.sweep_ghosts.as_ref().map(|g| &g.key) != Some(&key) {
+    let id = ws.ghosts.id();
+    let current = ws
+        .sweep_ghosts
+        .as_ref()
+        .is_some_and(|g| g.key.0 == id && g.key.1 == reach && g.key.2 == swept);
+    if !current {
         let on = |r: GhostReach| {
             move |i: usize| match swept.get(i) {
                 Some(true) => r,
@@ -849,7 +853,7 @@ fn sweep_ghost_plans<const D: usize, M: Model<D>>(
         ws.sweep_ghosts = Some(SweepGhosts {
             state: Arc::new(ws.ghosts.restricted(on(reach.state))),
             potential: Arc::new(ws.ghosts.restricted(on(reach.potential))),
-            key,
+            key: (id, reach, swept.to_vec()),
         });
     }
     ws.sweep_ghosts

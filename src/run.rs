@@ -8,6 +8,7 @@ use std::sync::atomic::AtomicBool;
 
 use crate::runtime::driver::{self, Progress, RunConfig, RunError, RunSummary};
 use crate::runtime::registry::{ModelEntry, Registered};
+use crate::runtime::Model;
 
 /// Run the `model!` type `M` (default parameters, then the configuration's
 /// `[params]`) as `config` says, writing frames, the CSV series and the checkpoint
@@ -72,6 +73,50 @@ pub(crate) fn run_entry_stoppable(
     progress: impl FnMut(&Progress),
     stop: Option<&AtomicBool>,
 ) -> Result<RunSummary, RunError> {
+    by_dimension(
+        entry,
+        config,
+        progress,
+        |m, p| driver::run_controlled(m, config, out_dir, resume, p, &mut [], stop),
+        |m, p| driver::run_controlled(m, config, out_dir, resume, p, &mut [], stop),
+        |m, p| driver::run_controlled(m, config, out_dir, resume, p, &mut [], stop),
+    )
+}
+
+/// [`run_entry_stoppable`] on the ranks of `comm` (feature `mpi`; a collective):
+/// the run split over the ranks, rank 0 writing the serial run's files
+/// ([`driver::distributed::run_split`](crate::runtime::driver::distributed::run_split)).
+#[cfg(feature = "mpi")]
+pub(crate) fn run_entry_split<C: mpi::traits::Communicator>(
+    comm: &C,
+    entry: &ModelEntry,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+    stop: Option<&AtomicBool>,
+) -> Result<RunSummary, RunError> {
+    use crate::runtime::driver::distributed::run_split;
+    by_dimension(
+        entry,
+        config,
+        progress,
+        |m, p| run_split(comm, m, config, out_dir, resume, p, &mut [], stop),
+        |m, p| run_split(comm, m, config, out_dir, resume, p, &mut [], stop),
+        |m, p| run_split(comm, m, config, out_dir, resume, p, &mut [], stop),
+    )
+}
+
+/// The form of the entry's model in the dimension of `domain.hi`, run by the
+/// runner of that dimension with `progress`.
+fn by_dimension<P, R>(
+    entry: &ModelEntry,
+    config: &RunConfig,
+    progress: P,
+    run_1d: impl FnOnce(Box<dyn Model<1>>, P) -> Result<R, RunError>,
+    run_2d: impl FnOnce(Box<dyn Model<2>>, P) -> Result<R, RunError>,
+    run_3d: impl FnOnce(Box<dyn Model<3>>, P) -> Result<R, RunError>,
+) -> Result<R, RunError> {
     let no_form = |dim: usize| {
         RunError::Config(driver::ConfigError(vec![format!(
             "domain: model `{}` has no {dim}D form (the macro lowers it in {})",
@@ -85,23 +130,9 @@ pub(crate) fn run_entry_stoppable(
         )]))
     };
     match config.domain.hi.len() {
-        1 => {
-            let new = entry.new_1d.ok_or_else(|| no_form(1))?;
-            driver::run_controlled(new(), config, out_dir, resume, progress, &mut [], stop)
-        }
-        2 => driver::run_controlled(
-            (entry.new_2d)(),
-            config,
-            out_dir,
-            resume,
-            progress,
-            &mut [],
-            stop,
-        ),
-        3 => {
-            let new = entry.new_3d.ok_or_else(|| no_form(3))?;
-            driver::run_controlled(new(), config, out_dir, resume, progress, &mut [], stop)
-        }
+        1 => run_1d(entry.new_1d.ok_or_else(|| no_form(1))?(), progress),
+        2 => run_2d((entry.new_2d)(), progress),
+        3 => run_3d(entry.new_3d.ok_or_else(|| no_form(3))?(), progress),
         n => Err(RunError::Config(driver::ConfigError(vec![format!(
             "domain.hi has {n} entries; a run is 1D, 2D or 3D"
         )]))),

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use onsager_runtime::driver::{Progress, RunConfig, RunStats, Shape};
+use onsager_runtime::driver::{Progress, RunConfig, RunError, RunStats, RunSummary, Shape};
 use onsager_runtime::interface::{interfaces_report, InterfaceOptions, InterfaceReport};
 use std::fmt::Write;
 
@@ -56,13 +56,20 @@ pub struct RunArgs {
     pub stats: bool,
 }
 
-/// Run the model and report what was written.
-pub fn run(models: &[ModelEntry], args: &RunArgs) -> Result<String, CliError> {
+/// What `onsager run` was asked to do: print the embedded configuration, or run
+/// the entry's model as the configuration says.
+enum Request<'a> {
+    Print(String),
+    Run(&'a ModelEntry, Box<RunConfig>),
+}
+
+/// The model and its configuration (read, parsed), or the text to print.
+fn request<'a>(models: &'a [ModelEntry], args: &RunArgs) -> Result<Request<'a>, CliError> {
     let entry = find_model(models, args.model.as_deref())?;
     if args.print_default_config {
         return entry
             .default_config
-            .map(str::to_string)
+            .map(|c| Request::Print(c.to_string()))
             .ok_or_else(|| cli_error!("model `{}` has no embedded configuration", entry.name));
     }
     let text = match &args.config {
@@ -84,31 +91,120 @@ pub fn run(models: &[ModelEntry], args: &RunArgs) -> Result<String, CliError> {
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "the embedded default configuration".to_string());
     let config = RunConfig::from_toml_str(&text).map_err(|e| cli_error!("{source}: {e}"))?;
-    let resume = args.resume.as_deref();
+    Ok(Request::Run(entry, Box::new(config)))
+}
+
+/// Run the model and report what was written. Built with the feature `mpi` and
+/// started by `mpirun -n N` (N > 1), the run is split over the ranks
+/// ([`run_on_ranks`]).
+pub fn run(models: &[ModelEntry], args: &RunArgs) -> Result<String, CliError> {
+    #[cfg(feature = "mpi")]
+    {
+        let universe = mpi::initialize();
+        let world = mpi::topology::SimpleCommunicator::world();
+        if mpi::traits::Communicator::size(&world) > 1 {
+            return run_on_ranks(&world, universe, models, args);
+        }
+    }
+    match request(models, args)? {
+        Request::Print(text) => Ok(text),
+        Request::Run(entry, config) => run_serial(entry, &config, args),
+    }
+}
+
+/// `onsager run` on every rank of `world` (N > 1): rank 0 writes the files, shows
+/// the progress and prints the report or the error; the other ranks print nothing
+/// but an error of their own. Every rank fails or none, and `universe` (MPI, if
+/// initialised here) is finalised before any rank returns or exits.
+#[cfg(feature = "mpi")]
+fn run_on_ranks(
+    world: &mpi::topology::SimpleCommunicator,
+    universe: Option<mpi::environment::Universe>,
+    models: &[ModelEntry],
+    args: &RunArgs,
+) -> Result<String, CliError> {
+    use mpi::traits::{Communicator, CommunicatorCollectives, Root};
+    use onsager_runtime::driver::distributed::{on_every_rank, WRITER};
+    let writer = world.rank() as usize == WRITER;
+    // Each rank reads the configuration; one rank's failure stops them all.
+    let asked = on_every_rank(world, request(models, args).map_err(|e| RunError::Io(e.0)))
+        .map_err(|e| cli_error!("{e}"));
+    let result = asked.and_then(|r| match r {
+        Request::Print(text) => Ok(text),
+        Request::Run(entry, config) => run_split(world, entry, &config, args),
+    });
+    // The writer prints its error (the run's errors are collective: the same on
+    // every rank), a rank that failed where the writer did not prints its own, all
+    // before any rank exits, as mpirun ends the job at the first non-zero exit.
+    let mut writer_failed = u8::from(result.is_err());
+    world
+        .process_at_rank(WRITER as i32)
+        .broadcast_into(&mut writer_failed);
+    match (&result, writer) {
+        (Err(e), true) => eprintln!("error: {e}"),
+        (Err(e), false) if writer_failed == 0 => eprintln!("error: rank {}: {e}", world.rank()),
+        _ => {}
+    }
+    world.barrier();
+    drop(universe);
+    match (result, writer) {
+        (Err(_), _) => std::process::exit(1),
+        (Ok(text), true) => Ok(text),
+        (Ok(_), false) => Ok(String::new()),
+    }
+}
+
+/// The run on this process alone.
+fn run_serial(entry: &ModelEntry, config: &RunConfig, args: &RunArgs) -> Result<String, CliError> {
+    // The dimension picks the model's form, the configuration (a `[flow]` section or
+    // not) the stepper: `onsager::run_entry`, as for any model.
+    run_reporting(entry, config, args, true, |report| {
+        crate::run::run_entry_stoppable(
+            entry,
+            config,
+            &args.out,
+            args.resume.as_deref(),
+            report,
+            Some(&STOP),
+        )
+    })
+}
+
+/// `run`, stopped by SIGINT/SIGTERM, with its progress (a bar on a terminal, lines
+/// otherwise, unless `--quiet`) and its report on the `writer` process (every
+/// serial run; rank 0 of a split one).
+fn run_reporting(
+    entry: &ModelEntry,
+    config: &RunConfig,
+    args: &RunArgs,
+    writer: bool,
+    run: impl FnOnce(&mut dyn FnMut(&Progress)) -> Result<RunSummary, RunError>,
+) -> Result<String, CliError> {
     install_stop_handler();
-    let lines = !args.quiet && !std::io::stderr().is_terminal();
-    let bar = progress_bar(args.quiet || lines);
+    let lines = writer && !args.quiet && !std::io::stderr().is_terminal();
+    let bar = progress_bar(!writer || args.quiet || lines);
     let t_end = config.time.t_end;
     let mut log = LineProgress::new(lines);
     let mut report = |p: &Progress| {
         reporter(&bar, t_end)(p);
         log.report(p);
     };
-    // The dimension picks the model's form; the configuration (a `[flow]` section or
-    // not) picks the stepper inside `driver::run`.
-    // The dimension picks the model's form, the configuration (a `[flow]` section or
-    // not) the stepper: `onsager::run_entry`, as for any model.
-    let summary = crate::run::run_entry_stoppable(
-        entry,
-        &config,
-        &args.out,
-        resume,
-        &mut report,
-        Some(&STOP),
-    )
-    .map_err(|e| cli_error!("{e}"));
+    let summary = run(&mut report).map_err(|e| cli_error!("{e}"));
     bar.finish_and_clear();
     let summary = summary?;
+    if !writer {
+        return Ok(String::new());
+    }
+    summary_report(entry, config, args, &summary)
+}
+
+/// What `onsager run` prints at the end of a run.
+fn summary_report(
+    entry: &ModelEntry,
+    config: &RunConfig,
+    args: &RunArgs,
+    summary: &RunSummary,
+) -> Result<String, CliError> {
     let mut out = format!(
         "reached t = {:.6e} s after {} steps\nwrote {} VTK frames, {} and {}\n",
         summary.time,
@@ -120,11 +216,35 @@ pub fn run(models: &[ModelEntry], args: &RunArgs) -> Result<String, CliError> {
     if args.stats {
         out.push_str(&stats_report(
             &summary.stats,
-            capillary_time(entry, &config),
+            capillary_time(entry, config),
             summary.time,
         ));
     }
     Ok(out)
+}
+
+/// The run split over the ranks of `world` (`mpirun -n N onsager run …`, N > 1),
+/// a collective: rank 0 writes the files and shows the progress.
+#[cfg(feature = "mpi")]
+fn run_split(
+    world: &mpi::topology::SimpleCommunicator,
+    entry: &ModelEntry,
+    config: &RunConfig,
+    args: &RunArgs,
+) -> Result<String, CliError> {
+    use mpi::traits::Communicator;
+    let writer = world.rank() as usize == onsager_runtime::driver::distributed::WRITER;
+    run_reporting(entry, config, args, writer, |report| {
+        crate::run::run_entry_split(
+            world,
+            entry,
+            config,
+            &args.out,
+            args.resume.as_deref(),
+            report,
+            Some(&STOP),
+        )
+    })
 }
 
 /// `t_c = μ_L R0 / σ_LV` of the reference model's configured run, with `σ_LV` from

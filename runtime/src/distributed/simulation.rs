@@ -17,7 +17,7 @@ use super::{
     distributed_total_energy, distributed_volume_sum, first_non_finite, tags, DistributedGhosts,
     RankForest,
 };
-use crate::mesh::{cell_weights, BlockData, BlockId, IVec, Parity, RepartitionRule};
+use crate::mesh::{cell_weights, BlockData, BlockId, IVec, Parity, Partition, RepartitionRule};
 use crate::model::{FieldKind, Model, Point};
 use crate::solver::integrate::{dt_of_stiffness, max_stiffness, step, Stages};
 use crate::solver::operators::{
@@ -25,10 +25,10 @@ use crate::solver::operators::{
     MAX_FIELDS,
 };
 use crate::solver::simulation::regridded;
-use crate::solver::{RegridPolicy, SolverError, StepOptions, Totals};
+use crate::solver::{RegridPolicy, Simulation, SolverError, StepOptions, Totals};
 use mpi::collective::SystemOperation;
 use mpi::datatype::PartitionMut;
-use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Source as MpiSource};
+use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Root, Source as MpiSource};
 use mpi::Count;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -164,6 +164,19 @@ fn gather_blocks<C: Communicator, const D: usize>(
     blocks: &[BlockData<D>],
     ncomp: usize,
 ) -> Vec<BlockData<D>> {
+    gather_blocks_on(comm, rf, blocks, ncomp, None).expect("an all-gather reaches every rank")
+}
+
+/// Every leaf's block (`ncomp` components, ghosts included) in leaf order, from each
+/// rank's owned blocks: on rank `root` only (`None` elsewhere), or on every rank
+/// when `root` is `None`.
+fn gather_blocks_on<C: Communicator, const D: usize>(
+    comm: &C,
+    rf: &RankForest<D>,
+    blocks: &[BlockData<D>],
+    ncomp: usize,
+    root: Option<usize>,
+) -> Option<Vec<BlockData<D>>> {
     let layout = rf.forest().layout();
     let per_block = ncomp * layout.cells_with_ghosts();
     let count = |r: &std::ops::Range<usize>| {
@@ -176,18 +189,39 @@ fn gather_blocks<C: Communicator, const D: usize>(
         .iter()
         .flat_map(|b| b.as_slice().iter().copied())
         .collect();
-    let mut all = vec![0.0; rf.forest().len() * per_block];
-    {
-        let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-        comm.all_gather_varcount_into(&mine[..], &mut recv);
+    let receives = root.is_none_or(|r| r == rf.rank());
+    let mut all = vec![
+        0.0;
+        if receives {
+            rf.forest().len() * per_block
+        } else {
+            0
+        }
+    ];
+    match root {
+        None => {
+            let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+            comm.all_gather_varcount_into(&mine[..], &mut recv);
+        }
+        Some(r) => {
+            let process = comm.process_at_rank(r as i32);
+            if receives {
+                let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+                process.gather_varcount_into_root(&mine[..], &mut recv);
+            } else {
+                process.gather_varcount_into(&mine[..]);
+            }
+        }
     }
-    all.chunks_exact(per_block)
-        .map(|values| {
-            let mut b = BlockData::zeros(layout, ncomp);
-            b.as_mut_slice().copy_from_slice(values);
-            b
-        })
-        .collect()
+    receives.then(|| {
+        all.chunks_exact(per_block)
+            .map(|values| {
+                let mut b = BlockData::zeros(layout, ncomp);
+                b.as_mut_slice().copy_from_slice(values);
+                b
+            })
+            .collect()
+    })
 }
 
 /// Whether any rank found `local` true.
@@ -263,6 +297,52 @@ impl<const D: usize, M: Model<D>> DistributedSimulation<D, M> {
             fluxes,
             roles,
         })
+    }
+
+    /// The serial run `sim` split over the ranks of `comm` by `partition` (a
+    /// collective; every rank passes the same whole run, e.g. built from the same
+    /// configuration or read from the same checkpoint): each rank keeps its owned
+    /// blocks, and the options, refinement policy, clock and cached Δt carry over,
+    /// so the split run continues `sim` step for step. A source term is not carried
+    /// over ([`Self::set_source`]).
+    pub fn from_serial<C: Communicator>(
+        comm: &C,
+        sim: Simulation<D, M>,
+        partition: Partition,
+    ) -> Result<Self, SolverError> {
+        let (options, regrid) = (sim.options, sim.regrid);
+        let (time, step, dt, cached) =
+            (sim.time(), sim.step_count(), sim.last_dt(), sim.cached_dt());
+        let (model, forest, whole) = sim.into_parts();
+        let rf = RankForest::new(comm, forest, partition)
+            .map_err(|e| SolverError::Invalid(format!("split over ranks: {e}")))?;
+        let owned = rf.owned_part(&whole);
+        drop(whole);
+        let mut split = Self::new(comm, model, rf, owned)?;
+        split.options = options;
+        split.regrid = regrid;
+        split.time = time;
+        split.step = step;
+        split.dt = dt;
+        split.dt_auto = cached;
+        Ok(split)
+    }
+
+    /// Set the clock to `time`, keeping the step count and the last Δt (the
+    /// schedule lands a step that ended within round-off of a frame time on it).
+    pub fn snap_clock(&mut self, time: f64) {
+        self.time = time;
+    }
+
+    /// The cached automatic Δt (checkpoints store it so restarts are bit for bit).
+    pub fn cached_dt(&self) -> Option<f64> {
+        self.dt_auto
+    }
+
+    /// Every leaf's block in leaf order on rank `root`, `None` on the others (a
+    /// collective): the whole field where one rank writes it.
+    pub fn gather_on<C: Communicator>(&self, comm: &C, root: usize) -> Option<Vec<BlockData<D>>> {
+        gather_blocks_on(comm, &self.rf, &self.blocks, self.n_fields(), Some(root))
     }
 
     /// Add a source term `s(x, t)` per field to the rates (manufactured solutions).

@@ -14,6 +14,8 @@
 //!   checkpoints, progress, stats), with extra CSV [`Columns`] providers;
 //!   [`wetting`]: the wetting diagnostics as such a provider (a `[wetting]` section).
 //!
+//! - `distributed` (feature `mpi`): the same run split over the ranks of an MPI
+//!   communicator, rank 0 writing the serial run's files.
 //! - [`estimate`]: the memory a mesh needs, checked against a limit before it is
 //!   allocated.
 //!
@@ -24,6 +26,8 @@
 //! (2D) the model coupled to incompressible flow — from the initial conditions or a
 //! checkpoint, and drives it with [`schedule()`]; a resumed run continues bit for bit.
 
+#[cfg(feature = "mpi")]
+pub mod distributed;
 pub mod estimate;
 pub mod initial;
 pub mod schedule;

@@ -214,7 +214,53 @@ struct Outputs<'a> {
     vtk_format: vtk::VtuEncoding,
 }
 
-impl Outputs<'_> {
+impl<'a> Outputs<'a> {
+    /// The output files of a run into `dir` with CSV columns `header` (described
+    /// by `described`): a new series, or the one `continued` from the step
+    /// `step_start` at `t_start` (its rows after that step dropped, the `.pvd`
+    /// keeping the frames up to `t_start`).
+    fn open(
+        dir: &'a Path,
+        header: &[String],
+        described: &[ColumnInfo],
+        continued: bool,
+        step_start: u64,
+        t_start: f64,
+        plan: &Schedule,
+    ) -> Result<Self, RunError> {
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let csv_path = dir.join(CSV_NAME);
+        let pvd_path = dir.join(PVD_NAME);
+        let json_path = dir.join(SERIES_JSON_NAME);
+        write_descriptions(&json_path, described).map_err(io(&json_path))?;
+        let csv = if continued {
+            CsvSeries::resume(&csv_path, header, step_start)
+        } else {
+            CsvSeries::create(&csv_path, header)
+        }
+        .map_err(io(&csv_path))?;
+        let mut pvd = Vec::new();
+        if continued && pvd_path.exists() {
+            pvd = vtk::read_pvd(&pvd_path).map_err(io(&pvd_path))?;
+            pvd.retain(|(t, _)| *t <= t_start);
+        }
+        let next_index = pvd
+            .iter()
+            .filter_map(|(_, f)| frame_index(f))
+            .max()
+            .map_or(0, |k| k + 1);
+        Ok(Outputs {
+            dir,
+            csv,
+            csv_path,
+            checkpoint_path: dir.join(CHECKPOINT_NAME),
+            pvd,
+            next_index,
+            vtk_files: Vec::new(),
+            vtk_format: plan.output.vtk_format,
+        })
+    }
+
     fn row<const D: usize, S: Stepper<D> + ?Sized>(
         &mut self,
         stepper: &S,
@@ -303,9 +349,11 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     stop: Option<&AtomicBool>,
 ) -> Result<RunSummary, RunError> {
     let (t_end, max_steps, output) = (plan.t_end, plan.max_steps, &plan.output);
-    std::fs::create_dir_all(out_dir).map_err(io(out_dir))?;
+    // Only the writing process touches the files (every process of a serial run);
+    // each decision that depends on them is the writer's, on every process.
+    let writer = stepper.writes_output();
     let csv_path = out_dir.join(CSV_NAME);
-    let pvd_path = out_dir.join(PVD_NAME);
+    let checkpoint_path = out_dir.join(CHECKPOINT_NAME);
     let mut header = stepper.columns();
     let mut described = stepper.column_info();
     let info = stepper.model().info();
@@ -313,48 +361,35 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         header.extend(c.names(info));
         described.extend(c.column_info(info));
     }
-    let json_path = out_dir.join(SERIES_JSON_NAME);
-    write_descriptions(&json_path, &described).map_err(io(&json_path))?;
     let (t_start, step_start) = (stepper.time(), stepper.step_count());
     // Continue the earlier series here, or start one.
-    let continued = resumed && csv_path.exists();
-    let csv = if continued {
-        CsvSeries::resume(&csv_path, &header, step_start)
-    } else {
-        CsvSeries::create(&csv_path, &header)
-    }
-    .map_err(io(&csv_path))?;
-    let mut pvd = Vec::new();
-    if continued && pvd_path.exists() {
-        pvd = vtk::read_pvd(&pvd_path).map_err(io(&pvd_path))?;
-        pvd.retain(|(t, _)| *t <= t_start);
-    }
+    let continued = stepper.writer_decides(writer && resumed && csv_path.exists());
     let frames = output.vtk_frames;
     let interval = if frames > 0 {
         t_end / frames as f64
     } else {
         f64::INFINITY
     };
-    let next_index = pvd
-        .iter()
-        .filter_map(|(_, f)| frame_index(f))
-        .max()
-        .map_or(0, |k| k + 1);
-    let mut out = Outputs {
-        dir: out_dir,
-        csv,
-        csv_path: csv_path.clone(),
-        checkpoint_path: out_dir.join(CHECKPOINT_NAME),
-        pvd,
-        next_index,
-        vtk_files: Vec::new(),
-        vtk_format: plan.output.vtk_format,
+    let opened = if writer {
+        Outputs::open(
+            out_dir, &header, &described, continued, step_start, t_start, plan,
+        )
+        .map(Some)
+    } else {
+        Ok(None)
     };
+    let ok = stepper.writer_decides(opened.is_ok());
+    let mut out = agreed(ok, opened)?;
     if !continued {
-        out.row(stepper, columns, None)?;
-        if frames > 0 {
-            out.frame(stepper)?;
-        }
+        stepper.prepare_output();
+        let written = out.as_mut().map_or(Ok(()), |o| {
+            o.row(stepper, columns, None)?;
+            if frames > 0 {
+                o.frame(stepper)?;
+            }
+            Ok(())
+        });
+        agreed(stepper.writer_decides(written.is_ok()), written)?;
     }
     // The plan's first frame time after the start (frame 0 is the start's own).
     let mut next_frame = if frames > 0 {
@@ -368,7 +403,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     let (loop_clock, t0) = (Instant::now(), stepper.time());
     let mut interrupted = false;
     while stepper.time() < t_end && stepper.step_count() < max_steps {
-        if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+        if stepper.writer_decides(stop.is_some_and(|s| s.load(Ordering::SeqCst))) {
             interrupted = true;
             break;
         }
@@ -386,16 +421,28 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         let step = stepper.step_count();
         let at_frame = frames > 0 && next_frame <= frames && stepper.time() >= target;
         let every = output.csv_every;
-        if at_frame || (every > 0 && step.is_multiple_of(every)) || stepper.time() >= t_end {
-            out.row(stepper, columns, Some(&report))?;
+        let at_row =
+            at_frame || (every > 0 && step.is_multiple_of(every)) || stepper.time() >= t_end;
+        let ck = output.checkpoint_every;
+        let at_checkpoint = ck > 0 && step.is_multiple_of(ck);
+        if at_row || at_frame || at_checkpoint {
+            stepper.prepare_output();
+            let written = out.as_mut().map_or(Ok(()), |o| {
+                if at_row {
+                    o.row(stepper, columns, Some(&report))?;
+                }
+                if at_frame {
+                    o.frame(stepper)?;
+                }
+                if at_checkpoint {
+                    o.checkpoint(stepper)?;
+                }
+                Ok(())
+            });
+            agreed(stepper.writer_decides(written.is_ok()), written)?;
         }
         if at_frame {
-            out.frame(stepper)?;
             next_frame += 1;
-        }
-        let ck = output.checkpoint_every;
-        if ck > 0 && step.is_multiple_of(ck) {
-            out.checkpoint(stepper)?;
         }
         stats.seconds.output += clock.elapsed().as_secs_f64();
         progress(&Progress {
@@ -408,11 +455,13 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         });
     }
     let clock = Instant::now();
-    out.checkpoint(stepper)?;
+    stepper.prepare_output();
+    let written = out.as_ref().map_or(Ok(()), |o| o.checkpoint(stepper));
+    agreed(stepper.writer_decides(written.is_ok()), written)?;
     stats.seconds.output += clock.elapsed().as_secs_f64();
     if interrupted {
         return Err(RunError::Interrupted {
-            checkpoint: out.checkpoint_path,
+            checkpoint: checkpoint_path,
             time: stepper.time(),
             step: stepper.step_count(),
         });
@@ -422,9 +471,22 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     Ok(RunSummary {
         time: stepper.time(),
         steps: stepper.step_count(),
-        vtk_files: out.vtk_files,
+        vtk_files: out.map_or_else(Vec::new, |o| o.vtk_files),
         csv: csv_path,
-        checkpoint: out.checkpoint_path,
+        checkpoint: checkpoint_path,
         stats,
     })
+}
+
+/// The writer's `result`, with `ok` its success as every process learnt it: the
+/// writer's own error there, an error naming the writer elsewhere, so that every
+/// process of a split run stops together.
+fn agreed<T>(ok: bool, result: Result<T, RunError>) -> Result<T, RunError> {
+    match (result, ok) {
+        (Err(e), _) => Err(e),
+        (Ok(v), true) => Ok(v),
+        (Ok(_), false) => Err(RunError::Io(
+            "the writing rank could not write the run's output (its error is on its stderr)".into(),
+        )),
+    }
 }

@@ -148,6 +148,24 @@ pub trait Stepper<const D: usize> {
     fn cell_arrays(&self) -> Vec<CellValues>;
     /// The checkpoint bytes of the whole state ([`crate::io::checkpoint`]).
     fn checkpoint(&self) -> Vec<u8>;
+
+    /// Whether this process writes the run's files and evaluates its column
+    /// providers: every process of a serial run; of a run split over ranks only the
+    /// writing rank, the others taking part in the collectives alone.
+    fn writes_output(&self) -> bool {
+        true
+    }
+    /// Make what the outputs read ([`Stepper::blocks`], [`Stepper::row`],
+    /// [`Stepper::checkpoint`]) current; the schedule calls it on every process
+    /// before the rows, frames and checkpoints of a step. A run split over ranks
+    /// gathers its blocks onto the writing rank here (a collective).
+    fn prepare_output(&mut self) {}
+    /// The writing process's `value` on every process (a broadcast where the run is
+    /// split over ranks), for the schedule's decisions that must agree: whether a
+    /// series continues, whether to stop, whether the output was written.
+    fn writer_decides(&self, value: bool) -> bool {
+        value
+    }
 }
 
 /// The deepest level a simulation's refinement policy allows (0 without one): the

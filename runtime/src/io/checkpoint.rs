@@ -20,7 +20,7 @@ use crate::flow::coupled::{CoupledSettings, CoupledSimulation, Splitting};
 use crate::flow::mac::FlowBoundary;
 use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
-use crate::model::{ForcingForm, Model};
+use crate::model::{ForcingForm, Model, ModelInfo};
 use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptions};
 use std::path::Path;
 
@@ -365,16 +365,62 @@ fn boundary_from(c: u8) -> Result<Boundary, SolverError> {
     }
 }
 
+/// What a checkpoint of a phase-field run stores, borrowed from wherever it lives:
+/// a [`Simulation`], or the whole field of a run split over ranks gathered onto the
+/// rank that writes (its bytes are then the serial run's).
+pub struct PhaseState<'a, const D: usize> {
+    /// The model's metadata (its name and field names are checked on restore).
+    pub info: &'a ModelInfo,
+    /// The forest.
+    pub forest: &'a Forest<D>,
+    /// One block per leaf in forest order (the interiors are stored).
+    pub blocks: &'a [BlockData<D>],
+    /// Stepping options.
+    pub options: &'a StepOptions,
+    /// Refinement policy.
+    pub regrid: Option<RegridPolicy>,
+    /// Time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Last Δt (s).
+    pub last_dt: f64,
+    /// The cached automatic Δt.
+    pub cached_dt: Option<f64>,
+}
+
+impl<'a, const D: usize> PhaseState<'a, D> {
+    /// The state of `sim`.
+    pub fn of<M: Model<D>>(sim: &'a Simulation<D, M>) -> Self {
+        PhaseState {
+            info: sim.model.info(),
+            forest: sim.forest(),
+            blocks: sim.blocks(),
+            options: &sim.options,
+            regrid: sim.regrid,
+            time: sim.time(),
+            step: sim.step_count(),
+            last_dt: sim.last_dt(),
+            cached_dt: sim.cached_dt(),
+        }
+    }
+}
+
 /// The checkpoint bytes of a run without flow.
 pub fn to_bytes<const D: usize, M: Model<D>>(sim: &Simulation<D, M>) -> Vec<u8> {
-    encode(sim, None::<fn(&mut Writer)>)
+    state_to_bytes(&PhaseState::of(sim))
+}
+
+/// The checkpoint bytes of a run without flow from its state.
+pub fn state_to_bytes<const D: usize>(state: &PhaseState<'_, D>) -> Vec<u8> {
+    encode(state, None::<fn(&mut Writer)>)
 }
 
 /// The checkpoint bytes of a coupled run: the phase simulation's, then the flow's
 /// section ([`FlowSection`]).
 pub fn to_bytes_coupled<M: Model<2>>(sim: &CoupledSimulation<M>) -> Vec<u8> {
     encode(
-        sim.phase(),
+        &PhaseState::of(sim.phase()),
         Some(|w: &mut Writer| {
             w.flow(
                 sim.settings(),
@@ -388,22 +434,22 @@ pub fn to_bytes_coupled<M: Model<2>>(sim: &CoupledSimulation<M>) -> Vec<u8> {
 
 /// The phase simulation's bytes, the flow flag and the flow's section (written by
 /// `flow`), the checksum.
-fn encode<const D: usize, M: Model<D>>(
-    sim: &Simulation<D, M>,
+fn encode<const D: usize>(
+    sim: &PhaseState<'_, D>,
     flow: Option<impl FnOnce(&mut Writer)>,
 ) -> Vec<u8> {
     let mut w = Writer::default();
     w.0.extend_from_slice(MAGIC);
     w.u32(VERSION);
     w.u32(D as u32);
-    let info = sim.model.info();
+    let info = sim.info;
     let n_fields = info.fields.len();
     w.str(info.name);
     w.u32(info.fields.len() as u32);
     for f in info.fields {
         w.str(f.name);
     }
-    let forest = sim.forest();
+    let forest = sim.forest;
     let d = forest.domain();
     w.u8(match d.geometry {
         Geometry::Cartesian => 0,
@@ -417,7 +463,7 @@ fn encode<const D: usize, M: Model<D>>(
         w.u8(boundary_code(d.boundaries[a][1]));
     }
     w.u64(forest.layout().n as u64);
-    let o = &sim.options;
+    let o = sim.options;
     w.u8(o.integrator.code());
     w.f64(o.cfl);
     w.f64(o.dt_max);
@@ -436,10 +482,10 @@ fn encode<const D: usize, M: Model<D>>(
     w.f64(r.band[1]);
     w.opt_f64(r.gradient_threshold);
     w.u64(r.buffer as u64);
-    w.f64(sim.time());
-    w.u64(sim.step_count());
-    w.f64(sim.last_dt());
-    w.opt_f64(sim.cached_dt());
+    w.f64(sim.time);
+    w.u64(sim.step);
+    w.f64(sim.last_dt);
+    w.opt_f64(sim.cached_dt);
     w.u64(forest.len() as u64);
     for k in forest.leaves() {
         w.u8(k.level);
@@ -448,7 +494,7 @@ fn encode<const D: usize, M: Model<D>>(
         }
     }
     let interior = forest.layout().interior();
-    for b in sim.blocks() {
+    for b in sim.blocks {
         for k in 0..n_fields {
             for c in interior.iter() {
                 w.f64(b.get(k, c));

@@ -379,6 +379,13 @@ impl<const D: usize, M: Model<D>> Simulation<D, M> {
         &self.blocks
     }
 
+    /// The model, the forest and the field data (one block per leaf), the run's
+    /// clock, options and policy dropped: the pieces a run split over ranks starts
+    /// from.
+    pub fn into_parts(self) -> (M, Forest<D>, Vec<BlockData<D>>) {
+        (self.model, self.forest, self.blocks)
+    }
+
     /// Field data for an update by an outer operator (advection by a flow, in
     /// place): the interiors are the state. Like a step of the model, this keeps the
     /// cached automatic Δt for the rest of its `dt_every` steps.

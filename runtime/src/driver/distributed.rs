@@ -1,0 +1,257 @@
+//! A configured run split over the ranks of an MPI communicator (feature `mpi`):
+//! the phase-field step of [`DistributedSimulation`] driven by the one
+//! [`schedule`](super::schedule()) loop. Every rank builds the run the serial
+//! [`run`](super::run) builds (the validated configuration, the initial state or the
+//! checkpoint) and keeps the blocks of its contiguous Morton range of leaves
+//! ([`Partition::by_cells`]); rank 0 writes every file. Before each row, frame and
+//! checkpoint the owned blocks are gathered onto rank 0 and the totals are the
+//! Morton-ordered sums, so the CSV series, the VTU frames and the checkpoint are the
+//! serial run's byte for byte, whatever the number of ranks: a checkpoint stores the
+//! global Morton order, not the rank layout, and any number of ranks resumes from it.
+//!
+//! The coupled flow solvers are not split over ranks: a run with a `[flow]` section
+//! on more than one rank is refused with a message.
+
+use super::schedule::{schedule, Columns, Progress, RunSummary, Schedule};
+use super::stepper::{CellValues, PhaseSeconds, StepReport, Stepper};
+use super::RunError;
+use super::{check_resume, initial_simulation, validate, ConfigError, Coupling, Dim, RunConfig};
+use crate::distributed::DistributedSimulation;
+use crate::io::checkpoint::{self, PhaseState};
+use crate::io::csv::{totals_columns, totals_descriptions, totals_values, ColumnInfo, Value};
+use crate::mesh::{BlockData, Forest, Partition};
+use crate::model::Model;
+use crate::solver::Totals;
+use mpi::collective::SystemOperation;
+use mpi::traits::{Communicator, CommunicatorCollectives, Root};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// The rank that writes the files of a split run.
+pub const WRITER: usize = 0;
+
+/// The [`Stepper`] of one rank of a phase-field run split over `comm`'s ranks (see
+/// the module documentation). Its [`Stepper::forest`] is the whole forest on every
+/// rank; its [`Stepper::blocks`] are the whole field on the writing rank as of the
+/// last [`Stepper::prepare_output`], and empty elsewhere.
+pub struct RankStepper<'c, C: Communicator, const D: usize, M: Model<D>> {
+    comm: &'c C,
+    sim: DistributedSimulation<D, M>,
+    /// Every leaf's block on the writer at the last output, none elsewhere.
+    whole: Vec<BlockData<D>>,
+    /// The totals at the last output.
+    totals: Option<Totals>,
+}
+
+impl<'c, C: Communicator, const D: usize, M: Model<D>> RankStepper<'c, C, D, M> {
+    /// The stepper of this rank of `sim`.
+    pub fn new(comm: &'c C, sim: DistributedSimulation<D, M>) -> Self {
+        RankStepper {
+            comm,
+            sim,
+            whole: Vec::new(),
+            totals: None,
+        }
+    }
+
+    /// The split simulation.
+    pub fn simulation(&self) -> &DistributedSimulation<D, M> {
+        &self.sim
+    }
+
+    fn is_writer(&self) -> bool {
+        self.comm.rank() as usize == WRITER
+    }
+
+    fn max_level(&self) -> u8 {
+        self.sim.regrid.map_or(0, |p| p.max_level)
+    }
+}
+
+impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_, C, D, M> {
+    fn model(&self) -> &dyn Model<D> {
+        &self.sim.model
+    }
+    fn forest(&self) -> &Forest<D> {
+        self.sim.rank_forest().forest()
+    }
+    fn blocks(&self) -> &[BlockData<D>] {
+        &self.whole
+    }
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+    fn step_count(&self) -> u64 {
+        self.sim.step_count()
+    }
+    fn cell_count(&self) -> usize {
+        let forest = self.forest();
+        forest.len() * forest.layout().interior_cells()
+    }
+    fn step(&mut self, dt_limit: f64) -> Result<StepReport, RunError> {
+        let clock = Instant::now();
+        let dt = self.sim.advance(self.comm, dt_limit)?;
+        // The gathered field is stale from here to the next output.
+        self.whole.clear();
+        self.totals = None;
+        Ok(StepReport {
+            dt,
+            binding: None,
+            seconds: PhaseSeconds {
+                model: clock.elapsed().as_secs_f64(),
+                ..PhaseSeconds::default()
+            },
+            solves: None,
+        })
+    }
+    fn snap_clock(&mut self, time: f64) {
+        self.sim.snap_clock(time);
+    }
+    fn columns(&self) -> Vec<String> {
+        totals_columns(self.sim.model.info(), self.max_level())
+    }
+    fn column_info(&self) -> Vec<ColumnInfo> {
+        let geometry = self.forest().domain().geometry;
+        totals_descriptions(self.sim.model.info(), self.max_level(), geometry)
+    }
+    fn row(&self, _last: Option<&StepReport>) -> Vec<Value> {
+        let totals = self
+            .totals
+            .as_ref()
+            .expect("the schedule prepares the output before a row");
+        totals_values(totals, self.max_level() as usize + 1)
+    }
+    fn cell_arrays(&self) -> Vec<CellValues> {
+        Vec::new()
+    }
+    fn checkpoint(&self) -> Vec<u8> {
+        assert_eq!(
+            self.whole.len(),
+            self.forest().len(),
+            "the schedule prepares the output on the writer before a checkpoint"
+        );
+        checkpoint::state_to_bytes(&PhaseState {
+            info: self.sim.model.info(),
+            forest: self.forest(),
+            blocks: &self.whole,
+            options: &self.sim.options,
+            regrid: self.sim.regrid,
+            time: self.sim.time(),
+            step: self.sim.step_count(),
+            last_dt: self.sim.last_dt(),
+            cached_dt: self.sim.cached_dt(),
+        })
+    }
+    fn writes_output(&self) -> bool {
+        self.is_writer()
+    }
+    fn prepare_output(&mut self) {
+        self.totals = Some(self.sim.totals(self.comm));
+        self.whole = self.sim.gather_on(self.comm, WRITER).unwrap_or_default();
+    }
+    fn writer_decides(&self, value: bool) -> bool {
+        let mut v = u8::from(value);
+        self.comm
+            .process_at_rank(WRITER as i32)
+            .broadcast_into(&mut v);
+        v != 0
+    }
+}
+
+/// `result` on every rank of `comm` once each rank knows whether all succeeded (a
+/// collective): the rank's own error, or on a rank that succeeded where another
+/// failed an error saying so. The steps before the first collective of a run that
+/// read files (a checkpoint each rank reads) meet here, so that one rank's failure
+/// stops every rank instead of leaving the others waiting.
+pub fn on_every_rank<C: Communicator, T>(
+    comm: &C,
+    result: Result<T, RunError>,
+) -> Result<T, RunError> {
+    let mut failed = 0u8;
+    comm.all_reduce_into(
+        &u8::from(result.is_err()),
+        &mut failed,
+        SystemOperation::max(),
+    );
+    match result {
+        Err(e) => Err(e),
+        Ok(_) if failed > 0 => Err(RunError::Io(format!(
+            "rank {}: another rank could not start the run (its error is on its stderr)",
+            comm.rank()
+        ))),
+        Ok(v) => Ok(v),
+    }
+}
+
+/// The error of a split run with a `[flow]` section.
+fn flow_not_split(ranks: usize) -> RunError {
+    RunError::Config(ConfigError(vec![format!(
+        "flow: the coupled flow solvers do not run split over ranks yet ({ranks} ranks); run \
+         a configuration with a [flow] section on one rank (without mpirun, or mpirun -n 1)"
+    )]))
+}
+
+/// [`run_controlled`](super::run_controlled) on the ranks of `comm` (a collective:
+/// every rank calls it with the same arguments): the run the serial driver builds,
+/// split by cells over the ranks and driven by the schedule, rank 0 writing. The
+/// progress callback and `stop` are called and read on every rank; the writer's
+/// `stop` decides. A configuration with a `[flow]` section is refused on more than
+/// one rank.
+#[allow(clippy::too_many_arguments)]
+pub fn run_split<C: Communicator, const D: usize, M: Model<D> + 'static>(
+    comm: &C,
+    model: M,
+    config: &RunConfig,
+    out_dir: &Path,
+    resume: Option<&Path>,
+    progress: impl FnMut(&Progress),
+    columns: &mut [&mut dyn Columns<D>],
+    stop: Option<&AtomicBool>,
+) -> Result<RunSummary, RunError>
+where
+    Dim<D>: Coupling<D>,
+{
+    config.validate(model.info(), D)?;
+    let ranks = comm.size() as usize;
+    if config.flow.is_some() {
+        return Err(flow_not_split(ranks));
+    }
+    let mut model = model;
+    config.apply_params::<D, M>(&mut model)?;
+    validate::check_param_signs::<D, M>(&model)?;
+    let mut wetting = <Dim<D> as Coupling<D>>::wetting_columns(&model, config)?;
+    let mut providers: Vec<&mut dyn Columns<D>> = Vec::with_capacity(columns.len() + 1);
+    for c in columns.iter_mut() {
+        providers.push(&mut **c);
+    }
+    if let Some(w) = wetting.as_mut() {
+        providers.push(w.as_mut());
+    }
+    let whole = on_every_rank(
+        comm,
+        match resume {
+            Some(p) => checkpoint::read::<D, M>(model, p)
+                .map_err(RunError::from)
+                .and_then(|sim| check_resume(config, &sim, p).map(|()| sim)),
+            None => initial_simulation::<D, M>(model, config),
+        },
+    )?;
+    let partition = Partition::by_cells(whole.forest(), ranks);
+    let sim = DistributedSimulation::from_serial(comm, whole, partition)?;
+    let mut stepper = RankStepper::new(comm, sim);
+    let plan = Schedule {
+        t_end: config.time.t_end,
+        max_steps: config.time.max_steps.unwrap_or(u64::MAX),
+        output: config.output.clone(),
+    };
+    schedule(
+        &mut stepper,
+        &plan,
+        out_dir,
+        resume.is_some(),
+        progress,
+        &mut providers,
+        stop,
+    )
+}

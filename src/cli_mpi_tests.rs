@@ -1,0 +1,241 @@
+//! `mpirun -n N onsager run` (feature `mpi`, Open MPI's `mpirun` on the PATH) against
+//! the serial run of the same configuration, file by file and byte for byte: the
+//! CSV series, its column descriptions, every VTU frame, the `.pvd` index and the
+//! checkpoint, on 2 and 3 ranks (oversubscribed on a 2-core machine), for the
+//! reference model without flow (2D axisymmetric, regridding every 5 steps, the
+//! wetting diagnostics in every row) and a 3D periodic Cahn–Hilliard run; a
+//! checkpoint written on 2 ranks resumed on 1 and on 3 gives the serial
+//! continuation; a run with flow and a bad configuration are refused with one
+//! message and a non-zero exit.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A scratch directory of this test (emptied first).
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("onsager_cli_mpi_{name}_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The binary with `args`, on `ranks` processes under `mpirun` (0: without it).
+fn onsager(ranks: usize, args: &[&str]) -> Output {
+    let bin = env!("CARGO_BIN_EXE_onsager");
+    let mut cmd = if ranks == 0 {
+        Command::new(bin)
+    } else {
+        let mut c = Command::new("mpirun");
+        c.args(["--oversubscribe", "-n", &ranks.to_string(), bin]);
+        c
+    };
+    // Open MPI refuses to start as root (CI containers) unless told twice.
+    cmd.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .args(args)
+        .output()
+        .unwrap_or_else(|e| panic!("cannot start {bin} (mpirun on the PATH?): {e}"))
+}
+
+/// `onsager run` of `config` into `out` on `ranks` processes (0: serial), which
+/// must succeed.
+fn run(ranks: usize, model: &str, config: &Path, out: &Path, resume: Option<&Path>) {
+    let mut args = vec![
+        "run",
+        model,
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
+    if let Some(r) = resume {
+        args.extend(["--resume", r.to_str().unwrap()]);
+    }
+    let o = onsager(ranks, &args);
+    assert!(
+        o.status.success(),
+        "{ranks} ranks: {}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// The file names in `dir`, sorted.
+fn files(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
+/// `got` holds exactly the files of `want`, each with the same bytes.
+fn same_files(what: &str, want: &Path, got: &Path) {
+    let names = files(want);
+    assert_eq!(files(got), names, "{what}: the files written");
+    for n in &names {
+        let (a, b) = (
+            std::fs::read(want.join(n)).unwrap(),
+            std::fs::read(got.join(n)).unwrap(),
+        );
+        if let Some(at) = a.iter().zip(&b).position(|(x, y)| x != y) {
+            panic!("{what}: {n} differs from the serial run's at byte {at}");
+        }
+        assert_eq!(a.len(), b.len(), "{what}: {n} has another length");
+    }
+}
+
+/// The reference model without flow, `steps` steps to a shortened end with frames
+/// and rows on the way.
+fn wetting_config(dir: &Path, steps: u64) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/dissolutive_wetting_no_flow.toml"),
+    )
+    .unwrap();
+    let text = text
+        .replace("t_end = 6.4e-11", "t_end = 1.2e-11")
+        .replace(
+            "dt_every = 10",
+            &format!("dt_every = 10\nmax_steps = {steps}"),
+        )
+        .replace("vtk_frames = 6", "vtk_frames = 3")
+        .replace("csv_every = 20", "csv_every = 7");
+    assert!(text.contains("max_steps") && text.contains("t_end = 1.2e-11"));
+    let path = dir.join(format!("wetting_{steps}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A spinodal Cahn–Hilliard mixture in a periodic cube (rank boundaries on every
+/// face of the 2 × 2 × 2 root blocks).
+fn cahn_hilliard_3d(dir: &Path) -> PathBuf {
+    let path = dir.join("ch3.toml");
+    std::fs::write(
+        &path,
+        r#"[domain]
+hi = [1.0, 1.0, 1.0]
+base_cells = [16, 16, 16]
+boundary = [["periodic", "periodic"], ["periodic", "periodic"], ["periodic", "periodic"]]
+
+[mesh]
+block_cells = 8
+
+[time]
+t_end = 1.0
+max_steps = 8
+integrator = "ssp_rk3"
+
+[output]
+vtk_frames = 2
+csv_every = 2
+
+[initial]
+width = 0.05
+
+[[initial.shapes]]
+kind = "noise"
+values = { c = 0.45 }
+amplitude = 0.05
+seed = 7
+"#,
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn split_runs_write_the_serial_runs_files() {
+    let dir = scratch("split");
+    for (model, config) in [
+        ("dissolutive-wetting", wetting_config(&dir, 60)),
+        ("cahn-hilliard", cahn_hilliard_3d(&dir)),
+    ] {
+        let serial = dir.join(format!("{model}_serial"));
+        run(0, model, &config, &serial, None);
+        assert!(files(&serial).len() >= 4, "{model}: {:?}", files(&serial));
+        for ranks in [2, 3] {
+            let split = dir.join(format!("{model}_{ranks}"));
+            run(ranks, model, &config, &split, None);
+            same_files(&format!("{model} on {ranks} ranks"), &serial, &split);
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_checkpoint_of_two_ranks_resumes_on_one_and_three() {
+    let dir = scratch("resume");
+    let (first, whole) = (wetting_config(&dir, 25), wetting_config(&dir, 60));
+    let model = "dissolutive-wetting";
+    // The serial reference: 25 steps, then resumed to 60 in the same directory.
+    let serial = dir.join("serial");
+    run(0, model, &first, &serial, None);
+    let serial_at_25 = std::fs::read(serial.join("checkpoint.bin")).unwrap();
+    run(
+        0,
+        model,
+        &whole,
+        &serial,
+        Some(&serial.join("checkpoint.bin")),
+    );
+    let halfway = dir.join("two_ranks");
+    run(2, model, &first, &halfway, None);
+    assert_eq!(
+        std::fs::read(halfway.join("checkpoint.bin")).unwrap(),
+        serial_at_25,
+        "the 2-rank checkpoint is the serial one"
+    );
+    for ranks in [0, 3] {
+        let resumed = dir.join(format!("resumed_{ranks}"));
+        std::fs::create_dir_all(&resumed).unwrap();
+        for n in files(&halfway) {
+            std::fs::copy(halfway.join(&n), resumed.join(&n)).unwrap();
+        }
+        run(
+            ranks,
+            model,
+            &whole,
+            &resumed,
+            Some(&halfway.join("checkpoint.bin")),
+        );
+        same_files(
+            &format!("resumed on {} ranks", ranks.max(1)),
+            &serial,
+            &resumed,
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn split_runs_refuse_flow_and_bad_input_once() {
+    let dir = scratch("refuse");
+    let out = dir.join("flow");
+    // The embedded default has a [flow] section.
+    let o = onsager(2, &["run", "--out", out.to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a run with flow on 2 ranks started");
+    assert!(err.contains("do not run split over ranks"), "{err}");
+    assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
+    assert!(!out.exists(), "created the output directory");
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[domain]\nhi = [1.0, 1.0]\nbogus = 3\n").unwrap();
+    let o = onsager(
+        3,
+        &[
+            "run",
+            "cahn-hilliard",
+            "--config",
+            bad.to_str().unwrap(),
+            "--out",
+            dir.join("bad").to_str().unwrap(),
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "a bad configuration ran");
+    assert!(err.contains("unknown field `bogus`"), "{err}");
+    assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

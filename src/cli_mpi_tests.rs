@@ -1,7 +1,9 @@
 //! `mpirun -n N onsager run` (feature `mpi`, Open MPI's `mpirun` on the PATH) against
-//! the serial run of the same configuration, file by file and byte for byte: the
-//! CSV series, its column descriptions, every VTU frame, the `.pvd` index and the
-//! checkpoint, on 2 and 3 ranks (oversubscribed on a 2-core machine), for the
+//! the serial run of the same configuration, file by file: the CSV series, its
+//! column descriptions and the checkpoint byte for byte, every frame (a `.pvtu` and
+//! one piece per rank) read back to the serial `.vtu`'s cells and values, on 2 and
+//! 3 ranks (oversubscribed on a 2-core machine), and `onsager analyze` of both
+//! directories alike, for the
 //! reference model without flow (2D axisymmetric, regridding every 5 steps, the
 //! wetting diagnostics in every row) and a 3D periodic Cahn–Hilliard run; a
 //! checkpoint written on 2 ranks resumed on 1 and on 3 gives the serial
@@ -71,22 +73,79 @@ fn files(dir: &Path) -> Vec<String> {
     names
 }
 
-/// `got` holds exactly the files of `want`, each with the same bytes.
-fn same_files(what: &str, want: &Path, got: &Path) {
-    let names = files(want);
-    assert_eq!(files(got), names, "{what}: the files written");
-    for n in &names {
+/// The `(time, file)` entries of the `.pvd` in `dir` (none without one).
+fn pvd(dir: &Path) -> Vec<(f64, String)> {
+    let path = dir.join("fields.pvd");
+    if !path.exists() {
+        return Vec::new();
+    }
+    onsager::runtime::io::vtk::read_pvd(&path).unwrap()
+}
+
+/// The pieces a `.pvtu` names.
+fn pieces(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .split("<Piece Source=\"")
+        .skip(1)
+        .map(|s| s[..s.find('"').unwrap()].to_string())
+        .collect()
+}
+
+/// `got` holds the output of the serial run in `want`: the series, its description
+/// and the checkpoint byte for byte; every frame `fields_k.vtu` of `want` as the
+/// same file, or, where a split run wrote it, as `fields_k.pvtu` with one piece
+/// `fields_k_r.vtu` per rank whose cells, corners and values read back (`onsager
+/// analyze`'s reader) equal the serial frame's; the `.pvd` listing them at the same
+/// times; nothing else.
+fn same_output(what: &str, want: &Path, got: &Path) {
+    for n in ["series.csv", "series.json", "checkpoint.bin"] {
         let (a, b) = (
             std::fs::read(want.join(n)).unwrap(),
-            std::fs::read(got.join(n)).unwrap(),
+            std::fs::read(got.join(n)).unwrap_or_default(),
         );
         if let Some(at) = a.iter().zip(&b).position(|(x, y)| x != y) {
             panic!("{what}: {n} differs from the serial run's at byte {at}");
         }
         assert_eq!(a.len(), b.len(), "{what}: {n} has another length");
     }
+    let (serial, split) = (pvd(want), pvd(got));
+    assert_eq!(serial.len(), split.len(), "{what}: the frames listed");
+    let mut expected = vec!["checkpoint.bin", "series.csv", "series.json"]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+    if want.join("fields.pvd").exists() {
+        expected.push("fields.pvd".into());
+    }
+    for ((t, vtu), (t_split, name)) in serial.iter().zip(&split) {
+        assert_eq!(t.to_bits(), t_split.to_bits(), "{what}: the time of {name}");
+        let stem = vtu.strip_suffix(".vtu").unwrap();
+        expected.push(name.clone());
+        if name == vtu {
+            assert_eq!(
+                std::fs::read(want.join(vtu)).unwrap(),
+                std::fs::read(got.join(name)).unwrap(),
+                "{what}: {name}"
+            );
+            continue;
+        }
+        assert_eq!(name, &format!("{stem}.pvtu"), "{what}: frame {vtu}");
+        let named = pieces(&got.join(name));
+        let ranks = named.len();
+        assert!(ranks > 1, "{what}: {name} names {ranks} pieces");
+        let per_rank: Vec<String> = (0..ranks).map(|r| format!("{stem}_{r}.vtu")).collect();
+        assert_eq!(named, per_rank, "{what}: the pieces of {name}");
+        expected.extend(named);
+        let read = onsager::runtime::analysis::vtu_read::read_vtu;
+        assert!(
+            read(&want.join(vtu)).unwrap() == read(&got.join(name)).unwrap(),
+            "{what}: {name} does not read back as the serial {vtu}"
+        );
+    }
+    expected.sort();
+    assert_eq!(files(got), expected, "{what}: the files written");
 }
-
 /// The reference model without flow, `steps` steps to a shortened end with frames
 /// and rows on the way.
 fn wetting_config(dir: &Path, steps: u64) -> PathBuf {
@@ -109,7 +168,8 @@ fn wetting_config(dir: &Path, steps: u64) -> PathBuf {
 }
 
 /// A spinodal Cahn–Hilliard mixture in a periodic cube (rank boundaries on every
-/// face of the 2 × 2 × 2 root blocks).
+/// face of the 2 × 2 × 2 root blocks); no frames (`onsager analyze`'s reader is
+/// 2D: the 3D pieces are read back in `runtime/tests/io_vtu.rs`).
 fn cahn_hilliard_3d(dir: &Path) -> PathBuf {
     let path = dir.join("ch3.toml");
     std::fs::write(
@@ -128,7 +188,7 @@ max_steps = 8
 integrator = "ssp_rk3"
 
 [output]
-vtk_frames = 2
+vtk_frames = 0
 csv_every = 2
 
 [initial]
@@ -154,11 +214,32 @@ fn split_runs_write_the_serial_runs_files() {
     ] {
         let serial = dir.join(format!("{model}_serial"));
         run(0, model, &config, &serial, None);
-        assert!(files(&serial).len() >= 4, "{model}: {:?}", files(&serial));
         for ranks in [2, 3] {
             let split = dir.join(format!("{model}_{ranks}"));
             run(ranks, model, &config, &split, None);
-            same_files(&format!("{model} on {ranks} ranks"), &serial, &split);
+            same_output(&format!("{model} on {ranks} ranks"), &serial, &split);
+            for (_, frame) in pvd(&split) {
+                assert_eq!(pieces(&split.join(&frame)).len(), ranks, "{frame}");
+            }
+            if model == "dissolutive-wetting" {
+                // `onsager analyze` reads the split frames as the serial ones.
+                let analyze = |d: &Path| {
+                    let o = onsager(0, &["analyze", d.to_str().unwrap(), "--json"]);
+                    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+                    o.stdout
+                };
+                let serial_json = String::from_utf8(analyze(&serial)).unwrap();
+                assert_eq!(
+                    serial_json.matches("\"theta_L\"").count(),
+                    pvd(&serial).len(),
+                    "a record per frame: {serial_json}"
+                );
+                assert_eq!(
+                    String::from_utf8(analyze(&split)).unwrap(),
+                    serial_json,
+                    "{ranks} ranks: onsager analyze"
+                );
+            }
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
@@ -200,7 +281,8 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_and_three() {
             &resumed,
             Some(&halfway.join("checkpoint.bin")),
         );
-        same_files(
+        // The frames up to the checkpoint are the 2-rank run's pieces.
+        same_output(
             &format!("resumed on {} ranks", ranks.max(1)),
             &serial,
             &resumed,

@@ -3,9 +3,13 @@
 //! in 2D (quads) and 3D (hexahedra) every cell's corners are its `cell_lo`/`cell_hi`,
 //! every cell array holds the same bits as the blocks (fields, dependent fields, a
 //! 3-component array, `level`, `block`), and the ASCII twin reads back to the same
-//! arrays and cell corners through the same reader.
+//! arrays and cell corners through the same reader. The frame of a run split over
+//! ranks — a `.pvtu` and one piece per rank — read by the same reader through the
+//! `.pvtu` holds the whole frame's cells and values, in both encodings.
 
-use onsager_runtime::io::vtk::{write_vtu_encoded, CellArray, VtuEncoding};
+use onsager_runtime::io::vtk::{
+    pvtu_string, vtu_piece_bytes, write_vtu_encoded, CellArray, VtuEncoding,
+};
 use onsager_runtime::mesh::{BlockData, BlockLayout, Boundary, Domain, Forest, Geometry, Mark};
 use onsager_runtime::model::{DependentInfo, FieldInfo, FieldKind, ModelInfo};
 use vtkio::model::{Attribute, CellType, DataSet, Piece, VertexNumbers};
@@ -94,6 +98,40 @@ fn read_with_vtkio(path: &std::path::Path, d: usize) -> Read {
     let [Piece::Inline(piece)] = &pieces[..] else {
         panic!("one inline piece");
     };
+    read_piece(piece, d)
+}
+
+/// The cells of a `.pvtu` and its pieces, loaded by vtkio, in piece order.
+fn read_pieces_with_vtkio(path: &std::path::Path, d: usize) -> Read {
+    let mut vtk = vtkio::Vtk::import(path).unwrap_or_else(|e| panic!("vtkio: {e:?}"));
+    vtk.load_all_pieces()
+        .unwrap_or_else(|e| panic!("vtkio pieces: {e:?}"));
+    let DataSet::UnstructuredGrid { pieces, .. } = vtk.data else {
+        panic!("not an unstructured grid");
+    };
+    let mut whole: Option<Read> = None;
+    for p in &pieces {
+        let Piece::Inline(piece) = p else {
+            panic!("a piece not loaded");
+        };
+        let r = read_piece(piece, d);
+        match whole.as_mut() {
+            None => whole = Some(r),
+            Some(w) => {
+                w.lo.extend(r.lo);
+                w.hi.extend(r.hi);
+                w.types.extend(r.types);
+                for (a, b) in w.arrays.iter_mut().zip(r.arrays) {
+                    assert_eq!((&a.0, a.1), (&b.0, b.1), "the pieces' arrays");
+                    a.2.extend(b.2);
+                }
+            }
+        }
+    }
+    whole.expect("pieces")
+}
+
+fn read_piece(piece: &vtkio::model::UnstructuredGridPiece, d: usize) -> Read {
     let points: Vec<f64> = piece.points.clone().cast_into().unwrap();
     let VertexNumbers::XML {
         connectivity,
@@ -222,4 +260,67 @@ fn binary_quads_read_back_by_vtkio() {
 #[test]
 fn binary_hexahedra_read_back_by_vtkio() {
     round_trip::<3>(CellType::Hexahedron);
+}
+
+/// The whole frame against the frame in `parts` pieces of consecutive leaves
+/// (uneven: the cut after the first leaf, then halves).
+fn pieces_equal_whole<const D: usize>() {
+    let (f, blocks) = forest::<D>();
+    let per_block = f.layout().interior_cells();
+    let ncells = f.len() * per_block;
+    let u: Vec<f64> = (0..3 * ncells).map(|k| (k as f64).cbrt() * 1e-3).collect();
+    let dir = std::env::temp_dir().join(format!("onsager-pvtu-{D}d-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let half = 1 + (f.len() - 1) / 2;
+    let ranges = [0..1, 1..half, half..f.len()];
+    for encoding in [VtuEncoding::Binary, VtuEncoding::Ascii] {
+        let whole = dir.join(format!("whole_{encoding:?}.vtu"));
+        let extra = [CellArray {
+            name: "u",
+            components: 3,
+            values: &u,
+        }];
+        write_vtu_encoded(&whole, &f, &blocks, &INFO, 2.5e-11, &extra, encoding).unwrap();
+        let mut names = Vec::new();
+        for (r, leaves) in ranges.iter().enumerate() {
+            let name = format!("frame_{encoding:?}_{r}.vtu");
+            let cells = leaves.start * per_block..leaves.end * per_block;
+            let extra = [CellArray {
+                name: "u",
+                components: 3,
+                values: &u[3 * cells.start..3 * cells.end],
+            }];
+            let bytes = vtu_piece_bytes(
+                &f,
+                leaves.clone(),
+                &blocks[leaves.clone()],
+                &INFO,
+                2.5e-11,
+                &extra,
+                encoding,
+            );
+            std::fs::write(dir.join(&name), bytes).unwrap();
+            names.push(name);
+        }
+        let index = dir.join(format!("frame_{encoding:?}.pvtu"));
+        std::fs::write(&index, pvtu_string(&INFO, &[("u", 3)], &names)).unwrap();
+        let (a, b) = (
+            read_with_vtkio(&whole, D),
+            read_pieces_with_vtkio(&index, D),
+        );
+        assert_eq!((a.lo, a.hi), (b.lo, b.hi), "{D}D {encoding:?}: corners");
+        assert_eq!(a.types, b.types, "{D}D {encoding:?}: cell types");
+        assert_eq!(a.arrays, b.arrays, "{D}D {encoding:?}: arrays");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn quad_pieces_read_back_as_the_whole_frame() {
+    pieces_equal_whole::<2>();
+}
+
+#[test]
+fn hexahedron_pieces_read_back_as_the_whole_frame() {
+    pieces_equal_whole::<3>();
 }

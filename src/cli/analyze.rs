@@ -11,7 +11,7 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use onsager_runtime::analysis::vtu_read::read_vtu;
+use onsager_runtime::analysis::vtu_read::{pvtu_pieces, read_vtu};
 use onsager_runtime::analysis::{
     read_checkpoint, AnalysisError, CellFields, FrameDiagnostics, FrameRates, WettingProbeSpec,
     WettingScales, WettingTracker,
@@ -58,8 +58,9 @@ pub struct AnalyzeArgs {
     pub geometry: GeometryArg,
 }
 
-/// What a run's directory holds to analyse: its `.vtu` frames (sorted by name), or,
-/// with none, its checkpoints (`.bin`, e.g. the run's `checkpoint.bin` and copies).
+/// What a run's directory holds to analyse: its `.vtu` frames and a split run's
+/// `.pvtu` frames (sorted by name; a `.pvtu`'s pieces are part of it), or, with
+/// none, its checkpoints (`.bin`, e.g. the run's `checkpoint.bin` and copies).
 enum Sources {
     Frames(Vec<PathBuf>),
     Checkpoints(Vec<PathBuf>),
@@ -79,7 +80,18 @@ fn sources(dir: &Path) -> Result<Sources, CliError> {
         out.sort();
         out
     };
-    let frames = with("vtu");
+    // A split run's frame is a `.pvtu` and its pieces: the `.pvtu` is the frame.
+    let indexed = with("pvtu");
+    let mut pieces = std::collections::BTreeSet::new();
+    for p in &indexed {
+        pieces.extend(pvtu_pieces(p).map_err(|e| analysis_error(p, e))?);
+    }
+    let mut frames: Vec<PathBuf> = with("vtu")
+        .into_iter()
+        .filter(|p| !pieces.contains(p))
+        .chain(indexed)
+        .collect();
+    frames.sort();
     if !frames.is_empty() {
         return Ok(Sources::Frames(frames));
     }

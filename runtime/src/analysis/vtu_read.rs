@@ -7,9 +7,10 @@
 //! forest whose leaves they are: a block's level and low corner give its key, the
 //! smallest and largest points the domain, the level-0 block size the root counts.
 //! Only that writer's layout is accepted; anything else is an error naming the file
-//! and what is wrong.
+//! and what is wrong. A `.pvtu` frame (a run split over ranks) is read as its pieces
+//! in order.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::fields::CellFields;
 use super::AnalysisError;
@@ -328,10 +329,59 @@ pub fn parse_vtu_bytes(bytes: &[u8], path: &Path) -> Result<VtuFrame, AnalysisEr
     })
 }
 
-/// Read and parse a `.vtu` file (ASCII or binary).
+/// Read and parse a `.vtu` file (ASCII or binary), or a `.pvtu` frame of a run
+/// split over ranks: its pieces (file names relative to it) read in order and their
+/// cells concatenated, which is the frame of the whole forest.
 pub fn read_vtu(path: &Path) -> Result<VtuFrame, AnalysisError> {
+    if path.extension().is_some_and(|e| e == "pvtu") {
+        return read_pvtu(path);
+    }
     let bytes = std::fs::read(path).map_err(|e| bad(path, e))?;
     parse_vtu_bytes(&bytes, path)
+}
+
+/// The pieces a `.pvtu` names, in order, as paths beside it.
+pub fn pvtu_pieces(path: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+    let text = std::fs::read_to_string(path).map_err(|e| bad(path, e))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    text.split("<Piece ")
+        .skip(1)
+        .map(|tag| {
+            attribute(tag, "Source")
+                .map(|s| dir.join(s))
+                .ok_or_else(|| bad(path, "a <Piece> without Source"))
+        })
+        .collect()
+}
+
+/// The pieces of a `.pvtu`, concatenated (see [`read_vtu`]).
+fn read_pvtu(path: &Path) -> Result<VtuFrame, AnalysisError> {
+    let mut pieces = pvtu_pieces(path)?.into_iter().map(|piece| {
+        let bytes = std::fs::read(&piece).map_err(|e| bad(&piece, e))?;
+        parse_vtu_bytes(&bytes, &piece).map(|f| (piece, f))
+    });
+    let (_, mut frame) = pieces.next().ok_or_else(|| bad(path, "no pieces"))??;
+    for piece in pieces {
+        let (piece, f) = piece?;
+        let names = |f: &VtuFrame| {
+            f.arrays
+                .iter()
+                .map(|a| (a.name.clone(), a.components))
+                .collect::<Vec<_>>()
+        };
+        if f.time.to_bits() != frame.time.to_bits() || names(&f) != names(&frame) {
+            return Err(bad(
+                &piece,
+                "its time or cell arrays differ from the first piece's",
+            ));
+        }
+        frame.lo.extend(f.lo);
+        frame.hi.extend(f.hi);
+        for (a, b) in frame.arrays.iter_mut().zip(f.arrays) {
+            a.values.extend(b.values);
+        }
+    }
+    Ok(frame)
 }
 
 impl VtuFrame {

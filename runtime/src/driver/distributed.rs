@@ -13,7 +13,7 @@
 //! on more than one rank is refused with a message.
 
 use super::schedule::{schedule, Columns, Progress, RunSummary, Schedule};
-use super::stepper::{CellValues, PhaseSeconds, StepReport, Stepper};
+use super::stepper::{CellValues, FramePiece, PhaseSeconds, StepReport, Stepper};
 use super::RunError;
 use super::{check_resume, initial_simulation, validate, ConfigError, Coupling, Dim, RunConfig};
 use crate::distributed::DistributedSimulation;
@@ -150,12 +150,28 @@ impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_
         self.totals = Some(self.sim.totals(self.comm));
         self.whole = self.sim.gather_on(self.comm, WRITER).unwrap_or_default();
     }
-    fn writer_decides(&self, value: bool) -> bool {
-        let mut v = u8::from(value);
+    fn from_writer(&self, value: u64) -> u64 {
+        let mut v = value;
         self.comm
             .process_at_rank(WRITER as i32)
             .broadcast_into(&mut v);
-        v != 0
+        v
+    }
+    fn all_agree(&self, ok: bool) -> bool {
+        let mut failed = 0u8;
+        self.comm
+            .all_reduce_into(&u8::from(!ok), &mut failed, SystemOperation::max());
+        failed == 0
+    }
+    fn frame_piece(&self) -> Option<FramePiece<'_, D>> {
+        let rf = self.sim.rank_forest();
+        Some(FramePiece {
+            rank: rf.rank(),
+            ranks: rf.partition().parts(),
+            leaves: rf.owned(),
+            blocks: self.sim.blocks(),
+            cell_arrays: Vec::new(),
+        })
     }
 }
 

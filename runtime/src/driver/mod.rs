@@ -42,7 +42,7 @@ pub use schedule::{
     CHECKPOINT_NAME, CSV_NAME, PVD_NAME,
 };
 pub use schema::{DomainConfig, FlowConfig, MeshConfig, OutputConfig, RunConfig, TimeConfig};
-pub use stepper::{CellValues, PhaseSeconds, StepReport, StepSolves, Stepper};
+pub use stepper::{CellValues, FramePiece, PhaseSeconds, StepReport, StepSolves, Stepper};
 pub use validate::ConfigError;
 
 use crate::flow::coupled::{density_range, viscosity_range, CoupledError, CoupledSimulation};

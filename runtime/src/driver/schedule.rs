@@ -38,7 +38,7 @@
 //! }
 //! ```
 
-use super::stepper::{PhaseSeconds, StepReport, Stepper};
+use super::stepper::{CellValues, PhaseSeconds, StepReport, Stepper};
 use super::{OutputConfig, RunError};
 use crate::io::csv::{write_descriptions, ColumnInfo, CsvSeries, Value};
 use crate::io::vtk::{self, CellArray};
@@ -193,12 +193,65 @@ fn frame_name(k: u64) -> String {
     format!("fields_{k:05}.vtu")
 }
 
-/// The `k` of a [`frame_name`].
+/// The piece of rank `rank` of frame `k` of a run split over ranks.
+fn piece_name(k: u64, rank: usize) -> String {
+    format!("fields_{k:05}_{rank}.vtu")
+}
+
+/// The `k` of a [`frame_name`] or of a `.pvtu` frame.
 fn frame_index(name: &str) -> Option<u64> {
-    name.strip_prefix("fields_")?
-        .strip_suffix(".vtu")?
+    let stem = name.strip_prefix("fields_")?;
+    stem.strip_suffix(".vtu")
+        .or_else(|| stem.strip_suffix(".pvtu"))?
         .parse()
         .ok()
+}
+
+/// The frame arrays of `values`.
+fn cell_arrays(values: &[CellValues]) -> Vec<CellArray<'_>> {
+    values
+        .iter()
+        .map(|a| CellArray {
+            name: a.name,
+            components: a.components,
+            values: &a.values,
+        })
+        .collect()
+}
+
+/// The next frame at the stepper's time: one `.vtu` by the writer, or where the run
+/// is split over ranks a piece by every process and the `.pvtu` by the writer. The
+/// frame's number is the writer's.
+fn write_frame<const D: usize, S: Stepper<D> + ?Sized>(
+    stepper: &S,
+    out: Option<&mut Outputs<'_>>,
+    dir: &Path,
+    format: vtk::VtuEncoding,
+) -> Result<(), RunError> {
+    let index = stepper.from_writer(out.as_ref().map_or(0, |o| o.next_index));
+    let Some(piece) = stepper.frame_piece() else {
+        return out.map_or(Ok(()), |o| o.frame(stepper, index));
+    };
+    let info = stepper.model().info();
+    let path = dir.join(piece_name(index, piece.rank));
+    let bytes = vtk::vtu_piece_bytes(
+        stepper.forest(),
+        piece.leaves.clone(),
+        piece.blocks,
+        info,
+        stepper.time(),
+        &cell_arrays(&piece.cell_arrays),
+        format,
+    );
+    write_atomic(&path, &bytes).map_err(io(&path))?;
+    let extra: Vec<(&str, usize)> = piece
+        .cell_arrays
+        .iter()
+        .map(|a| (a.name, a.components))
+        .collect();
+    out.map_or(Ok(()), |o| {
+        o.frame_index_of_pieces(info, stepper.time(), &extra, piece.ranks, index)
+    })
 }
 
 /// The output files of a run and what has been written to them.
@@ -282,33 +335,57 @@ impl<'a> Outputs<'a> {
         self.csv.write(&row).map_err(io(&self.csv_path))
     }
 
+    /// Frame `index` as one `.vtu` of the whole forest, listed in the `.pvd`.
     fn frame<const D: usize, S: Stepper<D> + ?Sized>(
         &mut self,
         stepper: &S,
+        index: u64,
     ) -> Result<(), RunError> {
-        let name = frame_name(self.next_index);
-        self.next_index += 1;
+        let name = frame_name(index);
         let path = self.dir.join(&name);
         let arrays = stepper.cell_arrays();
-        let extra: Vec<CellArray<'_>> = arrays
-            .iter()
-            .map(|a| CellArray {
-                name: a.name,
-                components: a.components,
-                values: &a.values,
-            })
-            .collect();
         vtk::write_vtu_encoded(
             &path,
             stepper.forest(),
             stepper.blocks(),
             stepper.model().info(),
             stepper.time(),
-            &extra,
+            &cell_arrays(&arrays),
             self.vtk_format,
         )
         .map_err(io(&path))?;
-        self.pvd.push((stepper.time(), name));
+        self.listed(stepper.time(), name, path, index)
+    }
+
+    /// Frame `index` of a run split over `ranks` ranks: the `.pvtu` naming the
+    /// pieces the ranks write ([`piece_name`]), with the further cell arrays
+    /// `extra` (name, components), listed in the `.pvd`.
+    fn frame_index_of_pieces(
+        &mut self,
+        info: &ModelInfo,
+        time: f64,
+        extra: &[(&str, usize)],
+        ranks: usize,
+        index: u64,
+    ) -> Result<(), RunError> {
+        let name = format!("fields_{index:05}.pvtu");
+        let path = self.dir.join(&name);
+        let pieces: Vec<String> = (0..ranks).map(|r| piece_name(index, r)).collect();
+        write_atomic(&path, vtk::pvtu_string(info, extra, &pieces).as_bytes())
+            .map_err(io(&path))?;
+        self.listed(time, name, path, index)
+    }
+
+    /// Frame `name` (number `index`, at `path`) added to the `.pvd`.
+    fn listed(
+        &mut self,
+        time: f64,
+        name: String,
+        path: PathBuf,
+        index: u64,
+    ) -> Result<(), RunError> {
+        self.next_index = index + 1;
+        self.pvd.push((time, name));
         let pvd_path = self.dir.join(PVD_NAME);
         vtk::write_pvd(&pvd_path, &self.pvd).map_err(io(&pvd_path))?;
         self.vtk_files.push(path);
@@ -363,7 +440,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     }
     let (t_start, step_start) = (stepper.time(), stepper.step_count());
     // Continue the earlier series here, or start one.
-    let continued = stepper.writer_decides(writer && resumed && csv_path.exists());
+    let continued = stepper.from_writer(u64::from(writer && resumed && csv_path.exists())) != 0;
     let frames = output.vtk_frames;
     let interval = if frames > 0 {
         t_end / frames as f64
@@ -376,20 +453,22 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         )
         .map(Some)
     } else {
-        Ok(None)
+        // Its frame pieces go there too (the same directory where the file system
+        // is shared).
+        std::fs::create_dir_all(out_dir)
+            .map_err(io(out_dir))
+            .map(|()| None)
     };
-    let ok = stepper.writer_decides(opened.is_ok());
+    let ok = stepper.all_agree(opened.is_ok());
     let mut out = agreed(ok, opened)?;
+    let format = output.vtk_format;
     if !continued {
-        stepper.prepare_output();
-        let written = out.as_mut().map_or(Ok(()), |o| {
-            o.row(stepper, columns, None)?;
-            if frames > 0 {
-                o.frame(stepper)?;
-            }
-            Ok(())
-        });
-        agreed(stepper.writer_decides(written.is_ok()), written)?;
+        let at = Due {
+            row: true,
+            frame: frames > 0,
+            checkpoint: false,
+        };
+        write_due(stepper, &mut out, out_dir, format, columns, None, at)?;
     }
     // The plan's first frame time after the start (frame 0 is the start's own).
     let mut next_frame = if frames > 0 {
@@ -403,7 +482,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     let (loop_clock, t0) = (Instant::now(), stepper.time());
     let mut interrupted = false;
     while stepper.time() < t_end && stepper.step_count() < max_steps {
-        if stepper.writer_decides(stop.is_some_and(|s| s.load(Ordering::SeqCst))) {
+        if stepper.from_writer(u64::from(stop.is_some_and(|s| s.load(Ordering::SeqCst)))) != 0 {
             interrupted = true;
             break;
         }
@@ -424,23 +503,20 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         let at_row =
             at_frame || (every > 0 && step.is_multiple_of(every)) || stepper.time() >= t_end;
         let ck = output.checkpoint_every;
-        let at_checkpoint = ck > 0 && step.is_multiple_of(ck);
-        if at_row || at_frame || at_checkpoint {
-            stepper.prepare_output();
-            let written = out.as_mut().map_or(Ok(()), |o| {
-                if at_row {
-                    o.row(stepper, columns, Some(&report))?;
-                }
-                if at_frame {
-                    o.frame(stepper)?;
-                }
-                if at_checkpoint {
-                    o.checkpoint(stepper)?;
-                }
-                Ok(())
-            });
-            agreed(stepper.writer_decides(written.is_ok()), written)?;
-        }
+        let at = Due {
+            row: at_row,
+            frame: at_frame,
+            checkpoint: ck > 0 && step.is_multiple_of(ck),
+        };
+        write_due(
+            stepper,
+            &mut out,
+            out_dir,
+            format,
+            columns,
+            Some(&report),
+            at,
+        )?;
         if at_frame {
             next_frame += 1;
         }
@@ -455,9 +531,12 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
         });
     }
     let clock = Instant::now();
-    stepper.prepare_output();
-    let written = out.as_ref().map_or(Ok(()), |o| o.checkpoint(stepper));
-    agreed(stepper.writer_decides(written.is_ok()), written)?;
+    let at = Due {
+        row: false,
+        frame: false,
+        checkpoint: true,
+    };
+    write_due(stepper, &mut out, out_dir, format, columns, None, at)?;
     stats.seconds.output += clock.elapsed().as_secs_f64();
     if interrupted {
         return Err(RunError::Interrupted {
@@ -478,15 +557,59 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     })
 }
 
-/// The writer's `result`, with `ok` its success as every process learnt it: the
-/// writer's own error there, an error naming the writer elsewhere, so that every
-/// process of a split run stops together.
+/// What a step writes.
+#[derive(Clone, Copy)]
+struct Due {
+    row: bool,
+    frame: bool,
+    checkpoint: bool,
+}
+
+/// The row, frame and checkpoint `at` says are due, on every process (the outputs
+/// prepared first when they read the whole state), the success agreed by all.
+fn write_due<const D: usize, S: Stepper<D> + ?Sized>(
+    stepper: &mut S,
+    out: &mut Option<Outputs<'_>>,
+    dir: &Path,
+    format: vtk::VtuEncoding,
+    columns: &mut [&mut dyn Columns<D>],
+    last: Option<&StepReport>,
+    at: Due,
+) -> Result<(), RunError> {
+    if !(at.row || at.frame || at.checkpoint) {
+        return Ok(());
+    }
+    if at.row || at.checkpoint || (at.frame && stepper.frame_piece().is_none()) {
+        stepper.prepare_output();
+    }
+    let stepper = &*stepper;
+    let mut written = || -> Result<(), RunError> {
+        if let (true, Some(o)) = (at.row, out.as_mut()) {
+            o.row(stepper, columns, last)?;
+        }
+        if at.frame {
+            write_frame(stepper, out.as_mut(), dir, format)?;
+        }
+        if let (true, Some(o)) = (at.checkpoint, out.as_ref()) {
+            o.checkpoint(stepper)?;
+        }
+        Ok(())
+    };
+    let written = written();
+    agreed(stepper.all_agree(written.is_ok()), written)
+}
+
+/// A process's `result`, with `ok` whether every process succeeded: its own error,
+/// or an error saying another process failed, so that every process of a split run
+/// stops together.
 fn agreed<T>(ok: bool, result: Result<T, RunError>) -> Result<T, RunError> {
     match (result, ok) {
         (Err(e), _) => Err(e),
         (Ok(v), true) => Ok(v),
         (Ok(_), false) => Err(RunError::Io(
-            "the writing rank could not write the run's output (its error is on its stderr)".into(),
+            "another rank could not write its part of the run's output (its error is on its \
+             stderr)"
+                .into(),
         )),
     }
 }

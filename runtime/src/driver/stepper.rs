@@ -162,10 +162,36 @@ pub trait Stepper<const D: usize> {
     fn prepare_output(&mut self) {}
     /// The writing process's `value` on every process (a broadcast where the run is
     /// split over ranks), for the schedule's decisions that must agree: whether a
-    /// series continues, whether to stop, whether the output was written.
-    fn writer_decides(&self, value: bool) -> bool {
+    /// series continues, whether to stop, the number of the next frame.
+    fn from_writer(&self, value: u64) -> u64 {
         value
     }
+    /// Whether `ok` holds on every process (an all-reduce where the run is split
+    /// over ranks): whether every process wrote its output.
+    fn all_agree(&self, ok: bool) -> bool {
+        ok
+    }
+    /// This process's piece of a frame where the run is split over ranks (each
+    /// process writes one `.vtu` of its leaves, the writer the `.pvtu` naming
+    /// them); `None` (the default) for one `.vtu` of the whole forest from
+    /// [`Stepper::blocks`] and [`Stepper::cell_arrays`], written by the writer.
+    fn frame_piece(&self) -> Option<FramePiece<'_, D>> {
+        None
+    }
+}
+
+/// One process's piece of a frame of a run split over ranks.
+pub struct FramePiece<'a, const D: usize> {
+    /// This process's rank.
+    pub rank: usize,
+    /// The number of ranks (and pieces).
+    pub ranks: usize,
+    /// Its leaves, a contiguous range of the forest's.
+    pub leaves: std::ops::Range<usize>,
+    /// Their blocks, one per leaf.
+    pub blocks: &'a [BlockData<D>],
+    /// Its cell arrays beyond the model fields, over its leaves' cells.
+    pub cell_arrays: Vec<CellValues>,
 }
 
 /// The deepest level a simulation's refinement policy allows (0 without one): the

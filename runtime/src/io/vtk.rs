@@ -14,11 +14,16 @@
 //! points of a leaf block shared by its cells — and
 //! [`VtuEncoding::Ascii`], the slow twin: text numbers (shortest round-trip form, so
 //! the values are the same bits) and `2^D` points of its own per cell.
+//!
+//! A run split over ranks writes each frame in pieces, one `.vtu` of its leaves per
+//! rank ([`vtu_piece_bytes`]), indexed by a `.pvtu` ([`pvtu_string`]); the pieces
+//! in order hold the cells and values of the whole forest's `.vtu`.
 
 use super::write_atomic;
 use crate::mesh::{BlockData, BlockId, Forest};
 use crate::model::ModelInfo;
 use std::fmt::Write;
+use std::ops::Range;
 use std::path::Path;
 
 fn corner_offsets(d: usize) -> Vec<Vec<f64>> {
@@ -68,10 +73,65 @@ pub fn vtu_bytes_with<const D: usize>(
     extra: &[CellArray<'_>],
     encoding: VtuEncoding,
 ) -> Vec<u8> {
+    vtu_piece_bytes(forest, 0..forest.len(), blocks, info, time, extra, encoding)
+}
+
+/// The `.vtu` file of the leaves `leaves` of `forest` (a rank's contiguous range;
+/// `blocks` one per leaf of it, `extra` over its cells), in `encoding`: the piece
+/// of a `.pvtu` frame ([`pvtu_string`]). Its `block` array holds the leaves'
+/// indices in the whole forest, so the pieces read in order are the frame of the
+/// whole forest.
+pub fn vtu_piece_bytes<const D: usize>(
+    forest: &Forest<D>,
+    leaves: Range<usize>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
+    encoding: VtuEncoding,
+) -> Vec<u8> {
+    assert!(
+        leaves.end <= forest.len() && blocks.len() == leaves.len(),
+        "one block per leaf of the piece"
+    );
     match encoding {
-        VtuEncoding::Ascii => vtu_string_with(forest, blocks, info, time, extra).into_bytes(),
-        VtuEncoding::Binary => vtu_binary_with(forest, blocks, info, time, extra),
+        VtuEncoding::Ascii => vtu_ascii(forest, leaves, blocks, info, time, extra).into_bytes(),
+        VtuEncoding::Binary => vtu_binary_with(forest, leaves, blocks, info, time, extra),
     }
+}
+
+/// The `.pvtu` index of a frame written in pieces `pieces` (file names relative to
+/// it, in leaf order), each a [`vtu_piece_bytes`] of the model `info` with the
+/// further cell arrays named `extra` (name, components).
+pub fn pvtu_string(info: &ModelInfo, extra: &[(&str, usize)], pieces: &[String]) -> String {
+    let mut s = String::new();
+    s.push_str("<?xml version=\"1.0\"?>\n");
+    s.push_str("<VTKFile type=\"PUnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n");
+    s.push_str("<PUnstructuredGrid GhostLevel=\"0\">\n");
+    s.push_str("<PPoints>\n<PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n</PPoints>\n");
+    s.push_str("<PCellData>\n");
+    for name in info
+        .fields
+        .iter()
+        .map(|f| f.name)
+        .chain(info.dependent.iter().map(|d| d.name))
+    {
+        let _ = writeln!(s, "<PDataArray type=\"Float64\" Name=\"{name}\"/>");
+    }
+    for (name, components) in extra {
+        let _ = writeln!(
+            s,
+            "<PDataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{components}\"/>"
+        );
+    }
+    s.push_str("<PDataArray type=\"Int32\" Name=\"level\"/>\n");
+    s.push_str("<PDataArray type=\"Int32\" Name=\"block\"/>\n");
+    s.push_str("</PCellData>\n");
+    for p in pieces {
+        let _ = writeln!(s, "<Piece Source=\"{p}\"/>");
+    }
+    s.push_str("</PUnstructuredGrid>\n</VTKFile>\n");
+    s
 }
 
 /// One array of the appended section: its XML attributes and its bytes.
@@ -84,6 +144,7 @@ struct Appended {
 /// axis 0 fastest, and each cell's corners as indices into them (VTK vertex order).
 fn vtu_binary_with<const D: usize>(
     forest: &Forest<D>,
+    leaves: Range<usize>,
     blocks: &[BlockData<D>],
     info: &ModelInfo,
     time: f64,
@@ -93,21 +154,19 @@ fn vtu_binary_with<const D: usize>(
     let layout = forest.layout();
     let side = layout.n;
     let per_block = layout.interior_cells();
-    let ncells = forest.len() * per_block;
+    let ncells = leaves.len() * per_block;
     let corners = corner_offsets(D);
     let points_per_block = (side + 1).pow(D as u32);
-    let npts = forest.len() * points_per_block;
-    let cells = || {
-        forest
-            .ids()
-            .flat_map(move |id| layout.interior().iter().map(move |c| (id, c)))
-    };
+    let npts = leaves.len() * points_per_block;
+    let first = leaves.start;
+    let ids = || leaves.clone().map(BlockId);
+    let cells = || ids().flat_map(move |id| layout.interior().iter().map(move |c| (id, c)));
     let f64s = |values: &mut dyn Iterator<Item = f64>| -> Vec<u8> {
         values.flat_map(f64::to_le_bytes).collect()
     };
     // Point (block b, corner index j) with j the block-local corner lattice index.
     let mut points = Vec::with_capacity(npts * 24);
-    for id in forest.ids() {
+    for id in ids() {
         let geom = forest.geometry(id);
         for j in 0..points_per_block {
             let mut idx = [0i64; D];
@@ -125,7 +184,7 @@ fn vtu_binary_with<const D: usize>(
         }
     }
     let mut connectivity = Vec::with_capacity(ncells * corners.len() * 8);
-    for (b, c) in cells().map(|(id, c)| (id.0, c)) {
+    for (b, c) in cells().map(|(id, c)| (id.0 - first, c)) {
         for off in &corners {
             let mut j = 0usize;
             for a in (0..D).rev() {
@@ -148,7 +207,7 @@ fn vtu_binary_with<const D: usize>(
     for (k, f) in info.fields.iter().enumerate() {
         cell_arrays.push(Appended {
             attributes: scalar(f.name, "Float64"),
-            bytes: f64s(&mut cells().map(|(id, c)| blocks[id.0].get(k, c))),
+            bytes: f64s(&mut cells().map(|(id, c)| blocks[id.0 - first].get(k, c))),
         });
     }
     let mut values = vec![0.0; n];
@@ -157,7 +216,7 @@ fn vtu_binary_with<const D: usize>(
             attributes: scalar(dep.name, "Float64"),
             bytes: f64s(&mut cells().map(|(id, c)| {
                 for (k, v) in values.iter_mut().enumerate() {
-                    *v = blocks[id.0].get(k, c);
+                    *v = blocks[id.0 - first].get(k, c);
                 }
                 dep.value(&values)
             })),
@@ -287,15 +346,29 @@ pub fn vtu_string_with<const D: usize>(
     time: f64,
     extra: &[CellArray<'_>],
 ) -> String {
+    vtu_ascii(forest, 0..forest.len(), blocks, info, time, extra)
+}
+
+/// The ASCII `.vtu` of the leaves `leaves` (see [`vtu_piece_bytes`]).
+fn vtu_ascii<const D: usize>(
+    forest: &Forest<D>,
+    leaves: Range<usize>,
+    blocks: &[BlockData<D>],
+    info: &ModelInfo,
+    time: f64,
+    extra: &[CellArray<'_>],
+) -> String {
     let n = info.fields.len();
     let layout = forest.layout();
     let per_block = layout.interior_cells();
-    let ncells = forest.len() * per_block;
+    let ncells = leaves.len() * per_block;
     let corners = corner_offsets(D);
     let npts = ncells * corners.len();
+    let first = leaves.start;
     let cells = || {
-        forest
-            .ids()
+        leaves
+            .clone()
+            .map(BlockId)
             .flat_map(move |id| layout.interior().iter().map(move |c| (id, c)))
     };
     let mut s = String::new();
@@ -362,7 +435,7 @@ pub fn vtu_string_with<const D: usize>(
         array(
             f.name,
             "Float64",
-            &mut cells().map(|(id, c)| blocks[id.0].get(k, c).to_string()),
+            &mut cells().map(|(id, c)| blocks[id.0 - first].get(k, c).to_string()),
         );
     }
     let mut values = vec![0.0; n];
@@ -372,7 +445,7 @@ pub fn vtu_string_with<const D: usize>(
             "Float64",
             &mut cells().map(|(id, c)| {
                 for (k, v) in values.iter_mut().enumerate() {
-                    *v = blocks[id.0].get(k, c);
+                    *v = blocks[id.0 - first].get(k, c);
                 }
                 dep.value(&values).to_string()
             }),

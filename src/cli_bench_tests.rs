@@ -1,6 +1,7 @@
 //! `onsager bench rhs` end to end on small forests: the JSON figures of both paths
-//! are present, positive and consistent with their definitions; bad values are
-//! refused with a message and a non-zero exit. (No timing is asserted: only that
+//! are present, positive and consistent with their definitions; `--dump` writes the
+//! documented state and finite rates, `--param` reaches them; bad values and paths
+//! are refused with a message and a non-zero exit. (No timing is asserted: only that
 //! the figures are finite and positive.)
 
 use std::process::{Command, Output};
@@ -95,4 +96,129 @@ fn bad_values_are_refused() {
             "{args:?}"
         );
     }
+}
+
+/// The `--dump` file of `onsager bench rhs dissolutive-wetting` on 32² cells with
+/// `extra` arguments, read back as f64.
+fn dump(name: &str, extra: &[&str]) -> Vec<f64> {
+    let path =
+        std::env::temp_dir().join(format!("onsager_bench_{name}_{}.bin", std::process::id()));
+    let p = path.to_str().expect("a UTF-8 temporary path");
+    let mut args = vec![
+        "bench",
+        "rhs",
+        "dissolutive-wetting",
+        "--cells",
+        "32",
+        "--block",
+        "8",
+        "--repeat",
+        "1",
+        "--path",
+        "sweep",
+        "--dump",
+        p,
+    ];
+    args.extend_from_slice(extra);
+    let o = onsager(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&path).expect("the dump is written");
+    std::fs::remove_file(&path).expect("removing the dump");
+    assert_eq!(bytes.len() % 8, 0);
+    bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect()
+}
+
+#[test]
+fn dump_writes_the_state_then_finite_rates_in_the_documented_order() {
+    let (side, n) = (32usize, 4usize);
+    let cells = side * side;
+    let v = dump("order", &[]);
+    assert_eq!(v.len(), 2 * n * cells, "state and rates of four fields");
+    assert!(v.iter().all(|x| x.is_finite()));
+    // The state ψ_k = 0.25 + 0.1 sin(2π(x + k/7)) cos(2π y) at the cell centres, cell
+    // (i, j) at k N² + j N + i.
+    let tau = std::f64::consts::TAU;
+    for k in 0..n {
+        for j in 0..side {
+            for i in 0..side {
+                let (x, y) = ((i as f64 + 0.5) / 32.0, (j as f64 + 0.5) / 32.0);
+                let want = 0.25 + 0.1 * (tau * (x + k as f64 / 7.0)).sin() * (tau * y).cos();
+                let got = v[k * cells + j * side + i];
+                assert!(
+                    (got - want).abs() < 1e-15,
+                    "ψ_{k}({i}, {j}) = {got}, want {want}"
+                );
+            }
+        }
+    }
+    // Every field's rate is somewhere non-zero.
+    for k in 0..n {
+        let r = &v[(n + k) * cells..(n + k + 1) * cells];
+        assert!(r.iter().any(|x| *x != 0.0), "rate of field {k}");
+    }
+    // ∂φ_L/∂t = −M_φL μ_φL: doubling M_φL doubles the first field's rates exactly and
+    // leaves the others' bits alone.
+    let w = dump("param", &["--param", "M_phiL=10"]);
+    for k in 0..n {
+        for c in 0..cells {
+            let (a, b) = (v[(n + k) * cells + c], w[(n + k) * cells + c]);
+            let want = if k == 0 { 2.0 * a } else { a };
+            assert_eq!(b.to_bits(), want.to_bits(), "field {k}, cell {c}");
+        }
+    }
+}
+
+#[test]
+fn a_bad_dump_path_or_parameter_is_refused() {
+    for (args, needle) in [
+        (
+            &[
+                "bench",
+                "rhs",
+                "allen-cahn",
+                "--cells",
+                "32",
+                "--dump",
+                "/nonexistent-dir/rates.bin",
+            ][..],
+            "--dump /nonexistent-dir/rates.bin",
+        ),
+        (
+            &[
+                "bench",
+                "rhs",
+                "allen-cahn",
+                "--cells",
+                "32",
+                "--param",
+                "no_such=1",
+            ],
+            "--param no_such",
+        ),
+        (
+            &[
+                "bench",
+                "rhs",
+                "allen-cahn",
+                "--cells",
+                "32",
+                "--param",
+                "W",
+            ],
+            "NAME=VALUE",
+        ),
+    ] {
+        let o = onsager(args);
+        assert!(!o.status.success(), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.starts_with("error: ") && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(o.stdout.is_empty(), "{args:?}: no half output");
+    }
+    assert!(!std::path::Path::new("/nonexistent-dir").exists());
 }

@@ -1,5 +1,6 @@
 //! `onsager bench rhs <model> [--cells N] [--block B] [--geometry G] [--repeat R]
-//! [--path sweep|point|both] [--threads T] [--json]`: the throughput of a model's
+//! [--path sweep|point|both] [--threads T] [--param NAME=VALUE] [--dump FILE] [--json]`:
+//! the throughput of a model's
 //! full right-hand side `∂ψ/∂t` (`solver::operators::rates`, ghost fills included)
 //! on a uniform forest of `N²` cells in blocks of `B²`, timed alternately with a
 //! STREAM triad `a = b + s c` in the same run (`solver::bandwidth::alternate`):
@@ -12,9 +13,19 @@
 //! `(bytes_per_cell · cells / t_rhs) / (24 · triad length / t_triad)`, the median
 //! over pairs. The state is smooth, inside each built-in model's domain:
 //! `ψ_k = 0.25 + 0.1 sin(2π(x + k/7)) cos(2π y)`.
+//!
+//! `--dump FILE` writes that state and the rates of the first path timed, for a
+//! second implementation to be checked against (`benches/peers/`): `2 n N²`
+//! little-endian f64, first the state then the rates, each field after field (the
+//! model's field order), each field in rows of constant `y` from the bottom, `x`
+//! fastest within a row (global cell `(i, j)` at `k N² + j N + i`).
 
 use clap::{Args, Subcommand, ValueEnum};
 
+use std::io::Write;
+use std::path::PathBuf;
+
+use super::eval::parse_assignment;
 use super::{cli_error, find_model, CliError};
 use crate::runtime::mesh::{BlockData, BlockLayout, Boundary, Domain, Forest, Geometry};
 use crate::runtime::model::Model;
@@ -85,6 +96,13 @@ pub struct RhsArgs {
     /// Worker threads of the right-hand side.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Override a model parameter (repeatable): `--param NAME=VALUE`.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Write the state and the rates of the first path timed to this file (raw
+    /// little-endian f64, the layout of the module documentation).
+    #[arg(long, value_name = "FILE")]
+    pub dump: Option<PathBuf>,
     /// One JSON object per line per path (`{"model", "cells", "cells_per_second",
     /// "bytes_per_cell", "triad_gbs", "fraction_of_triad", …}`).
     #[arg(long)]
@@ -171,7 +189,14 @@ fn setup(models: &[ModelEntry], a: &RhsArgs) -> Result<(Box<dyn Model<2>>, Fores
     let roots = a.cells / a.block;
     let forest = Forest::uniform(domain, [roots, roots], BlockLayout::new(a.block), 0)
         .map_err(|e| cli_error!("the forest: {e}"))?;
-    Ok(((entry.new_2d)(), forest))
+    let mut model = (entry.new_2d)();
+    for p in &a.params {
+        let (name, v) = parse_assignment(p, "--param")?;
+        model
+            .set_param(&name, v)
+            .map_err(|e| cli_error!("--param {name}: {e}"))?;
+    }
+    Ok((model, forest))
 }
 
 /// The smooth initial state of the module documentation.
@@ -197,8 +222,63 @@ fn state(model: &dyn Model<2>, forest: &Forest<2>) -> Vec<BlockData<2>> {
         .collect()
 }
 
+/// `state` then `rate` in the `--dump` layout: per array, field after field, global
+/// cell `(i, j)` at `k N² + j N + i`.
+fn dump_bytes(
+    forest: &Forest<2>,
+    side: usize,
+    n: usize,
+    state: &[BlockData<2>],
+    rate: &[BlockData<2>],
+) -> Vec<u8> {
+    let cells = side * side;
+    let mut values = vec![0.0f64; 2 * n * cells];
+    for (id, (s, r)) in forest.ids().zip(state.iter().zip(rate)) {
+        let first = forest.geometry(id).first;
+        for c in forest.layout().interior().iter() {
+            let at = (first.0[1] + c.0[1]) as usize * side + (first.0[0] + c.0[0]) as usize;
+            for k in 0..n {
+                values[k * cells + at] = s.get(k, c);
+                values[(n + k) * cells + at] = r.get(k, c);
+            }
+        }
+    }
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn file_write(path: &PathBuf, mut file: std::fs::File, bytes: &[u8]) -> Result<(), CliError> {
+    file.write_all(bytes)
+        .and_then(|()| file.sync_all())
+        .map_err(|e| cli_error!("--dump {}: {e}", path.display()))
+}
+
 fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
     let (model, forest) = setup(models, a)?;
+    // Opened before the timing, so a bad path is refused at once; written whole
+    // at the end, removed if the run fails.
+    let mut dump = match &a.dump {
+        Some(path) => Some((
+            path,
+            std::fs::File::create(path)
+                .map_err(|e| cli_error!("--dump {}: {e}", path.display()))?,
+        )),
+        None => None,
+    };
+    let result = timed(&model, &forest, a, &mut dump);
+    if result.is_err() {
+        if let Some(path) = &a.dump {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+    result
+}
+
+fn timed(
+    model: &Box<dyn Model<2>>,
+    forest: &Forest<2>,
+    a: &RhsArgs,
+    dump: &mut Option<(&PathBuf, std::fs::File)>,
+) -> Result<String, CliError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads)
         .build()
@@ -222,14 +302,14 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
     );
     let mut figures = Vec::new();
     for &(path, path_name) in paths {
-        let mut u = state(&*model, &forest);
-        let mut ws = Workspace::new(&forest, n);
+        let mut u = state(&**model, forest);
+        let mut ws = Workspace::new(forest, n);
         ws.path = path;
         let mut rate = vec![BlockData::zeros(forest.layout(), n); forest.len()];
         let t = pool.install(|| {
             alternate(
                 |p| triad_piece(&mut ta, &tb, &tc, p, PIECES),
-                |_| rates(&model, &forest, &mut u, 0.0, None, &mut ws, &mut rate),
+                |_| rates(model, forest, &mut u, 0.0, None, &mut ws, &mut rate),
                 PIECES,
                 a.repeat,
             )
@@ -244,6 +324,9 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
                 "{}: non-finite rate {bad} on the benchmark state",
                 a.model
             ));
+        }
+        if let Some((path, file)) = dump.take() {
+            file_write(path, file, &dump_bytes(forest, a.cells, n, &u, &rate))?;
         }
         let triad_bytes = TRIAD_BYTES[0] * TRIAD_LEN as f64 / PIECES as f64;
         let rhs_bytes = bytes_per_cell * cells as f64;

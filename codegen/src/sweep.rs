@@ -24,7 +24,10 @@
 //! ghosts of `μ` between them (the conserved flux needs `μ` at the neighbours).
 //! The model reports which ghost cells of ψ and of μ its loops read
 //! (`sweep_reach`: the layers and whether the ring's corners, from every row read
-//! and loop range emitted), so the runtime fills only those.
+//! and loop range emitted), so the runtime fills only those. On x86-64 each sweep
+//! is compiled twice, the second time with AVX2 enabled (four f64 lanes per
+//! instruction instead of SSE2's two), and the processor's run-time features choose
+//! (`wide_simd`); no fused multiply–add is enabled, so both give the same bits.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -843,26 +846,72 @@ pub fn sweep_items(
             }
         }
     };
-    let potentials = e.potential_sweep(false)?;
-    let mut inherent = sweep_fn("__onsager_sweep_potentials", TokenStream::new(), potentials);
-    let dispatch = |f: TokenStream| {
+    // The same sweep compiled a second time with AVX2 enabled (four f64 lanes
+    // instead of SSE2's two), chosen at run time where the processor has it. No
+    // fused multiply–add is enabled, so both compute the same IEEE operations and
+    // give the same bits.
+    let wide_fn = |name: &str, inputs: TokenStream, args: TokenStream| {
+        let wide = format_ident!("{}_avx2", name);
+        let name = format_ident!("{}", name);
         quote! {
-            match b.geometry {
-                ::onsager::__private::Geometry::Cartesian => #f::<false>,
-                ::onsager::__private::Geometry::Axisymmetric => #f::<true>,
+            #[doc(hidden)]
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[allow(clippy::all, unused_variables, unused_mut, non_snake_case)]
+            unsafe fn #wide<const AXI: bool>(
+                &self,
+                b: &::onsager::__private::SweepBlock<2>,
+                u: &[f64],
+                #inputs
+                out: &mut [f64],
+                rows: &mut ::std::vec::Vec<f64>,
+            ) {
+                self.#name::<AXI>(b, u, #args out, rows)
             }
         }
     };
-    let pot_call = dispatch(quote!(Self::__onsager_sweep_potentials));
+    let potentials = e.potential_sweep(false)?;
+    let mut inherent = sweep_fn("__onsager_sweep_potentials", TokenStream::new(), potentials);
+    inherent.extend(wide_fn(
+        "__onsager_sweep_potentials",
+        TokenStream::new(),
+        TokenStream::new(),
+    ));
+    // `Self::name::<AXI>(self, args)` for the block's geometry, the AVX2 twin
+    // where the processor has it.
+    let dispatch = |name: &str, args: TokenStream| {
+        let wide = format_ident!("{}_avx2", name);
+        let name = format_ident!("{}", name);
+        quote! {
+            match (b.geometry, ::onsager::__private::wide_simd()) {
+                #[cfg(target_arch = "x86_64")]
+                (::onsager::__private::Geometry::Cartesian, true) => unsafe {
+                    Self::#wide::<false>(self, #args)
+                },
+                #[cfg(target_arch = "x86_64")]
+                (::onsager::__private::Geometry::Axisymmetric, true) => unsafe {
+                    Self::#wide::<true>(self, #args)
+                },
+                (::onsager::__private::Geometry::Cartesian, _) => Self::#name::<false>(self, #args),
+                (::onsager::__private::Geometry::Axisymmetric, _) => Self::#name::<true>(self, #args),
+            }
+        }
+    };
+    let pot_call = dispatch("__onsager_sweep_potentials", quote!(b, u, mu, rows));
     let rates_body = if e.conserved.is_empty() {
         let fused = e.potential_sweep(true)?;
         inherent.extend(sweep_fn("__onsager_sweep_rates", TokenStream::new(), fused));
-        let call = dispatch(quote!(Self::__onsager_sweep_rates));
+        inherent.extend(wide_fn(
+            "__onsager_sweep_rates",
+            TokenStream::new(),
+            TokenStream::new(),
+        ));
+        let call = dispatch("__onsager_sweep_rates", quote!(b, u, rate, rows));
         // Without conserved fields the rates need no stored μ: the fused sweep
         // recomputes it in registers, bit for bit the stored value.
         quote! {
             let _ = mu;
-            (#call)(self, b, u, rate, rows);
+            #call;
             true
         }
     } else {
@@ -872,11 +921,16 @@ pub fn sweep_items(
             quote!(mu: &[f64],),
             rates,
         ));
-        let call = dispatch(quote!(Self::__onsager_sweep_rates));
+        inherent.extend(wide_fn(
+            "__onsager_sweep_rates",
+            quote!(mu: &[f64],),
+            quote!(mu,),
+        ));
+        let call = dispatch("__onsager_sweep_rates", quote!(b, u, mu, rate, rows));
         quote! {
             match mu {
                 ::core::option::Option::Some(mu) => {
-                    (#call)(self, b, u, mu, rate, rows);
+                    #call;
                     true
                 }
                 ::core::option::Option::None => false,
@@ -903,7 +957,7 @@ pub fn sweep_items(
             mu: &mut [f64],
             rows: &mut ::std::vec::Vec<f64>,
         ) -> bool {
-            (#pot_call)(self, b, u, mu, rows);
+            #pot_call;
             true
         }
         fn sweep_rates(

@@ -222,6 +222,47 @@ impl std::fmt::Display for DomainError {
 }
 impl std::error::Error for DomainError {}
 
+/// Which of a model's two compilations of its block sweeps runs: `0` not yet
+/// decided, `1` the AVX2 one, `2` the baseline one (SSE2 on x86-64).
+static WIDE_SIMD: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
+
+/// Whether the generated block sweeps run their AVX2 compilation: the processor has
+/// AVX2 and [`set_wide_simd`] did not turn it off. Both compilations perform the
+/// same IEEE operations (no fused multiply–add), so they give the same bits.
+#[inline]
+pub fn wide_simd() -> bool {
+    use std::sync::atomic::Ordering;
+    match WIDE_SIMD.load(Ordering::Relaxed) {
+        1 => true,
+        2 => false,
+        _ => {
+            #[cfg(target_arch = "x86_64")]
+            let has = std::arch::is_x86_feature_detected!("avx2");
+            #[cfg(not(target_arch = "x86_64"))]
+            let has = false;
+            WIDE_SIMD.store(if has { 1 } else { 2 }, Ordering::Relaxed);
+            has
+        }
+    }
+}
+
+/// Allows (`true`, where the processor has AVX2) or forbids (`false`) the AVX2
+/// compilation of the block sweeps from now on, process-wide: the baseline one is
+/// the wide one's twin in the tests.
+pub fn set_wide_simd(allow: bool) {
+    #[cfg(target_arch = "x86_64")]
+    let has = allow && std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let has = {
+        let _ = allow;
+        false
+    };
+    WIDE_SIMD.store(
+        if has { 1 } else { 2 },
+        std::sync::atomic::Ordering::Relaxed,
+    );
+}
+
 /// One block's interior as a generated sweep reads it: `n^D` interior cells, each
 /// component `cells` values long with interior cell 0 at offset `first` and a unit
 /// step along axis `a` of `strides[a]` values, and the metric hoisted into

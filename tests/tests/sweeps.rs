@@ -3,7 +3,8 @@
 //! `∂ψ/∂t` and the potentials μ on uniform and randomly adapted forests,
 //! Cartesian (periodic and walled) and axisymmetric, from random states inside
 //! each model's domain, every ghost the runtime does not fill for a sweep left NaN;
-//! and the swept right-hand side byte for byte the same on one and on two threads.
+//! and the swept right-hand side byte for byte the same on one and on two threads,
+//! and with the sweeps' AVX2 compilation and their baseline one.
 //!
 //! Tolerance: none (`==` on every value). A sweep evaluates the same IEEE-754
 //! operations on the same operands in the same order as the point path (the same
@@ -372,4 +373,50 @@ fn a_sweep_reading_a_ghost_outside_its_reach_is_caught() {
         nan_blocks += usize::from(nan);
     }
     assert!(nan_blocks > 0 && nan_blocks < f.len());
+}
+
+#[test]
+fn avx2_and_baseline_sweeps_are_byte_identical() {
+    // The AVX2 compilation of the sweeps (four lanes) against the baseline one
+    // (SSE2's two on x86-64): the same IEEE operations, no fused multiply–add, so
+    // the same bits. The switch is process-wide; the other tests of this file
+    // compare against the point path, which either compilation equals.
+    use onsager::runtime::model::{set_wide_simd, wide_simd};
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        set_wide_simd(true);
+        assert!(wide_simd(), "AVX2 is detected and allowed");
+    } else {
+        eprintln!("no AVX2 on this processor: only the baseline sweeps run");
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+    for (geometry, periodic) in [(Geometry::Cartesian, true), (Geometry::Axisymmetric, false)] {
+        let f = forest(geometry, periodic, 1, &mut rng);
+        for entry in onsager_models::builtin() {
+            let model = (entry.new_2d)();
+            let u = random_state(&*model, &f, &mut rng);
+            set_wide_simd(false);
+            assert!(!wide_simd());
+            let (rate_base, mu_base) = evaluate(&model, &f, &u, RhsPath::Sweep);
+            set_wide_simd(true);
+            let (rate_wide, mu_wide) = evaluate(&model, &f, &u, RhsPath::Sweep);
+            let bits = |d: &[BlockData<2>]| {
+                d.iter()
+                    .flat_map(|b| b.as_slice().iter().map(|v| v.to_bits()))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(
+                bits(&rate_base),
+                bits(&rate_wide),
+                "{} {geometry:?}: rates",
+                entry.name
+            );
+            assert_eq!(
+                bits(&mu_base),
+                bits(&mu_wide),
+                "{} {geometry:?}: potentials",
+                entry.name
+            );
+        }
+    }
 }

@@ -49,12 +49,39 @@ fn both_paths_report_json_figures() {
             // Four fields: 16 B each.
             assert_eq!(v["bytes_per_cell"].as_f64(), Some(64.0));
             assert_eq!(v["model_has_sweeps"], true);
+            assert!(v["avx2"].is_boolean(), "{v}");
+            if path == "point" {
+                assert_eq!(v["avx2"], false, "no sweep ran: {v}");
+            }
             for key in ["cells_per_second", "triad_gbs", "fraction_of_triad"] {
                 let x = v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"));
                 assert!(x.is_finite() && x > 0.0, "{key} = {x}");
             }
         }
     }
+}
+
+#[test]
+fn no_avx2_runs_the_baseline_sweeps() {
+    let o = onsager(&[
+        "bench",
+        "rhs",
+        "allen-cahn",
+        "--cells",
+        "32",
+        "--block",
+        "8",
+        "--repeat",
+        "1",
+        "--path",
+        "sweep",
+        "--no-avx2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).trim()).expect("one JSON object");
+    assert_eq!(v["avx2"], false, "{v}");
 }
 
 #[test]

@@ -878,7 +878,8 @@ pub fn sweep_items(
         TokenStream::new(),
     ));
     // `Self::name::<AXI>(self, args)` for the block's geometry, the AVX2 twin
-    // where the processor has it.
+    // where the processor has it (the `unsafe` call is sound: `wide_simd()` is
+    // true only where AVX2 was detected).
     let dispatch = |name: &str, args: TokenStream| {
         let wide = format_ident!("{}_avx2", name);
         let name = format_ident!("{}", name);

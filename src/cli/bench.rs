@@ -1,6 +1,6 @@
 //! `onsager bench rhs <model> [--cells N] [--block B] [--geometry G] [--repeat R]
-//! [--path sweep|point|both] [--threads T] [--param NAME=VALUE] [--dump FILE] [--json]`:
-//! the throughput of a model's
+//! [--path sweep|point|both] [--threads T] [--param NAME=VALUE] [--dump FILE] [--no-avx2]
+//! [--json]`: the throughput of a model's
 //! full right-hand side `∂ψ/∂t` (`solver::operators::rates`, ghost fills included)
 //! on a uniform forest of `N²` cells in blocks of `B²`, timed alternately with a
 //! STREAM triad `a = b + s c` in the same run (`solver::bandwidth::alternate`):
@@ -23,12 +23,12 @@
 use clap::{Args, Subcommand, ValueEnum};
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use super::eval::parse_assignment;
 use super::{cli_error, find_model, CliError};
 use crate::runtime::mesh::{BlockData, BlockLayout, Boundary, Domain, Forest, Geometry};
-use crate::runtime::model::Model;
+use crate::runtime::model::{set_wide_simd, wide_simd, Model};
 use crate::runtime::registry::ModelEntry;
 use crate::runtime::solver::bandwidth::{alternate, median, triad_piece, TRIAD_BYTES};
 use crate::runtime::solver::operators::{rates, RhsPath, Workspace};
@@ -103,6 +103,10 @@ pub struct RhsArgs {
     /// little-endian f64, the layout of the module documentation).
     #[arg(long, value_name = "FILE")]
     pub dump: Option<PathBuf>,
+    /// Run the sweeps' baseline compilation (SSE2 on x86-64) even where the
+    /// processor has AVX2 (the same bits, fewer lanes).
+    #[arg(long)]
+    pub no_avx2: bool,
     /// One JSON object per line per path (`{"model", "cells", "cells_per_second",
     /// "bytes_per_cell", "triad_gbs", "fraction_of_triad", …}`).
     #[arg(long)]
@@ -136,6 +140,8 @@ pub struct RhsFigure {
     /// Whether the model has generated sweeps (on `sweep` without them, the point
     /// kernels ran).
     pub model_has_sweeps: bool,
+    /// Whether the sweeps ran, in their AVX2 compilation.
+    pub avx2: bool,
 }
 
 /// Runs `onsager bench ...`.
@@ -246,7 +252,7 @@ fn dump_bytes(
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-fn file_write(path: &PathBuf, mut file: std::fs::File, bytes: &[u8]) -> Result<(), CliError> {
+fn file_write(path: &Path, mut file: std::fs::File, bytes: &[u8]) -> Result<(), CliError> {
     file.write_all(bytes)
         .and_then(|()| file.sync_all())
         .map_err(|e| cli_error!("--dump {}: {e}", path.display()))
@@ -273,8 +279,8 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
     result
 }
 
-fn timed(
-    model: &Box<dyn Model<2>>,
+fn timed<M: Model<2> + 'static>(
+    model: &M,
     forest: &Forest<2>,
     a: &RhsArgs,
     dump: &mut Option<(&PathBuf, std::fs::File)>,
@@ -283,6 +289,9 @@ fn timed(
         .num_threads(a.threads)
         .build()
         .map_err(|e| cli_error!("a pool of {} threads: {e}", a.threads))?;
+    if a.no_avx2 {
+        set_wide_simd(false);
+    }
     let n = model.info().fields.len();
     let cells = a.cells * a.cells;
     let bytes_per_cell = 16.0 * n as f64;
@@ -302,7 +311,7 @@ fn timed(
     );
     let mut figures = Vec::new();
     for &(path, path_name) in paths {
-        let mut u = state(&**model, forest);
+        let mut u = state(model, forest);
         let mut ws = Workspace::new(forest, n);
         ws.path = path;
         let mut rate = vec![BlockData::zeros(forest.layout(), n); forest.len()];
@@ -348,6 +357,7 @@ fn timed(
             block: a.block,
             threads: a.threads,
             model_has_sweeps: model.has_block_sweeps(),
+            avx2: path == RhsPath::Sweep && model.has_block_sweeps() && wide_simd(),
         });
     }
     let mut out = String::new();
@@ -357,7 +367,7 @@ fn timed(
             out.push('\n');
         } else {
             out.push_str(&format!(
-                "{} {} {}² cells ({}, blocks of {}², {} thread{}): {:.3e} cells/s, {:.1} GB/s at {} B/cell = {:.0} % of the triad ({:.2} GB/s alongside)\n",
+                "{} {} {}² cells ({}, blocks of {}², {} thread{}{}): {:.3e} cells/s, {:.1} GB/s at {} B/cell = {:.0} % of the triad ({:.2} GB/s alongside)\n",
                 f.model,
                 f.path,
                 a.cells,
@@ -365,6 +375,7 @@ fn timed(
                 f.block,
                 f.threads,
                 if f.threads == 1 { "" } else { "s" },
+                if f.avx2 { ", AVX2" } else { "" },
                 f.cells_per_second,
                 f.cells_per_second * f.bytes_per_cell / 1e9,
                 f.bytes_per_cell,

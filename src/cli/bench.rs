@@ -1,5 +1,6 @@
 //! `onsager bench rhs <model> [--cells N] [--block B] [--geometry G] [--repeat R]
-//! [--path sweep|point|both] [--threads T] [--json]`: the throughput of a model's
+//! [--path sweep|point|both] [--threads T] [--param NAME=VALUE] [--dump FILE] [--no-avx2]
+//! [--json]`: the throughput of a model's
 //! full right-hand side `∂ψ/∂t` (`solver::operators::rates`, ghost fills included)
 //! on a uniform forest of `N²` cells in blocks of `B²`, timed alternately with a
 //! STREAM triad `a = b + s c` in the same run (`solver::bandwidth::alternate`):
@@ -12,12 +13,22 @@
 //! `(bytes_per_cell · cells / t_rhs) / (24 · triad length / t_triad)`, the median
 //! over pairs. The state is smooth, inside each built-in model's domain:
 //! `ψ_k = 0.25 + 0.1 sin(2π(x + k/7)) cos(2π y)`.
+//!
+//! `--dump FILE` writes that state and the rates of the first path timed, for a
+//! second implementation to be checked against (`benches/peers/`): `2 n N²`
+//! little-endian f64, first the state then the rates, each field after field (the
+//! model's field order), each field in rows of constant `y` from the bottom, `x`
+//! fastest within a row (global cell `(i, j)` at `k N² + j N + i`).
 
 use clap::{Args, Subcommand, ValueEnum};
 
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use super::eval::parse_assignment;
 use super::{cli_error, find_model, CliError};
 use crate::runtime::mesh::{BlockData, BlockLayout, Boundary, Domain, Forest, Geometry};
-use crate::runtime::model::Model;
+use crate::runtime::model::{set_wide_simd, wide_simd, Model};
 use crate::runtime::registry::ModelEntry;
 use crate::runtime::solver::bandwidth::{alternate, median, triad_piece, TRIAD_BYTES};
 use crate::runtime::solver::operators::{rates, RhsPath, Workspace};
@@ -85,6 +96,17 @@ pub struct RhsArgs {
     /// Worker threads of the right-hand side.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Override a model parameter (repeatable): `--param NAME=VALUE`.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Write the state and the rates of the first path timed to this file (raw
+    /// little-endian f64, the layout of the module documentation).
+    #[arg(long, value_name = "FILE")]
+    pub dump: Option<PathBuf>,
+    /// Run the sweeps' baseline compilation (SSE2 on x86-64) even where the
+    /// processor has AVX2 (the same bits, fewer lanes).
+    #[arg(long)]
+    pub no_avx2: bool,
     /// One JSON object per line per path (`{"model", "cells", "cells_per_second",
     /// "bytes_per_cell", "triad_gbs", "fraction_of_triad", …}`).
     #[arg(long)]
@@ -118,6 +140,8 @@ pub struct RhsFigure {
     /// Whether the model has generated sweeps (on `sweep` without them, the point
     /// kernels ran).
     pub model_has_sweeps: bool,
+    /// Whether the sweeps ran, in their AVX2 compilation.
+    pub avx2: bool,
 }
 
 /// Runs `onsager bench ...`.
@@ -171,7 +195,14 @@ fn setup(models: &[ModelEntry], a: &RhsArgs) -> Result<(Box<dyn Model<2>>, Fores
     let roots = a.cells / a.block;
     let forest = Forest::uniform(domain, [roots, roots], BlockLayout::new(a.block), 0)
         .map_err(|e| cli_error!("the forest: {e}"))?;
-    Ok(((entry.new_2d)(), forest))
+    let mut model = (entry.new_2d)();
+    for p in &a.params {
+        let (name, v) = parse_assignment(p, "--param")?;
+        model
+            .set_param(&name, v)
+            .map_err(|e| cli_error!("--param {name}: {e}"))?;
+    }
+    Ok((model, forest))
 }
 
 /// The smooth initial state of the module documentation.
@@ -197,12 +228,70 @@ fn state(model: &dyn Model<2>, forest: &Forest<2>) -> Vec<BlockData<2>> {
         .collect()
 }
 
+/// `state` then `rate` in the `--dump` layout: per array, field after field, global
+/// cell `(i, j)` at `k N² + j N + i`.
+fn dump_bytes(
+    forest: &Forest<2>,
+    side: usize,
+    n: usize,
+    state: &[BlockData<2>],
+    rate: &[BlockData<2>],
+) -> Vec<u8> {
+    let cells = side * side;
+    let mut values = vec![0.0f64; 2 * n * cells];
+    for (id, (s, r)) in forest.ids().zip(state.iter().zip(rate)) {
+        let first = forest.geometry(id).first;
+        for c in forest.layout().interior().iter() {
+            let at = (first.0[1] + c.0[1]) as usize * side + (first.0[0] + c.0[0]) as usize;
+            for k in 0..n {
+                values[k * cells + at] = s.get(k, c);
+                values[(n + k) * cells + at] = r.get(k, c);
+            }
+        }
+    }
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+fn file_write(path: &Path, mut file: std::fs::File, bytes: &[u8]) -> Result<(), CliError> {
+    file.write_all(bytes)
+        .and_then(|()| file.sync_all())
+        .map_err(|e| cli_error!("--dump {}: {e}", path.display()))
+}
+
 fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
     let (model, forest) = setup(models, a)?;
+    // Opened before the timing, so a bad path is refused at once; written whole
+    // at the end, removed if the run fails.
+    let mut dump = match &a.dump {
+        Some(path) => Some((
+            path,
+            std::fs::File::create(path)
+                .map_err(|e| cli_error!("--dump {}: {e}", path.display()))?,
+        )),
+        None => None,
+    };
+    let result = timed(&model, &forest, a, &mut dump);
+    if result.is_err() {
+        if let Some(path) = &a.dump {
+            let _ = std::fs::remove_file(path);
+        }
+    }
+    result
+}
+
+fn timed<M: Model<2> + 'static>(
+    model: &M,
+    forest: &Forest<2>,
+    a: &RhsArgs,
+    dump: &mut Option<(&PathBuf, std::fs::File)>,
+) -> Result<String, CliError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(a.threads)
         .build()
         .map_err(|e| cli_error!("a pool of {} threads: {e}", a.threads))?;
+    if a.no_avx2 {
+        set_wide_simd(false);
+    }
     let n = model.info().fields.len();
     let cells = a.cells * a.cells;
     let bytes_per_cell = 16.0 * n as f64;
@@ -222,14 +311,14 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
     );
     let mut figures = Vec::new();
     for &(path, path_name) in paths {
-        let mut u = state(&*model, &forest);
-        let mut ws = Workspace::new(&forest, n);
+        let mut u = state(model, forest);
+        let mut ws = Workspace::new(forest, n);
         ws.path = path;
         let mut rate = vec![BlockData::zeros(forest.layout(), n); forest.len()];
         let t = pool.install(|| {
             alternate(
                 |p| triad_piece(&mut ta, &tb, &tc, p, PIECES),
-                |_| rates(&model, &forest, &mut u, 0.0, None, &mut ws, &mut rate),
+                |_| rates(model, forest, &mut u, 0.0, None, &mut ws, &mut rate),
                 PIECES,
                 a.repeat,
             )
@@ -244,6 +333,9 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
                 "{}: non-finite rate {bad} on the benchmark state",
                 a.model
             ));
+        }
+        if let Some((path, file)) = dump.take() {
+            file_write(path, file, &dump_bytes(forest, a.cells, n, &u, &rate))?;
         }
         let triad_bytes = TRIAD_BYTES[0] * TRIAD_LEN as f64 / PIECES as f64;
         let rhs_bytes = bytes_per_cell * cells as f64;
@@ -265,6 +357,7 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
             block: a.block,
             threads: a.threads,
             model_has_sweeps: model.has_block_sweeps(),
+            avx2: path == RhsPath::Sweep && model.has_block_sweeps() && wide_simd(),
         });
     }
     let mut out = String::new();
@@ -274,7 +367,7 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
             out.push('\n');
         } else {
             out.push_str(&format!(
-                "{} {} {}² cells ({}, blocks of {}², {} thread{}): {:.3e} cells/s, {:.1} GB/s at {} B/cell = {:.0} % of the triad ({:.2} GB/s alongside)\n",
+                "{} {} {}² cells ({}, blocks of {}², {} thread{}{}): {:.3e} cells/s, {:.1} GB/s at {} B/cell = {:.0} % of the triad ({:.2} GB/s alongside)\n",
                 f.model,
                 f.path,
                 a.cells,
@@ -282,6 +375,7 @@ fn rhs(models: &[ModelEntry], a: &RhsArgs) -> Result<String, CliError> {
                 f.block,
                 f.threads,
                 if f.threads == 1 { "" } else { "s" },
+                if f.avx2 { ", AVX2" } else { "" },
                 f.cells_per_second,
                 f.cells_per_second * f.bytes_per_cell / 1e9,
                 f.bytes_per_cell,

@@ -90,7 +90,11 @@ fn main() {
         let forest = Forest::uniform(domain, [roots, 1, 1], BlockLayout::new(n), level)
             .expect("a uniform forest");
         assert_eq!(forest.len(), total);
-        let (peers, cells) = if ranks == 1 { (0, 0) } else { traffic(&forest, ranks) };
+        let (peers, cells) = if ranks == 1 {
+            (0, 0)
+        } else {
+            traffic(&forest, ranks)
+        };
         let logp = (ranks as f64).log2();
         let t_comp = stages * (w * n.pow(3)) as f64 * t_cell;
         let exchange: f64 = fills

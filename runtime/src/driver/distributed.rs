@@ -3,11 +3,13 @@
 //! [`schedule`](super::schedule()) loop. Every rank builds the run the serial
 //! [`run`](super::run) builds (the validated configuration, the initial state or the
 //! checkpoint) and keeps the blocks of its contiguous Morton range of leaves
-//! ([`Partition::by_cells`]); rank 0 writes every file. Before each row, frame and
-//! checkpoint the owned blocks are gathered onto rank 0 and the totals are the
-//! Morton-ordered sums, so the CSV series, the VTU frames and the checkpoint are the
-//! serial run's byte for byte, whatever the number of ranks: a checkpoint stores the
-//! global Morton order, not the rank layout, and any number of ranks resumes from it.
+//! ([`Partition::by_cells`]). Before each row and checkpoint the owned blocks are
+//! gathered onto rank 0, which writes them, and the totals are the Morton-ordered
+//! sums, so the CSV series and the checkpoint are the serial run's byte for byte,
+//! whatever the number of ranks: a checkpoint stores the global Morton order, not
+//! the rank layout, and any number of ranks resumes from it. Each rank writes its
+//! piece of a frame (its leaves' `.vtu`), rank 0 the `.pvtu` naming them; the
+//! pieces in order hold the serial frame's cells and values.
 //!
 //! The coupled flow solvers are not split over ranks: a run with a `[flow]` section
 //! on more than one rank is refused with a message.

@@ -250,7 +250,7 @@ fn write_frame<const D: usize, S: Stepper<D> + ?Sized>(
         .map(|a| (a.name, a.components))
         .collect();
     out.map_or(Ok(()), |o| {
-        o.frame_index_of_pieces(info, stepper.time(), &extra, piece.ranks, index)
+        o.pieces_frame(info, stepper.time(), &extra, piece.ranks, index)
     })
 }
 
@@ -360,7 +360,7 @@ impl<'a> Outputs<'a> {
     /// Frame `index` of a run split over `ranks` ranks: the `.pvtu` naming the
     /// pieces the ranks write ([`piece_name`]), with the further cell arrays
     /// `extra` (name, components), listed in the `.pvd`.
-    fn frame_index_of_pieces(
+    fn pieces_frame(
         &mut self,
         info: &ModelInfo,
         time: f64,

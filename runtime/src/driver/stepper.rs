@@ -157,8 +157,9 @@ pub trait Stepper<const D: usize> {
     }
     /// Make what the outputs read ([`Stepper::blocks`], [`Stepper::row`],
     /// [`Stepper::checkpoint`]) current; the schedule calls it on every process
-    /// before the rows, frames and checkpoints of a step. A run split over ranks
-    /// gathers its blocks onto the writing rank here (a collective).
+    /// before the rows and checkpoints of a step, and before its frames where there
+    /// are no [`Stepper::frame_piece`]s. A run split over ranks gathers its blocks
+    /// onto the writing rank here (a collective).
     fn prepare_output(&mut self) {}
     /// The writing process's `value` on every process (a broadcast where the run is
     /// split over ranks), for the schedule's decisions that must agree: whether a

@@ -152,7 +152,7 @@ impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_
         self.totals = Some(self.sim.totals(self.comm));
         self.whole = self.sim.gather_on(self.comm, WRITER).unwrap_or_default();
     }
-    fn from_writer(&self, value: u64) -> u64 {
+    fn writer_value(&self, value: u64) -> u64 {
         let mut v = value;
         self.comm
             .process_at_rank(WRITER as i32)

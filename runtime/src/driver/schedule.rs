@@ -228,7 +228,7 @@ fn write_frame<const D: usize, S: Stepper<D> + ?Sized>(
     dir: &Path,
     format: vtk::VtuEncoding,
 ) -> Result<(), RunError> {
-    let index = stepper.from_writer(out.as_ref().map_or(0, |o| o.next_index));
+    let index = stepper.writer_value(out.as_ref().map_or(0, |o| o.next_index));
     let Some(piece) = stepper.frame_piece() else {
         return out.map_or(Ok(()), |o| o.frame(stepper, index));
     };
@@ -440,7 +440,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     }
     let (t_start, step_start) = (stepper.time(), stepper.step_count());
     // Continue the earlier series here, or start one.
-    let continued = stepper.from_writer(u64::from(writer && resumed && csv_path.exists())) != 0;
+    let continued = stepper.writer_value(u64::from(writer && resumed && csv_path.exists())) != 0;
     let frames = output.vtk_frames;
     let interval = if frames > 0 {
         t_end / frames as f64
@@ -482,7 +482,7 @@ pub fn schedule<const D: usize, S: Stepper<D> + ?Sized>(
     let (loop_clock, t0) = (Instant::now(), stepper.time());
     let mut interrupted = false;
     while stepper.time() < t_end && stepper.step_count() < max_steps {
-        if stepper.from_writer(u64::from(stop.is_some_and(|s| s.load(Ordering::SeqCst)))) != 0 {
+        if stepper.writer_value(u64::from(stop.is_some_and(|s| s.load(Ordering::SeqCst)))) != 0 {
             interrupted = true;
             break;
         }

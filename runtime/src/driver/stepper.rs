@@ -164,7 +164,7 @@ pub trait Stepper<const D: usize> {
     /// The writing process's `value` on every process (a broadcast where the run is
     /// split over ranks), for the schedule's decisions that must agree: whether a
     /// series continues, whether to stop, the number of the next frame.
-    fn from_writer(&self, value: u64) -> u64 {
+    fn writer_value(&self, value: u64) -> u64 {
         value
     }
     /// Whether `ok` holds on every process (an all-reduce where the run is split

@@ -14,10 +14,13 @@
 //! The coupled flow solvers are not split over ranks: a run with a `[flow]` section
 //! on more than one rank is refused with a message.
 
-use super::schedule::{schedule, Columns, Progress, RunSummary, Schedule};
-use super::stepper::{CellValues, FramePiece, PhaseSeconds, StepReport, Stepper};
+use super::schedule::{schedule, Columns, Progress, RunSummary};
+use super::stepper::{CellValues, FramePiece, StepReport, Stepper};
 use super::RunError;
-use super::{check_resume, initial_simulation, validate, ConfigError, Coupling, Dim, RunConfig};
+use super::{
+    check_resume, configured, initial_simulation, plan_of, providers, ConfigError, Coupling, Dim,
+    RunConfig,
+};
 use crate::distributed::DistributedSimulation;
 use crate::io::checkpoint::{self, PhaseState};
 use crate::io::csv::{totals_columns, totals_descriptions, totals_values, ColumnInfo, Value};
@@ -97,15 +100,7 @@ impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_
         // The gathered field is stale from here to the next output.
         self.whole.clear();
         self.totals = None;
-        Ok(StepReport {
-            dt,
-            binding: None,
-            seconds: PhaseSeconds {
-                model: clock.elapsed().as_secs_f64(),
-                ..PhaseSeconds::default()
-            },
-            solves: None,
-        })
+        Ok(StepReport::of_model(dt, clock))
     }
     fn snap_clock(&mut self, time: f64) {
         self.sim.snap_clock(time);
@@ -230,22 +225,12 @@ pub fn run_split<C: Communicator, const D: usize, M: Model<D> + 'static>(
 where
     Dim<D>: Coupling<D>,
 {
-    config.validate(model.info(), D)?;
+    let (model, mut wetting) = configured(model, config)?;
     let ranks = comm.size() as usize;
     if config.flow.is_some() {
         return Err(flow_not_split(ranks));
     }
-    let mut model = model;
-    config.apply_params::<D, M>(&mut model)?;
-    validate::check_param_signs::<D, M>(&model)?;
-    let mut wetting = <Dim<D> as Coupling<D>>::wetting_columns(&model, config)?;
-    let mut providers: Vec<&mut dyn Columns<D>> = Vec::with_capacity(columns.len() + 1);
-    for c in columns.iter_mut() {
-        providers.push(&mut **c);
-    }
-    if let Some(w) = wetting.as_mut() {
-        providers.push(w.as_mut());
-    }
+    let mut providers = providers(columns, &mut wetting);
     let whole = on_every_rank(
         comm,
         match resume {
@@ -258,11 +243,7 @@ where
     let partition = Partition::by_cells(whole.forest(), ranks);
     let sim = DistributedSimulation::from_serial(comm, whole, partition)?;
     let mut stepper = RankStepper::new(comm, sim);
-    let plan = Schedule {
-        t_end: config.time.t_end,
-        max_steps: config.time.max_steps.unwrap_or(u64::MAX),
-        output: config.output.clone(),
-    };
+    let plan = plan_of(config);
     schedule(
         &mut stepper,
         &plan,

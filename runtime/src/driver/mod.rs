@@ -395,18 +395,8 @@ pub fn run_controlled<const D: usize, M: Model<D> + 'static>(
 where
     Dim<D>: Coupling<D>,
 {
-    config.validate(model.info(), D)?;
-    let mut model = model;
-    config.apply_params::<D, M>(&mut model)?;
-    validate::check_param_signs::<D, M>(&model)?;
-    let mut wetting = <Dim<D> as Coupling<D>>::wetting_columns(&model, config)?;
-    let mut providers: Vec<&mut dyn Columns<D>> = Vec::with_capacity(columns.len() + 1);
-    for c in columns.iter_mut() {
-        providers.push(&mut **c);
-    }
-    if let Some(w) = wetting.as_mut() {
-        providers.push(w.as_mut());
-    }
+    let (model, mut wetting) = configured(model, config)?;
+    let mut providers = providers(columns, &mut wetting);
     let mut stepper: Box<dyn Stepper<D>> = match (&config.flow, resume) {
         (None, Some(p)) => {
             let sim = checkpoint::read::<D, M>(model, p)?;
@@ -416,11 +406,7 @@ where
         (None, None) => Box::new(initial_simulation::<D, M>(model, config)?),
         (Some(_), _) => <Dim<D> as Coupling<D>>::coupled(model, config, resume)?,
     };
-    let plan = Schedule {
-        t_end: config.time.t_end,
-        max_steps: config.time.max_steps.unwrap_or(u64::MAX),
-        output: config.output.clone(),
-    };
+    let plan = plan_of(config);
     schedule::schedule(
         &mut *stepper,
         &plan,
@@ -430,4 +416,46 @@ where
         &mut providers,
         stop,
     )
+}
+
+/// `model` with the configuration's parameters, after the configuration is validated
+/// and the parameters' signs checked, and the columns its `[wetting]` section asks
+/// for.
+fn configured<const D: usize, M: Model<D>>(
+    model: M,
+    config: &RunConfig,
+) -> Result<(M, Option<Box<dyn Columns<D>>>), RunError>
+where
+    Dim<D>: Coupling<D>,
+{
+    config.validate(model.info(), D)?;
+    let mut model = model;
+    config.apply_params::<D, M>(&mut model)?;
+    validate::check_param_signs::<D, M>(&model)?;
+    let wetting = <Dim<D> as Coupling<D>>::wetting_columns(&model, config)?;
+    Ok((model, wetting))
+}
+
+/// The column providers of a run: the caller's `columns`, then the wetting columns.
+fn providers<'a, const D: usize>(
+    columns: &'a mut [&mut dyn Columns<D>],
+    wetting: &'a mut Option<Box<dyn Columns<D>>>,
+) -> Vec<&'a mut dyn Columns<D>> {
+    let mut all: Vec<&mut dyn Columns<D>> = Vec::with_capacity(columns.len() + 1);
+    for c in columns.iter_mut() {
+        all.push(&mut **c);
+    }
+    if let Some(w) = wetting.as_mut() {
+        all.push(w.as_mut());
+    }
+    all
+}
+
+/// The schedule a configuration asks for.
+fn plan_of(config: &RunConfig) -> Schedule {
+    Schedule {
+        t_end: config.time.t_end,
+        max_steps: config.time.max_steps.unwrap_or(u64::MAX),
+        output: config.output.clone(),
+    }
 }

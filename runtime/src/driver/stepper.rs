@@ -98,6 +98,22 @@ pub struct StepReport {
     pub solves: Option<StepSolves>,
 }
 
+impl StepReport {
+    /// The report of a phase-field step of `dt` begun at `clock`: one stable step,
+    /// its whole wall time the model's.
+    pub fn of_model(dt: f64, clock: Instant) -> Self {
+        StepReport {
+            dt,
+            binding: None,
+            seconds: PhaseSeconds {
+                model: clock.elapsed().as_secs_f64(),
+                ..PhaseSeconds::default()
+            },
+            solves: None,
+        }
+    }
+}
+
 /// A cell array of a VTU frame beyond the model fields (leaf cells in forest order).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellValues {
@@ -223,15 +239,7 @@ impl<const D: usize, M: Model<D>> Stepper<D> for Simulation<D, M> {
     fn step(&mut self, dt_limit: f64) -> Result<StepReport, RunError> {
         let clock = Instant::now();
         let dt = self.advance(dt_limit)?;
-        Ok(StepReport {
-            dt,
-            binding: None,
-            seconds: PhaseSeconds {
-                model: clock.elapsed().as_secs_f64(),
-                ..PhaseSeconds::default()
-            },
-            solves: None,
-        })
+        Ok(StepReport::of_model(dt, clock))
     }
     fn snap_clock(&mut self, time: f64) {
         let (step, dt) = (self.step_count(), self.last_dt());

@@ -1,14 +1,13 @@
 //! `mpirun -n N onsager run` (feature `mpi`, Open MPI's `mpirun` on the PATH) against
 //! the serial run of the same configuration, file by file: the CSV series, its
 //! column descriptions and the checkpoint byte for byte, every frame (a `.pvtu` and
-//! one piece per rank) read back to the serial `.vtu`'s cells and values, on 2 and
-//! 3 ranks (oversubscribed on a 2-core machine), and `onsager analyze` of both
-//! directories alike, for the
-//! reference model without flow (2D axisymmetric, regridding every 5 steps, the
-//! wetting diagnostics in every row) and a 3D periodic Cahn–Hilliard run; a
-//! checkpoint written on 2 ranks resumed on 1 and on 3 gives the serial
-//! continuation; a run with flow and a bad configuration are refused with one
-//! message and a non-zero exit.
+//! one piece per rank) read back to the serial `.vtu`'s cells and values, and
+//! `onsager analyze` of both directories alike, on 2 and 3 ranks (oversubscribed on
+//! a 2-core machine), for the reference model without flow (2D axisymmetric,
+//! regridding every 5 steps, the wetting diagnostics in every row) and a 3D periodic
+//! Cahn–Hilliard run; a checkpoint written on 2 ranks resumed on 1 and on 3 gives
+//! the serial continuation; a run with flow and a bad configuration are refused
+//! with one message and a non-zero exit.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -146,6 +145,7 @@ fn same_output(what: &str, want: &Path, got: &Path) {
     expected.sort();
     assert_eq!(files(got), expected, "{what}: the files written");
 }
+
 /// The reference model without flow, `steps` steps to a shortened end with frames
 /// and rows on the way.
 fn wetting_config(dir: &Path, steps: u64) -> PathBuf {

@@ -430,7 +430,7 @@ fn phase_field_steps<M: Model<D> + Clone, const D: usize, C: Communicator>(
         for (i, leaf) in dist.rank_forest().owned().enumerate() {
             let r = compare(
                 &format!("{name}, step {s}, rank {rank}"),
-                forest,
+                serial.forest(),
                 leaf,
                 &dist.blocks()[i],
                 &serial.blocks()[leaf],

@@ -9,15 +9,17 @@
 //! stable Δt is `cfl · 2/λ` of the global maximum of the stiffness bound (exact),
 //! the totals are Morton-ordered sums ([`ordered_sum`](super::ordered_sum)), and the non-finite and
 //! domain checks find the serial run's first cell. A regrid runs the serial
-//! decision and transfer on the gathered field and repartitions by the
-//! [`RepartitionRule`].
+//! decision and transfer on the field gathered onto rank 0, which broadcasts the
+//! new leaves and scatters the blocks by the new partition ([`RepartitionRule`]).
 
 use super::reduce::global_max;
 use super::{
     distributed_total_energy, distributed_volume_sum, first_non_finite, tags, DistributedGhosts,
     RankForest,
 };
-use crate::mesh::{cell_weights, BlockData, BlockId, IVec, Parity, Partition, RepartitionRule};
+use crate::mesh::{
+    cell_weights, BlockData, BlockId, BlockKey, Forest, IVec, Parity, Partition, RepartitionRule,
+};
 use crate::model::{FieldKind, Model, Point};
 use crate::solver::integrate::{dt_of_stiffness, max_stiffness, step, Stages};
 use crate::solver::operators::{
@@ -156,26 +158,14 @@ pub struct DistributedSimulation<const D: usize, M: Model<D>> {
     roles: Vec<[FaceRole; 12]>,
 }
 
-/// Every leaf's block (`ncomp` components, ghosts included) in leaf order on every
-/// rank, from each rank's owned blocks.
-fn gather_blocks<C: Communicator, const D: usize>(
-    comm: &C,
-    rf: &RankForest<D>,
-    blocks: &[BlockData<D>],
-    ncomp: usize,
-) -> Vec<BlockData<D>> {
-    gather_blocks_on(comm, rf, blocks, ncomp, None).expect("an all-gather reaches every rank")
-}
-
-/// Every leaf's block (`ncomp` components, ghosts included) in leaf order, from each
-/// rank's owned blocks: on rank `root` only (`None` elsewhere), or on every rank
-/// when `root` is `None`.
+/// Every leaf's block (`ncomp` components, ghosts included) in leaf order on rank
+/// `root` (`None` elsewhere), from each rank's owned blocks.
 fn gather_blocks_on<C: Communicator, const D: usize>(
     comm: &C,
     rf: &RankForest<D>,
     blocks: &[BlockData<D>],
     ncomp: usize,
-    root: Option<usize>,
+    root: usize,
 ) -> Option<Vec<BlockData<D>>> {
     let layout = rf.forest().layout();
     let per_block = ncomp * layout.cells_with_ghosts();
@@ -189,7 +179,7 @@ fn gather_blocks_on<C: Communicator, const D: usize>(
         .iter()
         .flat_map(|b| b.as_slice().iter().copied())
         .collect();
-    let receives = root.is_none_or(|r| r == rf.rank());
+    let receives = root == rf.rank();
     let mut all = vec![
         0.0;
         if receives {
@@ -198,20 +188,12 @@ fn gather_blocks_on<C: Communicator, const D: usize>(
             0
         }
     ];
-    match root {
-        None => {
-            let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-            comm.all_gather_varcount_into(&mine[..], &mut recv);
-        }
-        Some(r) => {
-            let process = comm.process_at_rank(r as i32);
-            if receives {
-                let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-                process.gather_varcount_into_root(&mine[..], &mut recv);
-            } else {
-                process.gather_varcount_into(&mine[..]);
-            }
-        }
+    let process = comm.process_at_rank(root as i32);
+    if receives {
+        let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+        process.gather_varcount_into_root(&mine[..], &mut recv);
+    } else {
+        process.gather_varcount_into(&mine[..]);
     }
     receives.then(|| {
         all.chunks_exact(per_block)
@@ -222,6 +204,46 @@ fn gather_blocks_on<C: Communicator, const D: usize>(
             })
             .collect()
     })
+}
+
+/// Each rank's blocks of `rf`'s owned leaves (`ncomp` components, ghosts
+/// included) from `all`, one block per leaf on rank `root` (a collective; `all` is
+/// read on `root` only).
+fn scatter_blocks<C: Communicator, const D: usize>(
+    comm: &C,
+    root: usize,
+    rf: &RankForest<D>,
+    all: Option<&[BlockData<D>]>,
+    ncomp: usize,
+) -> Vec<BlockData<D>> {
+    let layout = rf.forest().layout();
+    let per_block = ncomp * layout.cells_with_ghosts();
+    let mut mine = vec![0.0; rf.owned().len() * per_block];
+    let process = comm.process_at_rank(root as i32);
+    if rf.rank() == root {
+        let all = all.expect("the root holds every block");
+        let count = |r: &std::ops::Range<usize>| {
+            Count::try_from(r.len() * per_block).expect("a rank's data fit an MPI count")
+        };
+        let ranges = rf.partition().ranges();
+        let counts: Vec<Count> = ranges.iter().map(count).collect();
+        let displs: Vec<Count> = ranges.iter().map(|r| count(&(0..r.start))).collect();
+        let flat: Vec<f64> = all
+            .iter()
+            .flat_map(|b| b.as_slice().iter().copied())
+            .collect();
+        let send = mpi::datatype::Partition::new(&flat[..], &counts[..], &displs[..]);
+        process.scatter_varcount_into_root(&send, &mut mine[..]);
+    } else {
+        process.scatter_varcount_into(&mut mine[..]);
+    }
+    mine.chunks_exact(per_block)
+        .map(|values| {
+            let mut b = BlockData::zeros(layout, ncomp);
+            b.as_mut_slice().copy_from_slice(values);
+            b
+        })
+        .collect()
 }
 
 /// Whether any rank found `local` true.
@@ -342,7 +364,7 @@ impl<const D: usize, M: Model<D>> DistributedSimulation<D, M> {
     /// Every leaf's block in leaf order on rank `root`, `None` on the others (a
     /// collective): the whole field where one rank writes it.
     pub fn gather_on<C: Communicator>(&self, comm: &C, root: usize) -> Option<Vec<BlockData<D>>> {
-        gather_blocks_on(comm, &self.rf, &self.blocks, self.n_fields(), Some(root))
+        gather_blocks_on(comm, &self.rf, &self.blocks, self.n_fields(), root)
     }
 
     /// Add a source term `s(x, t)` per field to the rates (manufactured solutions).
@@ -436,28 +458,63 @@ impl<const D: usize, M: Model<D>> DistributedSimulation<D, M> {
     }
 
     /// Regrid now by the policy (no-op without one), as the serial run regrids:
-    /// the ghosts filled across ranks, the owned blocks gathered onto every rank
-    /// and the serial decision and transfer ([`regridded`]) run on the whole
-    /// forest, identically everywhere; the new forest is split by the partition
-    /// inherited from the old one, or the balanced cut when the
-    /// [`RepartitionRule`] says so, and each rank keeps its part. The gather holds
-    /// the whole field on every rank while it regrids (memory `O(whole)` per
-    /// rank, not `O(whole/ranks)`).
+    /// the ghosts filled across ranks, the owned blocks gathered onto rank 0, which
+    /// runs the serial decision and transfer ([`regridded`]) on the whole forest and
+    /// broadcasts the new leaves; the new forest is split by the partition inherited
+    /// from the old one, or the balanced cut when the [`RepartitionRule`] says so,
+    /// and rank 0 scatters each rank its part. Rank 0 holds the whole field while it
+    /// regrids (memory `O(whole)` there, `O(whole/ranks)` elsewhere).
     pub fn regrid_now<C: Communicator>(&mut self, comm: &C) -> Result<(), SolverError> {
+        const ROOT: usize = 0;
         let Some(policy) = self.regrid else {
             return Ok(());
         };
         self.fill_state_ghosts(comm);
-        let whole = gather_blocks(comm, &self.rf, &self.blocks, self.n_fields());
         let old = self.rf.forest();
-        let Some((new, mut data)) = regridded(self.model.info(), old, &whole, &policy) else {
+        let decided = self
+            .gather_on(comm, ROOT)
+            .map(|whole| regridded(self.model.info(), old, &whole, &policy));
+        // `[changed, leaves, (level, coords…) per leaf]`, from rank 0.
+        let root = comm.process_at_rank(ROOT as i32);
+        let mut head = [0u64; 2];
+        if let Some(d) = &decided {
+            head = [
+                u64::from(d.is_some()),
+                d.as_ref().map_or(0, |(f, _)| f.len() as u64),
+            ];
+        }
+        root.broadcast_into(&mut head[..]);
+        if head[0] == 0 {
             return Ok(());
+        }
+        let mut keys = vec![0i64; head[1] as usize * (1 + D)];
+        if let Some(Some((new, _))) = &decided {
+            for (k, w) in new.leaves().iter().zip(keys.chunks_exact_mut(1 + D)) {
+                w[0] = i64::from(k.level);
+                w[1..].copy_from_slice(&k.coords.0);
+            }
+        }
+        root.broadcast_into(&mut keys[..]);
+        let (new, data) = match decided {
+            Some(Some((new, data))) => (new, Some(data)),
+            _ => {
+                let leaves = keys
+                    .chunks_exact(1 + D)
+                    .map(|w| BlockKey {
+                        level: w[0] as u8,
+                        coords: IVec(std::array::from_fn(|a| w[1 + a])),
+                    })
+                    .collect();
+                let new = Forest::from_leaves(*old.domain(), old.roots(), old.layout(), leaves)
+                    .map_err(|e| SolverError::Invalid(format!("regrid: rank 0's forest: {e}")))?;
+                (new, None)
+            }
         };
         let inherited = self.rf.partition().inherited(old, &new);
         let partition = self.repartition.decide(&inherited, &cell_weights(&new));
         let rf = RankForest::for_rank(self.rf.rank(), partition.parts(), new, partition)
             .map_err(|e| SolverError::Invalid(format!("regrid: {e}")))?;
-        let owned: Vec<BlockData<D>> = data.drain(rf.owned()).collect();
+        let owned = scatter_blocks(comm, ROOT, &rf, data.as_deref(), self.n_fields());
         self.replace(comm, rf, owned);
         Ok(())
     }

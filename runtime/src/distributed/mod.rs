@@ -29,8 +29,8 @@ pub mod simulation;
 
 pub use ghost::DistributedGhosts;
 pub use reduce::{
-    distributed_total_energy, distributed_volume_sum, first_non_finite, global_max, global_min,
-    ordered_sum, NonFiniteCell,
+    any_rank, distributed_total_energy, distributed_volume_sum, first_non_finite, global_max,
+    global_min, ordered_sum, NonFiniteCell,
 };
 pub use repartition::repartition;
 pub use simulation::DistributedSimulation;

@@ -73,6 +73,13 @@ pub fn global_max<C: Communicator>(comm: &C, x: f64) -> f64 {
     out
 }
 
+/// Whether `local` is true on any rank (exact: a maximum of 0s and 1s).
+pub fn any_rank<C: Communicator>(comm: &C, local: bool) -> bool {
+    let mut out = 0u32;
+    comm.all_reduce_into(&u32::from(local), &mut out, SystemOperation::max());
+    out > 0
+}
+
 /// `Σ_c V_c g(leaf, c)` over every interior cell, `g` evaluated on the owned
 /// leaves: the per-block partials of
 /// [`volume_sum`](crate::solver::operators::volume_sum) in its order, so the same

@@ -12,7 +12,7 @@
 //! decision and transfer on the field gathered onto rank 0, which broadcasts the
 //! new leaves and scatters the blocks by the new partition ([`RepartitionRule`]).
 
-use super::reduce::global_max;
+use super::reduce::{any_rank, global_max};
 use super::{
     distributed_total_energy, distributed_volume_sum, first_non_finite, tags, DistributedGhosts,
     RankForest,
@@ -28,7 +28,6 @@ use crate::solver::operators::{
 };
 use crate::solver::simulation::regridded;
 use crate::solver::{RegridPolicy, Simulation, SolverError, StepOptions, Totals};
-use mpi::collective::SystemOperation;
 use mpi::datatype::PartitionMut;
 use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Root, Source as MpiSource};
 use mpi::Count;
@@ -244,13 +243,6 @@ fn scatter_blocks<C: Communicator, const D: usize>(
             b
         })
         .collect()
-}
-
-/// Whether any rank found `local` true.
-fn any_rank<C: Communicator>(comm: &C, local: bool) -> bool {
-    let mut out = 0u32;
-    comm.all_reduce_into(&u32::from(local), &mut out, SystemOperation::max());
-    out > 0
 }
 
 impl<const D: usize, M: Model<D>> DistributedSimulation<D, M> {

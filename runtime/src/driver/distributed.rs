@@ -21,14 +21,13 @@ use super::{
     check_resume, configured, initial_simulation, plan_of, providers, ConfigError, Coupling, Dim,
     RunConfig,
 };
-use crate::distributed::DistributedSimulation;
+use crate::distributed::{any_rank, DistributedSimulation};
 use crate::io::checkpoint::{self, PhaseState};
 use crate::io::csv::{totals_columns, totals_descriptions, totals_values, ColumnInfo, Value};
 use crate::mesh::{BlockData, Forest, Partition};
 use crate::model::Model;
 use crate::solver::Totals;
-use mpi::collective::SystemOperation;
-use mpi::traits::{Communicator, CommunicatorCollectives, Root};
+use mpi::traits::{Communicator, Root};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -155,10 +154,7 @@ impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_
         v
     }
     fn all_agree(&self, ok: bool) -> bool {
-        let mut failed = 0u8;
-        self.comm
-            .all_reduce_into(&u8::from(!ok), &mut failed, SystemOperation::max());
-        failed == 0
+        !any_rank(self.comm, !ok)
     }
     fn frame_piece(&self) -> Option<FramePiece<'_, D>> {
         let rf = self.sim.rank_forest();
@@ -181,15 +177,10 @@ pub fn on_every_rank<C: Communicator, T>(
     comm: &C,
     result: Result<T, RunError>,
 ) -> Result<T, RunError> {
-    let mut failed = 0u8;
-    comm.all_reduce_into(
-        &u8::from(result.is_err()),
-        &mut failed,
-        SystemOperation::max(),
-    );
+    let failed = any_rank(comm, result.is_err());
     match result {
         Err(e) => Err(e),
-        Ok(_) if failed > 0 => Err(RunError::Io(format!(
+        Ok(_) if failed => Err(RunError::Io(format!(
             "rank {}: another rank could not start the run (its error is on its stderr)",
             comm.rank()
         ))),

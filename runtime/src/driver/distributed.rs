@@ -3,9 +3,9 @@
 //! [`schedule`](super::schedule()) loop. Every rank builds the run the serial
 //! [`run`](super::run) builds (the validated configuration, the initial state or the
 //! checkpoint) and keeps the blocks of its contiguous Morton range of leaves
-//! ([`Partition::by_cells`]). Before each row and checkpoint the owned blocks are
-//! gathered onto rank 0, which writes them, and the totals are the Morton-ordered
-//! sums, so the CSV series and the checkpoint are the serial run's byte for byte,
+//! ([`Partition::by_cells`]). Before each checkpoint, and each row when column
+//! providers read the field, the owned blocks are gathered onto rank 0, which
+//! writes them, and the totals are the Morton-ordered sums, so the CSV series and the checkpoint are the serial run's byte for byte,
 //! whatever the number of ranks: a checkpoint stores the global Morton order, not
 //! the rank layout, and any number of ranks resumes from it. Each rank writes its
 //! piece of a frame (its leaves' `.vtu`), rank 0 the `.pvtu` naming them; the
@@ -38,7 +38,7 @@ pub const WRITER: usize = 0;
 /// The [`Stepper`] of one rank of a phase-field run split over `comm`'s ranks (see
 /// the module documentation). Its [`Stepper::forest`] is the whole forest on every
 /// rank; its [`Stepper::blocks`] are the whole field on the writing rank as of the
-/// last [`Stepper::prepare_output`], and empty elsewhere.
+/// last [`Stepper::prepare_output`] that asked for it, and empty elsewhere.
 pub struct RankStepper<'c, C: Communicator, const D: usize, M: Model<D>> {
     comm: &'c C,
     sim: DistributedSimulation<D, M>,
@@ -142,9 +142,13 @@ impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_
     fn writes_output(&self) -> bool {
         self.is_writer()
     }
-    fn prepare_output(&mut self) {
+    fn prepare_output(&mut self, whole_field: bool) {
         self.totals = Some(self.sim.totals(self.comm));
-        self.whole = self.sim.gather_on(self.comm, WRITER).unwrap_or_default();
+        self.whole = if whole_field {
+            self.sim.gather_on(self.comm, WRITER).unwrap_or_default()
+        } else {
+            Vec::new()
+        };
     }
     fn writer_value(&self, value: u64) -> u64 {
         let mut v = value;

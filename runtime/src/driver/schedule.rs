@@ -579,8 +579,9 @@ fn write_due<const D: usize, S: Stepper<D> + ?Sized>(
     if !(at.row || at.frame || at.checkpoint) {
         return Ok(());
     }
-    if at.row || at.checkpoint || (at.frame && stepper.frame_piece().is_none()) {
-        stepper.prepare_output();
+    let frame_of_blocks = at.frame && stepper.frame_piece().is_none();
+    if at.row || at.checkpoint || frame_of_blocks {
+        stepper.prepare_output(at.checkpoint || frame_of_blocks || (at.row && !columns.is_empty()));
     }
     let stepper = &*stepper;
     let mut written = || -> Result<(), RunError> {

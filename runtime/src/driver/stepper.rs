@@ -171,12 +171,16 @@ pub trait Stepper<const D: usize> {
     fn writes_output(&self) -> bool {
         true
     }
-    /// Make what the outputs read ([`Stepper::blocks`], [`Stepper::row`],
-    /// [`Stepper::checkpoint`]) current; the schedule calls it on every process
-    /// before the rows and checkpoints of a step, and before its frames where there
-    /// are no [`Stepper::frame_piece`]s. A run split over ranks gathers its blocks
-    /// onto the writing rank here (a collective).
-    fn prepare_output(&mut self) {}
+    /// Make what the outputs read current: [`Stepper::row`] always, and
+    /// [`Stepper::blocks`] and [`Stepper::checkpoint`] when `whole_field`; the
+    /// schedule calls it on every process before the rows and checkpoints of a step,
+    /// and before its frames where there are no [`Stepper::frame_piece`]s, asking
+    /// for the whole field only where a checkpoint, a column provider or such a frame
+    /// reads it. A run split over ranks computes its totals and, for the whole field,
+    /// gathers its blocks onto the writing rank here (a collective).
+    fn prepare_output(&mut self, whole_field: bool) {
+        let _ = whole_field;
+    }
     /// The writing process's `value` on every process (a broadcast where the run is
     /// split over ranks), for the schedule's decisions that must agree: whether a
     /// series continues, whether to stop, the number of the next frame.

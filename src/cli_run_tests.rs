@@ -431,6 +431,101 @@ fn a_coupled_run_restarts_bit_for_bit_and_is_the_same_on_one_and_two_threads() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The largest relative difference `|a − b| / max(|a|, |b|)` over the numeric cells
+/// of two CSV series of the same shape (`None` if the shapes or a text cell differ).
+fn series_difference(a: &str, b: &str) -> Option<f64> {
+    let (a, b): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+    if a.len() != b.len() || a.first() != b.first() {
+        return None;
+    }
+    let mut worst = 0.0f64;
+    for (ra, rb) in a.iter().zip(&b).skip(1) {
+        let (ca, cb): (Vec<&str>, Vec<&str>) = (ra.split(',').collect(), rb.split(',').collect());
+        if ca.len() != cb.len() {
+            return None;
+        }
+        for (x, y) in ca.iter().zip(&cb) {
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(x), Ok(y)) if x != y => {
+                    worst = worst.max((x - y).abs() / x.abs().max(y.abs()));
+                }
+                (Ok(_), Ok(_)) => {}
+                _ if x == y => {}
+                _ => return None,
+            }
+        }
+    }
+    Some(worst)
+}
+
+/// `flow.smoother = "multicolour"`: the same bytes on one and two threads, and the
+/// lexicographic run's series up to the solvers' tolerance (both solve every system to
+/// a relative residual of 1e-8, so they differ by the two solves' errors: measured
+/// 9.2e-12 of the value at most over these 8 steps; the bound 5e-10 is 54× that). The divergence
+/// column is the projected velocity's residual divergence, itself at the solver
+/// tolerance, and is left out.
+#[test]
+fn the_multicolour_smoother_is_thread_independent_and_agrees_with_lexicographic() {
+    let dir = scratch("flow-smoother");
+    std::fs::create_dir_all(&dir).unwrap();
+    let multicolour = SHORT_FLOW_RUN.replace(
+        "surface_tension = 2.98",
+        "surface_tension = 2.98\nsmoother = \"multicolour\"",
+    );
+    assert!(run_config(&dir, "lexicographic", SHORT_FLOW_RUN, &[])
+        .status
+        .success());
+    let mut checkpoints = Vec::new();
+    for threads in ["1", "2"] {
+        let cfg = dir.join("multicolour.toml");
+        std::fs::write(&cfg, &multicolour).unwrap();
+        let out = dir.join(format!("multicolour{threads}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_onsager"))
+            .env("RAYON_NUM_THREADS", threads)
+            .args([
+                "run",
+                "--config",
+                cfg.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        checkpoints.push(std::fs::read(out.join("checkpoint.bin")).unwrap());
+    }
+    assert!(checkpoints[0] == checkpoints[1], "1 and 2 threads differ");
+    let lexicographic = std::fs::read(dir.join("lexicographic").join("checkpoint.bin")).unwrap();
+    assert!(
+        lexicographic != checkpoints[0],
+        "the smoother is not the lexicographic one"
+    );
+    let without_divergence = |name: &str| {
+        let text = std::fs::read_to_string(dir.join(name).join("series.csv")).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let keep: Vec<usize> = (0..header.len())
+            .filter(|&k| !header[k].contains("divergence"))
+            .collect();
+        assert!(keep.len() < header.len(), "a divergence column: {header:?}");
+        text.lines()
+            .map(|l| {
+                let cells: Vec<&str> = l.split(',').collect();
+                keep.iter().map(|&k| cells[k]).collect::<Vec<_>>().join(",")
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let difference = series_difference(
+        &without_divergence("lexicographic"),
+        &without_divergence("multicolour1"),
+    )
+    .expect("series of the same shape");
+    println!("largest relative difference of the series: {difference:e}");
+    assert!(difference < 5e-10, "{difference:e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn bad_flow_values_are_refused_before_anything_is_written() {
     let dir = scratch("flow-bad");
@@ -794,7 +889,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// A coupled run's checkpoint of `version` rewritten as the version before wrote it:
 /// the flow section's last setting before the face velocities' count removed (from
-/// version 6, the splitting's code `u8`, and the flag byte 0 of no step before at the
+/// version 7, the smoother's code `u8`; from version 6, the splitting's code `u8`, and the flag byte 0 of no step before at the
 /// end of the section; from version 5, the capillary criterion's code `u8` and its
 /// smallest viscosity, an optional `f64` as a flag byte and 8 bytes; from version 4,
 /// the model sub-step cap, a `u64`), checksum renewed. The flow section then ends
@@ -807,17 +902,20 @@ fn as_previous_version(file: &[u8], version: u32) -> Vec<u8> {
         &version.to_le_bytes(),
         "a version-{version} file"
     );
-    let body = match version {
-        6 => {
-            assert_eq!(
-                body.last(),
-                Some(&0),
-                "a version-6 file without a step before"
-            );
-            &body[..body.len() - 1]
-        }
-        _ => body,
+    // From version 6 the section ends with the flag byte of the step before: 0 here.
+    // Version 6 drops it; version 7 keeps it after the arrays.
+    let flag: &[u8] = if version >= 6 {
+        assert_eq!(
+            body.last(),
+            Some(&0),
+            "a version-{version} file without a step before"
+        );
+        &body[body.len() - 1..]
+    } else {
+        &[]
     };
+    let body = &body[..body.len() - flag.len()];
+    let kept_flag: &[u8] = if version == 7 { flag } else { &[] };
     let u64_at = |at: usize| u64::from_le_bytes(body[at..at + 8].try_into().unwrap());
     let counted_start = |end: usize| {
         (0..end / 8)
@@ -828,12 +926,12 @@ fn as_previous_version(file: &[u8], version: u32) -> Vec<u8> {
     let pressure = counted_start(body.len());
     let velocity = counted_start(pressure);
     let removed = match version {
-        6 => 1,
+        7 | 6 => 1,
         5 => 1 + 1 + 8,
         4 => 8,
         _ => panic!("no older layout of version {version}"),
     };
-    let mut older = [&body[..velocity - removed], &body[velocity..]].concat();
+    let mut older = [&body[..velocity - removed], &body[velocity..], kept_flag].concat();
     older[8..12].copy_from_slice(&(version - 1).to_le_bytes());
     let sum = fnv1a(&older);
     older.extend_from_slice(&sum.to_le_bytes());
@@ -847,7 +945,7 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
     let capped = SHORT_FLOW_RUN.replace(
         "surface_tension = 2.98",
         "surface_tension = 2.98\nmodel_substeps = 50\ncapillary_limit = \"galusinski_vigneaux\"\n\
-         splitting = \"second_order\"",
+         splitting = \"second_order\"\nsmoother = \"multicolour\"",
     );
     let half = capped.replace("max_steps = 8", "max_steps = 4");
     assert!(run_config(&dir, "straight", &capped, &[]).status.success());
@@ -865,9 +963,9 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
         String::from_utf8_lossy(&resumed.stderr)
     );
     let bytes = |name: &str| std::fs::read(dir.join(name).join("checkpoint.bin")).unwrap();
-    // The cap, the criterion and the splitting are in the final checkpoint's bytes: a
-    // restart that dropped them would write 0 there; one that dropped the step before
-    // would take a first-order step after the restart.
+    // The cap, the criterion, the splitting and the smoother are in the final
+    // checkpoint's bytes: a restart that dropped them would write 0 there; one that
+    // dropped the step before would take a first-order step after the restart.
     assert!(
         bytes("straight") == bytes("split"),
         "the restarted sub-stepped second-order run differs"
@@ -875,16 +973,18 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
     assert!(run_config(&dir, "uncapped", SHORT_FLOW_RUN, &[])
         .status
         .success());
-    // Version-5, 4 and 3 files of a run without sub-steps (with the Brackbill
-    // capillary criterion and the Lie splitting) resume as their version-6 twin.
+    // Version-6, 5, 4 and 3 files of a run without sub-steps (with the Brackbill
+    // capillary criterion, the Lie splitting and the lexicographic smoother) resume as
+    // their version-7 twin.
     let half_plain = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
-    assert!(run_config(&dir, "v6", &half_plain, &[]).status.success());
-    let v6 = std::fs::read(dir.join("v6").join("checkpoint.bin")).unwrap();
+    assert!(run_config(&dir, "v7", &half_plain, &[]).status.success());
+    let v7 = std::fs::read(dir.join("v7").join("checkpoint.bin")).unwrap();
+    let v6 = as_previous_version(&v7, 7);
     let v5 = as_previous_version(&v6, 6);
     let v4 = as_previous_version(&v5, 5);
     let v3 = as_previous_version(&v4, 4);
     let mut files = Vec::new();
-    for (version, older) in [(5, &v5), (4, &v4), (3, &v3)] {
+    for (version, older) in [(6, &v6), (5, &v5), (4, &v4), (3, &v3)] {
         let path = dir.join(format!("v{version}.bin"));
         std::fs::write(&path, older).unwrap();
         files.push((version, path));
@@ -928,11 +1028,11 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
 
 /// A current checkpoint of a run without flow with its version set to 2 and the
 /// flow flag (0, from version 3 on) removed, checksum renewed: what version 2 wrote
-/// for such a run (versions 3 to 6 differ only in the flow section).
+/// for such a run (versions 3 to 7 differ only in the flow section).
 fn as_version_2(current: &[u8]) -> Vec<u8> {
     let fnv = fnv1a;
     let body = &current[..current.len() - 8];
-    assert_eq!(&body[8..12], &6u32.to_le_bytes(), "a version-6 file");
+    assert_eq!(&body[8..12], &7u32.to_le_bytes(), "a version-7 file");
     assert_eq!(*body.last().unwrap(), 0, "no flow section");
     let mut v2 = body[..body.len() - 1].to_vec();
     v2[8..12].copy_from_slice(&2u32.to_le_bytes());

@@ -5,8 +5,9 @@
 //! to the solver's tolerance; reusing the hierarchy for new coefficients gives the
 //! same answer, bit for bit, as a fresh one. Both smoothers (multicolour and its
 //! lexicographic twin) converge to the direct answer; the multicolour solve is the
-//! same bit for bit on one and two threads; the coarsest level's envelope Cholesky
-//! solve equals faer's.
+//! same bit for bit on one and two threads, and its colour-ordered sweeps equal the
+//! strided sweeps over unknowns in grid order bit for bit on every level; the
+//! coarsest level's envelope Cholesky solve equals faer's.
 
 mod flow_forest_common;
 
@@ -18,7 +19,7 @@ use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
 use onsager_runtime::flow::forest_pressure::CompositePressure;
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::mac::FlowBoundary;
-use onsager_runtime::flow::multicolour::Colouring;
+use onsager_runtime::flow::multicolour::{ColourOrdered, Colouring, PARALLEL_ENTRIES};
 use onsager_runtime::flow::multigrid::{MultigridOptions, Smoother, Unknowns};
 
 fn norm(v: &[f64]) -> f64 {
@@ -202,7 +203,7 @@ fn reused_hierarchy_equals_fresh_one() {
 }
 
 /// The drop-on-solid coefficients on a forest large enough that the colours of the
-/// finest level are updated in parallel (more than 256 unknowns of one colour).
+/// finest level are updated in parallel (a colour of more than `PARALLEL_ENTRIES` entries).
 fn large_viscous_case() -> (CompositeGrid, CompositeViscous) {
     let case = cases()[3];
     let forest = random_forest(case.domain, [4, 4], 16, 2, 3, 500);
@@ -280,11 +281,89 @@ fn a_coloured_sweep_matches_a_hand_computed_red_black_sweep() {
 }
 
 #[test]
+fn colour_ordered_sweeps_equal_the_strided_sweeps_on_every_level() {
+    let (g, op) = large_viscous_case();
+    let rho = coefficients(&g).0;
+    let pop = CompositePressure::new(&g, &rho);
+    let multicolour = |o: MultigridOptions| MultigridOptions {
+        smoother: Smoother::Multicolour,
+        ..o
+    };
+    let mut checked = 0;
+    let mut parallel = 0;
+    for (a, unknowns, options) in [
+        (
+            &op.matrix,
+            Unknowns::FaceVelocity,
+            multicolour(MultigridOptions::default()),
+        ),
+        (
+            &pop.matrix,
+            Unknowns::Cells,
+            multicolour(pressure_options()),
+        ),
+    ] {
+        let mg = CompositeMultigrid::new(&g, a, unknowns, options);
+        let ops = mg.preconditioner().operators();
+        for (level, a) in ops[..ops.len() - 1].iter().enumerate() {
+            let c = Colouring::greedy(a);
+            let ordered = ColourOrdered::new(&c, a);
+            parallel += (0..ordered.colours())
+                .filter(|&k| ordered.colour_entries(k) >= PARALLEL_ENTRIES)
+                .count();
+            let b = random_vec(a.nrows(), 700 + level as u64);
+            let x0 = random_vec(a.nrows(), 800 + level as u64);
+            for (sweeps, backward) in [(1, false), (2, false), (1, true), (2, true)] {
+                let mut strided = x0.clone();
+                for _ in 0..sweeps {
+                    c.sweep(a, &b, &mut strided, backward, &mut Vec::new());
+                }
+                let runs = in_pools(&[1, 2], || {
+                    let mut x = x0.clone();
+                    ordered.sweeps(&b, &mut x, sweeps, backward);
+                    bits(&x)
+                });
+                for r in &runs {
+                    assert_eq!(
+                        r,
+                        &bits(&strided),
+                        "{unknowns:?} level {level}, {sweeps} sweeps, backward {backward}"
+                    );
+                }
+                checked += 1;
+            }
+        }
+    }
+    // A refill with new values of the same pattern equals a fresh build.
+    let (rho2, mu2) = coefficients(&g);
+    let mu2: Vec<f64> = mu2.iter().map(|m| 3.0 * m).collect();
+    let op2 = CompositeViscous::new(&g, &mu2, Some((&rho2, 2e-3)));
+    let c = Colouring::greedy(&op.matrix);
+    let mut refilled = ColourOrdered::new(&c, &op.matrix);
+    refilled.refill(&op2.matrix);
+    let fresh = ColourOrdered::new(&c, &op2.matrix);
+    let b = random_vec(op.matrix.nrows(), 900);
+    let (mut x1, mut x2) = (vec![0.0; b.len()], vec![0.0; b.len()]);
+    refilled.sweeps(&b, &mut x1, 2, false);
+    fresh.sweeps(&b, &mut x2, 2, false);
+    assert_eq!(bits(&x1), bits(&x2));
+    assert!(checked >= 8, "{checked} level/sweep cases");
+    assert!(parallel > 0, "no colour is swept in parallel");
+}
+
+#[test]
 fn multicolour_solve_is_the_same_on_one_and_two_threads() {
     let (g, op) = large_viscous_case();
     let c = Colouring::greedy(&op.matrix);
-    let largest = (0..c.colours()).map(|k| c.colour(k).len()).max().unwrap();
-    assert!(largest > 256, "the parallel path is exercised ({largest})");
+    let ordered = ColourOrdered::new(&c, &op.matrix);
+    let largest = (0..c.colours())
+        .map(|k| ordered.colour_entries(k))
+        .max()
+        .unwrap();
+    assert!(
+        largest >= PARALLEL_ENTRIES,
+        "the parallel path is exercised ({largest} entries)"
+    );
     let b = op.rhs(&random_vec(g.velocity_len(), 501));
     let runs = in_pools(&[1, 2], || {
         let options = MultigridOptions {

@@ -48,6 +48,7 @@ use super::validate::ConfigError;
 use crate::flow::advection::Limiter;
 use crate::flow::coupled::{CoupledSettings, Splitting};
 use crate::flow::mac::FlowBoundary;
+use crate::flow::multigrid::Smoother;
 use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockLayout, Boundary, Domain, Forest, Geometry, GHOSTS};
 use crate::model::{ForcingForm, Model};
@@ -352,6 +353,13 @@ pub struct FlowConfig {
     /// moves the fields at most 0.05 of a cell).
     #[serde(default)]
     pub splitting: Splitting,
+    /// The Gauss–Seidel ordering of the viscous and pressure multigrid smoothers:
+    /// `lexicographic` (default: serial, in grid order) or `multicolour` (a greedy
+    /// colouring, the rows of a colour in parallel and stored by colour; the same bits
+    /// on any thread count, different bits from `lexicographic` at the solvers'
+    /// tolerance).
+    #[serde(default)]
+    pub smoother: Smoother,
 }
 
 fn default_flow_cfl() -> f64 {
@@ -383,6 +391,7 @@ impl Default for FlowConfig {
             initial_velocity: [0.0; 2],
             model_substeps: None,
             splitting: Splitting::Lie,
+            smoother: Smoother::Lexicographic,
         }
     }
 }
@@ -478,6 +487,7 @@ impl RunConfig {
             regrid_every: self.step_options().regrid_every,
             model_substeps: f.model_substeps,
             splitting: f.splitting,
+            smoother: f.smoother,
         })
     }
 

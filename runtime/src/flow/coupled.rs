@@ -92,6 +92,7 @@ use super::forest_projection::{
     ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport, PreviousStep,
 };
 use super::mac::FlowBoundary;
+use super::multigrid::Smoother;
 use super::timestep::{
     stable_step, CapillaryLimit, Limit, StableStep, TimestepError, TimestepOptions,
 };
@@ -159,6 +160,10 @@ pub struct CoupledSettings {
     /// ([`Splitting`]); checkpoints store it from version 6.
     #[serde(default)]
     pub splitting: Splitting,
+    /// The Gauss–Seidel ordering of the viscous and pressure V-cycles' smoothers
+    /// ([`ForestFlowOptions::smoother`]); checkpoints store it from version 7.
+    #[serde(default)]
+    pub smoother: Smoother,
 }
 
 /// How one coupled step of `Δt` composes the advection `A(τ; u)` of the model fields
@@ -239,6 +244,7 @@ impl CoupledSettings {
             regrid_every: 0,
             model_substeps: None,
             splitting: Splitting::Lie,
+            smoother: flow.smoother,
         }
     }
 
@@ -249,6 +255,7 @@ impl CoupledSettings {
             pressure_tolerance: self.pressure_tolerance,
             max_iterations: self.max_iterations,
             limiter: self.limiter,
+            smoother: self.smoother,
             ..ForestFlowOptions::default()
         }
     }

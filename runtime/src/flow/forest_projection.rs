@@ -48,7 +48,7 @@ use super::forest_multigrid::CompositeMultigrid;
 use super::forest_pressure::PressureAssembly;
 use super::forest_viscous::ViscousAssembly;
 use super::momentum::MomentumAdvection;
-use super::multigrid::{MultigridOptions, SolveStats, Unknowns};
+use super::multigrid::{MultigridOptions, Smoother, SolveStats, Unknowns};
 use super::sparse::CsrMatrix;
 
 /// Tolerances and limits of the two Krylov solves, and the advection limiter.
@@ -74,6 +74,8 @@ pub struct ForestFlowOptions {
     /// same grid instead of zero (the tolerance is relative to the right-hand side,
     /// so the converged increment meets the same criterion).
     pub warm_start_pressure: bool,
+    /// The Gauss–Seidel ordering of both V-cycles' smoothers.
+    pub smoother: Smoother,
 }
 
 impl Default for ForestFlowOptions {
@@ -88,6 +90,7 @@ impl Default for ForestFlowOptions {
             // uninterrupted one below the solver tolerance instead of not at all.
             coarse_refresh_drift: 0.0,
             warm_start_pressure: false,
+            smoother: Smoother::default(),
         }
     }
 }
@@ -263,9 +266,17 @@ pub struct SolveSeconds {
     pub pressure: f64,
 }
 
-fn pressure_multigrid_options() -> MultigridOptions {
+fn pressure_multigrid_options(smoother: Smoother) -> MultigridOptions {
     MultigridOptions {
         constant_null_space: true,
+        smoother,
+        ..Default::default()
+    }
+}
+
+fn viscous_multigrid_options(smoother: Smoother) -> MultigridOptions {
+    MultigridOptions {
+        smoother,
         ..Default::default()
     }
 }
@@ -415,7 +426,7 @@ impl ForestFlow {
                     grid,
                     &op.matrix,
                     Unknowns::Cells,
-                    pressure_multigrid_options(),
+                    pressure_multigrid_options(self.options.smoother),
                 )
             },
             &op.matrix,
@@ -445,7 +456,7 @@ impl ForestFlow {
                     grid,
                     &op.matrix,
                     Unknowns::FaceVelocity,
-                    MultigridOptions::default(),
+                    viscous_multigrid_options(self.options.smoother),
                 )
             },
             &op.matrix,

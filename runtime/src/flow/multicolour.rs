@@ -13,6 +13,13 @@
 //! pattern. On the structured stencils of the flow operators the greedy colouring in
 //! index order is red–black for the 5-point pressure stencil and a few colours for
 //! the Galerkin and viscous stencils (`Colouring::colours`).
+//!
+//! [`ColourOrdered`] is the fast form of the sweep: the rows and the unknowns renumbered
+//! colour by colour, so a colour is one contiguous range of rows and of `x` (the
+//! strided access of [`Colouring::sweep`] over unknowns in grid order cost more than
+//! a second core gained). Each row keeps its entries in the original column order, so
+//! `b_i − Σ_{j≠i} A_ij x_j` is summed in the same order and the sweep equals
+//! [`Colouring::sweep`], its twin, bit for bit.
 
 use super::sparse::CsrMatrix;
 use rayon::prelude::*;
@@ -20,6 +27,12 @@ use rayon::prelude::*;
 /// Rows of a colour below this count are updated serially (a rayon task costs about
 /// as much as a few thousand multiply–adds).
 const PARALLEL_ROWS: usize = 256;
+
+/// A colour of [`ColourOrdered`] with fewer stored entries than this is updated
+/// serially: one parallel region per colour and sweep costs a fork and a join (of the
+/// order of 10 µs with two threads), which a colour pays back only above some tens of
+/// thousands of multiply–adds.
+pub const PARALLEL_ENTRIES: usize = 1 << 15;
 
 /// The unknowns of a matrix grouped into independent sets, each in increasing order.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -151,5 +164,143 @@ impl Colouring {
         } else {
             (0..self.colours()).for_each(&mut one);
         }
+    }
+}
+
+/// A matrix stored by colour for the multicolour sweep: position `p` holds unknown
+/// `order[p]`, the unknowns of colour `c` at positions `ptr[c]..ptr[c + 1]`, and row
+/// `p` stores the off-diagonal entries of row `order[p]` of `A` in their original
+/// order with columns renumbered to positions, its diagonal apart.
+#[derive(Clone, Debug)]
+pub struct ColourOrdered {
+    ptr: Vec<usize>,
+    order: Vec<usize>,
+    row_ptr: Vec<usize>,
+    cols: Vec<u32>,
+    vals: Vec<f64>,
+    diagonal: Vec<f64>,
+    /// Where every stored value comes from in `A`'s values (`vals[k] = A.values()
+    /// [value_source[k]]`), for refilling when only the values change.
+    value_source: Vec<usize>,
+    /// Where every diagonal comes from in `A`'s values (`None`: no stored diagonal).
+    diagonal_source: Vec<Option<usize>>,
+}
+
+impl ColourOrdered {
+    /// `a` stored by the colours of `colouring` (a colouring of `a`'s pattern).
+    pub fn new(colouring: &Colouring, a: &CsrMatrix) -> Self {
+        let n = a.nrows();
+        assert!(
+            u32::try_from(n).is_ok(),
+            "positions are stored as u32: {n} unknowns"
+        );
+        let order = colouring.rows.clone();
+        let mut position = vec![0usize; n];
+        for (p, &i) in order.iter().enumerate() {
+            position[i] = p;
+        }
+        let mut row_ptr = Vec::with_capacity(n + 1);
+        row_ptr.push(0);
+        let mut cols = Vec::with_capacity(a.nnz());
+        let mut value_source = Vec::with_capacity(a.nnz());
+        let mut diagonal_source = Vec::with_capacity(n);
+        for &i in &order {
+            let start = a.row_start(i);
+            let mut diagonal = None;
+            for (k, (j, _)) in a.row(i).enumerate() {
+                if j == i {
+                    diagonal = Some(start + k);
+                } else {
+                    cols.push(position[j] as u32);
+                    value_source.push(start + k);
+                }
+            }
+            diagonal_source.push(diagonal);
+            row_ptr.push(cols.len());
+        }
+        let mut m = Self {
+            ptr: colouring.ptr.clone(),
+            order,
+            row_ptr,
+            cols,
+            vals: vec![0.0; value_source.len()],
+            diagonal: vec![0.0; n],
+            value_source,
+            diagonal_source,
+        };
+        m.refill(a);
+        m
+    }
+
+    /// Number of colours.
+    pub fn colours(&self) -> usize {
+        self.ptr.len() - 1
+    }
+
+    /// The off-diagonal entries stored for the rows of colour `c` (a colour is swept
+    /// in parallel from [`PARALLEL_ENTRIES`] on).
+    pub fn colour_entries(&self, c: usize) -> usize {
+        self.row_ptr[self.ptr[c + 1]] - self.row_ptr[self.ptr[c]]
+    }
+
+    /// Take the values of `a`, which has the pattern this storage was built for.
+    pub fn refill(&mut self, a: &CsrMatrix) {
+        let values = a.values();
+        for (v, &k) in self.vals.iter_mut().zip(&self.value_source) {
+            *v = values[k];
+        }
+        for (d, k) in self.diagonal.iter_mut().zip(&self.diagonal_source) {
+            *d = k.map_or(0.0, |k| values[k]);
+        }
+    }
+
+    /// `sweeps` multicolour Gauss–Seidel sweeps for `A x = b`, the colours in
+    /// increasing order (forward) or decreasing order (`backward`): the same bits as
+    /// as many [`Colouring::sweep`]s.
+    pub fn sweeps(&self, b: &[f64], x: &mut [f64], sweeps: usize, backward: bool) {
+        if sweeps == 0 {
+            return;
+        }
+        let bp: Vec<f64> = self.order.iter().map(|&i| b[i]).collect();
+        let mut xp: Vec<f64> = self.order.iter().map(|&i| x[i]).collect();
+        let mut scratch = Vec::new();
+        let colours = self.ptr.len() - 1;
+        for _ in 0..sweeps {
+            for k in 0..colours {
+                let c = if backward { colours - 1 - k } else { k };
+                self.colour_update(c, &bp, &mut xp, &mut scratch);
+            }
+        }
+        for (&i, &v) in self.order.iter().zip(&xp) {
+            x[i] = v;
+        }
+    }
+
+    /// `x_p ← (b_p − Σ_q A_pq x_q) / A_pp` for every position `p` of colour `c`.
+    fn colour_update(&self, c: usize, b: &[f64], x: &mut [f64], scratch: &mut Vec<f64>) {
+        let range = self.ptr[c]..self.ptr[c + 1];
+        let entries = self.colour_entries(c);
+        let update = |x: &[f64], p: usize| {
+            let mut s = b[p];
+            let entries = self.row_ptr[p]..self.row_ptr[p + 1];
+            for (&q, &v) in self.cols[entries.clone()].iter().zip(&self.vals[entries]) {
+                s -= v * x[q as usize];
+            }
+            s / self.diagonal[p]
+        };
+        if entries < PARALLEL_ENTRIES {
+            for p in range {
+                x[p] = update(x, p);
+            }
+            return;
+        }
+        scratch.resize(range.len(), 0.0);
+        let xs: &[f64] = x;
+        scratch
+            .par_iter_mut()
+            .with_min_len(PARALLEL_ROWS)
+            .zip(range.clone().into_par_iter())
+            .for_each(|(s, p)| *s = update(xs, p));
+        x[range].copy_from_slice(scratch);
     }
 }

@@ -25,7 +25,7 @@
 
 use super::envelope::EnvelopeCholesky;
 use super::mac::MacGrid;
-use super::multicolour::Colouring;
+use super::multicolour::{ColourOrdered, Colouring};
 use super::sparse::{CsrMatrix, ProductPattern};
 
 /// Which unknowns a hierarchy acts on.
@@ -39,25 +39,30 @@ pub enum Unknowns {
 
 /// The smoother of the V-cycle: Gauss–Seidel in one of two orderings, forward before
 /// and backward after the coarse correction.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Smoother {
     /// Unknowns by colour of a greedy colouring ([`Colouring`]), the rows of a colour
-    /// in parallel: deterministic for any thread count.
+    /// in parallel, stored by colour ([`ColourOrdered`]): deterministic for any thread
+    /// count.
     Multicolour,
     /// Unknowns in index order, serial (the default, and the twin of
     /// [`Smoother::Multicolour`]).
+    #[default]
     Lexicographic,
 }
 
 /// Options of the V-cycle.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MultigridOptions {
-    /// The Gauss–Seidel ordering. Default [`Smoother::Lexicographic`]: on the paper's
-    /// set-up (40 steps, 2 threads, back to back on a loaded machine) the viscous
-    /// solve took 0.208 s per step with it against 0.364 s with
-    /// [`Smoother::Multicolour`], which also took 7.75 against 7.47 iterations; the
-    /// colour-strided access over unknowns in grid order costs more than the second
-    /// core gains until the rows are stored by colour.
+    /// The Gauss–Seidel ordering. Default [`Smoother::Lexicographic`] (the outputs of
+    /// earlier runs unchanged). With the rows stored by colour, on the paper's set-up
+    /// to 100 t_c (3 200 steps, one run each, README) [`Smoother::Multicolour`] took
+    /// 0.084 s of viscous solve per step on two threads against 0.095 s
+    /// lexicographic, and 0.129 s on one thread, with 9.05 against 9.12 iterations;
+    /// before, with the colour-strided access over unknowns in grid order, it had
+    /// cost more than the second core gained (0.364 s against 0.208 s per step on 40
+    /// steps).
     pub smoother: Smoother,
     /// Symmetric Gauss–Seidel sweeps before (forward) and after (backward) the coarse
     /// correction. Default 2: in `benches/flow_multigrid.rs` (axisymmetric, ρ ratio 10,
@@ -74,7 +79,7 @@ pub struct MultigridOptions {
 impl Default for MultigridOptions {
     fn default() -> Self {
         Self {
-            smoother: Smoother::Lexicographic,
+            smoother: Smoother::default(),
             sweeps: 2,
             coarsest_unknowns: 64,
             constant_null_space: false,
@@ -221,6 +226,9 @@ pub struct Multigrid {
     /// The colouring of every level but the coarsest (empty for the lexicographic
     /// smoother), recomputed when the patterns change.
     colourings: Vec<Colouring>,
+    /// Those levels' operators stored by colour (the smoother's form), refilled when
+    /// their values change.
+    ordered: Vec<ColourOrdered>,
     options: MultigridOptions,
     /// The symbolic Galerkin products (`None` for caller-supplied operators).
     galerkin: Option<GalerkinPatterns>,
@@ -278,6 +286,7 @@ impl Multigrid {
             restrictions,
             coarse: None,
             colourings: Vec::new(),
+            ordered: Vec::new(),
             options,
             galerkin: None,
         };
@@ -371,6 +380,14 @@ impl Multigrid {
             self.operators.last().expect("coarsest level"),
             self.options.constant_null_space,
         ));
+        self.refill_ordered();
+    }
+
+    /// The colour-ordered operators take the current operators' values.
+    fn refill_ordered(&mut self) {
+        for (ordered, a) in self.ordered.iter_mut().zip(&self.operators) {
+            ordered.refill(a);
+        }
     }
 
     /// The colourings of the current operators' patterns (none for the lexicographic
@@ -386,6 +403,12 @@ impl Multigrid {
             }
             Smoother::Lexicographic => Vec::new(),
         };
+        self.ordered = self
+            .colourings
+            .iter()
+            .zip(&self.operators)
+            .map(|(c, a)| ColourOrdered::new(c, a))
+            .collect();
     }
 
     /// Number of colours of the smoother on every level but the coarsest (empty for
@@ -406,6 +429,9 @@ impl Multigrid {
             "the finest operator keeps its pattern"
         );
         self.operators[0].values_mut().copy_from_slice(a.values());
+        if let Some(ordered) = self.ordered.first_mut() {
+            ordered.refill(a);
+        }
     }
 
     /// Recompute the Galerkin operators from scratch with [`CsrMatrix::matmul`] (the
@@ -446,14 +472,16 @@ impl Multigrid {
         }
         let a = &self.operators[level];
         x.iter_mut().for_each(|v| *v = 0.0);
-        let mut scratch = Vec::new();
-        let mut smooth = |x: &mut [f64], backward: bool| match self.options.smoother {
-            Smoother::Multicolour => self.colourings[level].sweep(a, b, x, backward, &mut scratch),
-            Smoother::Lexicographic => gauss_seidel(a, b, x, backward),
+        let sweeps = self.options.sweeps;
+        let smooth = |x: &mut [f64], backward: bool| match self.options.smoother {
+            Smoother::Multicolour => self.ordered[level].sweeps(b, x, sweeps, backward),
+            Smoother::Lexicographic => {
+                for _ in 0..sweeps {
+                    gauss_seidel(a, b, x, backward);
+                }
+            }
         };
-        for _ in 0..self.options.sweeps {
-            smooth(x, false);
-        }
+        smooth(x, false);
         let mut r = vec![0.0; b.len()];
         a.mul_vec(x, &mut r);
         r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
@@ -465,9 +493,7 @@ impl Multigrid {
         let mut e = vec![0.0; b.len()];
         self.prolongations[level].mul_vec(&ec, &mut e);
         x.iter_mut().zip(&e).for_each(|(x, e)| *x += e);
-        for _ in 0..self.options.sweeps {
-            smooth(x, true);
-        }
+        smooth(x, true);
     }
 }
 

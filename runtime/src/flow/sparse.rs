@@ -95,6 +95,11 @@ impl CsrMatrix {
         self.vals.len()
     }
 
+    /// The index in [`CsrMatrix::values`] of row `i`'s first stored entry.
+    pub fn row_start(&self, i: usize) -> usize {
+        self.row_ptr[i]
+    }
+
     /// The stored entries `(column, value)` of row `i`.
     pub fn row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let r = self.row_ptr[i]..self.row_ptr[i + 1];

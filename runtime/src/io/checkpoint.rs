@@ -18,6 +18,7 @@ use super::write_atomic;
 use crate::flow::advection::Limiter;
 use crate::flow::coupled::{CoupledSettings, CoupledSimulation, Splitting};
 use crate::flow::mac::FlowBoundary;
+use crate::flow::multigrid::Smoother;
 use crate::flow::timestep::CapillaryLimit;
 use crate::mesh::{BlockData, BlockKey, BlockLayout, Boundary, Domain, Forest, Geometry, IVec};
 use crate::model::{ForcingForm, Model, ModelInfo};
@@ -25,7 +26,9 @@ use crate::solver::{Integrator, RegridPolicy, Simulation, SolverError, StepOptio
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ONSGCKPT";
-const VERSION: u32 = 6;
+const VERSION: u32 = 7;
+/// The last version whose flow section has no smoother, still read.
+const VERSION_WITHOUT_SMOOTHER: u32 = 6;
 /// The last version whose flow section has no splitting and no step before, still
 /// read.
 const VERSION_WITHOUT_SPLITTING: u32 = 5;
@@ -81,6 +84,21 @@ fn splitting_from(c: u8) -> Result<Splitting, SolverError> {
         0 => Ok(Splitting::Lie),
         1 => Ok(Splitting::SecondOrder),
         _ => Err(bad(format!("splitting code {c}"))),
+    }
+}
+
+fn smoother_code(s: Smoother) -> u8 {
+    match s {
+        Smoother::Lexicographic => 0,
+        Smoother::Multicolour => 1,
+    }
+}
+
+fn smoother_from(c: u8) -> Result<Smoother, SolverError> {
+    match c {
+        0 => Ok(Smoother::Lexicographic),
+        1 => Ok(Smoother::Multicolour),
+        _ => Err(bad(format!("smoother code {c}"))),
     }
 }
 
@@ -169,6 +187,7 @@ impl Writer {
         self.u8(capillary_code(f.capillary));
         self.opt_f64(f.mu_min);
         self.u8(splitting_code(f.splitting));
+        self.u8(smoother_code(f.smoother));
         self.f64s(velocity);
         self.f64s(pressure);
         match previous {
@@ -234,6 +253,7 @@ impl Reader<'_> {
             capillary: CapillaryLimit::Brackbill,
             mu_min: None,
             splitting: Splitting::Lie,
+            smoother: Smoother::Lexicographic,
         };
         let settings = if version > VERSION_WITHOUT_CAPILLARY {
             CoupledSettings {
@@ -248,6 +268,14 @@ impl Reader<'_> {
         let settings = if with_splitting {
             CoupledSettings {
                 splitting: splitting_from(self.u8()?)?,
+                ..settings
+            }
+        } else {
+            settings
+        };
+        let settings = if version > VERSION_WITHOUT_SMOOTHER {
+            CoupledSettings {
+                smoother: smoother_from(self.u8()?)?,
                 ..settings
             }
         } else {

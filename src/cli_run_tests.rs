@@ -595,6 +595,11 @@ fn bad_flow_values_are_refused_before_anything_is_written() {
             "flow.initial_velocity[0]",
         ),
         ("unknown limiter", with("limiter = \"fancy\""), "limiter"),
+        (
+            "unknown smoother",
+            with("smoother = \"jacobi\""),
+            "unknown variant `jacobi`, expected `multicolour` or `lexicographic`",
+        ),
     ];
     for (what, text, needle) in cases {
         let o = run_config(&dir, "bad", &text, &[]);

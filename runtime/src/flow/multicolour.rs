@@ -256,7 +256,7 @@ impl ColourOrdered {
 
     /// `sweeps` multicolour Gauss–Seidel sweeps for `A x = b`, the colours in
     /// increasing order (forward) or decreasing order (`backward`): the same bits as
-    /// as many [`Colouring::sweep`]s.
+    /// that many [`Colouring::sweep`]s.
     pub fn sweeps(&self, b: &[f64], x: &mut [f64], sweeps: usize, backward: bool) {
         if sweeps == 0 {
             return;
@@ -282,8 +282,8 @@ impl ColourOrdered {
         let entries = self.colour_entries(c);
         let update = |x: &[f64], p: usize| {
             let mut s = b[p];
-            let entries = self.row_ptr[p]..self.row_ptr[p + 1];
-            for (&q, &v) in self.cols[entries.clone()].iter().zip(&self.vals[entries]) {
+            let row = self.row_ptr[p]..self.row_ptr[p + 1];
+            for (&q, &v) in self.cols[row.clone()].iter().zip(&self.vals[row]) {
                 s -= v * x[q as usize];
             }
             s / self.diagonal[p]

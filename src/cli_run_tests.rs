@@ -894,8 +894,8 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// A coupled run's checkpoint of `version` rewritten as the version before wrote it:
 /// the flow section's last setting before the face velocities' count removed (from
-/// version 7, the smoother's code `u8`; from version 6, the splitting's code `u8`, and the flag byte 0 of no step before at the
-/// end of the section; from version 5, the capillary criterion's code `u8` and its
+/// version 7, the smoother's code `u8`; from version 6, the splitting's code `u8`, and
+/// the flag byte 0 of no step before at the end of the section; from version 5, the capillary criterion's code `u8` and its
 /// smallest viscosity, an optional `f64` as a flag byte and 8 bytes; from version 4,
 /// the model sub-step cap, a `u64`), checksum renewed. The flow section then ends
 /// with two counted `f64` arrays (velocities, then pressures), found from the end:

@@ -3,16 +3,19 @@
 //! step, last and cached automatic Δt) and the stepping and regridding options, then
 //! (version 3) a flag and, for a coupled run, the flow's section: the coupling's
 //! [`CoupledSettings`] field by field (version 4: with the model's sub-step cap;
-//! version 5: with the capillary criterion and its smallest viscosity), the face
-//! velocities and the cell pressures; followed by an FNV-1a 64 checksum.
+//! version 5: with the capillary criterion and its smallest viscosity; version 6:
+//! with the splitting; version 7: with the multigrid smoother), the face velocities
+//! and the cell pressures (version 6: then a flag and the step before); followed by
+//! an FNV-1a 64 checksum.
 //! Restoring rebuilds the same forest (checked by [`Forest::from_leaves`]) and the
 //! ghosts are refilled from the interiors before any use, so a restarted run
 //! continues bit for bit.
 //!
-//! Version 4 files load with the Brackbill capillary criterion, version 3 files also
-//! with no model sub-steps (they had no slot for them). Version 2
-//! files (no flow section) still load, as runs without flow; a run with flow refuses
-//! them with a message saying so.
+//! Version 6 files load with the lexicographic smoother, version 5 files also with
+//! the Lie splitting, version 4 files also with the Brackbill capillary criterion,
+//! version 3 files also with no model sub-steps (they had no slot for them). Version
+//! 2 files (no flow section) still load, as runs without flow; a run with flow
+//! refuses them with a message saying so.
 
 use super::write_atomic;
 use crate::flow::advection::Limiter;

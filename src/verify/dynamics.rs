@@ -777,6 +777,7 @@ const BUBBLE_LEVELS: u8 = 2;
 /// | 1/64, 1e-5            | 0.2358 (−2.44 %) | 0.9146 (+1.47 %) | 1.0648 (−1.53 %) | 39 |
 /// | 1/64, 5e-6, `ℓ = 0.4h` | 0.1380 (−42.9 %) | 0.9281 (+2.97 %) | 0.8348 (−22.8 %) | 20 |
 /// | 1/96, 3e-6            | 0.2478 (+2.54 %) | 0.9130 (+1.30 %) | 1.0692 (−1.12 %) | 22 |
+/// | 1/128, 5e-6           | 0.2211 (−8.52 %) | 0.9482 (+5.20 %) | 1.0197 (−5.70 %) | 55 |
 ///
 /// More mobility relaxes the profile faster (the centroid rises further) but slows
 /// the largest rise velocity and keeps the bubble rounder: at h = 1/64 no `M` puts
@@ -819,8 +820,13 @@ fn bubble_levels(cells: usize) -> u8 {
 /// discretisation's second. Measured over h = 1/16, 1/32, 1/64 (dev-profile binary,
 /// 56 s of CPU for the three runs): velocity 0.1953, 0.2245, 0.2371 (order 1.21),
 /// circularity 0.9346, 0.9146, 0.9094 (1.94), centroid 0.9710, 1.0311, 1.0597 (1.07).
-/// Richardson's extrapolation from these puts h = 1/128 at about 0.2426 (+0.4 %),
-/// 0.908 (+0.8 %) and 1.073 (−0.7 %), inside the 2 % with margin; not run here.
+/// Richardson's extrapolation from these put h = 1/128 at about 0.2426 (+0.4 %),
+/// 0.908 (+0.8 %) and 1.073 (−0.7 %); the run itself (release, 18 Dec, 2 299 steps,
+/// 126 324 model sub-steps, 24 min on one shared core) gave 0.2211, 0.9482 and 1.0197,
+/// the velocity largest at the end (the bubble still accelerating at t = 3): at ℓ = h/2
+/// and this `M` the bubble lags more on the finer mesh, so the three coarse
+/// resolutions are not in the asymptotic range and their observed orders say nothing
+/// about h = 1/128 (see the README, issue 15).
 const BUBBLE_ORDER_BAND: [f64; 2] = [0.8, 2.2];
 
 /// The `rising_bubble` case: a convergence study over the finest cell size (full:

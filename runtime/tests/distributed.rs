@@ -8,9 +8,13 @@
 //! and field; N explicit steps of a Cahn–Hilliard and an Allen–Cahn model (2D
 //! axisymmetric and periodic, 3D) against the serial `Simulation` — every Δt, every
 //! value, the totals and their conservation, also with regrids and repartitions
-//! every other step — and the step's non-finite stop and input check. A harness-less binary: MPI is initialised once per process. Exits 1,
+//! every other step — and the step's non-finite stop and input check; the
+//! multigrid-preconditioned CG of the flow split over the ranks against the serial
+//! multicolour solve (`distributed_flow`). A harness-less binary: MPI is initialised once per process. Exits 1,
 //! naming the block and cell, if any check fails on any rank.
 
+mod distributed_flow;
+mod flow_forest_common;
 mod mesh_common;
 mod solver_models;
 
@@ -764,6 +768,9 @@ fn main() {
             Partition::by_cells(&adapted_axi, parts),
         ),
     );
+    for (label, r) in distributed_flow::multigrid_checks(&world) {
+        check(&label, r);
+    }
     // A check fails if it fails on any rank.
     let local: Vec<u32> = results.iter().map(|(_, r)| u32::from(r.is_err())).collect();
     let mut global = vec![0u32; local.len()];

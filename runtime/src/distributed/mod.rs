@@ -47,6 +47,12 @@ pub(crate) mod tags {
     pub const BLOCKS: i32 = 18_03;
     /// Fine face fluxes sent to the owner of the coarse side (refluxing).
     pub const FINE_FLUXES: i32 = 18_04;
+    /// The halo entries of a distributed sparse matrix–vector product or sweep.
+    pub const HALO_VALUES: i32 = 18_05;
+    /// The running sum of an index-ordered reduction, passed up the ranks.
+    pub const RUNNING_SUM: i32 = 18_06;
+    /// The greedy colours of the rows a higher rank's rows couple to.
+    pub const COLOURS: i32 = 18_07;
 }
 
 /// One rank's view of a partitioned forest: the whole topology, the partition and

@@ -7,12 +7,15 @@
 //! [`forest_viscous`]) with multigrid over the forest's hierarchy ([`forest_multigrid`]), momentum advection on it
 //! ([`momentum`]) and one projection step on it ([`forest_projection`]); the
 //! validation problems with analytic answers on adapted and uniform forests
-//! ([`validation`]); a generated model coupled to the flow ([`coupled`]).
+//! ([`validation`]); a generated model coupled to the flow ([`coupled`]); with the feature `mpi`, the
+//! multigrid-preconditioned CG split over MPI ranks (`distributed`).
 
 pub mod advection;
 pub mod coupled;
 pub mod diagnostics;
 pub mod direct;
+#[cfg(feature = "mpi")]
+pub mod distributed;
 pub mod envelope;
 pub mod forest_mac;
 pub mod forest_multigrid;

@@ -465,6 +465,22 @@ impl Multigrid {
         &self.operators
     }
 
+    /// The prolongations, finest first (`prolongations()[l]` from level `l + 1` to
+    /// level `l`).
+    pub fn prolongations(&self) -> &[CsrMatrix] {
+        &self.prolongations
+    }
+
+    /// The restrictions `R_l = P_lᵀ`, finest first.
+    pub fn restrictions(&self) -> &[CsrMatrix] {
+        &self.restrictions
+    }
+
+    /// The options the hierarchy was built with.
+    pub fn options(&self) -> MultigridOptions {
+        self.options
+    }
+
     fn vcycle(&self, level: usize, b: &[f64], x: &mut [f64]) {
         if level + 1 == self.operators.len() {
             self.coarse.as_ref().expect("factored").solve(b, x);

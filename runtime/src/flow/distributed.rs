@@ -1,0 +1,816 @@
+//! Multigrid-preconditioned conjugate gradients with every level's unknowns split over
+//! the MPI ranks (feature `mpi`): rank `p` owns the contiguous rows
+//! `starts[p]..starts[p + 1]` of a level ([`RowPartition`]) — of its operator `A_l`,
+//! of the restriction `R_l` into it and of the prolongation `P_l` onto it — and reads
+//! the entries of other ranks' unknowns that its rows couple to (its halo) after
+//! non-blocking sends and receives ([`DistributedCsr`]).
+//!
+//! Every operation is the serial multicolour V-cycle's ([`super::multigrid`],
+//! [`super::multicolour`]) on the same values in the same order, so the iterates, the
+//! iteration count and the residual equal the serial solve's bit for bit on any number
+//! of ranks:
+//!
+//! - the smoother is multicolour Gauss–Seidel on the serial greedy colouring, computed
+//!   rank after rank (rank `p` colours its rows once the ranks below have sent the
+//!   colours of the rows its rows couple to; for a structurally symmetric operator —
+//!   the MAC and Galerkin operators are — these are all the lower-numbered neighbours
+//!   the serial colouring reads); after a colour's rows are updated, their new values
+//!   go to the ranks that read them, so the next colour reads current values;
+//! - `x_i ← (b_i − Σ_{j≠i} A_ij x_j) / A_ii` and `(A x)_i = Σ_j A_ij x_j` are summed
+//!   in the serial row's column order;
+//! - the Krylov inner products and the mean removed on `1^⊥` are summed in index order
+//!   by passing the running sum from rank to rank (exactly the serial left-to-right
+//!   `Σ`, at the cost of one message latency per rank and reduction; a tree of fixed
+//!   blocks would scale but change the serial bits);
+//! - the coarsest level is gathered onto every rank and solved there by the same
+//!   envelope Cholesky factor.
+//!
+//! The hierarchy is built by [`DistributedMultigrid::from_serial`] from the serial one
+//! (every rank holds the serial operators while it builds, then only its rows): the
+//! solve is distributed, the Galerkin products and the assembly are not yet.
+
+use super::envelope::EnvelopeCholesky;
+use super::multigrid::{Multigrid, SolveStats};
+use super::sparse::CsrMatrix;
+use crate::distributed::tags;
+use mpi::collective::SystemOperation;
+use mpi::datatype::{Partition as Parts, PartitionMut};
+use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Root, Source};
+use mpi::Count;
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Rows of a product below this count are computed serially (as in
+/// [`CsrMatrix::mul_vec`]; the bits do not depend on it).
+const PARALLEL_ROWS: usize = 256;
+
+/// Contiguous ranges of `0..n`, one per rank, in rank order: rank `p` owns
+/// `starts[p]..starts[p + 1]`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RowPartition {
+    starts: Vec<usize>,
+}
+
+/// Why a distributed hierarchy cannot be built from the arguments given.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DistributedSolverError {
+    /// Range starts that do not begin at 0 or decrease.
+    Starts(Vec<usize>),
+    /// A number of row partitions other than the number of levels.
+    Levels {
+        /// Partitions given.
+        partitions: usize,
+        /// Levels of the hierarchy.
+        levels: usize,
+    },
+    /// A partition of a level into a number of parts other than the ranks.
+    Parts {
+        /// The level (0 the finest).
+        level: usize,
+        /// Parts of its partition.
+        parts: usize,
+        /// Ranks of the communicator.
+        ranks: usize,
+    },
+    /// A partition of a level covering a number of rows other than its unknowns.
+    Rows {
+        /// The level (0 the finest).
+        level: usize,
+        /// Rows partitioned.
+        partitioned: usize,
+        /// Unknowns of the level.
+        unknowns: usize,
+    },
+}
+
+impl std::fmt::Display for DistributedSolverError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DistributedSolverError::Starts(s) => write!(
+                f,
+                "row ranges must start at 0 and not decrease, got starts {s:?}"
+            ),
+            DistributedSolverError::Levels { partitions, levels } => write!(
+                f,
+                "{partitions} row partitions for a hierarchy of {levels} levels"
+            ),
+            DistributedSolverError::Parts {
+                level,
+                parts,
+                ranks,
+            } => write!(
+                f,
+                "level {level} is split into {parts} parts on a communicator of {ranks} ranks"
+            ),
+            DistributedSolverError::Rows {
+                level,
+                partitioned,
+                unknowns,
+            } => write!(
+                f,
+                "level {level} has {unknowns} unknowns, its partition covers {partitioned}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for DistributedSolverError {}
+
+impl RowPartition {
+    /// The ranges `starts[p]..starts[p + 1]` (`starts[0] = 0`, non-decreasing; the
+    /// last entry is the number of rows).
+    pub fn from_starts(starts: Vec<usize>) -> Result<Self, DistributedSolverError> {
+        if starts.first() != Some(&0) || starts.windows(2).any(|w| w[1] < w[0]) {
+            return Err(DistributedSolverError::Starts(starts));
+        }
+        Ok(Self { starts })
+    }
+
+    /// `n` rows in `parts` ranges whose lengths differ by at most one.
+    pub fn even(n: usize, parts: usize) -> Self {
+        assert!(parts > 0, "at least one part");
+        Self {
+            starts: (0..=parts).map(|p| p * n / parts).collect(),
+        }
+    }
+
+    /// Number of parts.
+    pub fn parts(&self) -> usize {
+        self.starts.len() - 1
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        *self.starts.last().expect("at least one start")
+    }
+
+    /// The rows of part `p`.
+    pub fn range(&self, p: usize) -> Range<usize> {
+        self.starts[p]..self.starts[p + 1]
+    }
+
+    /// The part that owns row `i` (`i < rows()`).
+    pub fn owner(&self, i: usize) -> usize {
+        debug_assert!(i < self.rows());
+        self.starts[1..].partition_point(|&end| end <= i)
+    }
+
+    /// The rows per part, as MPI counts.
+    fn counts(&self) -> Vec<Count> {
+        self.starts
+            .windows(2)
+            .map(|w| (w[1] - w[0]) as Count)
+            .collect()
+    }
+
+    /// The starts of the parts but the end, as MPI displacements.
+    fn displacements(&self) -> Vec<Count> {
+        self.starts[..self.parts()]
+            .iter()
+            .map(|&s| s as Count)
+            .collect()
+    }
+}
+
+/// The entries one rank sends to (or receives from) one peer, in message order:
+/// owned offsets when sending, halo offsets when receiving.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Exchange {
+    peer: usize,
+    offsets: Vec<usize>,
+}
+
+/// One exchange pattern of a halo: what this rank sends and receives, per peer in
+/// rank order.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+struct HaloPattern {
+    sends: Vec<Exchange>,
+    receives: Vec<Exchange>,
+}
+
+impl HaloPattern {
+    /// The sub-pattern of the entries `keep_owned` (sent) and `keep_halo` (received)
+    /// select; both sides must select the same entries of each message.
+    fn filtered(
+        &self,
+        keep_owned: impl Fn(usize) -> bool,
+        keep_halo: impl Fn(usize) -> bool,
+    ) -> Self {
+        let filter = |list: &[Exchange], keep: &dyn Fn(usize) -> bool| {
+            list.iter()
+                .map(|e| Exchange {
+                    peer: e.peer,
+                    offsets: e.offsets.iter().copied().filter(|&o| keep(o)).collect(),
+                })
+                .filter(|e| !e.offsets.is_empty())
+                .collect()
+        };
+        Self {
+            sends: filter(&self.sends, &keep_owned),
+            receives: filter(&self.receives, &keep_halo),
+        }
+    }
+
+    /// Send the owned entries `x[..owned]` the peers read and receive this rank's halo
+    /// entries `x[owned..]` (non-blocking, every message waited for).
+    fn exchange<C: Communicator>(&self, comm: &C, x: &mut [f64], owned: usize) {
+        if self.sends.is_empty() && self.receives.is_empty() {
+            return;
+        }
+        let packed: Vec<Vec<f64>> = self
+            .sends
+            .iter()
+            .map(|e| e.offsets.iter().map(|&o| x[o]).collect())
+            .collect();
+        let mut received: Vec<Vec<f64>> = self
+            .receives
+            .iter()
+            .map(|e| vec![0.0; e.offsets.len()])
+            .collect();
+        mpi::request::scope(|scope| {
+            let mut pending = Vec::with_capacity(received.len() + packed.len());
+            for (buf, e) in received.iter_mut().zip(&self.receives) {
+                pending.push(
+                    comm.process_at_rank(e.peer as i32)
+                        .immediate_receive_into_with_tag(scope, &mut buf[..], tags::HALO_VALUES),
+                );
+            }
+            for (buf, e) in packed.iter().zip(&self.sends) {
+                pending.push(comm.process_at_rank(e.peer as i32).immediate_send_with_tag(
+                    scope,
+                    &buf[..],
+                    tags::HALO_VALUES,
+                ));
+            }
+            for request in pending {
+                request.wait();
+            }
+        });
+        for (buf, e) in received.iter().zip(&self.receives) {
+            for (&o, &v) in e.offsets.iter().zip(buf) {
+                x[owned + o] = v;
+            }
+        }
+    }
+}
+
+/// The rows one rank owns of a sparse matrix whose columns index a vector split by
+/// a [`RowPartition`]: column indices local, the owned columns first
+/// (`0..owned_columns`) and the halo after them in increasing global order, each row's
+/// entries in the serial matrix's column order.
+#[derive(Clone, Debug)]
+pub struct DistributedCsr {
+    rows: Range<usize>,
+    owned_columns: Range<usize>,
+    row_ptr: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
+    /// The global index of every halo entry, increasing.
+    halo_columns: Vec<usize>,
+    halo: HaloPattern,
+}
+
+impl DistributedCsr {
+    /// This rank's rows of `a` (rows split by `rows`, the vector it multiplies by
+    /// `columns`), with its halo exchange set up (a collective: every rank calls it,
+    /// with the same partitions).
+    pub fn from_global<C: Communicator>(
+        comm: &C,
+        a: &CsrMatrix,
+        rows: &RowPartition,
+        columns: &RowPartition,
+    ) -> Self {
+        let rank = comm.rank() as usize;
+        assert_eq!(rows.rows(), a.nrows(), "the row partition covers the rows");
+        assert_eq!(
+            columns.rows(),
+            a.ncols(),
+            "the column partition covers the columns"
+        );
+        let (own_rows, own_cols) = (rows.range(rank), columns.range(rank));
+        let mut halo_columns: Vec<usize> = own_rows
+            .clone()
+            .flat_map(|i| a.row(i).map(|(j, _)| j))
+            .filter(|j| !own_cols.contains(j))
+            .collect();
+        halo_columns.sort_unstable();
+        halo_columns.dedup();
+        let local = |j: usize| {
+            if own_cols.contains(&j) {
+                j - own_cols.start
+            } else {
+                own_cols.len() + halo_columns.binary_search(&j).expect("a halo column")
+            }
+        };
+        let mut row_ptr = vec![0];
+        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        for i in own_rows.clone() {
+            for (j, v) in a.row(i) {
+                cols.push(local(j));
+                vals.push(v);
+            }
+            row_ptr.push(cols.len());
+        }
+        let halo = halo_pattern(comm, &halo_columns, columns);
+        Self {
+            rows: own_rows,
+            owned_columns: own_cols,
+            row_ptr,
+            cols,
+            vals,
+            halo_columns,
+            halo,
+        }
+    }
+
+    /// The global rows this rank owns.
+    pub fn rows(&self) -> Range<usize> {
+        self.rows.clone()
+    }
+
+    /// The number of halo entries (other ranks' unknowns) this rank's rows read.
+    pub fn halo_len(&self) -> usize {
+        self.halo_columns.len()
+    }
+
+    /// The ranks this rank receives halo entries from, in rank order.
+    pub fn halo_peers(&self) -> Vec<usize> {
+        self.halo.receives.iter().map(|e| e.peer).collect()
+    }
+
+    /// The length of a vector with the halo: owned entries, then the halo.
+    fn extended_len(&self) -> usize {
+        self.owned_columns.len() + self.halo_columns.len()
+    }
+
+    /// `y = A x` on the owned rows from an extended `x` whose halo is current.
+    fn mul_extended(&self, x: &[f64], y: &mut [f64]) {
+        debug_assert_eq!(x.len(), self.extended_len());
+        let row = |(i, yi): (usize, &mut f64)| {
+            let r = self.row_ptr[i]..self.row_ptr[i + 1];
+            *yi = self.cols[r.clone()]
+                .iter()
+                .zip(&self.vals[r])
+                .map(|(&j, &v)| v * x[j])
+                .sum();
+        };
+        if y.len() < PARALLEL_ROWS {
+            y.iter_mut().enumerate().for_each(row);
+        } else {
+            y.par_iter_mut().enumerate().for_each(row);
+        }
+    }
+
+    /// `y = A x` on the owned rows from the owned entries of `x` (a collective: the
+    /// halo is exchanged first).
+    pub fn mul_vec<C: Communicator>(&self, comm: &C, x: &[f64], y: &mut [f64]) {
+        assert_eq!(x.len(), self.owned_columns.len(), "the owned entries of x");
+        assert_eq!(y.len(), self.rows.len(), "one value per owned row");
+        let mut extended = vec![0.0; self.extended_len()];
+        extended[..x.len()].copy_from_slice(x);
+        self.halo.exchange(comm, &mut extended, x.len());
+        self.mul_extended(&extended, y);
+    }
+}
+
+/// The exchange that fills the halo `halo_columns` (global indices, increasing) of
+/// a vector split by `columns`: the halo runs owner by owner, each owner is told
+/// which of its entries this rank reads (one all-to-all of counts and one of lists).
+fn halo_pattern<C: Communicator>(
+    comm: &C,
+    halo_columns: &[usize],
+    columns: &RowPartition,
+) -> HaloPattern {
+    let ranks = comm.size() as usize;
+    let rank = comm.rank() as usize;
+    let mut receives: Vec<Exchange> = Vec::new();
+    let mut requests: Vec<Vec<u64>> = vec![Vec::new(); ranks];
+    for (k, &j) in halo_columns.iter().enumerate() {
+        let owner = columns.owner(j);
+        debug_assert_ne!(owner, rank, "a halo column is owned elsewhere");
+        match receives.last_mut() {
+            Some(e) if e.peer == owner => e.offsets.push(k),
+            _ => receives.push(Exchange {
+                peer: owner,
+                offsets: vec![k],
+            }),
+        }
+        requests[owner].push((j - columns.range(owner).start) as u64);
+    }
+    let send_counts: Vec<Count> = requests.iter().map(|r| r.len() as Count).collect();
+    let mut recv_counts: Vec<Count> = vec![0; ranks];
+    comm.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+    let displs = |counts: &[Count]| -> Vec<Count> {
+        counts
+            .iter()
+            .scan(0, |acc, &c| {
+                let d = *acc;
+                *acc += c;
+                Some(d)
+            })
+            .collect()
+    };
+    let flat: Vec<u64> = requests.concat();
+    let mut incoming = vec![0u64; recv_counts.iter().map(|&c| c as usize).sum()];
+    let (send_displs, recv_displs) = (displs(&send_counts), displs(&recv_counts));
+    {
+        let send = Parts::new(&flat[..], &send_counts[..], &send_displs[..]);
+        let mut recv = PartitionMut::new(&mut incoming[..], &recv_counts[..], &recv_displs[..]);
+        comm.all_to_all_varcount_into(&send, &mut recv);
+    }
+    let own = columns.range(rank).len();
+    let mut sends = Vec::new();
+    let mut at = 0usize;
+    for (peer, &count) in recv_counts.iter().enumerate() {
+        let list = &incoming[at..at + count as usize];
+        at += count as usize;
+        if list.is_empty() {
+            continue;
+        }
+        let offsets: Vec<usize> = list.iter().map(|&o| o as usize).collect();
+        assert!(
+            offsets.iter().all(|&o| o < own),
+            "rank {peer} asked rank {rank} for an entry it does not own"
+        );
+        sends.push(Exchange { peer, offsets });
+    }
+    HaloPattern { sends, receives }
+}
+
+/// `Σ_k terms_k` over the terms of every rank in rank order, left to right: rank 0
+/// sums its terms, every next rank continues from the running sum it receives, the
+/// last broadcasts the total (the serial `Iterator::sum` over the whole vector, bit
+/// for bit).
+fn ordered_sum<C: Communicator>(comm: &C, terms: impl Iterator<Item = f64>) -> f64 {
+    let (rank, size) = (comm.rank(), comm.size());
+    let partial = if rank == 0 {
+        terms.sum::<f64>()
+    } else {
+        let (start, _) = comm
+            .process_at_rank(rank - 1)
+            .receive_with_tag::<f64>(tags::RUNNING_SUM);
+        terms.fold(start, |s, t| s + t)
+    };
+    if rank + 1 < size {
+        comm.process_at_rank(rank + 1)
+            .send_with_tag(&partial, tags::RUNNING_SUM);
+    }
+    let mut total = partial;
+    comm.process_at_rank(size - 1).broadcast_into(&mut total);
+    total
+}
+
+/// `aᵀ b` over the ranks' owned entries, in index order.
+fn dot<C: Communicator>(comm: &C, a: &[f64], b: &[f64]) -> f64 {
+    ordered_sum(comm, a.iter().zip(b).map(|(a, b)| a * b))
+}
+
+/// `v ← v − mean(v)`, the mean over all `n` entries summed in index order.
+fn remove_mean<C: Communicator>(comm: &C, v: &mut [f64], n: usize) {
+    let m = ordered_sum(comm, v.iter().copied()) / n as f64;
+    v.iter_mut().for_each(|x| *x -= m);
+}
+
+/// One smoothed level: the operator's owned rows, the diagonal apart, the rows of
+/// every colour, and per colour the exchange of its new values.
+#[derive(Clone, Debug)]
+struct SmoothedLevel {
+    a: DistributedCsr,
+    /// `A_ii` of every owned row (0 if not stored, as in the serial sweep).
+    diagonal: Vec<f64>,
+    /// Local rows of colour `c`, increasing.
+    colours: Vec<Vec<usize>>,
+    /// The halo exchange of colour `c`'s entries.
+    colour_halos: Vec<HaloPattern>,
+}
+
+impl SmoothedLevel {
+    /// The greedy colouring of `a`'s rows in index order, rank after rank (see the
+    /// module documentation), and the per-colour exchanges.
+    fn new<C: Communicator>(comm: &C, a: DistributedCsr) -> Self {
+        let rank = comm.rank() as usize;
+        let owned = a.rows.len();
+        assert_eq!(
+            a.rows, a.owned_columns,
+            "a smoothed operator is square with rows and columns split alike"
+        );
+        let mut colour = vec![usize::MAX; owned + a.halo_len()];
+        for e in a.halo.receives.iter().filter(|e| e.peer < rank) {
+            let (list, _) = comm
+                .process_at_rank(e.peer as i32)
+                .receive_vec_with_tag::<u64>(tags::COLOURS);
+            assert_eq!(list.len(), e.offsets.len(), "one colour per halo entry");
+            for (&o, &c) in e.offsets.iter().zip(&list) {
+                colour[owned + o] = c as usize;
+            }
+        }
+        let mut diagonal = vec![0.0; owned];
+        let mut taken = Vec::new();
+        for i in 0..owned {
+            taken.clear();
+            let r = a.row_ptr[i]..a.row_ptr[i + 1];
+            for (&j, &v) in a.cols[r.clone()].iter().zip(&a.vals[r]) {
+                if j == i {
+                    diagonal[i] = v;
+                } else if colour[j] != usize::MAX {
+                    taken.push(colour[j]);
+                }
+            }
+            taken.sort_unstable();
+            taken.dedup();
+            colour[i] = taken
+                .iter()
+                .enumerate()
+                .find(|&(k, &c)| k != c)
+                .map_or(taken.len(), |(k, _)| k);
+        }
+        for e in a.halo.sends.iter().filter(|e| e.peer > rank) {
+            let list: Vec<u64> = e.offsets.iter().map(|&o| colour[o] as u64).collect();
+            comm.process_at_rank(e.peer as i32)
+                .send_with_tag(&list[..], tags::COLOURS);
+        }
+        // Every halo entry's colour (those of higher ranks are needed to split the
+        // exchanges by colour): one exchange, colours as f64 (exact below 2⁵³).
+        let mut as_values: Vec<f64> = colour.iter().map(|&c| c as f64).collect();
+        a.halo.exchange(comm, &mut as_values, owned);
+        for (c, &v) in colour[owned..].iter_mut().zip(&as_values[owned..]) {
+            *c = v as usize;
+        }
+        let local_count = colour[..owned].iter().map(|&c| c + 1).max().unwrap_or(0) as u64;
+        let mut count = 0u64;
+        comm.all_reduce_into(&local_count, &mut count, SystemOperation::max());
+        let count = count as usize;
+        let mut colours = vec![Vec::new(); count];
+        for (i, &c) in colour[..owned].iter().enumerate() {
+            colours[c].push(i);
+        }
+        let colour_halos = (0..count)
+            .map(|c| {
+                a.halo
+                    .filtered(|o| colour[o] == c, |o| colour[owned + o] == c)
+            })
+            .collect();
+        Self {
+            a,
+            diagonal,
+            colours,
+            colour_halos,
+        }
+    }
+
+    /// `sweeps` multicolour Gauss–Seidel sweeps for `A x = b` on the extended `x`
+    /// (owned entries, then the halo, which must be current), the colours in
+    /// increasing (forward) or decreasing (`backward`) order; the halo stays current.
+    fn sweeps<C: Communicator>(
+        &self,
+        comm: &C,
+        b: &[f64],
+        x: &mut [f64],
+        sweeps: usize,
+        backward: bool,
+    ) {
+        let owned = b.len();
+        let count = self.colours.len();
+        for _ in 0..sweeps {
+            for k in 0..count {
+                let c = if backward { count - 1 - k } else { k };
+                for &i in &self.colours[c] {
+                    let mut s = b[i];
+                    let r = self.a.row_ptr[i]..self.a.row_ptr[i + 1];
+                    for (&j, &v) in self.a.cols[r.clone()].iter().zip(&self.a.vals[r]) {
+                        if j != i {
+                            s -= v * x[j];
+                        }
+                    }
+                    x[i] = s / self.diagonal[i];
+                }
+                self.colour_halos[c].exchange(comm, x, owned);
+            }
+        }
+    }
+}
+
+/// The serial hierarchy's V-cycle with every level split over the ranks (see the
+/// module documentation).
+#[derive(Clone, Debug)]
+pub struct DistributedMultigrid {
+    levels: Vec<SmoothedLevel>,
+    restrictions: Vec<DistributedCsr>,
+    prolongations: Vec<DistributedCsr>,
+    coarse: EnvelopeCholesky,
+    partitions: Vec<RowPartition>,
+    sweeps: usize,
+    constant_null_space: bool,
+}
+
+impl DistributedMultigrid {
+    /// This rank's part of `serial` with level `l`'s unknowns split by
+    /// `partitions[l]` (finest first, one per level, the coarsest included: its
+    /// right-hand side is gathered from these ranges). A collective. The smoother is
+    /// multicolour whatever `serial`'s options say; the sweeps and the null space are
+    /// `serial`'s. Its twin is `serial` with [`Smoother::Multicolour`](super::multigrid::Smoother).
+    pub fn from_serial<C: Communicator>(
+        comm: &C,
+        serial: &Multigrid,
+        partitions: Vec<RowPartition>,
+    ) -> Result<Self, DistributedSolverError> {
+        let levels = serial.levels();
+        if partitions.len() != levels {
+            return Err(DistributedSolverError::Levels {
+                partitions: partitions.len(),
+                levels,
+            });
+        }
+        let ranks = comm.size() as usize;
+        for (level, (p, a)) in partitions.iter().zip(serial.operators()).enumerate() {
+            if p.parts() != ranks {
+                return Err(DistributedSolverError::Parts {
+                    level,
+                    parts: p.parts(),
+                    ranks,
+                });
+            }
+            if p.rows() != a.nrows() {
+                return Err(DistributedSolverError::Rows {
+                    level,
+                    partitioned: p.rows(),
+                    unknowns: a.nrows(),
+                });
+            }
+        }
+        let ops = serial.operators();
+        let smoothed = (0..levels - 1)
+            .map(|l| {
+                let a = DistributedCsr::from_global(comm, &ops[l], &partitions[l], &partitions[l]);
+                SmoothedLevel::new(comm, a)
+            })
+            .collect();
+        let restrictions = serial
+            .restrictions()
+            .iter()
+            .enumerate()
+            .map(|(l, r)| DistributedCsr::from_global(comm, r, &partitions[l + 1], &partitions[l]))
+            .collect();
+        let prolongations = serial
+            .prolongations()
+            .iter()
+            .enumerate()
+            .map(|(l, p)| DistributedCsr::from_global(comm, p, &partitions[l], &partitions[l + 1]))
+            .collect();
+        let options = serial.options();
+        Ok(Self {
+            levels: smoothed,
+            restrictions,
+            prolongations,
+            coarse: EnvelopeCholesky::new(
+                ops.last().expect("the coarsest level"),
+                options.constant_null_space,
+            ),
+            partitions,
+            sweeps: options.sweeps,
+            constant_null_space: options.constant_null_space,
+        })
+    }
+
+    /// The global rows this rank owns on the finest level.
+    pub fn owned_rows(&self, comm: &impl Communicator) -> Range<usize> {
+        self.partitions[0].range(comm.rank() as usize)
+    }
+
+    /// Number of colours of every smoothed level (the same on every rank).
+    pub fn colours(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.colours.len()).collect()
+    }
+
+    /// The colour of every owned row of smoothed level `level` (for comparison with
+    /// the serial [`Colouring`](super::multicolour::Colouring)).
+    pub fn owned_colours(&self, level: usize) -> Vec<usize> {
+        let l = &self.levels[level];
+        let mut colour = vec![usize::MAX; l.diagonal.len()];
+        for (c, rows) in l.colours.iter().enumerate() {
+            for &i in rows {
+                colour[i] = c;
+            }
+        }
+        colour
+    }
+
+    /// The finest level's operator, this rank's rows.
+    pub fn operator(&self) -> &DistributedCsr {
+        &self.levels.first().expect("at least two levels").a
+    }
+
+    fn vcycle<C: Communicator>(&self, comm: &C, level: usize, b: &[f64], x: &mut [f64]) {
+        if level == self.levels.len() {
+            let p = &self.partitions[level];
+            let mut whole_b = vec![0.0; p.rows()];
+            {
+                let (counts, displs) = (p.counts(), p.displacements());
+                let mut recv = PartitionMut::new(&mut whole_b[..], &counts[..], &displs[..]);
+                comm.all_gather_varcount_into(b, &mut recv);
+            }
+            let mut whole_x = vec![0.0; p.rows()];
+            self.coarse.solve(&whole_b, &mut whole_x);
+            x.copy_from_slice(&whole_x[p.range(comm.rank() as usize)]);
+            return;
+        }
+        let smoothed = &self.levels[level];
+        let owned = b.len();
+        let mut xe = vec![0.0; smoothed.a.extended_len()];
+        smoothed.sweeps(comm, b, &mut xe, self.sweeps, false);
+        let mut r = vec![0.0; owned];
+        smoothed.a.mul_extended(&xe, &mut r);
+        r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+        let restriction = &self.restrictions[level];
+        let mut rc = vec![0.0; restriction.rows.len()];
+        restriction.mul_vec(comm, &r, &mut rc);
+        let mut ec = vec![0.0; rc.len()];
+        self.vcycle(comm, level + 1, &rc, &mut ec);
+        let mut e = vec![0.0; owned];
+        self.prolongations[level].mul_vec(comm, &ec, &mut e);
+        xe[..owned].iter_mut().zip(&e).for_each(|(x, e)| *x += e);
+        smoothed.a.halo.exchange(comm, &mut xe, owned);
+        smoothed.sweeps(comm, b, &mut xe, self.sweeps, true);
+        x.copy_from_slice(&xe[..owned]);
+    }
+
+    /// `z = M⁻¹ r`, one V-cycle on the owned entries (a collective).
+    pub fn apply<C: Communicator>(&self, comm: &C, r: &[f64], z: &mut [f64]) {
+        self.vcycle(comm, 0, r, z);
+    }
+
+    /// Preconditioned conjugate gradients for `A x = b` (the finest operator, owned
+    /// entries of `b` and of the initial guess `x`) to `‖b − A x‖ ≤ tol ‖b‖`, the
+    /// serial [`pcg`](super::multigrid::pcg) step for step (a collective).
+    pub fn solve<C: Communicator>(
+        &self,
+        comm: &C,
+        b: &[f64],
+        x: &mut [f64],
+        tol: f64,
+        max_iterations: usize,
+    ) -> SolveStats {
+        let a = self.operator();
+        let n = self.partitions[0].rows();
+        let null = self.constant_null_space;
+        let owned = b.len();
+        assert_eq!(owned, a.rows.len(), "the owned entries of b");
+        let norm_b = dot(comm, b, b).sqrt();
+        if norm_b == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            return SolveStats {
+                iterations: 0,
+                relative_residual: 0.0,
+                converged: true,
+            };
+        }
+        let mut r = vec![0.0; owned];
+        a.mul_vec(comm, x, &mut r);
+        r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+        if null {
+            remove_mean(comm, &mut r, n);
+        }
+        let mut z = vec![0.0; owned];
+        self.apply(comm, &r, &mut z);
+        if null {
+            remove_mean(comm, &mut z, n);
+        }
+        let mut p = z.clone();
+        let mut rz = dot(comm, &r, &z);
+        let mut q = vec![0.0; owned];
+        let mut rel = dot(comm, &r, &r).sqrt() / norm_b;
+        let mut it = 0;
+        while rel > tol && it < max_iterations {
+            a.mul_vec(comm, &p, &mut q);
+            let alpha = rz / dot(comm, &p, &q);
+            x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
+            r.iter_mut().zip(&q).for_each(|(r, q)| *r -= alpha * q);
+            it += 1;
+            rel = dot(comm, &r, &r).sqrt() / norm_b;
+            if rel <= tol {
+                break;
+            }
+            self.apply(comm, &r, &mut z);
+            if null {
+                remove_mean(comm, &mut z, n);
+            }
+            let rz_new = dot(comm, &r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+        }
+        let converged = rel <= tol;
+        // The recursive residual drifts from the true one; report the true one.
+        a.mul_vec(comm, x, &mut r);
+        r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+        if null {
+            remove_mean(comm, &mut r, n);
+        }
+        let rel = dot(comm, &r, &r).sqrt() / norm_b;
+        SolveStats {
+            iterations: it,
+            relative_residual: rel,
+            converged,
+        }
+    }
+}

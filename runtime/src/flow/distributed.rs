@@ -471,16 +471,25 @@ fn remove_mean<C: Communicator>(comm: &C, v: &mut [f64], n: usize) {
     v.iter_mut().for_each(|x| *x -= m);
 }
 
-/// One smoothed level: the operator's owned rows, the diagonal apart, the rows of
-/// every colour, and per colour the exchange of its new values.
+/// One smoothed level: the operator's owned rows, and for the sweep the same rows
+/// stored by colour as [`ColourOrdered`](super::multicolour::ColourOrdered) stores
+/// them — owned unknown `order[p]` at position `p`, the positions of colour `c`
+/// contiguous, each row's off-diagonal entries in their original order with owned
+/// columns renumbered to positions (halo columns keep their index after the owned
+/// ones), the diagonal apart — and per colour the exchange of its new values.
 #[derive(Clone, Debug)]
 struct SmoothedLevel {
     a: DistributedCsr,
-    /// `A_ii` of every owned row (0 if not stored, as in the serial sweep).
+    /// `colour_ptr[c]..colour_ptr[c + 1]`: the positions of colour `c`.
+    colour_ptr: Vec<usize>,
+    /// The owned (local) row at every position.
+    order: Vec<usize>,
+    row_ptr: Vec<usize>,
+    cols: Vec<u32>,
+    vals: Vec<f64>,
+    /// `A_ii` at every position (0 if not stored, as in the serial sweep).
     diagonal: Vec<f64>,
-    /// Local rows of colour `c`, increasing.
-    colours: Vec<Vec<usize>>,
-    /// The halo exchange of colour `c`'s entries.
+    /// The exchange of colour `c`'s new values, sends addressed by position.
     colour_halos: Vec<HaloPattern>,
 }
 
@@ -540,22 +549,64 @@ impl SmoothedLevel {
         let mut count = 0u64;
         comm.all_reduce_into(&local_count, &mut count, SystemOperation::max());
         let count = count as usize;
-        let mut colours = vec![Vec::new(); count];
-        for (i, &c) in colour[..owned].iter().enumerate() {
-            colours[c].push(i);
+        let mut colour_ptr = vec![0usize; count + 1];
+        for &c in &colour[..owned] {
+            colour_ptr[c + 1] += 1;
         }
+        for c in 0..count {
+            colour_ptr[c + 1] += colour_ptr[c];
+        }
+        let mut next = colour_ptr.clone();
+        let mut order = vec![0usize; owned];
+        let mut position = vec![0usize; owned];
+        for (i, &c) in colour[..owned].iter().enumerate() {
+            order[next[c]] = i;
+            position[i] = next[c];
+            next[c] += 1;
+        }
+        assert!(
+            u32::try_from(a.extended_len()).is_ok(),
+            "positions are stored as u32"
+        );
+        let mut row_ptr = vec![0];
+        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        for &i in &order {
+            let r = a.row_ptr[i]..a.row_ptr[i + 1];
+            for (&j, &v) in a.cols[r.clone()].iter().zip(&a.vals[r]) {
+                if j != i {
+                    cols.push(if j < owned { position[j] } else { j } as u32);
+                    vals.push(v);
+                }
+            }
+            row_ptr.push(cols.len());
+        }
+        let diagonal = order.iter().map(|&i| diagonal[i]).collect();
         let colour_halos = (0..count)
             .map(|c| {
-                a.halo
-                    .filtered(|o| colour[o] == c, |o| colour[owned + o] == c)
+                let mut pattern = a
+                    .halo
+                    .filtered(|o| colour[o] == c, |o| colour[owned + o] == c);
+                for e in &mut pattern.sends {
+                    e.offsets.iter_mut().for_each(|o| *o = position[*o]);
+                }
+                pattern
             })
             .collect();
         Self {
             a,
+            colour_ptr,
+            order,
+            row_ptr,
+            cols,
+            vals,
             diagonal,
-            colours,
             colour_halos,
         }
+    }
+
+    /// Number of colours.
+    fn colours(&self) -> usize {
+        self.colour_ptr.len() - 1
     }
 
     /// `sweeps` multicolour Gauss–Seidel sweeps for `A x = b` on the extended `x`
@@ -570,23 +621,28 @@ impl SmoothedLevel {
         backward: bool,
     ) {
         let owned = b.len();
-        let count = self.colours.len();
+        let bp: Vec<f64> = self.order.iter().map(|&i| b[i]).collect();
+        let mut xp: Vec<f64> = self.order.iter().map(|&i| x[i]).collect();
+        xp.extend_from_slice(&x[owned..]);
+        let count = self.colours();
         for _ in 0..sweeps {
             for k in 0..count {
                 let c = if backward { count - 1 - k } else { k };
-                for &i in &self.colours[c] {
-                    let mut s = b[i];
-                    let r = self.a.row_ptr[i]..self.a.row_ptr[i + 1];
-                    for (&j, &v) in self.a.cols[r.clone()].iter().zip(&self.a.vals[r]) {
-                        if j != i {
-                            s -= v * x[j];
-                        }
+                for p in self.colour_ptr[c]..self.colour_ptr[c + 1] {
+                    let mut s = bp[p];
+                    let r = self.row_ptr[p]..self.row_ptr[p + 1];
+                    for (&q, &v) in self.cols[r.clone()].iter().zip(&self.vals[r]) {
+                        s -= v * xp[q as usize];
                     }
-                    x[i] = s / self.diagonal[i];
+                    xp[p] = s / self.diagonal[p];
                 }
-                self.colour_halos[c].exchange(comm, x, owned);
+                self.colour_halos[c].exchange(comm, &mut xp, owned);
             }
         }
+        for (&i, &v) in self.order.iter().zip(&xp) {
+            x[i] = v;
+        }
+        x[owned..].copy_from_slice(&xp[owned..]);
     }
 }
 
@@ -679,16 +735,16 @@ impl DistributedMultigrid {
 
     /// Number of colours of every smoothed level (the same on every rank).
     pub fn colours(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.colours.len()).collect()
+        self.levels.iter().map(SmoothedLevel::colours).collect()
     }
 
     /// The colour of every owned row of smoothed level `level` (for comparison with
     /// the serial [`Colouring`](super::multicolour::Colouring)).
     pub fn owned_colours(&self, level: usize) -> Vec<usize> {
         let l = &self.levels[level];
-        let mut colour = vec![usize::MAX; l.diagonal.len()];
-        for (c, rows) in l.colours.iter().enumerate() {
-            for &i in rows {
+        let mut colour = vec![usize::MAX; l.order.len()];
+        for c in 0..l.colours() {
+            for &i in &l.order[l.colour_ptr[c]..l.colour_ptr[c + 1]] {
                 colour[i] = c;
             }
         }

@@ -6,7 +6,7 @@
 //! runs the serial solve on its own copy at the same time (so with one rayon thread
 //! per rank each serial solve has one core, as each rank's share does), and the
 //! slowest rank's time counts. Prints one JSON object per problem: unknowns, levels,
-//! iterations, the median serial and distributed solve times, their ratio, and
+//! the smoother's colours per level, iterations, the median serial and distributed solve times, their ratio, and
 //! whether the distributed iterate equals the serial one bit for bit (exit status 1
 //! if not).
 //!
@@ -114,9 +114,10 @@ fn main() {
         let (s, d) = (median(serial_s), median(split_s));
         if rank == 0 {
             println!(
-                "{{\"problem\": \"{name}\", \"ranks\": {ranks}, \"unknowns\": {}, \"levels\": {}, \"iterations\": {it_split}, \"serial_s\": {s:.4e}, \"distributed_s\": {d:.4e}, \"serial_over_distributed\": {:.3}, \"bit_identical\": {}}}",
+                "{{\"problem\": \"{name}\", \"ranks\": {ranks}, \"unknowns\": {}, \"levels\": {}, \"colours\": {:?}, \"iterations\": {it_split}, \"serial_s\": {s:.4e}, \"distributed_s\": {d:.4e}, \"serial_over_distributed\": {:.3}, \"bit_identical\": {}}}",
                 p.rhs.len(),
                 serial.level_sizes().len(),
+                dm.colours(),
                 s / d,
                 equal == 1
             );

@@ -53,6 +53,8 @@ pub(crate) mod tags {
     pub const RUNNING_SUM: i32 = 18_06;
     /// The greedy colours of the rows a higher rank's rows couple to.
     pub const COLOURS: i32 = 18_07;
+    /// The rows of a matrix another rank's product reaches.
+    pub const HALO_ROWS: i32 = 18_08;
 }
 
 /// One rank's view of a partitioned forest: the whole topology, the partition and

@@ -25,12 +25,16 @@
 //! - the coarsest level is gathered onto every rank and solved there by the same
 //!   envelope Cholesky factor.
 //!
-//! The hierarchy is built by [`DistributedMultigrid::from_serial`] from the serial one
-//! (every rank holds the serial operators while it builds, then only its rows): the
-//! solve is distributed, the Galerkin products and the assembly are not yet.
+//! The hierarchy is built by [`DistributedMultigrid::from_parts`] from the ranks'
+//! rows of the fine operator and of the transfers: the Galerkin operators
+//! `A_{l+1} = R_l (A_l P_l)` by distributed sparse products, each rank fetching the
+//! rows its rows reach on other ranks. [`DistributedMultigrid::from_serial`] takes
+//! those rows from a serial hierarchy (every rank holds it while it builds); the
+//! assembly of the fine operator and of the transfers from a rank's own blocks is not
+//! done yet.
 
 use super::envelope::EnvelopeCholesky;
-use super::multigrid::{Multigrid, SolveStats};
+use super::multigrid::{Multigrid, MultigridOptions, SolveStats};
 use super::sparse::CsrMatrix;
 use crate::distributed::tags;
 use mpi::collective::SystemOperation;
@@ -260,6 +264,9 @@ impl HaloPattern {
 /// entries in the serial matrix's column order.
 #[derive(Clone, Debug)]
 pub struct DistributedCsr {
+    /// How the rows, and the vector the matrix multiplies, are split.
+    row_partition: RowPartition,
+    column_partition: RowPartition,
     rows: Range<usize>,
     owned_columns: Range<usize>,
     row_ptr: Vec<usize>,
@@ -270,10 +277,13 @@ pub struct DistributedCsr {
     halo: HaloPattern,
 }
 
+/// Rows given by their stored entries `(global column, value)`, in column order.
+type Rows = Vec<Vec<(usize, f64)>>;
+
 impl DistributedCsr {
     /// This rank's rows of `a` (rows split by `rows`, the vector it multiplies by
     /// `columns`), with its halo exchange set up (a collective: every rank calls it,
-    /// with the same partitions).
+    /// with the same partitions). Only this rank's rows of `a` are read.
     pub fn from_global<C: Communicator>(
         comm: &C,
         a: &CsrMatrix,
@@ -287,10 +297,26 @@ impl DistributedCsr {
             a.ncols(),
             "the column partition covers the columns"
         );
+        let owned: Rows = rows.range(rank).map(|i| a.row(i).collect()).collect();
+        Self::from_owned_rows(comm, owned, rows, columns)
+    }
+
+    /// The matrix whose rows of this rank (`rows.range(rank)`) are `owned`, each
+    /// `(global column, value)` in column order (a collective, as
+    /// [`DistributedCsr::from_global`]).
+    pub fn from_owned_rows<C: Communicator>(
+        comm: &C,
+        owned: Rows,
+        rows: &RowPartition,
+        columns: &RowPartition,
+    ) -> Self {
+        let rank = comm.rank() as usize;
         let (own_rows, own_cols) = (rows.range(rank), columns.range(rank));
-        let mut halo_columns: Vec<usize> = own_rows
-            .clone()
-            .flat_map(|i| a.row(i).map(|(j, _)| j))
+        assert_eq!(owned.len(), own_rows.len(), "one entry list per owned row");
+        let mut halo_columns: Vec<usize> = owned
+            .iter()
+            .flatten()
+            .map(|&(j, _)| j)
             .filter(|j| !own_cols.contains(j))
             .collect();
         halo_columns.sort_unstable();
@@ -304,8 +330,9 @@ impl DistributedCsr {
         };
         let mut row_ptr = vec![0];
         let (mut cols, mut vals) = (Vec::new(), Vec::new());
-        for i in own_rows.clone() {
-            for (j, v) in a.row(i) {
+        for row in &owned {
+            for &(j, v) in row {
+                assert!(j < columns.rows(), "column {j} outside the columns");
                 cols.push(local(j));
                 vals.push(v);
             }
@@ -313,6 +340,8 @@ impl DistributedCsr {
         }
         let halo = halo_pattern(comm, &halo_columns, columns);
         Self {
+            row_partition: rows.clone(),
+            column_partition: columns.clone(),
             rows: own_rows,
             owned_columns: own_cols,
             row_ptr,
@@ -321,6 +350,168 @@ impl DistributedCsr {
             halo_columns,
             halo,
         }
+    }
+
+    /// The global column of local column `j`.
+    fn global_column(&self, j: usize) -> usize {
+        let owned = self.owned_columns.len();
+        if j < owned {
+            self.owned_columns.start + j
+        } else {
+            self.halo_columns[j - owned]
+        }
+    }
+
+    /// Owned row `i` (local) as `(global column, value)`, in column order.
+    fn global_row(&self, i: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let r = self.row_ptr[i]..self.row_ptr[i + 1];
+        self.cols[r.clone()]
+            .iter()
+            .zip(&self.vals[r])
+            .map(|(&j, &v)| (self.global_column(j), v))
+    }
+
+    /// Every stored entry `(global row, global column, value)` of the owned rows,
+    /// row by row in column order.
+    pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
+        (0..self.rows.len())
+            .flat_map(|i| {
+                self.global_row(i)
+                    .map(move |(j, v)| (self.rows.start + i, j, v))
+            })
+            .collect()
+    }
+
+    /// `A B` with `B`'s rows split as `A`'s columns (a collective): the rows of `B`
+    /// that this rank's rows of `A` reach on other ranks are fetched (along `A`'s
+    /// halo exchange, reversed), and each row is accumulated as
+    /// [`CsrMatrix::matmul`] accumulates it, so the owned rows equal the serial
+    /// product's bit for bit.
+    pub fn matmul<C: Communicator>(&self, comm: &C, b: &DistributedCsr) -> DistributedCsr {
+        assert_eq!(
+            self.column_partition, b.row_partition,
+            "B's rows are split as A's columns"
+        );
+        let fetched = self.fetch_rows(comm, b);
+        let owned = self.owned_columns.len();
+        let mut product: Rows = Vec::with_capacity(self.rows.len());
+        let mut acc: std::collections::BTreeMap<usize, f64> = Default::default();
+        for i in 0..self.rows.len() {
+            acc.clear();
+            let r = self.row_ptr[i]..self.row_ptr[i + 1];
+            for (&k, &a_ik) in self.cols[r.clone()].iter().zip(&self.vals[r]) {
+                let mut add = |j: usize, b_kj: f64| {
+                    let e = acc.entry(j).or_insert(0.0);
+                    *e += a_ik * b_kj;
+                };
+                if k < owned {
+                    b.global_row(k).for_each(|(j, v)| add(j, v));
+                } else {
+                    fetched[k - owned].iter().for_each(|&(j, v)| add(j, v));
+                }
+            }
+            product.push(acc.iter().map(|(&j, &v)| (j, v)).collect());
+        }
+        DistributedCsr::from_owned_rows(comm, product, &self.row_partition, &b.column_partition)
+    }
+
+    /// The rows of `b` at this rank's halo columns, in halo order, from their owners
+    /// (the entries as `[column, value, …]` in f64: columns are exact below 2⁵³).
+    fn fetch_rows<C: Communicator>(&self, comm: &C, b: &DistributedCsr) -> Rows {
+        let owned = self.owned_columns.len();
+        // The lengths first, along the halo exchange.
+        let mut lengths = vec![0.0; owned + self.halo_len()];
+        for (i, l) in lengths[..owned].iter_mut().enumerate() {
+            *l = (b.row_ptr[i + 1] - b.row_ptr[i]) as f64;
+        }
+        self.halo.exchange(comm, &mut lengths, owned);
+        let packed: Vec<Vec<f64>> = self
+            .halo
+            .sends
+            .iter()
+            .map(|e| {
+                e.offsets
+                    .iter()
+                    .flat_map(|&o| b.global_row(o).flat_map(|(j, v)| [j as f64, v]))
+                    .collect()
+            })
+            .collect();
+        let mut received: Vec<Vec<f64>> = self
+            .halo
+            .receives
+            .iter()
+            .map(|e| {
+                let n: f64 = e.offsets.iter().map(|&o| lengths[owned + o]).sum();
+                vec![0.0; 2 * n as usize]
+            })
+            .collect();
+        mpi::request::scope(|scope| {
+            let mut pending = Vec::with_capacity(received.len() + packed.len());
+            for (buf, e) in received.iter_mut().zip(&self.halo.receives) {
+                pending.push(
+                    comm.process_at_rank(e.peer as i32)
+                        .immediate_receive_into_with_tag(scope, &mut buf[..], tags::HALO_ROWS),
+                );
+            }
+            for (buf, e) in packed.iter().zip(&self.halo.sends) {
+                pending.push(comm.process_at_rank(e.peer as i32).immediate_send_with_tag(
+                    scope,
+                    &buf[..],
+                    tags::HALO_ROWS,
+                ));
+            }
+            for request in pending {
+                request.wait();
+            }
+        });
+        let mut rows: Rows = vec![Vec::new(); self.halo_len()];
+        for (buf, e) in received.iter().zip(&self.halo.receives) {
+            let mut values = buf.chunks_exact(2);
+            for &o in &e.offsets {
+                let n = lengths[owned + o] as usize;
+                rows[o] = values
+                    .by_ref()
+                    .take(n)
+                    .map(|jv| (jv[0] as usize, jv[1]))
+                    .collect();
+            }
+        }
+        rows
+    }
+
+    /// The whole matrix on every rank (a collective; for the coarsest level, whose
+    /// factor every rank holds).
+    pub fn gathered<C: Communicator>(&self, comm: &C) -> CsrMatrix {
+        let ranks = comm.size() as usize;
+        let local: Vec<f64> = self
+            .triplets()
+            .into_iter()
+            .flat_map(|(i, j, v)| [i as f64, j as f64, v])
+            .collect();
+        let mut counts: Vec<Count> = vec![0; ranks];
+        comm.all_gather_into(&(local.len() as Count), &mut counts[..]);
+        let displs: Vec<Count> = counts
+            .iter()
+            .scan(0, |acc, &c| {
+                let d = *acc;
+                *acc += c;
+                Some(d)
+            })
+            .collect();
+        let mut all = vec![0.0; counts.iter().map(|&c| c as usize).sum()];
+        {
+            let mut recv = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+            comm.all_gather_varcount_into(&local[..], &mut recv);
+        }
+        let triplets = all
+            .chunks_exact(3)
+            .map(|t| (t[0] as usize, t[1] as usize, t[2]))
+            .collect();
+        CsrMatrix::from_triplets(
+            self.row_partition.rows(),
+            self.column_partition.rows(),
+            triplets,
+        )
     }
 
     /// The global rows this rank owns.
@@ -654,17 +845,21 @@ pub struct DistributedMultigrid {
     restrictions: Vec<DistributedCsr>,
     prolongations: Vec<DistributedCsr>,
     coarse: EnvelopeCholesky,
+    /// The coarsest operator's rows (its factor is of the gathered whole).
+    coarsest: DistributedCsr,
     partitions: Vec<RowPartition>,
     sweeps: usize,
     constant_null_space: bool,
 }
 
 impl DistributedMultigrid {
-    /// This rank's part of `serial` with level `l`'s unknowns split by
-    /// `partitions[l]` (finest first, one per level, the coarsest included: its
-    /// right-hand side is gathered from these ranges). A collective. The smoother is
-    /// multicolour whatever `serial`'s options say; the sweeps and the null space are
-    /// `serial`'s. Its twin is `serial` with [`Smoother::Multicolour`](super::multigrid::Smoother).
+    /// The hierarchy of `serial`'s fine operator and transfers with level `l`'s
+    /// unknowns split by `partitions[l]` (finest first, one per level, the coarsest
+    /// included: its right-hand side is gathered from these ranges), the coarse
+    /// operators computed split ([`DistributedMultigrid::from_parts`]). A collective.
+    /// The smoother is multicolour whatever `serial`'s options say; the sweeps and the
+    /// null space are `serial`'s. Its twin is `serial` with
+    /// [`Smoother::Multicolour`](super::multigrid::Smoother).
     pub fn from_serial<C: Communicator>(
         comm: &C,
         serial: &Multigrid,
@@ -694,12 +889,17 @@ impl DistributedMultigrid {
                 });
             }
         }
-        let ops = serial.operators();
-        let smoothed = (0..levels - 1)
-            .map(|l| {
-                let a = DistributedCsr::from_global(comm, &ops[l], &partitions[l], &partitions[l]);
-                SmoothedLevel::new(comm, a)
-            })
+        let fine = DistributedCsr::from_global(
+            comm,
+            &serial.operators()[0],
+            &partitions[0],
+            &partitions[0],
+        );
+        let prolongations = serial
+            .prolongations()
+            .iter()
+            .enumerate()
+            .map(|(l, p)| DistributedCsr::from_global(comm, p, &partitions[l], &partitions[l + 1]))
             .collect();
         let restrictions = serial
             .restrictions()
@@ -707,25 +907,62 @@ impl DistributedMultigrid {
             .enumerate()
             .map(|(l, r)| DistributedCsr::from_global(comm, r, &partitions[l + 1], &partitions[l]))
             .collect();
-        let prolongations = serial
-            .prolongations()
-            .iter()
-            .enumerate()
-            .map(|(l, p)| DistributedCsr::from_global(comm, p, &partitions[l], &partitions[l + 1]))
+        Ok(Self::from_parts(
+            comm,
+            fine,
+            prolongations,
+            restrictions,
+            serial.options(),
+        ))
+    }
+
+    /// The hierarchy of the fine operator `fine` for the prolongations `P_l` (from
+    /// level `l + 1` to level `l`, finest first) and restrictions `R_l = P_lᵀ`, each
+    /// split over the ranks: the Galerkin operators `A_{l+1} = R_l (A_l P_l)` by
+    /// distributed products ([`DistributedCsr::matmul`], the serial hierarchy's
+    /// operators bit for bit), every level but the coarsest coloured and stored for the
+    /// sweep, the coarsest gathered onto every rank and factored there. A collective.
+    /// The smoother is multicolour; `options` gives the sweeps and the null space.
+    pub fn from_parts<C: Communicator>(
+        comm: &C,
+        fine: DistributedCsr,
+        prolongations: Vec<DistributedCsr>,
+        restrictions: Vec<DistributedCsr>,
+        options: MultigridOptions,
+    ) -> Self {
+        assert_eq!(
+            prolongations.len(),
+            restrictions.len(),
+            "one restriction per prolongation"
+        );
+        let mut operators = vec![fine];
+        for (p, r) in prolongations.iter().zip(&restrictions) {
+            let finer = operators.last().expect("the finest level");
+            let coarse = r.matmul(comm, &finer.matmul(comm, p));
+            operators.push(coarse);
+        }
+        let partitions = operators.iter().map(|a| a.row_partition.clone()).collect();
+        let coarsest = operators.pop().expect("at least one level");
+        let coarse = EnvelopeCholesky::new(&coarsest.gathered(comm), options.constant_null_space);
+        let levels = operators
+            .into_iter()
+            .map(|a| SmoothedLevel::new(comm, a))
             .collect();
-        let options = serial.options();
-        Ok(Self {
-            levels: smoothed,
+        Self {
+            levels,
             restrictions,
             prolongations,
-            coarse: EnvelopeCholesky::new(
-                ops.last().expect("the coarsest level"),
-                options.constant_null_space,
-            ),
+            coarse,
+            coarsest,
             partitions,
             sweeps: options.sweeps,
             constant_null_space: options.constant_null_space,
-        })
+        }
+    }
+
+    /// This rank's rows of level `level`'s operator (0 the finest).
+    pub fn level_operator(&self, level: usize) -> &DistributedCsr {
+        self.levels.get(level).map_or(&self.coarsest, |l| &l.a)
     }
 
     /// The global rows this rank owns on the finest level.

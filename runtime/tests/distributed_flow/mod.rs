@@ -3,8 +3,9 @@
 //! viscous operator (viscosity ratio 1e5, with the mass term) and the pressure
 //! operator (density ratio 10, constants the null space) on adapted forests,
 //! Cartesian and axisymmetric; the finest level cut evenly, by skewed weights and all
-//! on the last rank. Checked bit for bit on each rank's rows: the colouring of every
-//! smoothed level against the serial greedy colouring, the operator's product, one
+//! on the last rank. Checked bit for bit on each rank's rows: every level's operator
+//! (the Galerkin products computed split) against the serial one, the colouring of
+//! every smoothed level against the serial greedy colouring, the operator's product, one
 //! V-cycle, and the solve's iterate, iteration count and residual.
 
 use super::flow_forest_common::{bits, cases, grid, random_forest, random_vec};
@@ -129,6 +130,26 @@ fn against_serial<C: Communicator>(
     // The serial twins.
     if parts > 1 && !rows.is_empty() && rows.len() < a.nrows() && dm.operator().halo_len() == 0 {
         return Err("rank owns part of the rows but reads no halo".into());
+    }
+    for (level, op) in mg.operators().iter().enumerate() {
+        let range = partitions[level].range(rank);
+        let want: Vec<(usize, usize, u64)> = op
+            .triplets()
+            .into_iter()
+            .filter(|t| range.contains(&t.0))
+            .map(|(i, j, v)| (i, j, v.to_bits()))
+            .collect();
+        let got: Vec<(usize, usize, u64)> = dm
+            .level_operator(level)
+            .triplets()
+            .into_iter()
+            .map(|(i, j, v)| (i, j, v.to_bits()))
+            .collect();
+        if got != want {
+            return Err(format!(
+                "level {level}: the operator's rows {range:?} differ from the serial Galerkin product's"
+            ));
+        }
     }
     let serial_counts: Vec<usize> = mg.operators()[..mg.levels() - 1]
         .iter()

@@ -11,7 +11,7 @@
 
 mod flow_forest_common;
 
-use flow_forest_common::{bits, cases, grid, in_pools, random_forest, random_vec};
+use flow_forest_common::{bits, cases, coefficients, grid, in_pools, random_forest, random_vec};
 use onsager_runtime::flow::advection::Limiter;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_projection::{
@@ -29,26 +29,6 @@ fn norm(v: &[f64]) -> f64 {
 
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
-}
-
-/// A drop-like two-phase field over a solid layer: `(ρ, μ)` with ratios 10 and 1e5.
-fn coefficients(g: &CompositeGrid) -> (Vec<f64>, Vec<f64>) {
-    (0..g.cell_count())
-        .map(|k| {
-            let x = g.cell_centre(k);
-            let solid = x[1] < 0.3;
-            let drop = x[0] * x[0] + (x[1] - 0.3).powi(2) < 0.4 * 0.4;
-            let rho = if solid || drop { 1.0 } else { 0.1 };
-            let mu = if solid {
-                1e5
-            } else if drop {
-                1.0
-            } else {
-                0.1
-            };
-            (rho, mu)
-        })
-        .unzip()
 }
 
 fn print_report(name: &str, step: usize, r: &ForestStepReport) {

@@ -11,7 +11,9 @@
 
 mod flow_forest_common;
 
-use flow_forest_common::{bits, cases, dot, grid, in_pools, random_forest, random_vec};
+use flow_forest_common::{
+    bits, cases, coefficients, dot, grid, in_pools, random_forest, random_vec,
+};
 use onsager_runtime::flow::direct;
 use onsager_runtime::flow::envelope::EnvelopeCholesky;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
@@ -29,26 +31,6 @@ fn norm(v: &[f64]) -> f64 {
 fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
     let d: Vec<f64> = a.iter().zip(b).map(|(a, b)| a - b).collect();
     norm(&d) / norm(b)
-}
-
-/// A drop-like two-phase field over a solid layer: `(ρ, μ)` with ratios 10 and 1e5.
-fn coefficients(g: &CompositeGrid) -> (Vec<f64>, Vec<f64>) {
-    (0..g.cell_count())
-        .map(|k| {
-            let x = g.cell_centre(k);
-            let solid = x[1] < 0.3;
-            let drop = x[0] * x[0] + (x[1] - 0.3).powi(2) < 0.4 * 0.4;
-            let rho = if solid || drop { 1.0 } else { 0.1 };
-            let mu = if solid {
-                1e5
-            } else if drop {
-                1.0
-            } else {
-                0.1
-            };
-            (rho, mu)
-        })
-        .unzip()
 }
 
 fn pressure_options() -> MultigridOptions {

@@ -8,11 +8,9 @@
 //! foreign blocks, and runs the serial plan: the same floating-point operations on
 //! the same values, so the ghosts equal the serial fill's bit for bit.
 
-use super::{tags, RankForest};
+use super::{exchange_lists, send_and_receive, tags, RankForest};
 use crate::mesh::{BlockData, GhostPlan, LocalGhostPlan, Parity};
-use mpi::datatype::{Partition as Parts, PartitionMut};
-use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Source};
-use mpi::Count;
+use mpi::traits::Communicator;
 
 /// The cells one rank sends to (or receives from) one peer, in message order: per
 /// leaf, the ascending offsets of its interior cells; per fill, every component
@@ -61,8 +59,7 @@ impl<const D: usize> DistributedGhosts<D> {
                 }),
             }
         }
-        // The requests, `[leaf, count, offsets…]` per leaf, as one all-to-all of
-        // counts and one of the lists.
+        // The requests, `[leaf, count, offsets…]` per leaf.
         let mut requests: Vec<Vec<u64>> = vec![Vec::new(); ranks];
         for e in &receives {
             let r = &mut requests[e.peer];
@@ -72,32 +69,9 @@ impl<const D: usize> DistributedGhosts<D> {
                 r.extend(cells.iter().map(|&o| o as u64));
             }
         }
-        let send_counts: Vec<Count> = requests.iter().map(|r| r.len() as Count).collect();
-        let mut recv_counts: Vec<Count> = vec![0; ranks];
-        comm.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
-        let displs = |counts: &[Count]| -> Vec<Count> {
-            counts
-                .iter()
-                .scan(0, |acc, &c| {
-                    let d = *acc;
-                    *acc += c;
-                    Some(d)
-                })
-                .collect()
-        };
-        let flat: Vec<u64> = requests.concat();
-        let mut incoming = vec![0u64; recv_counts.iter().map(|&c| c as usize).sum()];
-        let (send_displs, recv_displs) = (displs(&send_counts), displs(&recv_counts));
-        {
-            let send = Parts::new(&flat[..], &send_counts[..], &send_displs[..]);
-            let mut recv = PartitionMut::new(&mut incoming[..], &recv_counts[..], &recv_displs[..]);
-            comm.all_to_all_varcount_into(&send, &mut recv);
-        }
+        let incoming = exchange_lists(comm, &requests);
         let mut sends = Vec::new();
-        let mut at = 0usize;
-        for (peer, &count) in recv_counts.iter().enumerate() {
-            let list = &incoming[at..at + count as usize];
-            at += count as usize;
+        for (peer, list) in incoming.iter().enumerate() {
             if list.is_empty() {
                 continue;
             }
@@ -215,25 +189,19 @@ impl<const D: usize> DistributedGhosts<D> {
             .iter()
             .map(|e| vec![0.0; e.len(comps.len())])
             .collect();
-        mpi::request::scope(|scope| {
-            let mut pending = Vec::with_capacity(received.len() + packed.len());
-            for (buf, e) in received.iter_mut().zip(&self.receives) {
-                pending.push(
-                    comm.process_at_rank(e.peer as i32)
-                        .immediate_receive_into_with_tag(scope, &mut buf[..], tags::GHOST_VALUES),
-                );
-            }
-            for (buf, e) in packed.iter().zip(&self.sends) {
-                pending.push(comm.process_at_rank(e.peer as i32).immediate_send_with_tag(
-                    scope,
-                    &buf[..],
-                    tags::GHOST_VALUES,
-                ));
-            }
-            for request in pending {
-                request.wait();
-            }
-        });
+        let sends: Vec<(usize, &[f64])> = self
+            .sends
+            .iter()
+            .zip(&packed)
+            .map(|(e, buf)| (e.peer, &buf[..]))
+            .collect();
+        let mut receives: Vec<(usize, &mut [f64])> = self
+            .receives
+            .iter()
+            .zip(received.iter_mut())
+            .map(|(e, buf)| (e.peer, &mut buf[..]))
+            .collect();
+        send_and_receive(comm, &sends, &mut receives, tags::GHOST_VALUES);
         // Halo entry j is slot owned.len() + j; the receives list the halo in order.
         let mut j = 0;
         for (buf, e) in received.iter().zip(&self.receives) {

@@ -36,7 +36,9 @@ pub use repartition::repartition;
 pub use simulation::DistributedSimulation;
 
 use crate::mesh::{BlockData, Forest, Partition};
-use mpi::traits::Communicator;
+use mpi::datatype::{Partition as Parts, PartitionMut};
+use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Source};
+use mpi::Count;
 use std::ops::Range;
 
 /// Message tags, one per kind of exchange (matching is also ordered per pair).
@@ -55,6 +57,75 @@ pub(crate) mod tags {
     pub const COLOURS: i32 = 18_07;
     /// The rows of a matrix another rank's product reaches.
     pub const HALO_ROWS: i32 = 18_08;
+}
+
+/// Every rank's list for every other: `lists[q]` goes to rank `q`, and entry `q` of
+/// the result is what rank `q` sent this rank (one all-to-all of the counts and one
+/// of the lists; a collective). How a rank tells the owners which of their entries
+/// it reads.
+pub(crate) fn exchange_lists<C: Communicator>(comm: &C, lists: &[Vec<u64>]) -> Vec<Vec<u64>> {
+    let ranks = comm.size() as usize;
+    assert_eq!(lists.len(), ranks, "one list per rank");
+    let send_counts: Vec<Count> = lists.iter().map(|r| r.len() as Count).collect();
+    let mut recv_counts: Vec<Count> = vec![0; ranks];
+    comm.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+    let displs = |counts: &[Count]| -> Vec<Count> {
+        counts
+            .iter()
+            .scan(0, |acc, &c| {
+                let d = *acc;
+                *acc += c;
+                Some(d)
+            })
+            .collect()
+    };
+    let flat: Vec<u64> = lists.concat();
+    let mut incoming = vec![0u64; recv_counts.iter().map(|&c| c as usize).sum()];
+    let (send_displs, recv_displs) = (displs(&send_counts), displs(&recv_counts));
+    {
+        let send = Parts::new(&flat[..], &send_counts[..], &send_displs[..]);
+        let mut recv = PartitionMut::new(&mut incoming[..], &recv_counts[..], &recv_displs[..]);
+        comm.all_to_all_varcount_into(&send, &mut recv);
+    }
+    let mut at = 0usize;
+    recv_counts
+        .iter()
+        .map(|&count| {
+            let list = incoming[at..at + count as usize].to_vec();
+            at += count as usize;
+            list
+        })
+        .collect()
+}
+
+/// Sends every `(peer, values)` of `sends` and receives every `(peer, buffer)` of
+/// `receives` (each buffer its message's length) under `tag`: non-blocking, every
+/// message waited for before it returns.
+pub(crate) fn send_and_receive<C: Communicator>(
+    comm: &C,
+    sends: &[(usize, &[f64])],
+    receives: &mut [(usize, &mut [f64])],
+    tag: i32,
+) {
+    mpi::request::scope(|scope| {
+        let mut pending = Vec::with_capacity(receives.len() + sends.len());
+        for (peer, buf) in receives.iter_mut() {
+            pending.push(
+                comm.process_at_rank(*peer as i32)
+                    .immediate_receive_into_with_tag(scope, &mut buf[..], tag),
+            );
+        }
+        for (peer, buf) in sends {
+            pending.push(comm.process_at_rank(*peer as i32).immediate_send_with_tag(
+                scope,
+                &buf[..],
+                tag,
+            ));
+        }
+        for request in pending {
+            request.wait();
+        }
+    });
 }
 
 /// One rank's view of a partitioned forest: the whole topology, the partition and

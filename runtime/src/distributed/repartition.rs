@@ -4,9 +4,9 @@
 //! recomputed and every value arrives bit for bit; the leaves a rank keeps are
 //! moved, not copied.
 
-use super::{tags, RankForest};
+use super::{send_and_receive, tags, RankForest};
 use crate::mesh::{BlockData, Partition};
-use mpi::traits::{Communicator, Destination, Source};
+use mpi::traits::Communicator;
 use std::ops::Range;
 
 fn intersect(a: &Range<usize>, b: &Range<usize>) -> Range<usize> {
@@ -58,25 +58,14 @@ pub fn repartition<C: Communicator, const D: usize>(
             })
         })
         .collect();
-    mpi::request::scope(|scope| {
-        let mut pending = Vec::with_capacity(incoming.len() + packed.len());
-        for (p, _, buf) in incoming.iter_mut() {
-            pending.push(
-                comm.process_at_rank(*p as i32)
-                    .immediate_receive_into_with_tag(scope, &mut buf[..], tags::BLOCKS),
-            );
-        }
-        for (q, buf) in &packed {
-            pending.push(comm.process_at_rank(*q as i32).immediate_send_with_tag(
-                scope,
-                &buf[..],
-                tags::BLOCKS,
-            ));
-        }
-        for request in pending {
-            request.wait();
-        }
-    });
+    {
+        let sends: Vec<(usize, &[f64])> = packed.iter().map(|(q, buf)| (*q, &buf[..])).collect();
+        let mut receives: Vec<(usize, &mut [f64])> = incoming
+            .iter_mut()
+            .map(|(p, _, buf)| (*p, &mut buf[..]))
+            .collect();
+        send_and_receive(comm, &sends, &mut receives, tags::BLOCKS);
+    }
     let mut slots: Vec<Option<BlockData<D>>> = vec![None; new_own.len()];
     let kept = intersect(&old_own, &new_own);
     for (i, block) in data.into_iter().enumerate() {

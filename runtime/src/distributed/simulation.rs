@@ -14,8 +14,8 @@
 
 use super::reduce::{any_rank, global_max};
 use super::{
-    distributed_total_energy, distributed_volume_sum, first_non_finite, tags, DistributedGhosts,
-    RankForest,
+    distributed_total_energy, distributed_volume_sum, first_non_finite, send_and_receive, tags,
+    DistributedGhosts, RankForest,
 };
 use crate::mesh::{
     cell_weights, BlockData, BlockId, BlockKey, Forest, IVec, Parity, Partition, RepartitionRule,
@@ -29,7 +29,7 @@ use crate::solver::operators::{
 use crate::solver::simulation::regridded;
 use crate::solver::{RegridPolicy, Simulation, SolverError, StepOptions, Totals};
 use mpi::datatype::PartitionMut;
-use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Root, Source as MpiSource};
+use mpi::traits::{Communicator, CommunicatorCollectives, Root};
 use mpi::Count;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -100,26 +100,21 @@ impl<C: Communicator, const D: usize> Exchange<D> for RankExchange<'_, C, D> {
             .iter()
             .map(|m| vec![0.0; m.faces.len()])
             .collect();
-        let comm = self.comm;
-        mpi::request::scope(|scope| {
-            let mut pending = Vec::with_capacity(received.len() + packed.len());
-            for (buf, m) in received.iter_mut().zip(&self.fluxes.receives) {
-                pending.push(
-                    comm.process_at_rank(m.peer as i32)
-                        .immediate_receive_into_with_tag(scope, &mut buf[..], tags::FINE_FLUXES),
-                );
-            }
-            for (buf, m) in packed.iter().zip(&self.fluxes.sends) {
-                pending.push(comm.process_at_rank(m.peer as i32).immediate_send_with_tag(
-                    scope,
-                    &buf[..],
-                    tags::FINE_FLUXES,
-                ));
-            }
-            for request in pending {
-                request.wait();
-            }
-        });
+        let sends: Vec<(usize, &[f64])> = self
+            .fluxes
+            .sends
+            .iter()
+            .zip(&packed)
+            .map(|(m, buf)| (m.peer, &buf[..]))
+            .collect();
+        let mut receives: Vec<(usize, &mut [f64])> = self
+            .fluxes
+            .receives
+            .iter()
+            .zip(received.iter_mut())
+            .map(|(m, buf)| (m.peer, &mut buf[..]))
+            .collect();
+        send_and_receive(self.comm, &sends, &mut receives, tags::FINE_FLUXES);
         for (buf, m) in received.iter().zip(&self.fluxes.receives) {
             for (&v, &(j, i)) in buf.iter().zip(&m.faces) {
                 foreign[j][i] = v;

@@ -36,9 +36,9 @@
 use super::envelope::EnvelopeCholesky;
 use super::multigrid::{Multigrid, MultigridOptions, SolveStats};
 use super::sparse::CsrMatrix;
-use crate::distributed::tags;
+use crate::distributed::{exchange_lists, send_and_receive, tags};
 use mpi::collective::SystemOperation;
-use mpi::datatype::{Partition as Parts, PartitionMut};
+use mpi::datatype::PartitionMut;
 use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Root, Source};
 use mpi::Count;
 use rayon::prelude::*;
@@ -231,25 +231,19 @@ impl HaloPattern {
             .iter()
             .map(|e| vec![0.0; e.offsets.len()])
             .collect();
-        mpi::request::scope(|scope| {
-            let mut pending = Vec::with_capacity(received.len() + packed.len());
-            for (buf, e) in received.iter_mut().zip(&self.receives) {
-                pending.push(
-                    comm.process_at_rank(e.peer as i32)
-                        .immediate_receive_into_with_tag(scope, &mut buf[..], tags::HALO_VALUES),
-                );
-            }
-            for (buf, e) in packed.iter().zip(&self.sends) {
-                pending.push(comm.process_at_rank(e.peer as i32).immediate_send_with_tag(
-                    scope,
-                    &buf[..],
-                    tags::HALO_VALUES,
-                ));
-            }
-            for request in pending {
-                request.wait();
-            }
-        });
+        let sends: Vec<(usize, &[f64])> = self
+            .sends
+            .iter()
+            .zip(&packed)
+            .map(|(e, buf)| (e.peer, &buf[..]))
+            .collect();
+        let mut receives: Vec<(usize, &mut [f64])> = self
+            .receives
+            .iter()
+            .zip(received.iter_mut())
+            .map(|(e, buf)| (e.peer, &mut buf[..]))
+            .collect();
+        send_and_receive(comm, &sends, &mut receives, tags::HALO_VALUES);
         for (buf, e) in received.iter().zip(&self.receives) {
             for (&o, &v) in e.offsets.iter().zip(buf) {
                 x[owned + o] = v;
@@ -445,25 +439,21 @@ impl DistributedCsr {
                 vec![0.0; 2 * n as usize]
             })
             .collect();
-        mpi::request::scope(|scope| {
-            let mut pending = Vec::with_capacity(received.len() + packed.len());
-            for (buf, e) in received.iter_mut().zip(&self.halo.receives) {
-                pending.push(
-                    comm.process_at_rank(e.peer as i32)
-                        .immediate_receive_into_with_tag(scope, &mut buf[..], tags::HALO_ROWS),
-                );
-            }
-            for (buf, e) in packed.iter().zip(&self.halo.sends) {
-                pending.push(comm.process_at_rank(e.peer as i32).immediate_send_with_tag(
-                    scope,
-                    &buf[..],
-                    tags::HALO_ROWS,
-                ));
-            }
-            for request in pending {
-                request.wait();
-            }
-        });
+        let sends: Vec<(usize, &[f64])> = self
+            .halo
+            .sends
+            .iter()
+            .zip(&packed)
+            .map(|(e, buf)| (e.peer, &buf[..]))
+            .collect();
+        let mut receives: Vec<(usize, &mut [f64])> = self
+            .halo
+            .receives
+            .iter()
+            .zip(received.iter_mut())
+            .map(|(e, buf)| (e.peer, &mut buf[..]))
+            .collect();
+        send_and_receive(comm, &sends, &mut receives, tags::HALO_ROWS);
         let mut rows: Rows = vec![Vec::new(); self.halo_len()];
         for (buf, e) in received.iter().zip(&self.halo.receives) {
             let mut values = buf.chunks_exact(2);
@@ -588,33 +578,9 @@ fn halo_pattern<C: Communicator>(
         }
         requests[owner].push((j - columns.range(owner).start) as u64);
     }
-    let send_counts: Vec<Count> = requests.iter().map(|r| r.len() as Count).collect();
-    let mut recv_counts: Vec<Count> = vec![0; ranks];
-    comm.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
-    let displs = |counts: &[Count]| -> Vec<Count> {
-        counts
-            .iter()
-            .scan(0, |acc, &c| {
-                let d = *acc;
-                *acc += c;
-                Some(d)
-            })
-            .collect()
-    };
-    let flat: Vec<u64> = requests.concat();
-    let mut incoming = vec![0u64; recv_counts.iter().map(|&c| c as usize).sum()];
-    let (send_displs, recv_displs) = (displs(&send_counts), displs(&recv_counts));
-    {
-        let send = Parts::new(&flat[..], &send_counts[..], &send_displs[..]);
-        let mut recv = PartitionMut::new(&mut incoming[..], &recv_counts[..], &recv_displs[..]);
-        comm.all_to_all_varcount_into(&send, &mut recv);
-    }
     let own = columns.range(rank).len();
     let mut sends = Vec::new();
-    let mut at = 0usize;
-    for (peer, &count) in recv_counts.iter().enumerate() {
-        let list = &incoming[at..at + count as usize];
-        at += count as usize;
+    for (peer, list) in exchange_lists(comm, &requests).into_iter().enumerate() {
         if list.is_empty() {
             continue;
         }

@@ -8,39 +8,18 @@
 //! every smoothed level against the serial greedy colouring, the operator's product, one
 //! V-cycle, and the solve's iterate, iteration count and residual.
 
-use super::flow_forest_common::{bits, cases, grid, random_forest, random_vec};
+use super::flow_forest_common::{bits, cases, coefficients, grid, random_forest, random_vec};
 use super::Check;
 use mpi::traits::Communicator;
 use onsager_runtime::flow::distributed::{
     DistributedCsr, DistributedMultigrid, DistributedSolverError, RowPartition,
 };
-use onsager_runtime::flow::forest_mac::CompositeGrid;
 use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
 use onsager_runtime::flow::forest_pressure::CompositePressure;
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::multicolour::Colouring;
 use onsager_runtime::flow::multigrid::{MultigridOptions, Preconditioner, Smoother, Unknowns};
 use onsager_runtime::flow::sparse::CsrMatrix;
-
-/// A drop over a solid layer: `(ρ, μ)` with ratios 10 and 1e5.
-fn coefficients(g: &CompositeGrid) -> (Vec<f64>, Vec<f64>) {
-    (0..g.cell_count())
-        .map(|k| {
-            let x = g.cell_centre(k);
-            let solid = x[1] < 0.3;
-            let drop = x[0] * x[0] + (x[1] - 0.3).powi(2) < 0.4 * 0.4;
-            let rho = if solid || drop { 1.0 } else { 0.1 };
-            let mu = if solid {
-                1e5
-            } else if drop {
-                1.0
-            } else {
-                0.1
-            };
-            (rho, mu)
-        })
-        .unzip()
-}
 
 /// `n` rows cut where the running weight `1 + 3 (i mod 7)` passes each `k/parts` of
 /// the total (cuts that differ from the even ones).

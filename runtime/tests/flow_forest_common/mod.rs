@@ -129,3 +129,23 @@ pub fn in_pools<T: Send>(threads: &[usize], run: impl Fn() -> T + Send + Sync) -
 pub fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
+
+/// A drop-like two-phase field over a solid layer: `(ρ, μ)` with ratios 10 and 1e5.
+pub fn coefficients(g: &CompositeGrid) -> (Vec<f64>, Vec<f64>) {
+    (0..g.cell_count())
+        .map(|k| {
+            let x = g.cell_centre(k);
+            let solid = x[1] < 0.3;
+            let drop = x[0] * x[0] + (x[1] - 0.3).powi(2) < 0.4 * 0.4;
+            let rho = if solid || drop { 1.0 } else { 0.1 };
+            let mu = if solid {
+                1e5
+            } else if drop {
+                1.0
+            } else {
+                0.1
+            };
+            (rho, mu)
+        })
+        .unzip()
+}

@@ -2,7 +2,8 @@
 //! (`flow::distributed::DistributedMultigrid`) against the serial multicolour solve
 //! of the same hierarchy, timed alternately (in alternating order) in one run: on the axisymmetric
 //! drop-on-solid problems of the forest multigrid bench (density ratio 10, viscosity
-//! ratio 1e5, to 1e-8), every level's rows cut evenly over the ranks. Every rank
+//! ratio 1e5, to 1e-8), the finest level's rows cut by the leaves' Morton ranges
+//! (`Partition::by_cells`, `unknown_starts`), the coarser levels' evenly. Every rank
 //! runs the serial solve on its own copy at the same time (so with one rayon thread
 //! per rank each serial solve has one core, as each rank's share does), and the
 //! slowest rank's time counts. Prints one JSON object per problem: unknowns, levels,
@@ -18,12 +19,13 @@
 #[path = "../benches/common/drop_on_solid.rs"]
 mod drop_on_solid;
 
-use drop_on_solid::problems;
+use drop_on_solid::{forest, problems};
 use mpi::collective::SystemOperation;
 use mpi::traits::{Communicator, CommunicatorCollectives};
 use onsager_runtime::flow::distributed::{DistributedMultigrid, RowPartition};
-use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
+use onsager_runtime::flow::forest_multigrid::{unknown_starts, CompositeMultigrid};
 use onsager_runtime::flow::multigrid::{MultigridOptions, Smoother};
+use onsager_runtime::mesh::Partition;
 use std::time::Instant;
 
 /// Reads `--name value` (a positive integer) from the arguments, else `default`.
@@ -70,10 +72,17 @@ fn main() {
             ..p.options
         };
         let serial = CompositeMultigrid::new(&p.grid, &p.matrix, p.unknowns, options);
-        let partitions = serial
-            .level_sizes()
-            .iter()
-            .map(|&n| RowPartition::even(n, ranks))
+        // The finest rows by the leaves' Morton ranges (a rank's rows are its blocks'
+        // unknowns), the coarser levels evenly.
+        let leaves = Partition::by_cells(&forest(levels), ranks);
+        let finest = RowPartition::from_starts(unknown_starts(&p.grid, &leaves, p.unknowns))
+            .expect("non-decreasing");
+        let partitions = std::iter::once(finest)
+            .chain(
+                serial.level_sizes()[1..]
+                    .iter()
+                    .map(|&n| RowPartition::even(n, ranks)),
+            )
             .collect();
         let dm = DistributedMultigrid::from_serial(&world, serial.preconditioner(), partitions)
             .expect("one partition per level");

@@ -7,7 +7,8 @@
 //! lexicographic twin) converge to the direct answer; the multicolour solve is the
 //! same bit for bit on one and two threads, and its colour-ordered sweeps equal the
 //! strided sweeps over unknowns in grid order bit for bit on every level; the
-//! coarsest level's envelope Cholesky solve equals faer's.
+//! coarsest level's envelope Cholesky solve equals faer's. The unknowns a leaf
+//! partition gives each part are the cells inside its leaves and faces of those cells.
 
 mod flow_forest_common;
 
@@ -17,12 +18,13 @@ use flow_forest_common::{
 use onsager_runtime::flow::direct;
 use onsager_runtime::flow::envelope::EnvelopeCholesky;
 use onsager_runtime::flow::forest_mac::CompositeGrid;
-use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
+use onsager_runtime::flow::forest_multigrid::{unknown_starts, CompositeMultigrid};
 use onsager_runtime::flow::forest_pressure::CompositePressure;
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::mac::FlowBoundary;
 use onsager_runtime::flow::multicolour::{ColourOrdered, Colouring, PARALLEL_ENTRIES};
 use onsager_runtime::flow::multigrid::{MultigridOptions, Smoother, Unknowns};
+use onsager_runtime::mesh::{BlockId, IVec, Partition};
 
 fn norm(v: &[f64]) -> f64 {
     dot(v, v).sqrt()
@@ -414,4 +416,53 @@ fn envelope_cholesky_equals_faer_on_the_coarsest_levels() {
             }
         }
     }
+}
+
+#[test]
+fn unknown_starts_give_every_part_the_unknowns_of_its_leaves() {
+    let mut checked = 0;
+    for case in cases() {
+        for seed in 0..2u64 {
+            let forest = random_forest(case.domain, [2, 3], 4, 3, 4, 600 + seed);
+            let g = grid(&case, &forest);
+            for parts in 1..=4 {
+                let leaves = Partition::by_cells(&forest, parts);
+                let cells = unknown_starts(&g, &leaves, Unknowns::Cells);
+                let faces = unknown_starts(&g, &leaves, Unknowns::FaceVelocity);
+                assert_eq!((cells[0], cells[parts]), (0, g.cell_count()));
+                assert_eq!((faces[0], faces[parts]), (0, g.velocity_len()));
+                for p in 0..parts {
+                    // A cell of part p lies inside one of part p's leaf blocks.
+                    for k in cells[p]..cells[p + 1] {
+                        let x = g.cell_centre(k);
+                        let inside = leaves.range(p).any(|leaf| {
+                            let b = forest.geometry(BlockId(leaf));
+                            let lo = b.cell_lo(IVec([0, 0]));
+                            (0..2).all(|a| {
+                                let hi = lo[a] + b.n as f64 * b.dx[a];
+                                lo[a] < x[a] && x[a] < hi
+                            })
+                        });
+                        assert!(
+                            inside,
+                            "{}: cell {k} is not in a leaf of part {p}",
+                            case.name
+                        );
+                    }
+                    // A face of part p separates at least one cell of part p.
+                    let own = cells[p]..cells[p + 1];
+                    for (f, face) in g.faces()[faces[p]..faces[p + 1]].iter().enumerate() {
+                        assert!(
+                            own.contains(&face.minus) || own.contains(&face.plus),
+                            "{}: face {} of part {p} touches no cell of it",
+                            case.name,
+                            faces[p] + f
+                        );
+                    }
+                }
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, cases().len() * 2 * 4);
 }

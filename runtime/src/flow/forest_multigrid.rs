@@ -25,6 +25,7 @@
 use super::forest_mac::{CompositeGrid, Slot};
 use super::multigrid::{pcg, Multigrid, MultigridOptions, SolveStats, Unknowns};
 use super::sparse::CsrMatrix;
+use crate::mesh::Partition;
 
 /// The prolongation of cell values from `coarse = fine.coarsen()` to `fine`.
 pub fn cell_prolongation(fine: &CompositeGrid, coarse: &CompositeGrid) -> CsrMatrix {
@@ -121,6 +122,46 @@ pub fn hierarchy(
         }
     }
     grids
+}
+
+/// Where each part's unknowns start when the leaves the grid was built from are split
+/// by `leaves` (`starts[p]..starts[p + 1]` are part `p`'s rows, `p` in rank order):
+/// the cells are in leaf order, so part `p` owns its leaves' cells; a face is emitted
+/// with its finer cell (the high cell between equal depths) and the faces are in the
+/// order of their emitting cells, so part `p` owns the faces of its cells — the
+/// velocity rows of a rank are those of its blocks, as its pressure rows are.
+pub fn unknown_starts(grid: &CompositeGrid, leaves: &Partition, unknowns: Unknowns) -> Vec<usize> {
+    let cells = grid.cells();
+    let per_leaf = cells.len() / leaves.leaves().max(1);
+    assert_eq!(
+        per_leaf * leaves.leaves(),
+        cells.len(),
+        "the partition is of the leaves the grid was built from"
+    );
+    let cell_part = |k: usize| leaves.owner(k / per_leaf);
+    let owners: Vec<usize> = match unknowns {
+        Unknowns::Cells => (0..cells.len()).map(cell_part).collect(),
+        Unknowns::FaceVelocity => grid
+            .faces()
+            .iter()
+            .map(|f| {
+                let emitter = if cells[f.minus].depth > cells[f.plus].depth {
+                    f.minus
+                } else {
+                    f.plus
+                };
+                cell_part(emitter)
+            })
+            .collect(),
+    };
+    assert!(
+        owners.windows(2).all(|w| w[0] <= w[1]),
+        "the unknowns are in the order of their leaves"
+    );
+    let parts = leaves.ranges().len();
+    (0..=parts)
+        .map(|p| owners.partition_point(|&o| o < p))
+        .collect()
 }
 
 /// A multigrid hierarchy over the forest, with the Krylov solve it preconditions.

@@ -2,7 +2,8 @@
 //! serial multicolour solve of the same hierarchy, which every rank also runs: the
 //! viscous operator (viscosity ratio 1e5, with the mass term) and the pressure
 //! operator (density ratio 10, constants the null space) on adapted forests,
-//! Cartesian and axisymmetric; the finest level cut evenly, by skewed weights and all
+//! Cartesian and axisymmetric; the finest level cut by the leaves' Morton ranges
+//! (`unknown_starts` of `Partition::by_cells`), evenly, by skewed weights and all
 //! on the last rank. Checked bit for bit on each rank's rows: every level's operator
 //! (the Galerkin products computed split) against the serial one, the colouring of
 //! every smoothed level against the serial greedy colouring, the operator's product, one
@@ -14,12 +15,13 @@ use mpi::traits::Communicator;
 use onsager_runtime::flow::distributed::{
     DistributedCsr, DistributedMultigrid, DistributedSolverError, RowPartition,
 };
-use onsager_runtime::flow::forest_multigrid::CompositeMultigrid;
+use onsager_runtime::flow::forest_multigrid::{unknown_starts, CompositeMultigrid};
 use onsager_runtime::flow::forest_pressure::CompositePressure;
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::multicolour::Colouring;
 use onsager_runtime::flow::multigrid::{MultigridOptions, Preconditioner, Smoother, Unknowns};
 use onsager_runtime::flow::sparse::CsrMatrix;
+use onsager_runtime::mesh::Partition;
 
 /// `n` rows cut where the running weight `1 + 3 (i mod 7)` passes each `k/parts` of
 /// the total (cuts that differ from the even ones).
@@ -205,7 +207,14 @@ pub fn multigrid_checks<C: Communicator>(comm: &C) -> Vec<(String, Check)> {
         ] {
             let serial = CompositeMultigrid::new(&g, a, unknowns, options);
             let n = a.nrows();
+            let by_leaves = RowPartition::from_starts(unknown_starts(
+                &g,
+                &Partition::by_cells(&forest, parts),
+                unknowns,
+            ))
+            .expect("non-decreasing");
             for (cut, finest) in [
+                ("the leaves' Morton ranges", by_leaves),
                 ("even", RowPartition::even(n, parts)),
                 ("skewed", skewed(n, parts)),
                 ("all on the last rank", all_on_last(n, parts)),

@@ -66,15 +66,15 @@ fn main() {
     let universe = mpi::initialize().expect("MPI is initialised once per process");
     let world = universe.world();
     let (rank, ranks) = (world.rank() as usize, world.size() as usize);
+    // The finest rows by the leaves' Morton ranges (a rank's rows are its blocks'
+    // unknowns), the coarser levels evenly.
+    let leaves = Partition::by_cells(&forest(levels), ranks);
     for (name, p) in ["pressure", "viscous"].into_iter().zip(problems(levels)) {
         let options = MultigridOptions {
             smoother: Smoother::Multicolour,
             ..p.options
         };
         let serial = CompositeMultigrid::new(&p.grid, &p.matrix, p.unknowns, options);
-        // The finest rows by the leaves' Morton ranges (a rank's rows are its blocks'
-        // unknowns), the coarser levels evenly.
-        let leaves = Partition::by_cells(&forest(levels), ranks);
         let finest = RowPartition::from_starts(unknown_starts(&p.grid, &leaves, p.unknowns))
             .expect("non-decreasing");
         let partitions = std::iter::once(finest)
@@ -86,7 +86,7 @@ fn main() {
             .collect();
         let dm = DistributedMultigrid::from_serial(&world, serial.preconditioner(), partitions)
             .expect("one partition per level");
-        let rows = dm.owned_rows(&world);
+        let rows = dm.owned_rows();
         let (mut serial_s, mut split_s) = (Vec::new(), Vec::new());
         let (mut x_serial, mut x_split) = (Vec::new(), Vec::new());
         let (mut it_serial, mut it_split) = (0, 0);

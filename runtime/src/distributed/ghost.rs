@@ -189,19 +189,18 @@ impl<const D: usize> DistributedGhosts<D> {
             .iter()
             .map(|e| vec![0.0; e.len(comps.len())])
             .collect();
-        let sends: Vec<(usize, &[f64])> = self
-            .sends
-            .iter()
-            .zip(&packed)
-            .map(|(e, buf)| (e.peer, &buf[..]))
-            .collect();
-        let mut receives: Vec<(usize, &mut [f64])> = self
-            .receives
-            .iter()
-            .zip(received.iter_mut())
-            .map(|(e, buf)| (e.peer, &mut buf[..]))
-            .collect();
-        send_and_receive(comm, &sends, &mut receives, tags::GHOST_VALUES);
+        send_and_receive(
+            comm,
+            self.sends
+                .iter()
+                .map(|e| e.peer)
+                .zip(packed.iter().map(Vec::as_slice)),
+            self.receives
+                .iter()
+                .map(|e| e.peer)
+                .zip(received.iter_mut().map(Vec::as_mut_slice)),
+            tags::GHOST_VALUES,
+        );
         // Halo entry j is slot owned.len() + j; the receives list the halo in order.
         let mut j = 0;
         for (buf, e) in received.iter().zip(&self.receives) {

@@ -101,26 +101,25 @@ pub(crate) fn exchange_lists<C: Communicator>(comm: &C, lists: &[Vec<u64>]) -> V
 /// Sends every `(peer, values)` of `sends` and receives every `(peer, buffer)` of
 /// `receives` (each buffer its message's length) under `tag`: non-blocking, every
 /// message waited for before it returns.
-pub(crate) fn send_and_receive<C: Communicator>(
+pub(crate) fn send_and_receive<'a, C: Communicator>(
     comm: &C,
-    sends: &[(usize, &[f64])],
-    receives: &mut [(usize, &mut [f64])],
+    sends: impl IntoIterator<Item = (usize, &'a [f64])>,
+    receives: impl IntoIterator<Item = (usize, &'a mut [f64])>,
     tag: i32,
 ) {
     mpi::request::scope(|scope| {
-        let mut pending = Vec::with_capacity(receives.len() + sends.len());
-        for (peer, buf) in receives.iter_mut() {
+        let mut pending = Vec::new();
+        for (peer, buf) in receives {
             pending.push(
-                comm.process_at_rank(*peer as i32)
-                    .immediate_receive_into_with_tag(scope, &mut buf[..], tag),
+                comm.process_at_rank(peer as i32)
+                    .immediate_receive_into_with_tag(scope, buf, tag),
             );
         }
         for (peer, buf) in sends {
-            pending.push(comm.process_at_rank(*peer as i32).immediate_send_with_tag(
-                scope,
-                &buf[..],
-                tag,
-            ));
+            pending.push(
+                comm.process_at_rank(peer as i32)
+                    .immediate_send_with_tag(scope, buf, tag),
+            );
         }
         for request in pending {
             request.wait();

@@ -58,14 +58,14 @@ pub fn repartition<C: Communicator, const D: usize>(
             })
         })
         .collect();
-    {
-        let sends: Vec<(usize, &[f64])> = packed.iter().map(|(q, buf)| (*q, &buf[..])).collect();
-        let mut receives: Vec<(usize, &mut [f64])> = incoming
+    send_and_receive(
+        comm,
+        packed.iter().map(|(q, buf)| (*q, buf.as_slice())),
+        incoming
             .iter_mut()
-            .map(|(p, _, buf)| (*p, &mut buf[..]))
-            .collect();
-        send_and_receive(comm, &sends, &mut receives, tags::BLOCKS);
-    }
+            .map(|(p, _, buf)| (*p, buf.as_mut_slice())),
+        tags::BLOCKS,
+    );
     let mut slots: Vec<Option<BlockData<D>>> = vec![None; new_own.len()];
     let kept = intersect(&old_own, &new_own);
     for (i, block) in data.into_iter().enumerate() {

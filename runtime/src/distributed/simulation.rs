@@ -100,21 +100,20 @@ impl<C: Communicator, const D: usize> Exchange<D> for RankExchange<'_, C, D> {
             .iter()
             .map(|m| vec![0.0; m.faces.len()])
             .collect();
-        let sends: Vec<(usize, &[f64])> = self
-            .fluxes
-            .sends
-            .iter()
-            .zip(&packed)
-            .map(|(m, buf)| (m.peer, &buf[..]))
-            .collect();
-        let mut receives: Vec<(usize, &mut [f64])> = self
-            .fluxes
-            .receives
-            .iter()
-            .zip(received.iter_mut())
-            .map(|(m, buf)| (m.peer, &mut buf[..]))
-            .collect();
-        send_and_receive(self.comm, &sends, &mut receives, tags::FINE_FLUXES);
+        send_and_receive(
+            self.comm,
+            self.fluxes
+                .sends
+                .iter()
+                .map(|m| m.peer)
+                .zip(packed.iter().map(Vec::as_slice)),
+            self.fluxes
+                .receives
+                .iter()
+                .map(|m| m.peer)
+                .zip(received.iter_mut().map(Vec::as_mut_slice)),
+            tags::FINE_FLUXES,
+        );
         for (buf, m) in received.iter().zip(&self.fluxes.receives) {
             for (&v, &(j, i)) in buf.iter().zip(&m.faces) {
                 foreign[j][i] = v;

@@ -231,19 +231,18 @@ impl HaloPattern {
             .iter()
             .map(|e| vec![0.0; e.offsets.len()])
             .collect();
-        let sends: Vec<(usize, &[f64])> = self
-            .sends
-            .iter()
-            .zip(&packed)
-            .map(|(e, buf)| (e.peer, &buf[..]))
-            .collect();
-        let mut receives: Vec<(usize, &mut [f64])> = self
-            .receives
-            .iter()
-            .zip(received.iter_mut())
-            .map(|(e, buf)| (e.peer, &mut buf[..]))
-            .collect();
-        send_and_receive(comm, &sends, &mut receives, tags::HALO_VALUES);
+        send_and_receive(
+            comm,
+            self.sends
+                .iter()
+                .map(|e| e.peer)
+                .zip(packed.iter().map(Vec::as_slice)),
+            self.receives
+                .iter()
+                .map(|e| e.peer)
+                .zip(received.iter_mut().map(Vec::as_mut_slice)),
+            tags::HALO_VALUES,
+        );
         for (buf, e) in received.iter().zip(&self.receives) {
             for (&o, &v) in e.offsets.iter().zip(buf) {
                 x[owned + o] = v;
@@ -439,21 +438,20 @@ impl DistributedCsr {
                 vec![0.0; 2 * n as usize]
             })
             .collect();
-        let sends: Vec<(usize, &[f64])> = self
-            .halo
-            .sends
-            .iter()
-            .zip(&packed)
-            .map(|(e, buf)| (e.peer, &buf[..]))
-            .collect();
-        let mut receives: Vec<(usize, &mut [f64])> = self
-            .halo
-            .receives
-            .iter()
-            .zip(received.iter_mut())
-            .map(|(e, buf)| (e.peer, &mut buf[..]))
-            .collect();
-        send_and_receive(comm, &sends, &mut receives, tags::HALO_ROWS);
+        send_and_receive(
+            comm,
+            self.halo
+                .sends
+                .iter()
+                .map(|e| e.peer)
+                .zip(packed.iter().map(Vec::as_slice)),
+            self.halo
+                .receives
+                .iter()
+                .map(|e| e.peer)
+                .zip(received.iter_mut().map(Vec::as_mut_slice)),
+            tags::HALO_ROWS,
+        );
         let mut rows: Rows = vec![Vec::new(); self.halo_len()];
         for (buf, e) in received.iter().zip(&self.halo.receives) {
             let mut values = buf.chunks_exact(2);
@@ -813,7 +811,6 @@ pub struct DistributedMultigrid {
     coarse: EnvelopeCholesky,
     /// The coarsest operator's rows (its factor is of the gathered whole).
     coarsest: DistributedCsr,
-    partitions: Vec<RowPartition>,
     sweeps: usize,
     constant_null_space: bool,
 }
@@ -907,7 +904,6 @@ impl DistributedMultigrid {
             let coarse = r.matmul(comm, &finer.matmul(comm, p));
             operators.push(coarse);
         }
-        let partitions = operators.iter().map(|a| a.row_partition.clone()).collect();
         let coarsest = operators.pop().expect("at least one level");
         let coarse = EnvelopeCholesky::new(&coarsest.gathered(comm), options.constant_null_space);
         let levels = operators
@@ -920,7 +916,6 @@ impl DistributedMultigrid {
             prolongations,
             coarse,
             coarsest,
-            partitions,
             sweeps: options.sweeps,
             constant_null_space: options.constant_null_space,
         }
@@ -932,8 +927,8 @@ impl DistributedMultigrid {
     }
 
     /// The global rows this rank owns on the finest level.
-    pub fn owned_rows(&self, comm: &impl Communicator) -> Range<usize> {
-        self.partitions[0].range(comm.rank() as usize)
+    pub fn owned_rows(&self) -> Range<usize> {
+        self.operator().rows()
     }
 
     /// Number of colours of every smoothed level (the same on every rank).
@@ -961,7 +956,7 @@ impl DistributedMultigrid {
 
     fn vcycle<C: Communicator>(&self, comm: &C, level: usize, b: &[f64], x: &mut [f64]) {
         if level == self.levels.len() {
-            let p = &self.partitions[level];
+            let p = &self.coarsest.row_partition;
             let mut whole_b = vec![0.0; p.rows()];
             {
                 let (counts, displs) = (p.counts(), p.displacements());
@@ -1010,7 +1005,7 @@ impl DistributedMultigrid {
         max_iterations: usize,
     ) -> SolveStats {
         let a = self.operator();
-        let n = self.partitions[0].rows();
+        let n = a.row_partition.rows();
         let null = self.constant_null_space;
         let owned = b.len();
         assert_eq!(owned, a.rows.len(), "the owned entries of b");

@@ -95,7 +95,7 @@ fn against_serial<C: Communicator>(
     partitions.extend(sizes[1..].iter().map(|&n| RowPartition::even(n, parts)));
     let dm = DistributedMultigrid::from_serial(comm, mg, partitions.clone())
         .map_err(|e| e.to_string())?;
-    let rows = dm.owned_rows(comm);
+    let rows = dm.owned_rows();
     // Every collective first, on every rank whatever it finds: a rank that stopped
     // at its first mismatch would leave the others waiting in a later collective.
     let x0 = random_vec(a.ncols(), 71);

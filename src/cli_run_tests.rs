@@ -266,21 +266,27 @@ radius = 3e-9
 values = { phi_L = 1.0, phi_S = 0.0, x_A = 0.9, x_B = 0.05 }
 "#;
 
-fn run_config(dir: &std::path::Path, name: &str, text: &str, extra: &[&str]) -> Output {
+/// `onsager run dissolutive-wetting` on `text` written to `dir/name.toml`, out to
+/// `dir/name`, with `extra` arguments (not yet run).
+fn config_command(dir: &std::path::Path, name: &str, text: &str, extra: &[&str]) -> Command {
     let cfg = dir.join(format!("{name}.toml"));
     std::fs::write(&cfg, text).unwrap();
     let out = dir.join(name);
-    let mut args = vec![
-        "run",
-        "dissolutive-wetting",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ];
-    args.extend_from_slice(extra);
-    onsager(&args)
+    let mut command = Command::new(env!("CARGO_BIN_EXE_onsager"));
+    command
+        .args(["run", "dissolutive-wetting", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .args(extra);
+    command
+}
+
+fn run_config(dir: &std::path::Path, name: &str, text: &str, extra: &[&str]) -> Output {
+    config_command(dir, name, text, extra)
+        .output()
+        .expect("running the onsager binary")
 }
 
 fn csv_table(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
@@ -407,19 +413,10 @@ fn a_coupled_run_restarts_bit_for_bit_and_is_the_same_on_one_and_two_threads() {
         "the restarted series differs"
     );
     for threads in ["1", "2"] {
-        let cfg = dir.join("threads.toml");
-        std::fs::write(&cfg, SHORT_FLOW_RUN).unwrap();
-        let out = dir.join(format!("threads{threads}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_onsager"))
+        let name = format!("threads{threads}");
+        let out = dir.join(&name);
+        let o = config_command(&dir, &name, SHORT_FLOW_RUN, &[])
             .env("RAYON_NUM_THREADS", threads)
-            .args([
-                "run",
-                "--config",
-                cfg.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quiet",
-            ])
             .output()
             .unwrap();
         assert!(o.status.success());
@@ -477,19 +474,10 @@ fn the_multicolour_smoother_is_thread_independent_and_agrees_with_lexicographic(
         .success());
     let mut checkpoints = Vec::new();
     for threads in ["1", "2"] {
-        let cfg = dir.join("multicolour.toml");
-        std::fs::write(&cfg, &multicolour).unwrap();
-        let out = dir.join(format!("multicolour{threads}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_onsager"))
+        let name = format!("multicolour{threads}");
+        let out = dir.join(&name);
+        let o = config_command(&dir, &name, &multicolour, &[])
             .env("RAYON_NUM_THREADS", threads)
-            .args([
-                "run",
-                "--config",
-                cfg.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--quiet",
-            ])
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

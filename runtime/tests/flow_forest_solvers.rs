@@ -197,28 +197,44 @@ fn large_viscous_case() -> (CompositeGrid, CompositeViscous) {
     (g, op)
 }
 
-#[test]
-fn colourings_are_proper_on_every_level() {
-    let (g, op) = large_viscous_case();
-    let rho = coefficients(&g).0;
-    let pop = CompositePressure::new(&g, &rho);
+/// The multicolour hierarchies of `large_viscous_case`'s viscous operator and of the
+/// pressure operator of the same density, with their unknowns.
+fn multicolour_hierarchies(
+    g: &CompositeGrid,
+    op: &CompositeViscous,
+) -> [(Unknowns, CompositeMultigrid); 2] {
+    let rho = coefficients(g).0;
+    let pop = CompositePressure::new(g, &rho);
     let multicolour = |o: MultigridOptions| MultigridOptions {
         smoother: Smoother::Multicolour,
         ..o
     };
-    for (a, unknowns, options) in [
+    [
         (
-            &op.matrix,
             Unknowns::FaceVelocity,
-            multicolour(MultigridOptions::default()),
+            CompositeMultigrid::new(
+                g,
+                &op.matrix,
+                Unknowns::FaceVelocity,
+                multicolour(MultigridOptions::default()),
+            ),
         ),
         (
-            &pop.matrix,
             Unknowns::Cells,
-            multicolour(pressure_options()),
+            CompositeMultigrid::new(
+                g,
+                &pop.matrix,
+                Unknowns::Cells,
+                multicolour(pressure_options()),
+            ),
         ),
-    ] {
-        let mg = CompositeMultigrid::new(&g, a, unknowns, options);
+    ]
+}
+
+#[test]
+fn colourings_are_proper_on_every_level() {
+    let (g, op) = large_viscous_case();
+    for (unknowns, mg) in multicolour_hierarchies(&g, &op) {
         let ops = mg.preconditioner().operators();
         let colours = mg.preconditioner().colours();
         assert_eq!(colours.len(), ops.len() - 1, "every level but the coarsest");
@@ -267,27 +283,9 @@ fn a_coloured_sweep_matches_a_hand_computed_red_black_sweep() {
 #[test]
 fn colour_ordered_sweeps_equal_the_strided_sweeps_on_every_level() {
     let (g, op) = large_viscous_case();
-    let rho = coefficients(&g).0;
-    let pop = CompositePressure::new(&g, &rho);
-    let multicolour = |o: MultigridOptions| MultigridOptions {
-        smoother: Smoother::Multicolour,
-        ..o
-    };
     let mut checked = 0;
     let mut parallel = 0;
-    for (a, unknowns, options) in [
-        (
-            &op.matrix,
-            Unknowns::FaceVelocity,
-            multicolour(MultigridOptions::default()),
-        ),
-        (
-            &pop.matrix,
-            Unknowns::Cells,
-            multicolour(pressure_options()),
-        ),
-    ] {
-        let mg = CompositeMultigrid::new(&g, a, unknowns, options);
+    for (unknowns, mg) in multicolour_hierarchies(&g, &op) {
         let ops = mg.preconditioner().operators();
         for (level, a) in ops[..ops.len() - 1].iter().enumerate() {
             let c = Colouring::greedy(a);

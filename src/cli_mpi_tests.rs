@@ -6,8 +6,11 @@
 //! a 2-core machine), for the reference model without flow (2D axisymmetric,
 //! regridding every 5 steps, the wetting diagnostics in every row) and a 3D periodic
 //! Cahn–Hilliard run; a checkpoint written on 2 ranks resumed on 1 and on 3 gives
-//! the serial continuation; a run with flow and a bad configuration are refused
-//! with one message and a non-zero exit.
+//! the serial continuation. The embedded main job (with flow, its flow solves split
+//! over the ranks, regridding every 5 steps) writes the serial run's files on 2 and
+//! 3 ranks, and its 2-rank checkpoint resumes on 1 and on 3 as the serial run does.
+//! A run with flow and the lexicographic smoother, and a bad configuration, are
+//! refused with one message and a non-zero exit.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -167,6 +170,27 @@ fn wetting_config(dir: &Path, steps: u64) -> PathBuf {
     path
 }
 
+/// The embedded main job (the reference model with flow, axisymmetric, regridding
+/// every 5 steps, the wetting diagnostics in every row) cut to `steps` steps, a row
+/// every 4 and its first frame; `extra` is added to its `[flow]` section.
+fn main_job_config(dir: &Path, steps: u64, extra: &str) -> PathBuf {
+    let text = onsager::cli::DISSOLUTIVE_WETTING_DEFAULT
+        .replace(
+            "t_end = 6.38064e-11",
+            &format!("max_steps = {steps}\nt_end = 6.38064e-11"),
+        )
+        .replace("vtk_frames = 6", "vtk_frames = 2")
+        .replace("csv_every = 10", "csv_every = 4")
+        .replace(
+            "surface_tension = 2.98",
+            &format!("surface_tension = 2.98\n{extra}"),
+        );
+    assert!(text.contains("max_steps") && text.contains("csv_every = 4"));
+    let path = dir.join(format!("main_{steps}_{}.toml", extra.len()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
 /// A spinodal Cahn–Hilliard mixture in a periodic cube (rank boundaries on every
 /// face of the 2 × 2 × 2 root blocks); no frames (`onsager analyze`'s reader is
 /// 2D: the 3D pieces are read back in `runtime/tests/io_vtu.rs`).
@@ -291,15 +315,83 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_and_three() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The flow solves split over 2 and 3 ranks give the serial solves' bits, so the
+/// split runs of the main job write the serial run's files, across its regrids and
+/// restarts on another number of ranks.
 #[test]
-fn split_runs_refuse_flow_and_bad_input_once() {
+fn coupled_runs_with_split_solves_write_the_serial_runs_files() {
+    let dir = scratch("coupled");
+    let model = "dissolutive-wetting";
+    let (first, whole) = (main_job_config(&dir, 12, ""), main_job_config(&dir, 24, ""));
+    let serial = dir.join("serial");
+    run(0, model, &whole, &serial, None);
+    for ranks in [2, 3] {
+        let split = dir.join(format!("split_{ranks}"));
+        run(ranks, model, &whole, &split, None);
+        same_output(&format!("the main job on {ranks} ranks"), &serial, &split);
+    }
+    // The serial reference of a restart: 12 steps, then resumed to 24 in place.
+    let restarted = dir.join("restarted");
+    run(0, model, &first, &restarted, None);
+    let serial_at_12 = std::fs::read(restarted.join("checkpoint.bin")).unwrap();
+    let checkpoint = restarted.join("checkpoint.bin");
+    run(0, model, &whole, &restarted, Some(&checkpoint));
+    let halfway = dir.join("two_ranks");
+    run(2, model, &first, &halfway, None);
+    assert_eq!(
+        std::fs::read(halfway.join("checkpoint.bin")).unwrap(),
+        serial_at_12,
+        "the 2-rank checkpoint of the coupled run is the serial one"
+    );
+    for ranks in [0, 3] {
+        let resumed = dir.join(format!("resumed_{ranks}"));
+        std::fs::create_dir_all(&resumed).unwrap();
+        for n in files(&halfway) {
+            std::fs::copy(halfway.join(&n), resumed.join(&n)).unwrap();
+        }
+        run(
+            ranks,
+            model,
+            &whole,
+            &resumed,
+            Some(&halfway.join("checkpoint.bin")),
+        );
+        same_output(
+            &format!("the main job resumed on {} ranks", ranks.max(1)),
+            &restarted,
+            &resumed,
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn split_runs_refuse_a_lexicographic_flow_run_and_bad_input_once() {
     let dir = scratch("refuse");
     let out = dir.join("flow");
-    // The embedded default has a [flow] section.
-    let o = onsager(2, &["run", "--out", out.to_str().unwrap(), "--quiet"]);
+    let lexicographic = main_job_config(&dir, 4, "smoother = \"lexicographic\"");
+    let o = onsager(
+        2,
+        &[
+            "run",
+            "dissolutive-wetting",
+            "--config",
+            lexicographic.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ],
+    );
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "a run with flow on 2 ranks started");
-    assert!(err.contains("do not run split over ranks"), "{err}");
+    assert!(
+        !o.status.success(),
+        "a lexicographic flow run on 2 ranks started"
+    );
+    assert!(
+        err.contains("flow.smoother = \"lexicographic\"")
+            && err.contains("equal the serial multicolour solves only"),
+        "{err}"
+    );
     assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
     assert!(!out.exists(), "created the output directory");
     let bad = dir.join("bad.toml");

@@ -469,7 +469,11 @@ fn the_multicolour_smoother_is_thread_independent_and_agrees_with_lexicographic(
         "surface_tension = 2.98",
         "surface_tension = 2.98\nsmoother = \"multicolour\"",
     );
-    assert!(run_config(&dir, "lexicographic", SHORT_FLOW_RUN, &[])
+    let lexicographic = SHORT_FLOW_RUN.replace(
+        "surface_tension = 2.98",
+        "surface_tension = 2.98\nsmoother = \"lexicographic\"",
+    );
+    assert!(run_config(&dir, "lexicographic", &lexicographic, &[])
         .status
         .success());
     let mut checkpoints = Vec::new();
@@ -963,13 +967,15 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
         bytes("straight") == bytes("split"),
         "the restarted sub-stepped second-order run differs"
     );
-    assert!(run_config(&dir, "uncapped", SHORT_FLOW_RUN, &[])
-        .status
-        .success());
     // Version-6, 5, 4 and 3 files of a run without sub-steps (with the Brackbill
-    // capillary criterion, the Lie splitting and the lexicographic smoother) resume as
-    // their version-7 twin.
-    let half_plain = SHORT_FLOW_RUN.replace("max_steps = 8", "max_steps = 4");
+    // capillary criterion, the Lie splitting and the lexicographic smoother, which
+    // versions before 7 mean) resume as their version-7 twin.
+    let plain = SHORT_FLOW_RUN.replace(
+        "surface_tension = 2.98",
+        "surface_tension = 2.98\nsmoother = \"lexicographic\"",
+    );
+    assert!(run_config(&dir, "uncapped", &plain, &[]).status.success());
+    let half_plain = plain.replace("max_steps = 8", "max_steps = 4");
     assert!(run_config(&dir, "v7", &half_plain, &[]).status.success());
     let v7 = std::fs::read(dir.join("v7").join("checkpoint.bin")).unwrap();
     let v6 = as_previous_version(&v7, 7);
@@ -985,12 +991,7 @@ fn the_sub_step_cap_and_capillary_criterion_survive_a_restart_and_older_checkpoi
     for (version, file) in &files {
         let name = format!("v{version}run");
         assert!(run_config(&dir, &name, &half_plain, &[]).status.success());
-        let resumed = run_config(
-            &dir,
-            &name,
-            SHORT_FLOW_RUN,
-            &["--resume", file.to_str().unwrap()],
-        );
+        let resumed = run_config(&dir, &name, &plain, &["--resume", file.to_str().unwrap()]);
         assert!(
             resumed.status.success(),
             "{}",

@@ -771,6 +771,9 @@ fn main() {
     for (label, r) in distributed_flow::multigrid_checks(&world) {
         check(&label, r);
     }
+    for (label, r) in distributed_flow::projection_checks(&world) {
+        check(&label, r);
+    }
     // A check fails if it fails on any rank.
     let local: Vec<u32> = results.iter().map(|(_, r)| u32::from(r.is_err())).collect();
     let mut global = vec![0u32; local.len()];

@@ -11,17 +11,22 @@
 //! piece of a frame (its leaves' `.vtu`), rank 0 the `.pvtu` naming them; the
 //! pieces in order hold the serial frame's cells and values.
 //!
-//! The coupled flow solvers are not split over ranks: a run with a `[flow]` section
-//! on more than one rank is refused with a message.
+//! A run with a `[flow]` section is split differently: every rank holds and steps the
+//! whole coupled state, as the serial run does, and only the flow's two Krylov solves
+//! are split over the ranks ([`SplitSolves`], the serial multicolour solves bit for
+//! bit), the iterates gathered onto every rank after each ([`ReplicatedStepper`]).
+//! Every rank then computes the same bits, so the writer's files are the serial
+//! run's. The phase field, the forcing, the advection, the assembly and the regrids
+//! of such a run are not split yet: they cost every rank the whole run's work.
 
 use super::schedule::{schedule, Columns, Progress, RunSummary};
 use super::stepper::{CellValues, FramePiece, StepReport, Stepper};
 use super::RunError;
 use super::{
-    check_resume, configured, initial_simulation, plan_of, providers, ConfigError, Coupling, Dim,
-    RunConfig,
+    check_resume, configured, initial_simulation, plan_of, providers, Coupling, Dim, RunConfig,
 };
 use crate::distributed::{any_rank, DistributedSimulation};
+use crate::flow::distributed::SplitSolves;
 use crate::io::checkpoint::{self, PhaseState};
 use crate::io::csv::{totals_columns, totals_descriptions, totals_values, ColumnInfo, Value};
 use crate::mesh::{BlockData, Forest, Partition};
@@ -192,20 +197,86 @@ pub fn on_every_rank<C: Communicator, T>(
     }
 }
 
-/// The error of a split run with a `[flow]` section.
-fn flow_not_split(ranks: usize) -> RunError {
-    RunError::Config(ConfigError(vec![format!(
-        "flow: the coupled flow solvers do not run split over ranks yet ({ranks} ranks); run \
-         a configuration with a [flow] section on one rank (without mpirun, or mpirun -n 1)"
-    )]))
+/// The [`Stepper`] of one rank of a coupled run whose flow solves are split over the
+/// ranks (see the module documentation): the whole serial stepper on every rank,
+/// rank [`WRITER`] writing and deciding.
+pub struct ReplicatedStepper<'c, C: Communicator, const D: usize> {
+    comm: &'c C,
+    whole: Box<dyn Stepper<D>>,
+}
+
+impl<'c, C: Communicator, const D: usize> ReplicatedStepper<'c, C, D> {
+    /// The stepper of this rank; `whole` is the same serial stepper on every rank.
+    pub fn new(comm: &'c C, whole: Box<dyn Stepper<D>>) -> Self {
+        Self { comm, whole }
+    }
+}
+
+impl<C: Communicator, const D: usize> Stepper<D> for ReplicatedStepper<'_, C, D> {
+    fn model(&self) -> &dyn Model<D> {
+        self.whole.model()
+    }
+    fn forest(&self) -> &Forest<D> {
+        self.whole.forest()
+    }
+    fn blocks(&self) -> &[BlockData<D>] {
+        self.whole.blocks()
+    }
+    fn time(&self) -> f64 {
+        self.whole.time()
+    }
+    fn step_count(&self) -> u64 {
+        self.whole.step_count()
+    }
+    fn cell_count(&self) -> usize {
+        self.whole.cell_count()
+    }
+    fn step(&mut self, dt_limit: f64) -> Result<StepReport, RunError> {
+        self.whole.step(dt_limit)
+    }
+    fn snap_clock(&mut self, time: f64) {
+        self.whole.snap_clock(time);
+    }
+    fn columns(&self) -> Vec<String> {
+        self.whole.columns()
+    }
+    fn column_info(&self) -> Vec<ColumnInfo> {
+        self.whole.column_info()
+    }
+    fn row(&self, last: Option<&StepReport>) -> Vec<Value> {
+        self.whole.row(last)
+    }
+    fn cell_arrays(&self) -> Vec<CellValues> {
+        self.whole.cell_arrays()
+    }
+    fn checkpoint(&self) -> Vec<u8> {
+        self.whole.checkpoint()
+    }
+    fn writes_output(&self) -> bool {
+        self.comm.rank() as usize == WRITER
+    }
+    fn prepare_output(&mut self, whole_field: bool) {
+        self.whole.prepare_output(whole_field);
+    }
+    fn writer_value(&self, value: u64) -> u64 {
+        let mut v = value;
+        self.comm
+            .process_at_rank(WRITER as i32)
+            .broadcast_into(&mut v);
+        v
+    }
+    fn all_agree(&self, ok: bool) -> bool {
+        !any_rank(self.comm, !ok)
+    }
 }
 
 /// [`run_controlled`](super::run_controlled) on the ranks of `comm` (a collective:
 /// every rank calls it with the same arguments): the run the serial driver builds,
 /// split by cells over the ranks and driven by the schedule, rank 0 writing. The
 /// progress callback and `stop` are called and read on every rank; the writer's
-/// `stop` decides. A configuration with a `[flow]` section is refused on more than
-/// one rank.
+/// `stop` decides. A configuration with a `[flow]` section runs whole on every rank
+/// with its flow solves split ([`ReplicatedStepper`]); it needs the multicolour
+/// smoother, the one the split solves equal.
 #[allow(clippy::too_many_arguments)]
 pub fn run_split<C: Communicator, const D: usize, M: Model<D> + 'static>(
     comm: &C,
@@ -222,10 +293,26 @@ where
 {
     let (model, mut wetting) = configured(model, config)?;
     let ranks = comm.size() as usize;
-    if config.flow.is_some() {
-        return Err(flow_not_split(ranks));
-    }
     let mut providers = providers(columns, &mut wetting);
+    let plan = plan_of(config);
+    if config.flow.is_some() {
+        // A collective (the solves' communicator is a duplicate of `comm`).
+        let solves = Box::new(SplitSolves::new(comm));
+        let whole = on_every_rank(
+            comm,
+            <Dim<D> as Coupling<D>>::coupled(model, config, resume, Some(solves)),
+        )?;
+        let mut stepper = ReplicatedStepper::new(comm, whole);
+        return schedule(
+            &mut stepper,
+            &plan,
+            out_dir,
+            resume.is_some(),
+            progress,
+            &mut providers,
+            stop,
+        );
+    }
     let whole = on_every_rank(
         comm,
         match resume {
@@ -238,7 +325,6 @@ where
     let partition = Partition::by_cells(whole.forest(), ranks);
     let sim = DistributedSimulation::from_serial(comm, whole, partition)?;
     let mut stepper = RankStepper::new(comm, sim);
-    let plan = plan_of(config);
     schedule(
         &mut stepper,
         &plan,

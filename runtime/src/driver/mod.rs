@@ -46,6 +46,7 @@ pub use stepper::{CellValues, FramePiece, PhaseSeconds, StepReport, StepSolves, 
 pub use validate::ConfigError;
 
 use crate::flow::coupled::{density_range, viscosity_range, CoupledError, CoupledSimulation};
+use crate::flow::forest_projection::KrylovSolves;
 use crate::io::checkpoint;
 use crate::model::Model;
 use crate::solver::{Simulation, SolverError};
@@ -123,11 +124,13 @@ pub struct Dim<const D: usize>;
 /// dimensions refuse a `[flow]` section (which validation reports first).
 pub trait Coupling<const D: usize> {
     /// The coupled stepper of `model` (parameters set) as `config` says, from the
-    /// initial conditions or from the checkpoint `resume` (of a coupled run).
+    /// initial conditions or from the checkpoint `resume` (of a coupled run), its
+    /// flow's Krylov solves run by `solves` if given (split over ranks).
     fn coupled<M: Model<D> + 'static>(
         model: M,
         config: &RunConfig,
         resume: Option<&Path>,
+        solves: Option<Box<dyn KrylovSolves>>,
     ) -> Result<Box<dyn Stepper<D>>, RunError>;
 
     /// The wetting diagnostics' columns of a `[wetting]` section (2D; validation
@@ -157,6 +160,7 @@ impl Coupling<1> for Dim<1> {
         _: M,
         _: &RunConfig,
         _: Option<&Path>,
+        _: Option<Box<dyn KrylovSolves>>,
     ) -> Result<Box<dyn Stepper<1>>, RunError> {
         Err(flow_is_2d(1))
     }
@@ -177,6 +181,7 @@ impl Coupling<3> for Dim<3> {
         _: M,
         _: &RunConfig,
         _: Option<&Path>,
+        _: Option<Box<dyn KrylovSolves>>,
     ) -> Result<Box<dyn Stepper<3>>, RunError> {
         Err(flow_is_2d(3))
     }
@@ -207,7 +212,12 @@ impl Coupling<2> for Dim<2> {
         model: M,
         config: &RunConfig,
         resume: Option<&Path>,
+        solves: Option<Box<dyn KrylovSolves>>,
     ) -> Result<Box<dyn Stepper<2>>, RunError> {
+        let split = |sim: &mut CoupledSimulation<M>| match solves {
+            Some(s) => sim.set_split_solves(s).map_err(RunError::from),
+            None => Ok(()),
+        };
         if let Some(p) = resume {
             let (phase, flow) = checkpoint::read_with::<2, M>(model, p)?;
             let flow = flow.ok_or_else(|| {
@@ -231,6 +241,8 @@ impl Coupling<2> for Dim<2> {
                     p.display()
                 )))
             })?;
+            let mut sim = sim;
+            split(&mut sim)?;
             return Ok(Box::new(sim));
         }
         let phase = initial_simulation::<2, M>(model, config)?;
@@ -255,6 +267,7 @@ impl Coupling<2> for Dim<2> {
             }
             sim.project_velocity()?;
         }
+        split(&mut sim)?;
         Ok(Box::new(sim))
     }
 }
@@ -404,7 +417,7 @@ where
             Box::new(sim)
         }
         (None, None) => Box::new(initial_simulation::<D, M>(model, config)?),
-        (Some(_), _) => <Dim<D> as Coupling<D>>::coupled(model, config, resume)?,
+        (Some(_), _) => <Dim<D> as Coupling<D>>::coupled(model, config, resume, None)?,
     };
     let plan = plan_of(config);
     schedule::schedule(

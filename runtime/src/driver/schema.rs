@@ -354,11 +354,12 @@ pub struct FlowConfig {
     #[serde(default)]
     pub splitting: Splitting,
     /// The Gauss–Seidel ordering of the viscous and pressure multigrid smoothers:
-    /// `lexicographic` (default: serial, in grid order) or `multicolour` (a greedy
-    /// colouring, the rows of a colour in parallel and stored by colour; the same bits
-    /// on any thread count, different bits from `lexicographic` at the solvers'
-    /// tolerance).
-    #[serde(default)]
+    /// `multicolour` (default: a greedy colouring, the rows of a colour in parallel
+    /// and stored by colour; the same bits on any thread count and, split over MPI
+    /// ranks, on any number of ranks) or `lexicographic` (serial, in grid order; the
+    /// default before 18 Dec, different bits at the solvers' tolerance; a run with it
+    /// does not split over ranks).
+    #[serde(default = "default_smoother")]
     pub smoother: Smoother,
 }
 
@@ -370,6 +371,9 @@ fn default_solver_tolerance() -> f64 {
 }
 fn default_max_iterations() -> usize {
     200
+}
+fn default_smoother() -> Smoother {
+    Smoother::Multicolour
 }
 fn default_limiter() -> Limiter {
     Limiter::MonotonizedCentral
@@ -391,7 +395,7 @@ impl Default for FlowConfig {
             initial_velocity: [0.0; 2],
             model_substeps: None,
             splitting: Splitting::Lie,
-            smoother: Smoother::Lexicographic,
+            smoother: default_smoother(),
         }
     }
 }

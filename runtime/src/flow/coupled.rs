@@ -89,7 +89,8 @@
 use super::advection::{Advection, AdvectionError, AdvectionForm, Limiter};
 use super::forest_mac::{CompositeError, CompositeGrid, Form, Slot};
 use super::forest_projection::{
-    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport, PreviousStep,
+    ForestFlow, ForestFlowError, ForestFlowOptions, ForestStepInput, ForestStepReport,
+    KrylovSolves, PreviousStep,
 };
 use super::mac::FlowBoundary;
 use super::multigrid::Smoother;
@@ -826,6 +827,23 @@ impl<M: Model<2>> CoupledSimulation<M> {
         &self.flow
     }
 
+    /// Run the flow's Krylov solves by `solves` from now on, on this grid and every
+    /// later one ([`ForestFlow::set_split_solves`]); refused unless the smoother is
+    /// multicolour, the one the split solves equal.
+    pub fn set_split_solves(&mut self, solves: Box<dyn KrylovSolves>) -> Result<(), CoupledError> {
+        self.flow.set_split_solves(solves).map_err(|_| {
+            CoupledError::BadInput(format!(
+                "flow.smoother = \"{}\": the flow's solves split over ranks equal the serial \
+                 multicolour solves only; set flow.smoother = \"multicolour\" (the default) \
+                 or run on one rank",
+                match self.settings.smoother {
+                    Smoother::Multicolour => "multicolour",
+                    Smoother::Lexicographic => "lexicographic",
+                }
+            ))
+        })
+    }
+
     /// Face velocities in `grid().faces()` order.
     pub fn velocity(&self) -> &[f64] {
         &self.u
@@ -1309,7 +1327,12 @@ impl<M: Model<2>> CoupledSimulation<M> {
         let p = carry_cells(&self.grid, &grid, &self.p);
         self.grid = grid;
         self.gather = FaceGather::new(&self.grid, self.phase.forest());
+        let split = self.flow.take_split_solves();
         self.flow = ForestFlow::new(&self.grid, self.settings.flow_options());
+        if let Some(solves) = split {
+            // The options are the same, so the smoother still allows the split.
+            let _ = self.flow.set_split_solves(solves);
+        }
         self.advection = Advection::new(
             self.phase.forest(),
             self.settings.limiter,

@@ -29,16 +29,21 @@
 //! rows of the fine operator and of the transfers: the Galerkin operators
 //! `A_{l+1} = R_l (A_l P_l)` by distributed sparse products, each rank fetching the
 //! rows its rows reach on other ranks. [`DistributedMultigrid::from_serial`] takes
-//! those rows from a serial hierarchy (every rank holds it while it builds); the
-//! assembly of the fine operator and of the transfers from a rank's own blocks is not
-//! done yet.
+//! those rows from a serial hierarchy (every rank holds it while it builds);
+//! [`DistributedMultigrid::from_hierarchy`] cuts every level of a serial hierarchy
+//! without a product, and [`DistributedMultigrid::refill_from_hierarchy`] takes its
+//! new values without a message — what [`SplitSolves`] does for a coupled run whose
+//! every rank holds the whole flow state. The assembly of the fine operator and of
+//! the transfers from a rank's own blocks is not done yet.
 
 use super::envelope::EnvelopeCholesky;
-use super::multigrid::{Multigrid, MultigridOptions, SolveStats};
+use super::forest_projection::KrylovSolves;
+use super::multigrid::{Multigrid, MultigridOptions, SolveStats, Unknowns};
 use super::sparse::CsrMatrix;
 use crate::distributed::{exchange_lists, send_and_receive, tags};
 use mpi::collective::SystemOperation;
 use mpi::datatype::PartitionMut;
+use mpi::topology::SimpleCommunicator;
 use mpi::traits::{Communicator, CommunicatorCollectives, Destination, Root, Source};
 use mpi::Count;
 use rayon::prelude::*;
@@ -345,6 +350,38 @@ impl DistributedCsr {
         }
     }
 
+    /// Whether this rank's rows of `a` store the entries this matrix stores (the same
+    /// columns in the same order). Local: no message.
+    fn same_pattern_as(&self, a: &CsrMatrix) -> bool {
+        a.nrows() == self.row_partition.rows()
+            && a.ncols() == self.column_partition.rows()
+            && self.rows.clone().enumerate().all(|(i, row)| {
+                let r = self.row_ptr[i]..self.row_ptr[i + 1];
+                r.len() == a.row(row).count()
+                    && self.cols[r]
+                        .iter()
+                        .zip(a.row(row))
+                        .all(|(&j, (k, _))| self.global_column(j) == k)
+            })
+    }
+
+    /// Take the values of this rank's rows of `a` if they have this matrix's stored
+    /// entries (the same columns in the same order); whether they had (if not,
+    /// nothing is changed). Local: no message.
+    fn refill_from_global(&mut self, a: &CsrMatrix) -> bool {
+        if !self.same_pattern_as(a) {
+            return false;
+        }
+        let mut at = 0;
+        for row in self.rows.clone() {
+            for (_, v) in a.row(row) {
+                self.vals[at] = v;
+                at += 1;
+            }
+        }
+        true
+    }
+
     /// The global column of local column `j`.
     fn global_column(&self, j: usize) -> usize {
         let owned = self.owned_columns.len();
@@ -644,6 +681,9 @@ struct SmoothedLevel {
     vals: Vec<f64>,
     /// `A_ii` at every position (0 if not stored, as in the serial sweep).
     diagonal: Vec<f64>,
+    /// Where `vals[k]` and `diagonal[p]` are in `a`'s values (for a refill).
+    value_source: Vec<usize>,
+    diagonal_source: Vec<Option<usize>>,
     /// The exchange of colour `c`'s new values, sends addressed by position.
     colour_halos: Vec<HaloPattern>,
 }
@@ -724,18 +764,23 @@ impl SmoothedLevel {
             "positions are stored as u32"
         );
         let mut row_ptr = vec![0];
-        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        let (mut cols, mut vals, mut value_source) = (Vec::new(), Vec::new(), Vec::new());
+        let mut diagonal_source = vec![None; owned];
         for &i in &order {
             let r = a.row_ptr[i]..a.row_ptr[i + 1];
-            for (&j, &v) in a.cols[r.clone()].iter().zip(&a.vals[r]) {
+            for (k, (&j, &v)) in r.clone().zip(a.cols[r.clone()].iter().zip(&a.vals[r])) {
                 if j != i {
                     cols.push(if j < owned { position[j] } else { j } as u32);
                     vals.push(v);
+                    value_source.push(k);
+                } else {
+                    diagonal_source[i] = Some(k);
                 }
             }
             row_ptr.push(cols.len());
         }
         let diagonal = order.iter().map(|&i| diagonal[i]).collect();
+        let diagonal_source = order.iter().map(|&i| diagonal_source[i]).collect();
         let colour_halos = (0..count)
             .map(|c| {
                 let mut pattern = a
@@ -755,8 +800,25 @@ impl SmoothedLevel {
             cols,
             vals,
             diagonal,
+            value_source,
+            diagonal_source,
             colour_halos,
         }
+    }
+
+    /// Take the values of `a` (the serial level operator) if its rows of this rank
+    /// have this level's pattern; whether they had. Local: no message.
+    fn refill(&mut self, a: &CsrMatrix) -> bool {
+        if !self.a.refill_from_global(a) {
+            return false;
+        }
+        for (v, &k) in self.vals.iter_mut().zip(&self.value_source) {
+            *v = self.a.vals[k];
+        }
+        for (d, k) in self.diagonal.iter_mut().zip(&self.diagonal_source) {
+            *d = k.map_or(0.0, |k| self.a.vals[k]);
+        }
+        true
     }
 
     /// Number of colours.
@@ -828,51 +890,43 @@ impl DistributedMultigrid {
         serial: &Multigrid,
         partitions: Vec<RowPartition>,
     ) -> Result<Self, DistributedSolverError> {
-        let levels = serial.levels();
-        if partitions.len() != levels {
-            return Err(DistributedSolverError::Levels {
-                partitions: partitions.len(),
-                levels,
-            });
-        }
-        let ranks = comm.size() as usize;
-        for (level, (p, a)) in partitions.iter().zip(serial.operators()).enumerate() {
-            if p.parts() != ranks {
-                return Err(DistributedSolverError::Parts {
-                    level,
-                    parts: p.parts(),
-                    ranks,
-                });
-            }
-            if p.rows() != a.nrows() {
-                return Err(DistributedSolverError::Rows {
-                    level,
-                    partitioned: p.rows(),
-                    unknowns: a.nrows(),
-                });
-            }
-        }
+        check_partitions(comm, serial, &partitions)?;
         let fine = DistributedCsr::from_global(
             comm,
             &serial.operators()[0],
             &partitions[0],
             &partitions[0],
         );
-        let prolongations = serial
-            .prolongations()
-            .iter()
-            .enumerate()
-            .map(|(l, p)| DistributedCsr::from_global(comm, p, &partitions[l], &partitions[l + 1]))
-            .collect();
-        let restrictions = serial
-            .restrictions()
-            .iter()
-            .enumerate()
-            .map(|(l, r)| DistributedCsr::from_global(comm, r, &partitions[l + 1], &partitions[l]))
-            .collect();
+        let (prolongations, restrictions) = sliced_transfers(comm, serial, &partitions);
         Ok(Self::from_parts(
             comm,
             fine,
+            prolongations,
+            restrictions,
+            serial.options(),
+        ))
+    }
+
+    /// `serial` itself split over the ranks: every level's operator (stale coarse
+    /// levels of [`Multigrid::update_finest`] included) and transfer sliced by
+    /// `partitions` as in [`DistributedMultigrid::from_serial`], no product computed —
+    /// for a run whose every rank holds the serial hierarchy anyway. A collective.
+    pub fn from_hierarchy<C: Communicator>(
+        comm: &C,
+        serial: &Multigrid,
+        partitions: Vec<RowPartition>,
+    ) -> Result<Self, DistributedSolverError> {
+        check_partitions(comm, serial, &partitions)?;
+        let operators = serial
+            .operators()
+            .iter()
+            .zip(&partitions)
+            .map(|(a, p)| DistributedCsr::from_global(comm, a, p, p))
+            .collect();
+        let (prolongations, restrictions) = sliced_transfers(comm, serial, &partitions);
+        Ok(Self::from_levels(
+            comm,
+            operators,
             prolongations,
             restrictions,
             serial.options(),
@@ -904,6 +958,24 @@ impl DistributedMultigrid {
             let coarse = r.matmul(comm, &finer.matmul(comm, p));
             operators.push(coarse);
         }
+        Self::from_levels(comm, operators, prolongations, restrictions, options)
+    }
+
+    /// The hierarchy of the given operators (finest first, one more than the
+    /// transfers): every level but the coarsest coloured, the coarsest gathered and
+    /// factored on every rank. A collective.
+    fn from_levels<C: Communicator>(
+        comm: &C,
+        mut operators: Vec<DistributedCsr>,
+        prolongations: Vec<DistributedCsr>,
+        restrictions: Vec<DistributedCsr>,
+        options: MultigridOptions,
+    ) -> Self {
+        assert_eq!(
+            operators.len(),
+            prolongations.len() + 1,
+            "one operator per level"
+        );
         let coarsest = operators.pop().expect("at least one level");
         let coarse = EnvelopeCholesky::new(&coarsest.gathered(comm), options.constant_null_space);
         let levels = operators
@@ -919,6 +991,38 @@ impl DistributedMultigrid {
             sweeps: options.sweeps,
             constant_null_space: options.constant_null_space,
         }
+    }
+
+    /// Take the values of `serial`'s operators (every level; the transfers are the
+    /// same for a hierarchy of the same grid) where every rank's rows of every level
+    /// have this hierarchy's pattern, and factor the coarsest level again; whether
+    /// they had on every rank (if not, nothing is changed and the caller builds anew
+    /// with [`DistributedMultigrid::from_hierarchy`]). A collective (one reduction):
+    /// the bits are those [`DistributedMultigrid::from_hierarchy`] builds.
+    pub fn refill_from_hierarchy<C: Communicator>(&mut self, comm: &C, serial: &Multigrid) -> bool {
+        let operators = serial.operators();
+        let fits = operators.len() == self.levels.len() + 1
+            && self
+                .levels
+                .iter()
+                .zip(operators)
+                .all(|(l, a)| l.a.same_pattern_as(a))
+            && self.coarsest.same_pattern_as(&operators[self.levels.len()]);
+        let mut all = 0u8;
+        comm.all_reduce_into(&u8::from(!fits), &mut all, SystemOperation::max());
+        if all != 0 {
+            return false;
+        }
+        for (level, a) in self.levels.iter_mut().zip(operators) {
+            let refilled = level.refill(a);
+            debug_assert!(refilled, "the pattern was checked");
+        }
+        let coarsest = &operators[self.levels.len()];
+        let refilled = self.coarsest.refill_from_global(coarsest);
+        debug_assert!(refilled, "the pattern was checked");
+        // The serial coarsest operator is the gathered one, entry for entry.
+        self.coarse = EnvelopeCholesky::new(coarsest, self.constant_null_space);
+        true
     }
 
     /// This rank's rows of level `level`'s operator (0 the finest).
@@ -1066,5 +1170,135 @@ impl DistributedMultigrid {
             relative_residual: rel,
             converged,
         }
+    }
+}
+
+/// `partitions` split every level of `serial` over `comm`'s ranks.
+fn check_partitions<C: Communicator>(
+    comm: &C,
+    serial: &Multigrid,
+    partitions: &[RowPartition],
+) -> Result<(), DistributedSolverError> {
+    let levels = serial.levels();
+    if partitions.len() != levels {
+        return Err(DistributedSolverError::Levels {
+            partitions: partitions.len(),
+            levels,
+        });
+    }
+    let ranks = comm.size() as usize;
+    for (level, (p, a)) in partitions.iter().zip(serial.operators()).enumerate() {
+        if p.parts() != ranks {
+            return Err(DistributedSolverError::Parts {
+                level,
+                parts: p.parts(),
+                ranks,
+            });
+        }
+        if p.rows() != a.nrows() {
+            return Err(DistributedSolverError::Rows {
+                level,
+                partitioned: p.rows(),
+                unknowns: a.nrows(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// This rank's rows of `serial`'s prolongations (rows of level `l`, columns of
+/// `l + 1`) and restrictions (the reverse).
+fn sliced_transfers<C: Communicator>(
+    comm: &C,
+    serial: &Multigrid,
+    partitions: &[RowPartition],
+) -> (Vec<DistributedCsr>, Vec<DistributedCsr>) {
+    let prolongations = serial
+        .prolongations()
+        .iter()
+        .enumerate()
+        .map(|(l, p)| DistributedCsr::from_global(comm, p, &partitions[l], &partitions[l + 1]))
+        .collect();
+    let restrictions = serial
+        .restrictions()
+        .iter()
+        .enumerate()
+        .map(|(l, r)| DistributedCsr::from_global(comm, r, &partitions[l + 1], &partitions[l]))
+        .collect();
+    (prolongations, restrictions)
+}
+
+/// The projection step's two Krylov solves split over the ranks of a run whose every
+/// rank holds the whole flow state ([`KrylovSolves`]): each rank keeps the split
+/// hierarchy of the serial one ([`DistributedMultigrid::from_hierarchy`], every level
+/// cut evenly by rows), takes the serial operators' new values when they change
+/// ([`DistributedMultigrid::refill_from_hierarchy`]; built anew after a
+/// [`KrylovSolves::reset`] or where a pattern changed), solves on its rows and
+/// gathers the iterate onto every rank — the serial multicolour solve bit for bit.
+/// The solves talk on a duplicate of the run's communicator, so their messages never
+/// meet the run's own.
+pub struct SplitSolves {
+    comm: SimpleCommunicator,
+    /// The split hierarchy of (cells, faces) and the serial version it was built from.
+    hierarchies: [Option<(u64, DistributedMultigrid)>; 2],
+}
+
+impl SplitSolves {
+    /// The solves over `comm`'s ranks (a collective: it duplicates `comm`).
+    pub fn new<C: Communicator>(comm: &C) -> Self {
+        Self {
+            comm: comm.duplicate(),
+            hierarchies: [None, None],
+        }
+    }
+}
+
+impl KrylovSolves for SplitSolves {
+    fn solve(
+        &mut self,
+        unknowns: Unknowns,
+        version: u64,
+        mg: &Multigrid,
+        b: &[f64],
+        x: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> SolveStats {
+        let slot = match unknowns {
+            Unknowns::Cells => 0,
+            Unknowns::FaceVelocity => 1,
+        };
+        let ranks = self.comm.size() as usize;
+        let refilled = match &mut self.hierarchies[slot] {
+            Some((v, _)) if *v == version => true,
+            Some((v, split)) => {
+                *v = version;
+                split.refill_from_hierarchy(&self.comm, mg)
+            }
+            None => false,
+        };
+        if !refilled {
+            let partitions = mg
+                .level_sizes()
+                .into_iter()
+                .map(|n| RowPartition::even(n, ranks))
+                .collect();
+            let split = DistributedMultigrid::from_hierarchy(&self.comm, mg, partitions)
+                .expect("even partitions of the hierarchy's own levels");
+            self.hierarchies[slot] = Some((version, split));
+        }
+        let (_, split) = self.hierarchies[slot].as_ref().expect("built above");
+        let rows = split.owned_rows();
+        let mut owned = x[rows.clone()].to_vec();
+        let stats = split.solve(&self.comm, &b[rows], &mut owned, tolerance, max_iterations);
+        let p = &split.operator().row_partition;
+        let (counts, displs) = (p.counts(), p.displacements());
+        let mut whole = PartitionMut::new(x, &counts[..], &displs[..]);
+        self.comm.all_gather_varcount_into(&owned[..], &mut whole);
+        stats
+    }
+
+    fn reset(&mut self) {
+        self.hierarchies = [None, None];
     }
 }

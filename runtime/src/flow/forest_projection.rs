@@ -48,8 +48,36 @@ use super::forest_multigrid::CompositeMultigrid;
 use super::forest_pressure::PressureAssembly;
 use super::forest_viscous::ViscousAssembly;
 use super::momentum::MomentumAdvection;
-use super::multigrid::{MultigridOptions, Smoother, SolveStats, Unknowns};
+use super::multigrid::{Multigrid, MultigridOptions, Smoother, SolveStats, Unknowns};
 use super::sparse::CsrMatrix;
+
+/// The projection step's Krylov solves done elsewhere than in this process's serial
+/// `pcg`: split over MPI ranks ([`super::distributed::SplitSolves`], feature `mpi`).
+/// An implementation must give the serial multicolour solve's iterate, iteration
+/// count and residual bit for bit, so that a run does not depend on where its solves
+/// ran; every process of the run calls it with the same arguments.
+pub trait KrylovSolves {
+    /// `A x = b` by conjugate gradients preconditioned by one V-cycle of `mg` (its
+    /// finest operator is `A`), from the initial guess `x`, to `‖b − A x‖ ≤ tol ‖b‖`,
+    /// `b` and `x` whole. `version` names `mg`'s operators: it changes whenever they
+    /// do (a new fine operator, coarse levels or grid), so what was derived from an
+    /// earlier version is stale.
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &mut self,
+        unknowns: Unknowns,
+        version: u64,
+        mg: &Multigrid,
+        b: &[f64],
+        x: &mut [f64],
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> SolveStats;
+
+    /// Forget everything derived from earlier hierarchies (the grid changed, and a
+    /// version number may repeat).
+    fn reset(&mut self);
+}
 
 /// Tolerances and limits of the two Krylov solves, and the advection limiter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -254,6 +282,11 @@ pub struct ForestFlow {
     last_increment: Option<Vec<f64>>,
     /// Wall-clock seconds of the last step's viscous and pressure phases.
     seconds: SolveSeconds,
+    /// The version of the (viscous, pressure) hierarchies' operators, advanced on
+    /// every refill ([`KrylovSolves::solve`]).
+    versions: [u64; 2],
+    /// Where the solves run, if not here ([`ForestFlow::set_split_solves`]).
+    split: Option<Box<dyn KrylovSolves>>,
 }
 
 /// Wall-clock seconds of the phases of the last [`ForestFlow::step`] (measured with
@@ -324,6 +357,33 @@ fn refresh(
     reference.extend_from_slice(a.values());
 }
 
+/// `A x = b` by the split solves if there are any, else by `mg`'s serial `pcg`.
+#[allow(clippy::too_many_arguments)]
+fn krylov(
+    split: &mut Option<Box<dyn KrylovSolves>>,
+    unknowns: Unknowns,
+    version: u64,
+    mg: &CompositeMultigrid,
+    a: &CsrMatrix,
+    b: &[f64],
+    x: &mut [f64],
+    tolerance: f64,
+    max_iterations: usize,
+) -> SolveStats {
+    match split {
+        Some(s) => s.solve(
+            unknowns,
+            version,
+            mg.preconditioner(),
+            b,
+            x,
+            tolerance,
+            max_iterations,
+        ),
+        None => mg.solve(a, b, x, tolerance, max_iterations),
+    }
+}
+
 fn weighted_norm(d: &[f64], v: &[f64]) -> f64 {
     d.iter()
         .zip(v)
@@ -348,7 +408,35 @@ impl ForestFlow {
             refreshes: [0; 2],
             last_increment: None,
             seconds: SolveSeconds::default(),
+            versions: [0; 2],
+            split: None,
         }
+    }
+
+    /// Run the Krylov solves by `solves` from now on (reset first). They equal the
+    /// serial multicolour solves only, so the smoother must be
+    /// [`Smoother::Multicolour`]: with another the split is refused and `solves`
+    /// handed back.
+    pub fn set_split_solves(
+        &mut self,
+        mut solves: Box<dyn KrylovSolves>,
+    ) -> Result<(), Box<dyn KrylovSolves>> {
+        if self.options.smoother != Smoother::Multicolour {
+            return Err(solves);
+        }
+        solves.reset();
+        self.split = Some(solves);
+        Ok(())
+    }
+
+    /// The split solves, taken out (the serial `pcg` solves from now on).
+    pub fn take_split_solves(&mut self) -> Option<Box<dyn KrylovSolves>> {
+        self.split.take()
+    }
+
+    /// Whether the Krylov solves run split ([`ForestFlow::set_split_solves`]).
+    pub fn is_split(&self) -> bool {
+        self.split.is_some()
     }
 
     /// Wall-clock seconds of the phases of the last [`ForestFlow::step`].
@@ -431,6 +519,7 @@ impl ForestFlow {
             },
             &op.matrix,
         );
+        self.versions[1] += 1;
         cached.key = k;
     }
 
@@ -461,6 +550,7 @@ impl ForestFlow {
             },
             &op.matrix,
         );
+        self.versions[0] += 1;
         cached.key = k;
     }
 
@@ -485,9 +575,12 @@ impl ForestFlow {
             .collect();
         let b = op.rhs(&self.grid.divergence(&accel));
         let mut p = vec![0.0; self.grid.cell_count()];
-        let mg = self.pressure_mg.as_ref().expect("prepared");
         let o = self.options;
-        let stats = mg.solve(
+        let stats = krylov(
+            &mut self.split,
+            Unknowns::Cells,
+            self.versions[1],
+            self.pressure_mg.as_ref().expect("prepared"),
             &op.matrix,
             &b,
             &mut p,
@@ -614,7 +707,11 @@ impl ForestFlow {
         self.check_finite("explicit momentum", &source, time)?;
         let b = vop.rhs(&source);
         let mut u_star = extrapolated.unwrap_or_else(|| u.to_vec());
-        let viscous = self.viscous_mg.as_ref().expect("prepared").solve(
+        let viscous = krylov(
+            &mut self.split,
+            Unknowns::FaceVelocity,
+            self.versions[0],
+            self.viscous_mg.as_ref().expect("prepared"),
             &vop.matrix,
             &b,
             &mut u_star,
@@ -643,7 +740,11 @@ impl ForestFlow {
             (Some(last), true) => last.clone(),
             _ => vec![0.0; self.grid.cell_count()],
         };
-        let pressure = self.pressure_mg.as_ref().expect("prepared").solve(
+        let pressure = krylov(
+            &mut self.split,
+            Unknowns::Cells,
+            self.versions[1],
+            self.pressure_mg.as_ref().expect("prepared"),
             &pop.matrix,
             &bp,
             &mut phi,

@@ -9,14 +9,17 @@
 //! every smoothed level against the serial greedy colouring, the operator's product, one
 //! V-cycle, and the solve's iterate, iteration count and residual.
 
-use super::flow_forest_common::{bits, cases, coefficients, grid, random_forest, random_vec};
+use super::flow_forest_common::{bits, cases, coefficients, grid, random_forest, random_vec, Case};
 use super::Check;
 use mpi::traits::Communicator;
 use onsager_runtime::flow::distributed::{
-    DistributedCsr, DistributedMultigrid, DistributedSolverError, RowPartition,
+    DistributedCsr, DistributedMultigrid, DistributedSolverError, RowPartition, SplitSolves,
 };
 use onsager_runtime::flow::forest_multigrid::{unknown_starts, CompositeMultigrid};
 use onsager_runtime::flow::forest_pressure::CompositePressure;
+use onsager_runtime::flow::forest_projection::{
+    ForestFlow, ForestFlowOptions, ForestStepInput, PreviousStep,
+};
 use onsager_runtime::flow::forest_viscous::CompositeViscous;
 use onsager_runtime::flow::multicolour::Colouring;
 use onsager_runtime::flow::multigrid::{MultigridOptions, Preconditioner, Smoother, Unknowns};
@@ -250,4 +253,124 @@ pub fn multigrid_checks<C: Communicator>(comm: &C) -> Vec<(String, Check)> {
         refused,
     ));
     out
+}
+
+/// Projection steps of [`ForestFlow`] with its Krylov solves split over the ranks
+/// ([`SplitSolves`]) against the same steps solved serially on every rank, bit for
+/// bit: the balancing pressure, then five steps (backward Euler, then BDF2 with Δt
+/// changing) whose viscosity moves by 1 % a step and then jumps, with the coarse
+/// levels kept within 5 % drift (so the split hierarchy is cut from stale coarse
+/// levels too) and the pressure warm-started.
+fn projection_against_serial<C: Communicator>(comm: &C, case: Case, seed: u64) -> Check {
+    let forest = random_forest(case.domain, [3, 4], 8, 2, 3, seed);
+    let g = grid(&case, &forest);
+    let (rho, mu) = coefficients(&g);
+    let options = ForestFlowOptions {
+        viscous_tolerance: 1e-8,
+        pressure_tolerance: 1e-8,
+        max_iterations: 100,
+        coarse_refresh_drift: 0.05,
+        warm_start_pressure: true,
+        smoother: Smoother::Multicolour,
+        ..Default::default()
+    };
+    let mut serial = ForestFlow::new(&g, options);
+    let mut split = ForestFlow::new(&g, options);
+    if split
+        .set_split_solves(Box::new(SplitSolves::new(comm)))
+        .is_err()
+    {
+        return Err("the split solves refused with the multicolour smoother".into());
+    }
+    let force = random_vec(g.velocity_len(), seed + 1);
+    // Every collective first, on every rank: the first mismatch is kept, not returned.
+    let mut mismatch: Option<String> = None;
+    let note = |mismatch: &mut Option<String>, what: String, got: &[f64], want: &[f64]| {
+        if mismatch.is_none() && bits(got) != bits(want) {
+            *mismatch = Some(what);
+        }
+    };
+    let (p_serial, s) = serial
+        .balance_pressure(&rho, &force, 0.0)
+        .map_err(|e| e.to_string())?;
+    let (p_split, d) = split
+        .balance_pressure(&rho, &force, 0.0)
+        .map_err(|e| e.to_string())?;
+    note(
+        &mut mismatch,
+        format!("balancing pressure ({s:?}, split {d:?})"),
+        &p_split,
+        &p_serial,
+    );
+    let (mut us, mut ps) = (random_vec(g.velocity_len(), seed + 2), p_serial);
+    let (mut ud, mut pd) = (us.clone(), p_split);
+    let mut before: Option<(Vec<f64>, Vec<f64>, f64)> = None;
+    let mut refreshed = 0;
+    for step in 0..5 {
+        let scale = if step == 3 {
+            1.5
+        } else {
+            1.0 + 0.01 * step as f64
+        };
+        let mu_now: Vec<f64> = mu.iter().map(|m| m * scale).collect();
+        let dt = 1e-3 * (1.0 + 0.25 * step as f64);
+        fn previous(
+            b: &Option<(Vec<f64>, Vec<f64>, f64)>,
+            split: bool,
+        ) -> Option<PreviousStep<'_>> {
+            b.as_ref().map(|(s, d, dt)| PreviousStep {
+                velocity: if split { d } else { s },
+                dt: *dt,
+            })
+        }
+        let input = |previous| ForestStepInput {
+            rho: &rho,
+            mu: &mu_now,
+            body_force: &force,
+            dt,
+            time: step as f64 * dt,
+            previous,
+        };
+        let (old_s, old_d) = (us.clone(), ud.clone());
+        let rs = serial
+            .step(&mut us, &mut ps, input(previous(&before, false)))
+            .map_err(|e| e.to_string())?;
+        let rd = split
+            .step(&mut ud, &mut pd, input(previous(&before, true)))
+            .map_err(|e| e.to_string())?;
+        before = Some((old_s, old_d, dt));
+        if mismatch.is_none() && (rs.viscous != rd.viscous || rs.pressure != rd.pressure) {
+            mismatch = Some(format!("step {step}: solves {rd:?}, serial {rs:?}"));
+        }
+        note(&mut mismatch, format!("step {step}: velocity"), &ud, &us);
+        note(&mut mismatch, format!("step {step}: pressure"), &pd, &ps);
+        refreshed = serial.coarse_refreshes()[0];
+    }
+    if let Some(m) = mismatch {
+        return Err(m);
+    }
+    // The first build, the jump and the step after it (1.5 against 1.03 and 1.04):
+    // the steps between reused stale coarse levels.
+    if !(2..5).contains(&refreshed) {
+        return Err(format!(
+            "{refreshed} viscous coarse refreshes over 5 steps: the stale levels are no test"
+        ));
+    }
+    Ok(())
+}
+
+/// The projection checks of this file, labelled.
+pub fn projection_checks<C: Communicator>(comm: &C) -> Vec<(String, Check)> {
+    [(cases()[3], 51u64), (cases()[2], 52)]
+        .into_iter()
+        .map(|(case, seed)| {
+            (
+                format!(
+                    "projection steps with split solves, {}, against serial",
+                    case.name
+                ),
+                projection_against_serial(comm, case, seed),
+            )
+        })
+        .collect()
 }

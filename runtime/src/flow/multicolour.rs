@@ -21,7 +21,7 @@
 //! `b_i − Σ_{j≠i} A_ij x_j` is summed in the same order and the sweep equals
 //! [`Colouring::sweep`], its twin, bit for bit.
 
-use super::sparse::CsrMatrix;
+use super::sparse::{gather_into, CsrMatrix};
 use rayon::prelude::*;
 
 /// Rows of a colour below this count are updated serially (a rayon task costs about
@@ -175,6 +175,8 @@ impl Colouring {
 pub struct ColourOrdered {
     ptr: Vec<usize>,
     order: Vec<usize>,
+    /// The position of every unknown (`order` inverted).
+    position: Vec<usize>,
     row_ptr: Vec<usize>,
     cols: Vec<u32>,
     vals: Vec<f64>,
@@ -221,6 +223,7 @@ impl ColourOrdered {
         let mut m = Self {
             ptr: colouring.ptr.clone(),
             order,
+            position,
             row_ptr,
             cols,
             vals: vec![0.0; value_source.len()],
@@ -261,8 +264,10 @@ impl ColourOrdered {
         if sweeps == 0 {
             return;
         }
-        let bp: Vec<f64> = self.order.iter().map(|&i| b[i]).collect();
-        let mut xp: Vec<f64> = self.order.iter().map(|&i| x[i]).collect();
+        let mut bp = vec![0.0; b.len()];
+        gather_into(&mut bp, b, &self.order);
+        let mut xp = vec![0.0; x.len()];
+        gather_into(&mut xp, x, &self.order);
         let mut scratch = Vec::new();
         let colours = self.ptr.len() - 1;
         for _ in 0..sweeps {
@@ -271,9 +276,7 @@ impl ColourOrdered {
                 self.colour_update(c, &bp, &mut xp, &mut scratch);
             }
         }
-        for (&i, &v) in self.order.iter().zip(&xp) {
-            x[i] = v;
-        }
+        gather_into(x, &xp, &self.position);
     }
 
     /// `x_p ← (b_p − Σ_q A_pq x_q) / A_pp` for every position `p` of colour `c`.

@@ -26,7 +26,7 @@
 use super::envelope::EnvelopeCholesky;
 use super::mac::MacGrid;
 use super::multicolour::{ColourOrdered, Colouring};
-use super::sparse::{CsrMatrix, ProductPattern};
+use super::sparse::{zip_update, CsrMatrix, ProductPattern};
 
 /// Which unknowns a hierarchy acts on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -500,7 +500,7 @@ impl Multigrid {
         smooth(x, false);
         let mut r = vec![0.0; b.len()];
         a.mul_vec(x, &mut r);
-        r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+        zip_update(&mut r, b, |r, b| *r = b - *r);
         let restriction = &self.restrictions[level];
         let mut rc = vec![0.0; restriction.nrows()];
         restriction.mul_vec(&r, &mut rc);
@@ -508,7 +508,7 @@ impl Multigrid {
         self.vcycle(level + 1, &rc, &mut ec);
         let mut e = vec![0.0; b.len()];
         self.prolongations[level].mul_vec(&ec, &mut e);
-        x.iter_mut().zip(&e).for_each(|(x, e)| *x += e);
+        zip_update(x, &e, |x, e| *x += e);
         smooth(x, true);
     }
 }
@@ -591,8 +591,8 @@ pub fn pcg(
     while rel > tol && it < max_iterations {
         a.mul_vec(&p, &mut q);
         let alpha = rz / dot(&p, &q);
-        x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
-        r.iter_mut().zip(&q).for_each(|(r, q)| *r -= alpha * q);
+        zip_update(x, &p, |x, p| *x += alpha * p);
+        zip_update(&mut r, &q, |r, q| *r -= alpha * q);
         it += 1;
         rel = dot(&r, &r).sqrt() / norm_b;
         if rel <= tol {
@@ -605,7 +605,7 @@ pub fn pcg(
         let rz_new = dot(&r, &z);
         let beta = rz_new / rz;
         rz = rz_new;
-        p.iter_mut().zip(&z).for_each(|(p, z)| *p = z + beta * *p);
+        zip_update(&mut p, &z, |p, z| *p = z + beta * *p);
     }
     let converged = rel <= tol;
     // The recursive residual drifts from the true one; report the true one.

@@ -13,6 +13,36 @@ use rayon::prelude::*;
 /// as a few thousand multiply–adds).
 const PARALLEL_ROWS: usize = 4096;
 
+/// Element-wise vector loops this long or longer run in parallel (a fork and join
+/// costs what some ten thousand element updates do). Each element is computed alone,
+/// so the bits do not depend on it.
+pub const PARALLEL_ELEMENTS: usize = 1 << 14;
+
+/// `f(y_i, x_i)` for every `i` (`y` and `x` of one length), in parallel from
+/// [`PARALLEL_ELEMENTS`] on.
+pub fn zip_update(y: &mut [f64], x: &[f64], f: impl Fn(&mut f64, f64) + Sync + Send) {
+    assert_eq!(y.len(), x.len(), "vectors of one length");
+    if y.len() < PARALLEL_ELEMENTS {
+        y.iter_mut().zip(x).for_each(|(y, &x)| f(y, x));
+    } else {
+        y.par_iter_mut()
+            .zip(x.par_iter())
+            .for_each(|(y, &x)| f(y, x));
+    }
+}
+
+/// `y_i = x_{index_i}` for every `i`, in parallel from [`PARALLEL_ELEMENTS`] on.
+pub fn gather_into(y: &mut [f64], x: &[f64], index: &[usize]) {
+    assert_eq!(y.len(), index.len(), "one index per element");
+    if y.len() < PARALLEL_ELEMENTS {
+        y.iter_mut().zip(index).for_each(|(y, &i)| *y = x[i]);
+    } else {
+        y.par_iter_mut()
+            .zip(index.par_iter())
+            .for_each(|(y, &i)| *y = x[i]);
+    }
+}
+
 /// A real sparse matrix in compressed sparse row form, columns sorted within a row,
 /// duplicates summed.
 #[derive(Clone, Debug, PartialEq)]
@@ -310,6 +340,49 @@ impl ProductPattern {
             c.vals.iter_mut().enumerate().for_each(slot);
         } else {
             c.vals.par_iter_mut().enumerate().for_each(slot);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{gather_into, zip_update, PARALLEL_ELEMENTS};
+
+    /// The parallel element-wise loops (two threads, lengths past the threshold)
+    /// against the plain serial loops, bit for bit.
+    #[test]
+    fn parallel_element_loops_equal_the_serial_loops() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .expect("pool");
+        for n in [
+            7,
+            PARALLEL_ELEMENTS - 1,
+            PARALLEL_ELEMENTS,
+            3 * PARALLEL_ELEMENTS + 5,
+        ] {
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let y0: Vec<f64> = (0..n).map(|i| (i as f64 * 1.13).cos()).collect();
+            let index: Vec<usize> = (0..n).map(|i| (i * 7919) % n).collect();
+            let (mut y, mut g) = (y0.clone(), vec![0.0; n]);
+            pool.install(|| {
+                zip_update(&mut y, &x, |y, x| *y = x - 0.3 * *y);
+                gather_into(&mut g, &x, &index);
+            });
+            let want: Vec<u64> = y0
+                .iter()
+                .zip(&x)
+                .map(|(y, x)| (x - 0.3 * y).to_bits())
+                .collect();
+            let got: Vec<u64> = y.iter().map(|v| v.to_bits()).collect();
+            assert_eq!(got, want, "zip_update, n = {n}");
+            assert!(
+                g.iter()
+                    .zip(&index)
+                    .all(|(g, &i)| g.to_bits() == x[i].to_bits()),
+                "gather_into, n = {n}"
+            );
         }
     }
 }

@@ -269,6 +269,38 @@ fn split_runs_write_the_serial_runs_files() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `config` resumed from the checkpoint in `halfway` (written on 2 ranks) on 1 and
+/// on 3 ranks, each into a copy of `halfway` under `dir`, writes the files of
+/// `reference` (the serial run stopped there and resumed in place); the frames up to
+/// the checkpoint are the 2-rank run's.
+fn resumes_on_one_and_three(
+    model: &str,
+    config: &Path,
+    halfway: &Path,
+    reference: &Path,
+    dir: &Path,
+) {
+    for ranks in [0, 3] {
+        let resumed = dir.join(format!("resumed_{ranks}"));
+        std::fs::create_dir_all(&resumed).unwrap();
+        for n in files(halfway) {
+            std::fs::copy(halfway.join(&n), resumed.join(&n)).unwrap();
+        }
+        run(
+            ranks,
+            model,
+            config,
+            &resumed,
+            Some(&halfway.join("checkpoint.bin")),
+        );
+        same_output(
+            &format!("{model} resumed on {} ranks", ranks.max(1)),
+            reference,
+            &resumed,
+        );
+    }
+}
+
 #[test]
 fn a_checkpoint_of_two_ranks_resumes_on_one_and_three() {
     let dir = scratch("resume");
@@ -292,26 +324,7 @@ fn a_checkpoint_of_two_ranks_resumes_on_one_and_three() {
         serial_at_25,
         "the 2-rank checkpoint is the serial one"
     );
-    for ranks in [0, 3] {
-        let resumed = dir.join(format!("resumed_{ranks}"));
-        std::fs::create_dir_all(&resumed).unwrap();
-        for n in files(&halfway) {
-            std::fs::copy(halfway.join(&n), resumed.join(&n)).unwrap();
-        }
-        run(
-            ranks,
-            model,
-            &whole,
-            &resumed,
-            Some(&halfway.join("checkpoint.bin")),
-        );
-        // The frames up to the checkpoint are the 2-rank run's pieces.
-        same_output(
-            &format!("resumed on {} ranks", ranks.max(1)),
-            &serial,
-            &resumed,
-        );
-    }
+    resumes_on_one_and_three(model, &whole, &halfway, &serial, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -343,25 +356,7 @@ fn coupled_runs_with_split_solves_write_the_serial_runs_files() {
         serial_at_12,
         "the 2-rank checkpoint of the coupled run is the serial one"
     );
-    for ranks in [0, 3] {
-        let resumed = dir.join(format!("resumed_{ranks}"));
-        std::fs::create_dir_all(&resumed).unwrap();
-        for n in files(&halfway) {
-            std::fs::copy(halfway.join(&n), resumed.join(&n)).unwrap();
-        }
-        run(
-            ranks,
-            model,
-            &whole,
-            &resumed,
-            Some(&halfway.join("checkpoint.bin")),
-        );
-        same_output(
-            &format!("the main job resumed on {} ranks", ranks.max(1)),
-            &restarted,
-            &resumed,
-        );
-    }
+    resumes_on_one_and_three(model, &whole, &halfway, &restarted, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

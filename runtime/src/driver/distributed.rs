@@ -40,6 +40,13 @@ use std::time::Instant;
 /// The rank that writes the files of a split run.
 pub const WRITER: usize = 0;
 
+/// The writing rank's `value` on every rank of `comm` (a broadcast).
+fn writer_value<C: Communicator>(comm: &C, value: u64) -> u64 {
+    let mut v = value;
+    comm.process_at_rank(WRITER as i32).broadcast_into(&mut v);
+    v
+}
+
 /// The [`Stepper`] of one rank of a phase-field run split over `comm`'s ranks (see
 /// the module documentation). Its [`Stepper::forest`] is the whole forest on every
 /// rank; its [`Stepper::blocks`] are the whole field on the writing rank as of the
@@ -156,11 +163,7 @@ impl<C: Communicator, const D: usize, M: Model<D>> Stepper<D> for RankStepper<'_
         };
     }
     fn writer_value(&self, value: u64) -> u64 {
-        let mut v = value;
-        self.comm
-            .process_at_rank(WRITER as i32)
-            .broadcast_into(&mut v);
-        v
+        writer_value(self.comm, value)
     }
     fn all_agree(&self, ok: bool) -> bool {
         !any_rank(self.comm, !ok)
@@ -259,11 +262,7 @@ impl<C: Communicator, const D: usize> Stepper<D> for ReplicatedStepper<'_, C, D>
         self.whole.prepare_output(whole_field);
     }
     fn writer_value(&self, value: u64) -> u64 {
-        let mut v = value;
-        self.comm
-            .process_at_rank(WRITER as i32)
-            .broadcast_into(&mut v);
-        v
+        writer_value(self.comm, value)
     }
     fn all_agree(&self, ok: bool) -> bool {
         !any_rank(self.comm, !ok)
@@ -292,27 +291,40 @@ where
     Dim<D>: Coupling<D>,
 {
     let (model, mut wetting) = configured(model, config)?;
-    let ranks = comm.size() as usize;
     let mut providers = providers(columns, &mut wetting);
-    let plan = plan_of(config);
-    if config.flow.is_some() {
+    let mut stepper: Box<dyn Stepper<D> + '_> = if config.flow.is_some() {
         // A collective (the solves' communicator is a duplicate of `comm`).
         let solves = Box::new(SplitSolves::new(comm));
         let whole = on_every_rank(
             comm,
             <Dim<D> as Coupling<D>>::coupled(model, config, resume, Some(solves)),
         )?;
-        let mut stepper = ReplicatedStepper::new(comm, whole);
-        return schedule(
-            &mut stepper,
-            &plan,
-            out_dir,
-            resume.is_some(),
-            progress,
-            &mut providers,
-            stop,
-        );
-    }
+        Box::new(ReplicatedStepper::new(comm, whole))
+    } else {
+        Box::new(rank_stepper(comm, model, config, resume)?)
+    };
+    schedule(
+        &mut *stepper,
+        &plan_of(config),
+        out_dir,
+        resume.is_some(),
+        progress,
+        &mut providers,
+        stop,
+    )
+}
+
+/// The [`RankStepper`] of this rank of a run without flow: the serial driver's
+/// initial state or checkpoint, split by cells (a collective).
+fn rank_stepper<'c, C: Communicator, const D: usize, M: Model<D> + 'static>(
+    comm: &'c C,
+    model: M,
+    config: &RunConfig,
+    resume: Option<&Path>,
+) -> Result<RankStepper<'c, C, D, M>, RunError>
+where
+    Dim<D>: Coupling<D>,
+{
     let whole = on_every_rank(
         comm,
         match resume {
@@ -322,16 +334,7 @@ where
             None => initial_simulation::<D, M>(model, config),
         },
     )?;
-    let partition = Partition::by_cells(whole.forest(), ranks);
+    let partition = Partition::by_cells(whole.forest(), comm.size() as usize);
     let sim = DistributedSimulation::from_serial(comm, whole, partition)?;
-    let mut stepper = RankStepper::new(comm, sim);
-    schedule(
-        &mut stepper,
-        &plan,
-        out_dir,
-        resume.is_some(),
-        progress,
-        &mut providers,
-        stop,
-    )
+    Ok(RankStepper::new(comm, sim))
 }

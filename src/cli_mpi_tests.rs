@@ -9,8 +9,9 @@
 //! the serial continuation. The embedded main job (with flow, its flow solves split
 //! over the ranks, regridding every 5 steps) writes the serial run's files on 2 and
 //! 3 ranks, and its 2-rank checkpoint resumes on 1 and on 3 as the serial run does.
-//! A run with flow and the lexicographic smoother, and a bad configuration, are
-//! refused with one message and a non-zero exit.
+//! A run with flow and the lexicographic smoother (configured, or kept by the
+//! checkpoint it resumes from), and a bad configuration, are refused with one
+//! message and a non-zero exit.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -365,30 +366,44 @@ fn split_runs_refuse_a_lexicographic_flow_run_and_bad_input_once() {
     let dir = scratch("refuse");
     let out = dir.join("flow");
     let lexicographic = main_job_config(&dir, 4, "smoother = \"lexicographic\"");
-    let o = onsager(
-        2,
-        &[
+    // A lexicographic run's checkpoint keeps its smoother whatever the configuration
+    // it resumes with says.
+    let serial = dir.join("serial");
+    run(0, "dissolutive-wetting", &lexicographic, &serial, None);
+    let checkpoint = serial.join("checkpoint.bin");
+    let default = main_job_config(&dir, 8, "");
+    for (what, config, resume) in [
+        ("a lexicographic flow run", &lexicographic, None),
+        ("a lexicographic checkpoint", &default, Some(&checkpoint)),
+    ] {
+        let mut args = vec![
             "run",
             "dissolutive-wetting",
             "--config",
-            lexicographic.to_str().unwrap(),
+            config.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
             "--quiet",
-        ],
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success(),
-        "a lexicographic flow run on 2 ranks started"
-    );
-    assert!(
-        err.contains("flow.smoother = \"lexicographic\"")
-            && err.contains("equal the serial multicolour solves only"),
-        "{err}"
-    );
-    assert_eq!(err.matches("error:").count(), 1, "one message: {err}");
-    assert!(!out.exists(), "created the output directory");
+        ];
+        if let Some(r) = resume {
+            args.extend(["--resume", r.to_str().unwrap()]);
+        }
+        let o = onsager(2, &args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{what} on 2 ranks started");
+        assert!(
+            err.contains("flow.smoother = \"lexicographic\"")
+                && err.contains("equal the serial multicolour solves only")
+                && err.contains("keeps its checkpoint's smoother"),
+            "{what}: {err}"
+        );
+        assert_eq!(
+            err.matches("error:").count(),
+            1,
+            "{what}: one message: {err}"
+        );
+        assert!(!out.exists(), "{what}: created the output directory");
+    }
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[domain]\nhi = [1.0, 1.0]\nbogus = 3\n").unwrap();
     let o = onsager(

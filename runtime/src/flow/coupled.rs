@@ -834,8 +834,8 @@ impl<M: Model<2>> CoupledSimulation<M> {
         self.flow.set_split_solves(solves).map_err(|_| {
             CoupledError::BadInput(format!(
                 "flow.smoother = \"{}\": the flow's solves split over ranks equal the serial \
-                 multicolour solves only; set flow.smoother = \"multicolour\" (the default) \
-                 or run on one rank",
+                 multicolour solves only; set flow.smoother = \"multicolour\" (the default; a \
+                 resumed run keeps its checkpoint's smoother) or run on one rank",
                 match self.settings.smoother {
                     Smoother::Multicolour => "multicolour",
                     Smoother::Lexicographic => "lexicographic",

@@ -270,33 +270,40 @@ fn split_runs_write_the_serial_runs_files() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `config` resumed from the checkpoint in `halfway` (written on 2 ranks) on 1 and
-/// on 3 ranks, each into a copy of `halfway` under `dir`, writes the files of
-/// `reference` (the serial run stopped there and resumed in place); the frames up to
-/// the checkpoint are the 2-rank run's.
-fn resumes_on_one_and_three(
-    model: &str,
-    config: &Path,
-    halfway: &Path,
-    reference: &Path,
-    dir: &Path,
-) {
+/// A run stopped at the end of `first` on 2 ranks and resumed to the end of `whole`
+/// on 1 and on 3 ranks (each into a copy of the 2-rank directory under `dir`) gives
+/// the serial run stopped and resumed in place: the 2-rank checkpoint is the serial
+/// one byte for byte, and every resumed run writes the serial run's files (the
+/// frames up to the checkpoint are the 2-rank run's).
+fn restarts_across_rank_counts(what: &str, model: &str, first: &Path, whole: &Path, dir: &Path) {
+    let serial = dir.join("serial_restarted");
+    run(0, model, first, &serial, None);
+    let checkpoint = serial.join("checkpoint.bin");
+    let serial_halfway = std::fs::read(&checkpoint).unwrap();
+    run(0, model, whole, &serial, Some(&checkpoint));
+    let halfway = dir.join("two_ranks");
+    run(2, model, first, &halfway, None);
+    assert_eq!(
+        std::fs::read(halfway.join("checkpoint.bin")).unwrap(),
+        serial_halfway,
+        "{what}: the 2-rank checkpoint is the serial one"
+    );
     for ranks in [0, 3] {
         let resumed = dir.join(format!("resumed_{ranks}"));
         std::fs::create_dir_all(&resumed).unwrap();
-        for n in files(halfway) {
+        for n in files(&halfway) {
             std::fs::copy(halfway.join(&n), resumed.join(&n)).unwrap();
         }
         run(
             ranks,
             model,
-            config,
+            whole,
             &resumed,
             Some(&halfway.join("checkpoint.bin")),
         );
         same_output(
-            &format!("{model} resumed on {} ranks", ranks.max(1)),
-            reference,
+            &format!("{what} resumed on {} ranks", ranks.max(1)),
+            &serial,
             &resumed,
         );
     }
@@ -306,26 +313,7 @@ fn resumes_on_one_and_three(
 fn a_checkpoint_of_two_ranks_resumes_on_one_and_three() {
     let dir = scratch("resume");
     let (first, whole) = (wetting_config(&dir, 25), wetting_config(&dir, 60));
-    let model = "dissolutive-wetting";
-    // The serial reference: 25 steps, then resumed to 60 in the same directory.
-    let serial = dir.join("serial");
-    run(0, model, &first, &serial, None);
-    let serial_at_25 = std::fs::read(serial.join("checkpoint.bin")).unwrap();
-    run(
-        0,
-        model,
-        &whole,
-        &serial,
-        Some(&serial.join("checkpoint.bin")),
-    );
-    let halfway = dir.join("two_ranks");
-    run(2, model, &first, &halfway, None);
-    assert_eq!(
-        std::fs::read(halfway.join("checkpoint.bin")).unwrap(),
-        serial_at_25,
-        "the 2-rank checkpoint is the serial one"
-    );
-    resumes_on_one_and_three(model, &whole, &halfway, &serial, &dir);
+    restarts_across_rank_counts("without flow", "dissolutive-wetting", &first, &whole, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -344,20 +332,7 @@ fn coupled_runs_with_split_solves_write_the_serial_runs_files() {
         run(ranks, model, &whole, &split, None);
         same_output(&format!("the main job on {ranks} ranks"), &serial, &split);
     }
-    // The serial reference of a restart: 12 steps, then resumed to 24 in place.
-    let restarted = dir.join("restarted");
-    run(0, model, &first, &restarted, None);
-    let serial_at_12 = std::fs::read(restarted.join("checkpoint.bin")).unwrap();
-    let checkpoint = restarted.join("checkpoint.bin");
-    run(0, model, &whole, &restarted, Some(&checkpoint));
-    let halfway = dir.join("two_ranks");
-    run(2, model, &first, &halfway, None);
-    assert_eq!(
-        std::fs::read(halfway.join("checkpoint.bin")).unwrap(),
-        serial_at_12,
-        "the 2-rank checkpoint of the coupled run is the serial one"
-    );
-    resumes_on_one_and_three(model, &whole, &halfway, &restarted, &dir);
+    restarts_across_rank_counts("the main job", model, &first, &whole, &dir);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -365,13 +365,10 @@ impl DistributedCsr {
             })
     }
 
-    /// Take the values of this rank's rows of `a` if they have this matrix's stored
-    /// entries (the same columns in the same order); whether they had (if not,
-    /// nothing is changed). Local: no message.
-    fn refill_from_global(&mut self, a: &CsrMatrix) -> bool {
-        if !self.same_pattern_as(a) {
-            return false;
-        }
+    /// Take the values of this rank's rows of `a`, which store this matrix's entries
+    /// ([`DistributedCsr::same_pattern_as`], checked by the caller). Local: no message.
+    fn refill_from_global(&mut self, a: &CsrMatrix) {
+        debug_assert!(self.same_pattern_as(a), "the pattern was checked");
         let mut at = 0;
         for row in self.rows.clone() {
             for (_, v) in a.row(row) {
@@ -379,7 +376,6 @@ impl DistributedCsr {
                 at += 1;
             }
         }
-        true
     }
 
     /// The global column of local column `j`.
@@ -806,19 +802,16 @@ impl SmoothedLevel {
         }
     }
 
-    /// Take the values of `a` (the serial level operator) if its rows of this rank
-    /// have this level's pattern; whether they had. Local: no message.
-    fn refill(&mut self, a: &CsrMatrix) -> bool {
-        if !self.a.refill_from_global(a) {
-            return false;
-        }
+    /// Take the values of `a` (the serial level operator), whose rows of this rank
+    /// have this level's pattern (checked by the caller). Local: no message.
+    fn refill(&mut self, a: &CsrMatrix) {
+        self.a.refill_from_global(a);
         for (v, &k) in self.vals.iter_mut().zip(&self.value_source) {
             *v = self.a.vals[k];
         }
         for (d, k) in self.diagonal.iter_mut().zip(&self.diagonal_source) {
             *d = k.map_or(0.0, |k| self.a.vals[k]);
         }
-        true
     }
 
     /// Number of colours.
@@ -1014,12 +1007,10 @@ impl DistributedMultigrid {
             return false;
         }
         for (level, a) in self.levels.iter_mut().zip(operators) {
-            let refilled = level.refill(a);
-            debug_assert!(refilled, "the pattern was checked");
+            level.refill(a);
         }
         let coarsest = &operators[self.levels.len()];
-        let refilled = self.coarsest.refill_from_global(coarsest);
-        debug_assert!(refilled, "the pattern was checked");
+        self.coarsest.refill_from_global(coarsest);
         // The serial coarsest operator is the gathered one, entry for entry.
         self.coarse = EnvelopeCholesky::new(coarsest, self.constant_null_space);
         true

@@ -34,6 +34,48 @@ use super::mac::FlowBoundary;
 use crate::mesh::{BlockData, Boundary, FaceData, Forest, Geometry, IVec};
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// The hasher of the grid's cell and face lookups: the multiply–rotate mix of
+/// rustc's `FxHasher`, a few instructions per key word where the default SipHash
+/// costs tens. The keys are the grid's own indices (no adversary) and the maps are
+/// only queried, never iterated, so the outputs do not depend on it.
+#[derive(Clone, Copy, Default)]
+struct IndexHasher(u64);
+
+impl Hasher for IndexHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    // Integer slices (`[i64; 2]`) arrive here as their bytes: one round per 8.
+    fn write(&mut self, bytes: &[u8]) {
+        for word in bytes.chunks(8) {
+            let mut w = [0u8; 8];
+            w[..word.len()].copy_from_slice(word);
+            self.write_u64(u64::from_le_bytes(w));
+        }
+    }
+
+    fn write_u8(&mut self, i: u8) {
+        self.write_u64(u64::from(i));
+    }
+
+    fn write_u64(&mut self, i: u64) {
+        self.0 = (self.0.rotate_left(5) ^ i).wrapping_mul(0x517c_c1b7_2722_0a95);
+    }
+
+    fn write_i64(&mut self, i: i64) {
+        self.write_u64(i as u64);
+    }
+
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+}
+
+/// A lookup keyed by grid indices.
+type IndexMap<K> = HashMap<K, usize, BuildHasherDefault<IndexHasher>>;
 
 /// A leaf cell: its depth and its global index at that depth.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -160,9 +202,9 @@ pub struct CompositeGrid {
     pub wall_velocity: [[f64; 2]; 2],
     base: [i64; 2],
     cells: Vec<CompositeCell>,
-    cell_lookup: HashMap<(u8, [i64; 2]), usize>,
+    cell_lookup: IndexMap<(u8, [i64; 2])>,
     faces: Vec<CompositeFace>,
-    face_lookup: HashMap<(usize, u8, [i64; 2]), usize>,
+    face_lookup: IndexMap<(usize, u8, [i64; 2])>,
     blocks: Option<BlockMap>,
 }
 
@@ -244,7 +286,7 @@ impl CompositeGrid {
             cells,
             cell_lookup,
             faces: Vec::new(),
-            face_lookup: HashMap::new(),
+            face_lookup: IndexMap::default(),
             blocks,
         };
         let mut faces = Vec::new();

@@ -225,11 +225,14 @@ impl ViscousAssembly {
                 }
             }
         };
-        let mut cell_volumes = Vec::with_capacity(nc);
-        for k in 0..nc {
-            cell_volumes.push(grid.cell_volume(k));
-            for c in 0..2 {
-                add(k, &normal_strain(grid, k, c));
+        let cell_volumes = (0..nc).map(|k| grid.cell_volume(k)).collect();
+        let strains: Vec<[Form; 2]> = (0..nc)
+            .into_par_iter()
+            .map(|k| [0, 1].map(|c| normal_strain(grid, k, c)))
+            .collect();
+        for (k, pair) in strains.iter().enumerate() {
+            for form in pair {
+                add(k, form);
             }
         }
         for (i, term) in shear.iter().enumerate() {
@@ -246,8 +249,8 @@ impl ViscousAssembly {
             });
         }
         // Stable: the terms of one entry keep the twin's summation order.
-        triplets.sort_by_key(|t| (t.0, t.1));
-        rhs.sort_by_key(|t| t.0);
+        triplets.par_sort_by_key(|t| (t.0, t.1));
+        rhs.par_sort_by_key(|t| t.0);
         let mut row_triplets = Vec::with_capacity(nu);
         let mut entry_ptr = vec![0];
         let mut entries = Vec::with_capacity(triplets.len());
@@ -725,7 +728,8 @@ struct ShearTerm {
 /// `1 − c/2` with `c` the fraction of its region the other family covers.
 fn shear_terms(grid: &CompositeGrid, mu: &[f64]) -> Vec<ShearTerm> {
     let units = Units::new(grid);
-    let families = [links(grid, &units, 0, mu), links(grid, &units, 1, mu)];
+    let (first, second) = rayon::join(|| links(grid, &units, 0, mu), || links(grid, &units, 1, mu));
+    let families = [first, second];
     // Buckets of the second family's regions.
     let extent = families
         .iter()
@@ -760,25 +764,28 @@ fn shear_terms(grid: &CompositeGrid, mu: &[f64]) -> Vec<ShearTerm> {
         }
     }
     let area = |r: &[[i64; 2]; 2]| ((r[0][1] - r[0][0]) * (r[1][1] - r[1][0])) as f64;
-    let mut pairs: Vec<(usize, usize, f64)> = Vec::new();
-    for (l, link) in families[0].iter().enumerate() {
-        let mut cand = Vec::new();
-        for bx in touched(0, link.region[0][0], link.region[0][1]) {
-            for by in touched(1, link.region[1][0], link.region[1][1]) {
-                if let Some(ms) = buckets.get(&[bx, by]) {
-                    cand.extend_from_slice(ms);
+    // The overlapping pairs per first-family link, in link order.
+    let (units_ref, families_ref) = (&units, &families);
+    let pairs: Vec<(usize, usize, f64)> = families[0]
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(l, link)| {
+            let mut cand = Vec::new();
+            for bx in touched(0, link.region[0][0], link.region[0][1]) {
+                for by in touched(1, link.region[1][0], link.region[1][1]) {
+                    if let Some(ms) = buckets.get(&[bx, by]) {
+                        cand.extend_from_slice(ms);
+                    }
                 }
             }
-        }
-        cand.sort_unstable();
-        cand.dedup();
-        for m in cand {
-            let ov = overlap(grid, &units, &link.region, &families[1][m].region);
-            if ov > 0 {
-                pairs.push((l, m, ov as f64));
-            }
-        }
-    }
+            cand.sort_unstable();
+            cand.dedup();
+            cand.into_iter().filter_map(move |m| {
+                let ov = overlap(grid, units_ref, &link.region, &families_ref[1][m].region);
+                (ov > 0).then_some((l, m, ov as f64))
+            })
+        })
+        .collect();
     let mut other: [Vec<Vec<(f64, Form)>>; 2] = [
         vec![Vec::new(); families[0].len()],
         vec![Vec::new(); families[1].len()],

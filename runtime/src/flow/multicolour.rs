@@ -19,10 +19,14 @@
 //! strided access of [`Colouring::sweep`] over unknowns in grid order cost more than
 //! a second core gained). Each row keeps its entries in the original column order, so
 //! `b_i − Σ_{j≠i} A_ij x_j` is summed in the same order and the sweep equals
-//! [`Colouring::sweep`], its twin, bit for bit.
+//! [`Colouring::sweep`], its twin, bit for bit. A call of several colours runs as one
+//! region on every thread of the pool, the threads meeting at a barrier after each
+//! colour ([`ColourOrdered::sweeps_spread`]): a fork and join per colour cost more than
+//! the small colours of the coarse levels hold, so those ran on one thread.
 
 use super::sparse::{gather_into, CsrMatrix};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// Rows of a colour below this count are updated serially (a rayon task costs about
 /// as much as a few thousand multiply–adds).
@@ -33,6 +37,119 @@ const PARALLEL_ROWS: usize = 256;
 /// order of 10 µs with two threads), which a colour pays back only above some tens of
 /// thousands of multiply–adds.
 pub const PARALLEL_ENTRIES: usize = 1 << 15;
+
+/// A call of [`ColourOrdered::sweeps`] on a matrix whose colours hold at least this
+/// many stored entries on average runs on every thread of the pool at once
+/// ([`ColourOrdered::sweeps_spread`]): one region for the whole call, the threads
+/// meeting at a spin barrier after each colour, so its colours below
+/// [`PARALLEL_ENTRIES`] are shared too. With smaller colours a region lost to the
+/// serial sweeps: on the paper set-up (two threads, per pressure or viscous solve,
+/// regions against the per-colour path) the viscous levels of 37 k and 17.5 k entries
+/// per colour took 12.9 and 10.8 ms against 19.2 and 15.4 ms, the finest pressure
+/// level (18 k) 3.5 against 4.6 ms, but the next pressure level (7.3 k) 3.6 against
+/// 2.0 ms and the third viscous level (8.4 k) 5.1 against 4.8 ms.
+pub const SPREAD_COLOUR_ENTRIES: usize = 1 << 14;
+
+/// A colour with fewer stored entries than this is updated by the first thread of a
+/// spread sweep alone (the others go on to the barrier): below it a share costs less
+/// than the cache lines it would move between cores.
+const SPREAD_SHARE_ENTRIES: usize = 1 << 9;
+
+/// Set while a spread sweep runs: a second one started meanwhile (from another task
+/// of the pool) takes the per-colour path, so two regions never wait at their
+/// barriers for each other's threads.
+static SPREAD_RUNNING: AtomicBool = AtomicBool::new(false);
+
+/// [`SPREAD_RUNNING`] held: set when taken, cleared when dropped (a panic included).
+struct SpreadClaim;
+
+impl SpreadClaim {
+    fn take() -> Option<Self> {
+        SPREAD_RUNNING
+            .compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed)
+            .is_ok()
+            .then_some(Self)
+    }
+}
+
+impl Drop for SpreadClaim {
+    fn drop(&mut self) {
+        SPREAD_RUNNING.store(false, Ordering::Release);
+    }
+}
+
+/// A reusable barrier for the `threads` threads of one region: the last to arrive
+/// starts the next generation; the others spin on it (yielding the processor after a
+/// while, for oversubscribed runs such as several MPI ranks on few cores).
+struct SpinBarrier {
+    threads: usize,
+    arrived: AtomicUsize,
+    generation: AtomicUsize,
+}
+
+impl SpinBarrier {
+    fn new(threads: usize) -> Self {
+        Self {
+            threads,
+            arrived: AtomicUsize::new(0),
+            generation: AtomicUsize::new(0),
+        }
+    }
+
+    /// Return once every thread has called `wait` as often as this one; what a thread
+    /// wrote before its call is visible to every thread after theirs.
+    fn wait(&self) {
+        let generation = self.generation.load(Ordering::Acquire);
+        if self.arrived.fetch_add(1, Ordering::AcqRel) + 1 == self.threads {
+            self.arrived.store(0, Ordering::Relaxed);
+            self.generation.fetch_add(1, Ordering::Release);
+            return;
+        }
+        let mut spins = 0u32;
+        while self.generation.load(Ordering::Acquire) == generation {
+            if spins < 1 << 12 {
+                std::hint::spin_loop();
+                spins += 1;
+            } else {
+                std::thread::yield_now();
+            }
+        }
+    }
+}
+
+/// A vector shared by the threads of a region, each writing only entries no other
+/// thread reads or writes between two barriers.
+#[derive(Clone, Copy)]
+struct SharedVec(*mut f64);
+
+// SAFETY: the regions that use it write disjoint entries between barriers and read
+// only entries nobody writes in that phase (see `ColourOrdered::sweeps_spread`).
+unsafe impl Send for SharedVec {}
+unsafe impl Sync for SharedVec {}
+
+impl SharedVec {
+    /// Entry `i`.
+    ///
+    /// # Safety
+    /// `i` is in bounds and no other thread writes entry `i` in this phase.
+    unsafe fn get(self, i: usize) -> f64 {
+        unsafe { *self.0.add(i) }
+    }
+
+    /// Entry `i` ← `v`.
+    ///
+    /// # Safety
+    /// `i` is in bounds and no other thread reads or writes entry `i` in this phase.
+    unsafe fn set(self, i: usize, v: f64) {
+        unsafe { *self.0.add(i) = v }
+    }
+}
+
+/// The `t`-th of `threads` even shares of `range`.
+fn share(range: std::ops::Range<usize>, t: usize, threads: usize) -> std::ops::Range<usize> {
+    let n = range.len();
+    range.start + n * t / threads..range.start + n * (t + 1) / threads
+}
 
 /// The unknowns of a matrix grouped into independent sets, each in increasing order.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -249,9 +366,7 @@ impl ColourOrdered {
     /// Take the values of `a`, which has the pattern this storage was built for.
     pub fn refill(&mut self, a: &CsrMatrix) {
         let values = a.values();
-        for (v, &k) in self.vals.iter_mut().zip(&self.value_source) {
-            *v = values[k];
-        }
+        gather_into(&mut self.vals, values, &self.value_source);
         for (d, k) in self.diagonal.iter_mut().zip(&self.diagonal_source) {
             *d = k.map_or(0.0, |k| values[k]);
         }
@@ -260,9 +375,23 @@ impl ColourOrdered {
     /// `sweeps` multicolour Gauss–Seidel sweeps for `A x = b`, the colours in
     /// increasing order (forward) or decreasing order (`backward`): the same bits as
     /// that many [`Colouring::sweep`]s.
+    ///
+    /// With [`SPREAD_COLOUR_ENTRIES`] entries per colour or more on average and more
+    /// than one thread in the pool, the call is one region on every thread
+    /// ([`Self::sweeps_spread`]); else each large colour is a parallel loop of its own.
     pub fn sweeps(&self, b: &[f64], x: &mut [f64], sweeps: usize, backward: bool) {
         if sweeps == 0 {
             return;
+        }
+        if self.cols.len() >= SPREAD_COLOUR_ENTRIES * self.colours()
+            && rayon::current_num_threads() > 1
+        {
+            if let Some(_running) = SpreadClaim::take() {
+                self.sweeps_spread(b, x, sweeps, backward, |region| {
+                    rayon::broadcast(|ctx| region(ctx.index(), ctx.num_threads()));
+                });
+                return;
+            }
         }
         let mut bp = vec![0.0; b.len()];
         gather_into(&mut bp, b, &self.order);
@@ -277,6 +406,86 @@ impl ColourOrdered {
             }
         }
         gather_into(x, &xp, &self.position);
+    }
+
+    /// [`Self::sweeps`] as one region: `run(region)` must call `region(t, threads)`
+    /// once on each of `threads` threads at once (`t = 0..threads`). Thread `t` takes
+    /// the `t`-th even share of the gathers into colour order, of every colour's
+    /// positions (the whole colour on thread 0 below [`SPREAD_SHARE_ENTRIES`]) and of
+    /// the scatter back, with a barrier after each. A colour's updates read only the
+    /// other colours' entries, which nobody writes in that phase, and each position is
+    /// computed by one thread in its row's order: the bits of [`Self::sweeps`] on one
+    /// thread, whatever `threads`.
+    pub fn sweeps_spread(
+        &self,
+        b: &[f64],
+        x: &mut [f64],
+        sweeps: usize,
+        backward: bool,
+        run: impl FnOnce(&(dyn Fn(usize, usize) + Sync)),
+    ) {
+        let n = self.order.len();
+        assert!(
+            b.len() == n && x.len() == n,
+            "one value per unknown: {n} unknowns, {} and {} given",
+            b.len(),
+            x.len()
+        );
+        let mut bp = vec![0.0; n];
+        let mut xp = vec![0.0; n];
+        let (bp_at, xp_at, x_at) = (
+            SharedVec(bp.as_mut_ptr()),
+            SharedVec(xp.as_mut_ptr()),
+            SharedVec(x.as_mut_ptr()),
+        );
+        let colours = self.colours();
+        let barrier = std::sync::OnceLock::new();
+        let region = |t: usize, threads: usize| {
+            let barrier = barrier.get_or_init(|| SpinBarrier::new(threads));
+            assert_eq!(barrier.threads, threads, "one thread count per region");
+            // SAFETY (every access below): the gathers write positions `share(0..n)`
+            // of `bp`, `xp` (disjoint shares) and read `b`, `x`, which nobody writes
+            // before the last barrier; a colour's phase writes its positions of `xp`
+            // (disjoint shares) and reads `bp` and the other colours' positions; the
+            // scatter writes `x[order[p]]` for its share of `p` (`order` is a
+            // permutation) and reads `xp`, written before the barrier.
+            for p in share(0..n, t, threads) {
+                let i = self.order[p];
+                unsafe {
+                    bp_at.set(p, b[i]);
+                    xp_at.set(p, x_at.get(i));
+                }
+            }
+            barrier.wait();
+            for _ in 0..sweeps {
+                for k in 0..colours {
+                    let c = if backward { colours - 1 - k } else { k };
+                    let range = self.ptr[c]..self.ptr[c + 1];
+                    let mine = if self.colour_entries(c) < SPREAD_SHARE_ENTRIES {
+                        if t == 0 {
+                            range
+                        } else {
+                            0..0
+                        }
+                    } else {
+                        share(range, t, threads)
+                    };
+                    for p in mine {
+                        let mut s = unsafe { bp_at.get(p) };
+                        let row = self.row_ptr[p]..self.row_ptr[p + 1];
+                        for (&q, &v) in self.cols[row.clone()].iter().zip(&self.vals[row]) {
+                            s -= v * unsafe { xp_at.get(q as usize) };
+                        }
+                        unsafe { xp_at.set(p, s / self.diagonal[p]) };
+                    }
+                    barrier.wait();
+                }
+            }
+            for p in share(0..n, t, threads) {
+                unsafe { x_at.set(self.order[p], xp_at.get(p)) };
+            }
+        };
+        run(&region);
     }
 
     /// `x_p ← (b_p − Σ_q A_pq x_q) / A_pp` for every position `p` of colour `c`.

@@ -61,7 +61,12 @@ impl CsrMatrix {
         ncols: usize,
         mut triplets: Vec<(usize, usize, f64)>,
     ) -> Self {
-        triplets.sort_by_key(|t| (t.0, t.1));
+        // Stable either way: repeated entries add in their given order.
+        if triplets.len() < PARALLEL_ELEMENTS {
+            triplets.sort_by_key(|t| (t.0, t.1));
+        } else {
+            triplets.par_sort_by_key(|t| (t.0, t.1));
+        }
         let mut row_ptr = vec![0usize; nrows + 1];
         let mut cols = Vec::with_capacity(triplets.len());
         let mut vals: Vec<f64> = Vec::with_capacity(triplets.len());
@@ -264,41 +269,82 @@ impl ProductPattern {
             a.nnz() <= u32::MAX as usize && b.nnz() <= u32::MAX as usize,
             "too many entries for 32-bit slots"
         );
-        // Per row of C: the columns touched (sorted) and each (A slot, B slot, column).
-        let mut seen = vec![usize::MAX; b.ncols];
-        let mut touched = Vec::new();
-        let mut row_pairs: Vec<(usize, u32, u32)> = Vec::new();
-        let mut row_ptr = vec![0usize; a.nrows + 1];
+        // Per row of C: the columns touched (sorted) and, per column, its (A slot,
+        // B slot) pairs in accumulation order; rows in parallel chunks, concatenated
+        // in row order (the pattern does not depend on the thread count).
+        struct Rows {
+            lengths: Vec<usize>,
+            cols: Vec<usize>,
+            pair_counts: Vec<usize>,
+            pairs: Vec<(u32, u32)>,
+        }
+        // `seen[j] == i`: column `j` already touched in row `i` (reused across rows).
+        let rows = |seen: &mut Vec<usize>, range: std::ops::Range<usize>| {
+            let mut touched = Vec::new();
+            let mut row_pairs: Vec<(usize, u32, u32)> = Vec::new();
+            let mut out = Rows {
+                lengths: Vec::with_capacity(range.len()),
+                cols: Vec::new(),
+                pair_counts: Vec::new(),
+                pairs: Vec::new(),
+            };
+            for i in range {
+                touched.clear();
+                row_pairs.clear();
+                for sa in a.row_ptr[i]..a.row_ptr[i + 1] {
+                    let k = a.cols[sa];
+                    for sb in b.row_ptr[k]..b.row_ptr[k + 1] {
+                        let j = b.cols[sb];
+                        if seen[j] != i {
+                            seen[j] = i;
+                            touched.push(j);
+                        }
+                        row_pairs.push((j, sa as u32, sb as u32));
+                    }
+                }
+                touched.sort_unstable();
+                // Stable: the pairs of one column keep their accumulation order.
+                row_pairs.sort_by_key(|p| p.0);
+                let mut at = 0;
+                for &j in &touched {
+                    out.cols.push(j);
+                    let first = out.pairs.len();
+                    while at < row_pairs.len() && row_pairs[at].0 == j {
+                        out.pairs.push((row_pairs[at].1, row_pairs[at].2));
+                        at += 1;
+                    }
+                    out.pair_counts.push(out.pairs.len() - first);
+                }
+                out.lengths.push(touched.len());
+            }
+            out
+        };
+        let chunks: Vec<Rows> = if a.nrows < PARALLEL_ROWS {
+            vec![rows(&mut vec![usize::MAX; b.ncols], 0..a.nrows)]
+        } else {
+            let chunk = PARALLEL_ROWS / 4;
+            (0..a.nrows.div_ceil(chunk))
+                .into_par_iter()
+                .map_init(
+                    || vec![usize::MAX; b.ncols],
+                    |seen, c| rows(seen, c * chunk..((c + 1) * chunk).min(a.nrows)),
+                )
+                .collect()
+        };
+        let mut row_ptr = Vec::with_capacity(a.nrows + 1);
+        row_ptr.push(0usize);
         let mut cols = Vec::new();
         let mut pair_ptr = vec![0usize];
         let mut pairs = Vec::new();
-        for i in 0..a.nrows {
-            touched.clear();
-            row_pairs.clear();
-            for sa in a.row_ptr[i]..a.row_ptr[i + 1] {
-                let k = a.cols[sa];
-                for sb in b.row_ptr[k]..b.row_ptr[k + 1] {
-                    let j = b.cols[sb];
-                    if seen[j] != i {
-                        seen[j] = i;
-                        touched.push(j);
-                    }
-                    row_pairs.push((j, sa as u32, sb as u32));
-                }
+        for chunk in chunks {
+            for len in chunk.lengths {
+                row_ptr.push(row_ptr.last().expect("row 0") + len);
             }
-            touched.sort_unstable();
-            // Stable: the pairs of one column keep their accumulation order.
-            row_pairs.sort_by_key(|p| p.0);
-            let mut at = 0;
-            for &j in &touched {
-                cols.push(j);
-                while at < row_pairs.len() && row_pairs[at].0 == j {
-                    pairs.push((row_pairs[at].1, row_pairs[at].2));
-                    at += 1;
-                }
-                pair_ptr.push(pairs.len());
+            for count in chunk.pair_counts {
+                pair_ptr.push(pair_ptr.last().expect("slot 0") + count);
             }
-            row_ptr[i + 1] = cols.len();
+            cols.extend(chunk.cols);
+            pairs.extend(chunk.pairs);
         }
         let nnz = cols.len();
         Self {
@@ -346,7 +392,60 @@ impl ProductPattern {
 
 #[cfg(test)]
 mod tests {
-    use super::{gather_into, zip_update, PARALLEL_ELEMENTS};
+    use super::{gather_into, zip_update, CsrMatrix, PARALLEL_ELEMENTS, PARALLEL_ROWS};
+
+    /// A sparse `rows × cols` matrix with 1–6 entries per row at pseudo-random columns
+    /// (a fixed linear congruential sequence) and values.
+    fn scattered(rows: usize, cols: usize, seed: u64) -> CsrMatrix {
+        let mut state = seed;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state >> 33
+        };
+        let mut triplets = Vec::new();
+        for i in 0..rows {
+            for _ in 0..1 + next() % 6 {
+                let j = next() as usize % cols;
+                triplets.push((i, j, (next() % 1000) as f64 / 37.0 - 13.0));
+            }
+        }
+        CsrMatrix::from_triplets(rows, cols, triplets)
+    }
+
+    /// The symbolic product built in row chunks on 1, 2 and 3 threads (sizes below
+    /// and past the parallel threshold) against the serial `matmul`: the same
+    /// pattern, and the refilled values bit for bit (the same accumulation order).
+    #[test]
+    fn product_pattern_equals_matmul_on_any_thread_count() {
+        for (rows, inner, cols) in [
+            (37, 50, 41),
+            (PARALLEL_ROWS - 1, 900, 700),
+            (3 * PARALLEL_ROWS + 17, 5000, 6000),
+        ] {
+            let a = scattered(rows, inner, 11 + rows as u64);
+            let b = scattered(inner, cols, 23 + cols as u64);
+            let want = a.matmul(&b);
+            for threads in [1, 2, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("pool");
+                let (pattern, mut c) = pool.install(|| {
+                    let pattern = a.product_pattern(&b);
+                    let c = pattern.pattern().clone();
+                    (pattern, c)
+                });
+                pattern.refill(&a, &b, &mut c);
+                let case = format!("{rows}×{inner}·{inner}×{cols}, {threads} threads");
+                assert_eq!(c.row_ptr, want.row_ptr, "{case}");
+                assert_eq!(c.cols, want.cols, "{case}");
+                let bits = |m: &CsrMatrix| m.vals.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&c), bits(&want), "{case}");
+            }
+        }
+    }
 
     /// The parallel element-wise loops (two threads, lengths past the threshold)
     /// against the plain serial loops, bit for bit.

@@ -38,17 +38,17 @@ const PARALLEL_ROWS: usize = 256;
 /// thousands of multiply–adds.
 pub const PARALLEL_ENTRIES: usize = 1 << 15;
 
-/// A call of [`ColourOrdered::sweeps`] on a matrix whose colours hold at least this
-/// many stored entries on average runs on every thread of the pool at once
-/// ([`ColourOrdered::sweeps_spread`]): one region for the whole call, the threads
-/// meeting at a spin barrier after each colour, so its colours below
-/// [`PARALLEL_ENTRIES`] are shared too. With smaller colours a region lost to the
-/// serial sweeps: on the paper set-up (two threads, per pressure or viscous solve,
-/// regions against the per-colour path) the viscous levels of 37 k and 17.5 k entries
-/// per colour took 12.9 and 10.8 ms against 19.2 and 15.4 ms, the finest pressure
-/// level (18 k) 3.5 against 4.6 ms, but the next pressure level (7.3 k) 3.6 against
-/// 2.0 ms and the third viscous level (8.4 k) 5.1 against 4.8 ms.
-pub const SPREAD_COLOUR_ENTRIES: usize = 1 << 14;
+/// A call of [`ColourOrdered::sweeps`] on a matrix of at least this many stored
+/// entries runs on every thread of the pool at once ([`ColourOrdered::sweeps_spread`]):
+/// one region for the whole call, the threads meeting at a spin barrier after each
+/// colour, so the colours below [`PARALLEL_ENTRIES`] (all those of the coarse levels)
+/// are shared too. Measured on the paper set-up to 100 t_c with two threads (release,
+/// one run each): 6 min 2 s with this threshold against 6 min 55 s with regions only
+/// for matrices of 16 k entries or more per colour on average (the model kernels and
+/// the advection the same in both). Timed one level at a time, the small levels'
+/// regions alone lose to their serial sweeps (the region's start wakes the pool's
+/// threads), but with every level spread the threads stay busy through the V-cycle.
+pub const SPREAD_ENTRIES: usize = 1 << 12;
 
 /// A colour with fewer stored entries than this is updated by the first thread of a
 /// spread sweep alone (the others go on to the barrier): below it a share costs less
@@ -376,16 +376,14 @@ impl ColourOrdered {
     /// increasing order (forward) or decreasing order (`backward`): the same bits as
     /// that many [`Colouring::sweep`]s.
     ///
-    /// With [`SPREAD_COLOUR_ENTRIES`] entries per colour or more on average and more
-    /// than one thread in the pool, the call is one region on every thread
-    /// ([`Self::sweeps_spread`]); else each large colour is a parallel loop of its own.
+    /// From [`SPREAD_ENTRIES`] stored entries on, with more than one thread in the
+    /// pool, the call is one region on every thread ([`Self::sweeps_spread`]); else
+    /// each large colour is a parallel loop of its own.
     pub fn sweeps(&self, b: &[f64], x: &mut [f64], sweeps: usize, backward: bool) {
         if sweeps == 0 {
             return;
         }
-        if self.cols.len() >= SPREAD_COLOUR_ENTRIES * self.colours()
-            && rayon::current_num_threads() > 1
-        {
+        if self.cols.len() >= SPREAD_ENTRIES && rayon::current_num_threads() > 1 {
             if let Some(_running) = SpreadClaim::take() {
                 self.sweeps_spread(b, x, sweeps, backward, |region| {
                     rayon::broadcast(|ctx| region(ctx.index(), ctx.num_threads()));

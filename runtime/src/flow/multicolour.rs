@@ -79,8 +79,10 @@ impl Drop for SpreadClaim {
 }
 
 /// A reusable barrier for the `threads` threads of one region: the last to arrive
-/// starts the next generation; the others spin on it (yielding the processor after a
-/// while, for oversubscribed runs such as several MPI ranks on few cores).
+/// starts the next generation; the others spin on it, yielding the processor after
+/// 256 spins (about 6 µs here): with no other thread to run a yield returns at once,
+/// and in an oversubscribed run (several MPI ranks on few cores) the thread being
+/// waited for gets the core.
 struct SpinBarrier {
     threads: usize,
     arrived: AtomicUsize,
@@ -107,7 +109,7 @@ impl SpinBarrier {
         }
         let mut spins = 0u32;
         while self.generation.load(Ordering::Acquire) == generation {
-            if spins < 1 << 12 {
+            if spins < 1 << 8 {
                 std::hint::spin_loop();
                 spins += 1;
             } else {

@@ -21,8 +21,9 @@
 //! `b_i − Σ_{j≠i} A_ij x_j` is summed in the same order and the sweep equals
 //! [`Colouring::sweep`], its twin, bit for bit. A call of several colours runs as one
 //! region on every thread of the pool, the threads meeting at a barrier after each
-//! colour ([`ColourOrdered::sweeps_spread`]): a fork and join per colour cost more than
-//! the small colours of the coarse levels hold, so those ran on one thread.
+//! colour ([`ColourOrdered::sweeps_spread`]): a fork and join per colour costs more
+//! than a coarse level's small colour holds, so without the region such colours run on
+//! one thread.
 
 use super::sparse::{gather_into, CsrMatrix};
 use rayon::prelude::*;

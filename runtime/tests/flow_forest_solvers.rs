@@ -280,10 +280,15 @@ fn a_coloured_sweep_matches_a_hand_computed_red_black_sweep() {
     assert_eq!(y, vec![0.75, 0.5, 1.0, 0.5]);
 }
 
+/// On every level of both hierarchies: the colour-ordered sweeps in pools of 1 and 2
+/// threads, and as one region on 1–5 plain threads meeting at the region's barriers
+/// (`sweeps_spread` with a runner of scoped threads), against the strided sweeps bit
+/// for bit.
 #[test]
 fn colour_ordered_sweeps_equal_the_strided_sweeps_on_every_level() {
     let (g, op) = large_viscous_case();
     let mut checked = 0;
+    let mut spread = 0;
     let mut parallel = 0;
     for (unknowns, mg) in multicolour_hierarchies(&g, &op) {
         let ops = mg.preconditioner().operators();
@@ -312,6 +317,23 @@ fn colour_ordered_sweeps_equal_the_strided_sweeps_on_every_level() {
                         "{unknowns:?} level {level}, {sweeps} sweeps, backward {backward}"
                     );
                 }
+                for threads in 1..=5 {
+                    let mut x = x0.clone();
+                    ordered.sweeps_spread(&b, &mut x, sweeps, backward, |region| {
+                        std::thread::scope(|s| {
+                            for t in 0..threads {
+                                s.spawn(move || region(t, threads));
+                            }
+                        });
+                    });
+                    assert_eq!(
+                        bits(&x),
+                        bits(&strided),
+                        "{unknowns:?} level {level}, {sweeps} sweeps, backward {backward}, \
+                         spread on {threads} threads"
+                    );
+                    spread += 1;
+                }
                 checked += 1;
             }
         }
@@ -330,49 +352,8 @@ fn colour_ordered_sweeps_equal_the_strided_sweeps_on_every_level() {
     fresh.sweeps(&b, &mut x2, 2, false);
     assert_eq!(bits(&x1), bits(&x2));
     assert!(checked >= 8, "{checked} level/sweep cases");
+    assert!(spread >= 40, "{spread} level/sweep/thread cases spread");
     assert!(parallel > 0, "no colour is swept in parallel");
-}
-
-/// The sweeps as one region on 1–5 plain threads meeting at the region's barriers
-/// (`sweeps_spread` with a runner of scoped threads), on every level of both
-/// hierarchies, against the strided sweeps bit for bit.
-#[test]
-fn spread_sweeps_equal_the_strided_sweeps_on_any_thread_count() {
-    let (g, op) = large_viscous_case();
-    let mut checked = 0;
-    for (unknowns, mg) in multicolour_hierarchies(&g, &op) {
-        let ops = mg.preconditioner().operators();
-        for (level, a) in ops[..ops.len() - 1].iter().enumerate() {
-            let c = Colouring::greedy(a);
-            let ordered = ColourOrdered::new(&c, a);
-            let b = random_vec(a.nrows(), 710 + level as u64);
-            let x0 = random_vec(a.nrows(), 810 + level as u64);
-            for (sweeps, backward) in [(1, false), (2, true)] {
-                let mut strided = x0.clone();
-                for _ in 0..sweeps {
-                    c.sweep(a, &b, &mut strided, backward, &mut Vec::new());
-                }
-                for threads in 1..=5 {
-                    let mut x = x0.clone();
-                    ordered.sweeps_spread(&b, &mut x, sweeps, backward, |region| {
-                        std::thread::scope(|s| {
-                            for t in 0..threads {
-                                s.spawn(move || region(t, threads));
-                            }
-                        });
-                    });
-                    assert_eq!(
-                        bits(&x),
-                        bits(&strided),
-                        "{unknowns:?} level {level}, {sweeps} sweeps, backward {backward}, \
-                         {threads} threads"
-                    );
-                    checked += 1;
-                }
-            }
-        }
-    }
-    assert!(checked >= 40, "{checked} level/sweep/thread cases");
 }
 
 #[test]

@@ -472,12 +472,9 @@ impl ColourOrdered {
                         share(range, t, threads)
                     };
                     for p in mine {
-                        let mut s = unsafe { bp_at.get(p) };
-                        let row = self.row_ptr[p]..self.row_ptr[p + 1];
-                        for (&q, &v) in self.cols[row.clone()].iter().zip(&self.vals[row]) {
-                            s -= v * unsafe { xp_at.get(q as usize) };
-                        }
-                        unsafe { xp_at.set(p, s / self.diagonal[p]) };
+                        let x_p =
+                            self.updated(p, unsafe { bp_at.get(p) }, |q| unsafe { xp_at.get(q) });
+                        unsafe { xp_at.set(p, x_p) };
                     }
                     barrier.wait();
                 }
@@ -489,18 +486,23 @@ impl ColourOrdered {
         run(&region);
     }
 
+    /// `(b_p − Σ_q A_pq x_q) / A_pp` for position `p`, summed in its row's order (one
+    /// form for every path, so they give the same bits).
+    #[inline(always)]
+    fn updated(&self, p: usize, b_p: f64, x: impl Fn(usize) -> f64) -> f64 {
+        let mut s = b_p;
+        let row = self.row_ptr[p]..self.row_ptr[p + 1];
+        for (&q, &v) in self.cols[row.clone()].iter().zip(&self.vals[row]) {
+            s -= v * x(q as usize);
+        }
+        s / self.diagonal[p]
+    }
+
     /// `x_p ← (b_p − Σ_q A_pq x_q) / A_pp` for every position `p` of colour `c`.
     fn colour_update(&self, c: usize, b: &[f64], x: &mut [f64], scratch: &mut Vec<f64>) {
         let range = self.ptr[c]..self.ptr[c + 1];
         let entries = self.colour_entries(c);
-        let update = |x: &[f64], p: usize| {
-            let mut s = b[p];
-            let row = self.row_ptr[p]..self.row_ptr[p + 1];
-            for (&q, &v) in self.cols[row.clone()].iter().zip(&self.vals[row]) {
-                s -= v * x[q as usize];
-            }
-            s / self.diagonal[p]
-        };
+        let update = |x: &[f64], p: usize| self.updated(p, b[p], |q| x[q]);
         if entries < PARALLEL_ENTRIES {
             for p in range {
                 x[p] = update(x, p);

@@ -61,12 +61,9 @@ impl CsrMatrix {
         ncols: usize,
         mut triplets: Vec<(usize, usize, f64)>,
     ) -> Self {
-        // Stable either way: repeated entries add in their given order.
-        if triplets.len() < PARALLEL_ELEMENTS {
-            triplets.sort_by_key(|t| (t.0, t.1));
-        } else {
-            triplets.par_sort_by_key(|t| (t.0, t.1));
-        }
+        // Stable (short slices sorted sequentially inside): repeated entries add in
+        // their given order.
+        triplets.par_sort_by_key(|t| (t.0, t.1));
         let mut row_ptr = vec![0usize; nrows + 1];
         let mut cols = Vec::with_capacity(triplets.len());
         let mut vals: Vec<f64> = Vec::with_capacity(triplets.len());
